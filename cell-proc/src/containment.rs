@@ -1,0 +1,1 @@
+//! Keeping cytosol particles inside the membrane (to be filled).

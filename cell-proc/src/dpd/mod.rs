@@ -1,0 +1,1 @@
+//! Groot–Warren DPD cytosol (to be filled).

@@ -1,0 +1,20 @@
+//! # cell-proc — the red-blood-cell solver
+//!
+//! A coarse-grained DPD membrane (Fedosov–Caswell–Karniadakis 2010 with the
+//! Pivkin–Karniadakis 2008 coarse-graining) and a Groot–Warren DPD cytosol inside it.
+//! The library knows nothing about inter-process communication: it is driven by the
+//! `cell-proc` binary (stand-alone scenes) or, later, by the coupler's participant loop.
+//!
+//! Layout (the Mirheo split): [`mesh`] builds and describes the triangulated membrane,
+//! [`model`] turns physical parameters into model units, [`forces`] holds one type per
+//! interaction (each adds into a force buffer and reports its energy), [`dpd`] the cytosol
+//! pair forces and their cell list, [`containment`] keeps cytosol inside the membrane,
+//! [`integrator`] advances the state, [`checks`] detects numerical trouble, and
+//! [`stretch`] drives the Mills et al. (2004) optical-tweezers protocol.
+
+pub mod geometry;
+pub mod mesh;
+pub mod noise;
+pub mod forces;
+pub mod dpd;
+pub mod containment;

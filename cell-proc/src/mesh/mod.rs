@@ -1,0 +1,1 @@
+//! Triangulated membrane meshes (to be filled: Evans–Fung generator, topology, quality).
