@@ -1,1 +1,671 @@
-//! Keeping cytosol particles inside the membrane (to be filled).
+//! Keeping cytosol particles inside the membrane.
+//!
+//! * [`is_inside`] / [`count_outside`]: winding-number test by the sum of signed solid
+//!   angles (Van Oosterom & Strackee 1983) over a closed, outward-oriented triangle mesh.
+//! * [`bounce_back`]: continuous collision detection of particles moving linearly during a
+//!   step against triangles whose vertices move linearly, with bounce-back reflection
+//!   relative to the local wall velocity and the opposite momentum given to the vertices.
+
+use crate::geometry::Vec3;
+use rayon::prelude::*;
+
+/// Signed solid angle subtended at `p` by triangle (x1, x2, x3) (Van Oosterom–Strackee):
+/// positive when `p` is on the inner side of an outward-oriented triangle.
+#[inline]
+pub fn solid_angle(p: &Vec3, x1: &Vec3, x2: &Vec3, x3: &Vec3) -> f64 {
+    let (a, b, c) = (x1 - p, x2 - p, x3 - p);
+    let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+    let num = a.dot(&b.cross(&c));
+    let den = la * lb * lc + a.dot(&b) * lc + a.dot(&c) * lb + b.dot(&c) * la;
+    2.0 * num.atan2(den)
+}
+
+/// Winding number of the closed mesh around `p`: Σ Ω / 4π (≈ 1 inside, ≈ 0 outside for an
+/// outward-oriented mesh).
+pub fn winding_number(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> f64 {
+    let s: f64 = triangles.iter().map(|t| solid_angle(p, &x[t[0]], &x[t[1]], &x[t[2]])).sum();
+    s / (4.0 * std::f64::consts::PI)
+}
+
+/// Winding-number (solid-angle) inside test: true if `p` is inside the closed
+/// outward-oriented triangle mesh (`x` vertices, `triangles` index triples), i.e. the sum
+/// of signed solid angles exceeds 2π (it is ≈ 4π inside and ≈ 0 outside).
+pub fn is_inside(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> bool {
+    winding_number(p, x, triangles) > 0.5
+}
+
+/// Number of `points` not inside the mesh (parallel over points).
+pub fn count_outside(points: &[Vec3], x: &[Vec3], triangles: &[[usize; 3]]) -> usize {
+    points.par_iter().filter(|p| !is_inside(p, x, triangles)).count()
+}
+
+/// Statistics of one [`bounce_back`] call.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BounceStats {
+    /// Number of particles reflected.
+    pub collisions: usize,
+    /// Particle–triangle pairs that passed the bounding-box prefilter and were solved.
+    pub candidates: usize,
+    /// Total momentum given to the membrane vertices (= −momentum change of the particles).
+    pub impulse_on_membrane: Vec3,
+}
+
+/// Uniform grid over the swept bounding boxes of the triangles.
+struct TriGrid {
+    lo: Vec3,
+    inv_h: f64,
+    n: [usize; 3],
+    start: Vec<usize>,
+    items: Vec<usize>,
+}
+
+impl TriGrid {
+    fn new(boxes: &[(Vec3, Vec3)]) -> Self {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        let mut mean_ext = 0.0;
+        for (a, b) in boxes {
+            lo = lo.inf(a);
+            hi = hi.sup(b);
+            mean_ext += (b - a).max();
+        }
+        mean_ext /= boxes.len().max(1) as f64;
+        let ext = hi - lo;
+        let mut h = mean_ext.max(1e-12 * ext.max()).max(f64::MIN_POSITIVE);
+        // Cap the number of cells at a few per triangle.
+        let cap = (4 * boxes.len()).max(64) as f64;
+        loop {
+            let cells: f64 = (0..3).map(|a| (ext[a] / h).floor() + 1.0).product();
+            if cells <= cap {
+                break;
+            }
+            h *= 1.25;
+        }
+        let n = [0, 1, 2].map(|a| ((ext[a] / h).floor() as usize + 1).max(1));
+        let mut g = TriGrid { lo, inv_h: 1.0 / h, n, start: vec![0; n[0] * n[1] * n[2] + 1], items: Vec::new() };
+        for pass in 0..2 {
+            let mut fill = g.start.clone();
+            for (t, (a, b)) in boxes.iter().enumerate() {
+                let (c0, c1) = (g.cell(a), g.cell(b));
+                for z in c0[2]..=c1[2] {
+                    for y in c0[1]..=c1[1] {
+                        for x in c0[0]..=c1[0] {
+                            let c = (z * n[1] + y) * n[0] + x;
+                            if pass == 0 {
+                                g.start[c + 1] += 1;
+                            } else {
+                                g.items[fill[c]] = t;
+                                fill[c] += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            if pass == 0 {
+                for c in 0..g.start.len() - 1 {
+                    g.start[c + 1] += g.start[c];
+                }
+                g.items = vec![0; g.start[g.start.len() - 1]];
+            }
+        }
+        g
+    }
+
+    #[inline]
+    fn cell(&self, p: &Vec3) -> [usize; 3] {
+        [0, 1, 2].map(|a| {
+            let s = ((p[a] - self.lo[a]) * self.inv_h).floor();
+            if s.is_nan() || s < 0.0 {
+                0
+            } else {
+                (s.min(1e15) as usize).min(self.n[a] - 1)
+            }
+        })
+    }
+
+    /// Triangles whose cells overlap box [a, b] (deduplicated, sorted) into `out`.
+    fn query(&self, a: &Vec3, b: &Vec3, out: &mut Vec<usize>) {
+        out.clear();
+        for ax in 0..3 {
+            let top = self.lo[ax] + self.n[ax] as f64 / self.inv_h;
+            if b[ax] < self.lo[ax] || a[ax] > top {
+                return;
+            }
+        }
+        let (c0, c1) = (self.cell(a), self.cell(b));
+        for z in c0[2]..=c1[2] {
+            for y in c0[1]..=c1[1] {
+                for x in c0[0]..=c1[0] {
+                    let c = (z * self.n[1] + y) * self.n[0] + x;
+                    out.extend_from_slice(&self.items[self.start[c]..self.start[c + 1]]);
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+/// Coplanarity polynomial of a point moving p0 → p1 and a triangle (a, b, c) moving
+/// linearly: f(t) = ((b−a) × (c−a))·(p − a) at time t ∈ [0, 1], as coefficients c0..c3.
+/// f > 0 means p is on the side the (right-handed) normal points to.
+fn coplanarity_cubic(p0: &Vec3, p1: &Vec3, t0: [&Vec3; 3], t1: [&Vec3; 3]) -> [f64; 4] {
+    let e1 = t0[1] - t0[0];
+    let e2 = t0[2] - t0[0];
+    let q = p0 - t0[0];
+    let de1 = (t1[1] - t1[0]) - e1;
+    let de2 = (t1[2] - t1[0]) - e2;
+    let dq = (p1 - t1[0]) - q;
+    let n0 = e1.cross(&e2);
+    let n1 = e1.cross(&de2) + de1.cross(&e2);
+    let n2 = de1.cross(&de2);
+    [n0.dot(&q), n0.dot(&dq) + n1.dot(&q), n1.dot(&dq) + n2.dot(&q), n2.dot(&dq)]
+}
+
+#[inline]
+fn horner(c: &[f64; 4], t: f64) -> f64 {
+    ((c[3] * t + c[2]) * t + c[1]) * t + c[0]
+}
+
+/// Roots of f in [0, 1] where f changes sign (or reaches zero), in increasing order, each
+/// with the sign of f just before it (the side the point comes from). Monotone pieces are
+/// separated at the critical points (roots of f', solved stably; degenerate lower-order
+/// cases fall out naturally) and each sign change is bisected to full precision.
+/// A start exactly on the plane (f(0) = 0) counts as a crossing only if f then becomes
+/// positive (leaving to the normal side), with origin side −1.
+fn crossings(c: &[f64; 4], out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    let mut ts = [0.0f64; 4];
+    let mut m = 0;
+    ts[m] = 0.0;
+    m += 1;
+    // f'(t) = 3 c3 t² + 2 c2 t + c1.
+    let (qa, qb, qc) = (3.0 * c[3], 2.0 * c[2], c[1]);
+    let mut crit = [f64::NAN; 2];
+    if qa == 0.0 {
+        if qb != 0.0 {
+            crit[0] = -qc / qb;
+        }
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let s = disc.sqrt();
+            let qq = -0.5 * (qb + if qb >= 0.0 { s } else { -s });
+            if qq != 0.0 {
+                crit = [qq / qa, qc / qq];
+            } else {
+                crit = [0.0, 0.0];
+            }
+        }
+    }
+    if crit[0] > crit[1] {
+        crit.swap(0, 1);
+    }
+    for &t in &crit {
+        if t > 0.0 && t < 1.0 {
+            ts[m] = t;
+            m += 1;
+        }
+    }
+    ts[m] = 1.0;
+    m += 1;
+    if c.iter().all(|&v| v == 0.0) {
+        return; // moving within the plane: no crossing
+    }
+    for w in 0..m - 1 {
+        let (mut ta, mut tb) = (ts[w], ts[w + 1]);
+        if tb <= ta {
+            continue;
+        }
+        let (fa, fb) = (horner(c, ta), horner(c, tb));
+        if fa == 0.0 {
+            if ta == 0.0 && fb > 0.0 {
+                out.push((0.0, -1.0));
+            }
+            continue;
+        }
+        if fb == 0.0 {
+            out.push((tb, fa.signum()));
+            continue;
+        }
+        if (fa > 0.0) == (fb > 0.0) {
+            continue;
+        }
+        let sa = fa.signum();
+        for _ in 0..200 {
+            let tm = 0.5 * (ta + tb);
+            if tm <= ta || tm >= tb {
+                break;
+            }
+            let fm = horner(c, tm);
+            if fm == 0.0 {
+                tb = tm;
+                break;
+            }
+            if fm.signum() == sa {
+                ta = tm;
+            } else {
+                tb = tm;
+            }
+        }
+        out.push((tb, sa));
+    }
+}
+
+/// Barycentric weights of q in triangle (a, b, c) projected on its plane.
+#[inline]
+fn barycentric(q: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> Option<[f64; 3]> {
+    let e1 = b - a;
+    let e2 = c - a;
+    let n = e1.cross(&e2);
+    let n2 = n.norm_squared();
+    if n2 == 0.0 {
+        return None;
+    }
+    let d = q - a;
+    let w1 = d.cross(&e2).dot(&n) / n2;
+    let w2 = e1.cross(&d).dot(&n) / n2;
+    Some([1.0 - w1 - w2, w1, w2])
+}
+
+/// A detected collision of one particle.
+struct Hit {
+    t: f64,
+    tri: usize,
+    w: [f64; 3],
+    side: f64,
+}
+
+/// Tolerance on barycentric weights so that hits on shared edges are not lost.
+const EDGE_TOL: f64 = 1e-9;
+
+/// Continuous collision and bounce-back of particles on a moving triangle mesh.
+///
+/// Particles move linearly from `p_old` to `p_new` during the step; triangle vertices move
+/// linearly from `x_old` to `x_new`. For each particle the earliest time t ∈ [0, 1] at which
+/// it lies in the plane of a moving triangle and inside it (roots of the cubic coplanarity
+/// condition) is found. The particle's velocity `vel` is reflected relative to the local
+/// wall velocity (bounce-back u_new = 2 u_wall − u_old, u_wall = Σ w_k (x_new − x_old)_k / dt
+/// with the barycentric weights w at the hit), the particle is placed on its original side
+/// of the triangle's end position, a small fraction (1 %) of the relative displacement off
+/// the hit point, and the vertices' velocities `v_mem` receive the opposite momentum change
+/// weighted by w (masses `particle_mass`, `vertex_mass`), so total momentum is conserved.
+/// A uniform grid over the swept triangle boxes keeps the cost ~linear. The result does not
+/// depend on the thread count (impulses are applied in particle order).
+#[allow(clippy::too_many_arguments)]
+pub fn bounce_back(
+    p_old: &[Vec3],
+    p_new: &mut [Vec3],
+    vel: &mut [Vec3],
+    particle_mass: f64,
+    x_old: &[Vec3],
+    x_new: &[Vec3],
+    v_mem: &mut [Vec3],
+    vertex_mass: f64,
+    triangles: &[[usize; 3]],
+    dt: f64,
+) -> BounceStats {
+    assert_eq!(p_old.len(), p_new.len());
+    assert_eq!(p_old.len(), vel.len());
+    assert_eq!(x_old.len(), x_new.len());
+    let mut stats = BounceStats::default();
+    if triangles.is_empty() || p_old.is_empty() {
+        return stats;
+    }
+    let boxes: Vec<(Vec3, Vec3)> = triangles
+        .iter()
+        .map(|t| {
+            let mut lo = x_old[t[0]];
+            let mut hi = lo;
+            for &k in t {
+                for p in [&x_old[k], &x_new[k]] {
+                    lo = lo.inf(p);
+                    hi = hi.sup(p);
+                }
+            }
+            let pad = 1e-9 * (hi - lo).max() + 1e-300;
+            (lo - Vec3::repeat(pad), hi + Vec3::repeat(pad))
+        })
+        .collect();
+    let grid = TriGrid::new(&boxes);
+    let p_new_ro: &[Vec3] = p_new;
+    let results: Vec<(Option<Hit>, usize)> = (0..p_old.len())
+        .into_par_iter()
+        .with_min_len(32)
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(cand, roots), i| {
+                let (p0, p1) = (&p_old[i], &p_new_ro[i]);
+                let (blo, bhi) = (p0.inf(p1), p0.sup(p1));
+                grid.query(&blo, &bhi, cand);
+                let mut best: Option<Hit> = None;
+                let mut tested = 0;
+                for &ti in cand.iter() {
+                    let (tlo, thi) = &boxes[ti];
+                    if (0..3).any(|a| bhi[a] < tlo[a] || blo[a] > thi[a]) {
+                        continue;
+                    }
+                    tested += 1;
+                    let t = &triangles[ti];
+                    let t0 = [&x_old[t[0]], &x_old[t[1]], &x_old[t[2]]];
+                    let t1 = [&x_new[t[0]], &x_new[t[1]], &x_new[t[2]]];
+                    let c = coplanarity_cubic(p0, p1, t0, t1);
+                    crossings(&c, roots);
+                    for &(tr, side) in roots.iter() {
+                        if best.as_ref().is_some_and(|b| tr >= b.t) {
+                            break;
+                        }
+                        let at = |a: &Vec3, b: &Vec3| a + (b - a) * tr;
+                        let q = at(p0, p1);
+                        let Some(w) = barycentric(&q, &at(t0[0], t1[0]), &at(t0[1], t1[1]), &at(t0[2], t1[2])) else {
+                            continue;
+                        };
+                        if w.iter().all(|&wk| wk >= -EDGE_TOL) {
+                            best = Some(Hit { t: tr, tri: ti, w, side });
+                            break;
+                        }
+                    }
+                }
+                (best, tested)
+            },
+        )
+        .collect();
+    for (i, (hit, tested)) in results.into_iter().enumerate() {
+        stats.candidates += tested;
+        let Some(h) = hit else { continue };
+        let tri = triangles[h.tri];
+        let mut w = h.w.map(|x| x.max(0.0));
+        let ws: f64 = w.iter().sum();
+        w = w.map(|x| x / ws);
+        let interp = |x: &[Vec3]| tri.iter().zip(&w).fold(Vec3::zeros(), |s, (&k, &wk)| s + x[k] * wk);
+        let (xw0, xw1) = (interp(x_old), interp(x_new));
+        let u_wall = (xw1 - xw0) / dt;
+        let u_old = vel[i];
+        let u_new = 2.0 * u_wall - u_old;
+        let dp = particle_mass * (u_new - u_old);
+        vel[i] = u_new;
+        for (&k, &wk) in tri.iter().zip(&w) {
+            v_mem[k] -= dp * (wk / vertex_mass);
+        }
+        stats.impulse_on_membrane -= dp;
+        stats.collisions += 1;
+        // Place the particle on its original side of the triangle's end position.
+        let (a1, b1, c1) = (&x_new[tri[0]], &x_new[tri[1]], &x_new[tri[2]]);
+        let n1 = (b1 - a1).cross(&(c1 - a1));
+        let nn = n1.norm();
+        let d_rel = (p_new[i] - p_old[i]) - (xw1 - xw0);
+        let mut delta = (0.01 * d_rel.norm()).max(1e-7 * nn.sqrt()).max(1e-300);
+        let nhat = if nn > 0.0 { n1 / nn } else { Vec3::zeros() };
+        let mut p = xw1 + nhat * (h.side * delta);
+        for _ in 0..20 {
+            if (p - a1).dot(&n1) * h.side > 0.0 {
+                break;
+            }
+            delta *= 4.0;
+            p = xw1 + nhat * (h.side * delta);
+        }
+        p_new[i] = p;
+    }
+    stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::noise::{gaussian, key, uniform};
+
+    /// Unit cube [0,1]³, 12 outward-oriented triangles.
+    fn cube() -> (Vec<Vec3>, Vec<[usize; 3]>) {
+        let x: Vec<Vec3> =
+            (0..8).map(|i| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
+        // Faces as quads (counter-clockwise seen from outside).
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let mut t = Vec::new();
+        for q in quads {
+            t.push([q[0], q[1], q[2]]);
+            t.push([q[0], q[2], q[3]]);
+        }
+        (x, t)
+    }
+
+    fn octahedron() -> (Vec<Vec3>, Vec<[usize; 3]>) {
+        let x = vec![Vec3::x(), -Vec3::x(), Vec3::y(), -Vec3::y(), Vec3::z(), -Vec3::z()];
+        let t = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+        (x, t)
+    }
+
+    /// Icosphere of radius 1 with `levels` subdivisions.
+    fn icosphere(levels: usize) -> (Vec<Vec3>, Vec<[usize; 3]>) {
+        let p = (1.0 + 5f64.sqrt()) / 2.0;
+        let mut x: Vec<Vec3> = [
+            [-1.0, p, 0.0], [1.0, p, 0.0], [-1.0, -p, 0.0], [1.0, -p, 0.0],
+            [0.0, -1.0, p], [0.0, 1.0, p], [0.0, -1.0, -p], [0.0, 1.0, -p],
+            [p, 0.0, -1.0], [p, 0.0, 1.0], [-p, 0.0, -1.0], [-p, 0.0, 1.0],
+        ]
+        .iter()
+        .map(|v| Vec3::new(v[0], v[1], v[2]).normalize())
+        .collect();
+        let mut t: Vec<[usize; 3]> = vec![
+            [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+            [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+            [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        ];
+        for _ in 0..levels {
+            let mut mid = std::collections::HashMap::new();
+            let mut nt = Vec::new();
+            for tr in &t {
+                let mut m = [0; 3];
+                for e in 0..3 {
+                    let (a, b) = (tr[e], tr[(e + 1) % 3]);
+                    let k = (a.min(b), a.max(b));
+                    m[e] = *mid.entry(k).or_insert_with(|| {
+                        x.push(((x[a] + x[b]) / 2.0).normalize());
+                        x.len() - 1
+                    });
+                }
+                nt.push([tr[0], m[0], m[2]]);
+                nt.push([tr[1], m[1], m[0]]);
+                nt.push([tr[2], m[2], m[1]]);
+                nt.push([m[0], m[1], m[2]]);
+            }
+            t = nt;
+        }
+        (x, t)
+    }
+
+    fn momentum(vp: &[Vec3], mp: f64, vm: &[Vec3], mv: f64) -> Vec3 {
+        vp.iter().fold(Vec3::zeros(), |s, v| s + v * mp) + vm.iter().fold(Vec3::zeros(), |s, v| s + v * mv)
+    }
+
+    #[test]
+    fn inside_outside_on_cube_octahedron_and_sphere() {
+        let (x, t) = cube();
+        let (_, vol) = crate::geometry::area_and_volume(&x, &t);
+        assert!((vol - 1.0).abs() < 1e-12, "cube must be outward oriented");
+        for p in [[0.5, 0.5, 0.5], [0.01, 0.99, 0.5], [0.999, 0.001, 0.999], [0.2, 0.7, 0.1]] {
+            let p = Vec3::new(p[0], p[1], p[2]);
+            assert!(is_inside(&p, &x, &t), "{p} should be inside");
+            assert!((winding_number(&p, &x, &t) - 1.0).abs() < 1e-9);
+        }
+        for p in [[1.5, 0.5, 0.5], [-0.01, 0.5, 0.5], [0.5, 0.5, 1.001], [3.0, -2.0, 7.0], [1.01, 1.01, 1.01]] {
+            let p = Vec3::new(p[0], p[1], p[2]);
+            assert!(!is_inside(&p, &x, &t), "{p} should be outside");
+            assert!(winding_number(&p, &x, &t).abs() < 1e-9);
+        }
+        let (x, t) = octahedron();
+        assert!(crate::geometry::area_and_volume(&x, &t).1 > 0.0);
+        assert!(is_inside(&Vec3::new(0.3, 0.3, 0.3), &x, &t));
+        assert!(!is_inside(&Vec3::new(0.4, 0.4, 0.4), &x, &t)); // |x|+|y|+|z| = 1.2 > 1
+        assert!(is_inside(&Vec3::new(-0.1, 0.2, -0.6), &x, &t));
+        assert!(!is_inside(&Vec3::new(0.0, 0.0, 1.2), &x, &t));
+        let (x, t) = icosphere(2);
+        let pts: Vec<Vec3> = (0..500)
+            .map(|i| {
+                let k = key(5, 0, i, i, 1);
+                Vec3::new(uniform(k, 0), uniform(k, 1), uniform(k, 2)) * 2.4 - Vec3::repeat(1.2)
+            })
+            .collect();
+        // Inradius of the level-2 icosphere is > 0.98; it is inscribed in the unit sphere.
+        let far = pts.iter().filter(|p| p.norm() > 1.0).count();
+        let band = pts.iter().filter(|p| p.norm() >= 0.98 && p.norm() <= 1.0).count();
+        let outside = count_outside(&pts, &x, &t);
+        assert!(outside >= far && outside <= far + band, "{outside} vs {far} + {band}");
+        assert!(far > 100 && far < 450, "{far}");
+        assert!(pts.iter().filter(|p| p.norm() > 1.0).all(|p| !is_inside(p, &x, &t)));
+        assert!(pts.iter().filter(|p| p.norm() < 0.98).all(|p| is_inside(p, &x, &t)));
+    }
+
+    #[test]
+    fn particle_through_static_face_is_reflected_and_momentum_conserved() {
+        let (x, t) = cube();
+        let (mp, mv, dt) = (1.0, 3.0, 0.2);
+        let p_old = vec![Vec3::new(0.3, 0.6, 0.9)];
+        let mut vel = vec![Vec3::new(0.2, -0.1, 1.0)];
+        let mut p_new = vec![p_old[0] + vel[0] * dt];
+        assert!(!is_inside(&p_new[0], &x, &t));
+        let mut vm = vec![Vec3::new(0.01, 0.0, -0.02); 8];
+        let before = momentum(&vel, mp, &vm, mv);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, mp, &x, &x, &mut vm, mv, &t, dt);
+        assert_eq!(s.collisions, 1);
+        assert!(is_inside(&p_new[0], &x, &t), "ended at {}", p_new[0]);
+        assert!(p_new[0].z < 1.0 && p_new[0].z > 0.99);
+        assert!((vel[0] - Vec3::new(-0.2, 0.1, -1.0)).norm() < 1e-15, "bounce-back reverses velocity");
+        let after = momentum(&vel, mp, &vm, mv);
+        assert!((after - before).norm() < 1e-12, "momentum {before} -> {after}");
+        assert!((s.impulse_on_membrane - Vec3::new(0.4, -0.2, 2.0)).norm() < 1e-12);
+        // Only the vertices of the top face received momentum.
+        for (k, v) in vm.iter().enumerate() {
+            if k < 4 {
+                assert_eq!(*v, Vec3::new(0.01, 0.0, -0.02));
+            }
+        }
+    }
+
+    #[test]
+    fn particle_moving_parallel_to_a_face_is_not_reflected() {
+        let (xc, tc) = cube();
+        let (xo, to) = octahedron();
+        let cases = [
+            // (mesh, from, to, must reach the solver): cube faces, offset and in-plane;
+            // octahedron face x+y+z = 1, moving along (−1, 1, 0) in the plane x+y+z = 0.9.
+            (&xc, &tc, [0.3, 0.5, 0.95], [0.6, 0.5, 0.95], false),
+            (&xc, &tc, [0.3, 0.5, 1.05], [0.8, 0.2, 1.05], false),
+            (&xc, &tc, [0.3, 0.5, 1.0], [0.6, 0.5, 1.0], true),
+            (&xo, &to, [0.5, 0.2, 0.2], [0.2, 0.5, 0.2], true),
+        ];
+        for (x, t, a, b, solved) in cases {
+            let p_old = vec![Vec3::new(a[0], a[1], a[2])];
+            let mut p_new = vec![Vec3::new(b[0], b[1], b[2])];
+            let mut vel = vec![(p_new[0] - p_old[0]) / 0.1];
+            let v0 = vel[0];
+            let mut vm = vec![Vec3::zeros(); x.len()];
+            let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, x, x, &mut vm, 1.0, t, 0.1);
+            assert_eq!(s.collisions, 0, "{a:?} -> {b:?}");
+            if solved {
+                assert!(s.candidates > 0, "prefilter must have offered the face");
+            }
+            assert_eq!(vel[0], v0);
+            assert_eq!(p_new[0], Vec3::new(b[0], b[1], b[2]));
+            assert!(vm.iter().all(|v| *v == Vec3::zeros()));
+        }
+    }
+
+    #[test]
+    fn moving_triangles_hit_static_particles() {
+        // Translating triangle sweeping through a resting particle.
+        let x0 = vec![Vec3::zeros(), Vec3::x(), Vec3::y()];
+        let x1: Vec<Vec3> = x0.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.5)).collect();
+        let t = vec![[0, 1, 2]];
+        let dt = 0.1;
+        let p_old = vec![Vec3::new(0.25, 0.25, 0.3)];
+        let mut p_new = p_old.clone();
+        let mut vel = vec![Vec3::zeros()];
+        let mut vm = vec![Vec3::zeros(); 3];
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, &mut vm, 2.0, &t, dt);
+        assert_eq!(s.collisions, 1);
+        assert!((vel[0] - Vec3::new(0.0, 0.0, 10.0)).norm() < 1e-12, "2 u_wall: {}", vel[0]);
+        assert!(p_new[0].z > 0.5 && p_new[0].z < 0.51, "placed ahead of the wall: {}", p_new[0]);
+        assert!((momentum(&vel, 1.0, &vm, 2.0)).norm() < 1e-12);
+        // Weights: the particle hit at (0.25, 0.25): w = (0.5, 0.25, 0.25).
+        assert!((vm[0] - Vec3::new(0.0, 0.0, -10.0 * 0.5 / 2.0)).norm() < 1e-12);
+
+        // Expanding cube (scaled about its centre by 1 → 1.3) against resting particles
+        // just outside two faces; one far particle is untouched.
+        let (c0, tc) = cube();
+        let centre = Vec3::repeat(0.5);
+        let c1: Vec<Vec3> = c0.iter().map(|p| centre + (p - centre) * 1.3).collect();
+        let p_old = vec![Vec3::new(0.4, 0.6, 1.05), Vec3::new(-0.1, 0.3, 0.7), Vec3::new(0.5, 0.5, 2.0)];
+        let mut p_new = p_old.clone();
+        let mut vel = vec![Vec3::zeros(); 3];
+        let mut vm = vec![Vec3::zeros(); 8];
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &c0, &c1, &mut vm, 1.0, &tc, dt);
+        assert_eq!(s.collisions, 2);
+        assert!(!is_inside(&p_new[0], &c1, &tc) && !is_inside(&p_new[1], &c1, &tc));
+        assert!(p_new[0].z > 1.15 && p_new[1].x < -0.15);
+        assert_eq!(p_new[2], p_old[2]);
+        assert!(vel[0].z > 0.0 && vel[1].x < 0.0);
+        assert!(momentum(&vel, 1.0, &vm, 1.0).norm() < 1e-12);
+
+        // A triangle that rotates into a moving particle (genuinely cubic condition).
+        let ang: f64 = 0.6;
+        let rot = |p: &Vec3| Vec3::new(p.x, p.y * ang.cos() - p.z * ang.sin(), p.y * ang.sin() + p.z * ang.cos());
+        let x0 = vec![Vec3::new(-1.0, -0.1, 0.0), Vec3::new(1.0, -0.1, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let x1: Vec<Vec3> = x0.iter().map(|p| rot(p) + Vec3::new(0.1, 0.0, 0.0)).collect();
+        let p_old = vec![Vec3::new(0.05, 0.5, 0.2)];
+        let mut p_new = vec![Vec3::new(0.15, 0.5, 0.21)];
+        let mut vel = vec![(p_new[0] - p_old[0]) / dt];
+        let mut vm = vec![Vec3::zeros(); 3];
+        let c = coplanarity_cubic(&p_old[0], &p_new[0], [&x0[0], &x0[1], &x0[2]], [&x1[0], &x1[1], &x1[2]]);
+        assert!(c[2] != 0.0 && c[0] * horner(&c, 1.0) < 0.0);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, &mut vm, 1.0, &[[0, 1, 2]], dt);
+        assert_eq!(s.collisions, 1);
+        let n1 = (x1[1] - x1[0]).cross(&(x1[2] - x1[0]));
+        assert!((p_new[0] - x1[0]).dot(&n1) > 0.0, "stays on its original (+) side");
+    }
+
+    #[test]
+    fn random_cloud_stays_inside_a_breathing_translating_sphere() {
+        let (xs, t) = icosphere(2);
+        let n = 1000;
+        let (dt, mp, mv) = (0.04, 1.0, 50.0);
+        let shape = |time: f64| {
+            let r = 1.0 + 0.15 * (2.0 * time).sin();
+            let c = Vec3::new(0.2 * (1.3 * time).sin(), 0.1 * (0.7 * time).cos(), 0.0);
+            xs.iter().map(|p| c + p * r).collect::<Vec<Vec3>>()
+        };
+        let mut xm = shape(0.0);
+        let mut p: Vec<Vec3> = Vec::new();
+        let mut i = 0;
+        while p.len() < n {
+            let k = key(8, 0, i, i, 2);
+            i += 1;
+            let q = Vec3::new(uniform(k, 0), uniform(k, 1), uniform(k, 2)) * 1.6 - Vec3::repeat(0.8);
+            if q.norm() < 0.8 {
+                p.push(q + Vec3::new(0.0, 0.1, 0.0));
+            }
+        }
+        assert_eq!(count_outside(&p, &xm, &t), 0);
+        let mut vel: Vec<Vec3> =
+            (0..n).map(|i| { let k = key(8, 1, i, i, 3); Vec3::new(gaussian(k, 0), gaussian(k, 1), gaussian(k, 2)) }).collect();
+        let mut vm = vec![Vec3::zeros(); xs.len()];
+        let p_start = momentum(&vel, mp, &vm, mv);
+        let mut collisions = 0;
+        let steps = 2000;
+        for s in 0..steps {
+            let xm_new = shape((s + 1) as f64 * dt);
+            let mut p_new: Vec<Vec3> = p.iter().zip(&vel).map(|(q, v)| q + v * dt).collect();
+            let st = bounce_back(&p, &mut p_new, &mut vel, mp, &xm, &xm_new, &mut vm, mv, &t, dt);
+            collisions += st.collisions;
+            p = p_new;
+            xm = xm_new;
+            if s % 25 == 24 {
+                assert_eq!(count_outside(&p, &xm, &t), 0, "escaped at step {s}");
+            }
+        }
+        assert_eq!(count_outside(&p, &xm, &t), 0);
+        let p_end = momentum(&vel, mp, &vm, mv);
+        eprintln!("cloud: {collisions} collisions in {steps} steps; momentum change {:e}", (p_end - p_start).norm());
+        assert!(collisions > 5000, "only {collisions} collisions");
+        assert!((p_end - p_start).norm() < 1e-9);
+    }
+}

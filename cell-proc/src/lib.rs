@@ -18,3 +18,7 @@ pub mod noise;
 pub mod forces;
 pub mod dpd;
 pub mod containment;
+pub mod model;
+pub mod solver;
+pub mod stretch;
+pub mod report;

@@ -1,1 +1,582 @@
-//! Groot–Warren DPD cytosol (to be filled).
+//! Groot–Warren (1997) dissipative particle dynamics for the cytosol, in model units.
+//!
+//! For a pair at distance r < r_c, with ê = (x_i − x_j)/r and v_ij = v_i − v_j, the force
+//! on particle i is
+//!
+//! * conservative  F^C = a (1 − r/r_c) ê,
+//! * dissipative   F^D = −γ ω^D(r) (v_ij·ê) ê,
+//! * random        F^R = σ ω^R(r) ϑ_ij ê / √dt,
+//!
+//! with ω^R = (1 − r/r_c)^k, ω^D = (ω^R)², σ² = 2 γ k_BT and ϑ_ij = ϑ_ji a zero-mean,
+//! unit-variance sample drawn from the counter-based generator [`crate::noise`]
+//! (`key(seed, step, i, j, stream)` is symmetric in i, j). All forces are gathered per
+//! particle in parallel (each particle sums over its own neighbours in a fixed order),
+//! so results are bitwise independent of the number of threads.
+//!
+//! Every pair interaction goes through the single kernel [`PairKernel::force`].
+//!
+//! [`DpdBox`] (in `sim.rs`) is a periodic DPD fluid with the Groot–Warren modified
+//! velocity-Verlet integrator and a reverse-Poiseuille viscosity measurement.
+
+use crate::geometry::Vec3;
+use crate::noise::{key, unit_uniform};
+use rayon::prelude::*;
+
+mod sim;
+pub use sim::{measure_viscosity_reverse_poiseuille, DpdBox, ReversePoiseuille, ViscosityMeasurement};
+
+#[cfg(test)]
+mod tests;
+
+/// Stream tag of the random pair force among one particle set.
+pub const PAIR_STREAM: u64 = 0x0D9D_0001;
+/// Stream tag of the random pair force between two particle sets ([`add_cross_forces`]).
+pub const CROSS_STREAM: u64 = 0x0D9D_0002;
+
+/// Parameters of the Groot–Warren DPD pair interaction (model units).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct DpdParams {
+    /// Maximum conservative repulsion a (force units).
+    pub a: f64,
+    /// Dissipative coefficient γ.
+    pub gamma: f64,
+    /// Thermal energy k_BT.
+    pub kbt: f64,
+    /// Cut-off radius r_c.
+    pub rc: f64,
+    /// Exponent k of the random weight ω^R = (1 − r/r_c)^k (k = 1 is standard DPD).
+    pub k: f64,
+    /// Particle mass m.
+    pub mass: f64,
+}
+
+/// Π_{i=1..j} (s + i) for s = 2k.
+fn rising(s: f64, j: usize) -> f64 {
+    (1..=j).map(|i| s + i as f64).product()
+}
+
+impl DpdParams {
+    /// Standard Groot–Warren water-like fluid: a = 25, γ = 4.5, k_BT = 1, r_c = 1, k = 1, m = 1.
+    pub fn groot_warren() -> Self {
+        DpdParams { a: 25.0, gamma: 4.5, kbt: 1.0, rc: 1.0, k: 1.0, mass: 1.0 }
+    }
+
+    /// Random-force amplitude σ = √(2 γ k_BT) (fluctuation–dissipation).
+    pub fn sigma(&self) -> f64 {
+        (2.0 * self.gamma * self.kbt).sqrt()
+    }
+
+    /// Self-diffusivity from kinetic theory (valid for g(r) ≈ 1), s = 2k:
+    /// D = 3 k_BT (s+1)(s+2)(s+3) / (8π γ n r_c³), n the number density.
+    pub fn diffusivity(&self, n: f64) -> f64 {
+        let s = 2.0 * self.k;
+        3.0 * self.kbt * rising(s, 3) / (8.0 * std::f64::consts::PI * self.gamma * n * self.rc.powi(3))
+    }
+
+    /// Dynamic viscosity from kinetic theory (valid for g(r) ≈ 1), s = 2k:
+    /// μ = n m D/2 + 16π γ n² r_c⁵ / (5 (s+1)(s+2)(s+3)(s+4)(s+5)).
+    /// The first (kinetic) term dominates at small γ, the second (dissipative) at large γ.
+    pub fn viscosity(&self, n: f64) -> f64 {
+        let s = 2.0 * self.k;
+        n * self.mass * self.diffusivity(n) / 2.0
+            + 16.0 * std::f64::consts::PI * self.gamma * n * n * self.rc.powi(5) / (5.0 * rising(s, 5))
+    }
+
+    /// γ giving viscosity `mu` at density `n` by inverting [`DpdParams::viscosity`]:
+    /// μ = A/γ + B γ is a quadratic in γ with two positive roots when μ² ≥ 4AB. The larger
+    /// root is returned (the dissipative part B γ dominates, i.e. B γ ≥ A/γ, the regime in
+    /// which the kinetic theory is reliable); `None` if no γ reaches `mu` (μ < 2√(AB), the
+    /// minimum of the formula) or an input is not positive.
+    pub fn gamma_for_viscosity(mu: f64, n: f64, kbt: f64, rc: f64, k: f64, mass: f64) -> Option<f64> {
+        if !(mu > 0.0 && n > 0.0 && kbt > 0.0 && rc > 0.0 && mass > 0.0 && k >= 0.0) {
+            return None;
+        }
+        let s = 2.0 * k;
+        let pi = std::f64::consts::PI;
+        let a_kin = 3.0 * mass * kbt * rising(s, 3) / (16.0 * pi * rc.powi(3));
+        let b_dis = 16.0 * pi * n * n * rc.powi(5) / (5.0 * rising(s, 5));
+        let disc = mu * mu - 4.0 * a_kin * b_dis;
+        if disc < 0.0 {
+            return None;
+        }
+        Some((mu + disc.sqrt()) / (2.0 * b_dis))
+    }
+}
+
+/// The simulation box: bounds and periodicity per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Space {
+    /// Lower corner.
+    pub lo: Vec3,
+    /// Upper corner.
+    pub hi: Vec3,
+    /// Periodic flag per axis (minimum image is applied on periodic axes only).
+    pub periodic: [bool; 3],
+}
+
+impl Space {
+    /// Box [lo, hi] with the given periodicity.
+    pub fn new(lo: Vec3, hi: Vec3, periodic: [bool; 3]) -> Self {
+        Space { lo, hi, periodic }
+    }
+
+    /// Fully periodic box [0, size].
+    pub fn periodic_box(size: Vec3) -> Self {
+        Space { lo: Vec3::zeros(), hi: size, periodic: [true; 3] }
+    }
+
+    /// Edge lengths hi − lo.
+    pub fn lengths(&self) -> Vec3 {
+        self.hi - self.lo
+    }
+
+    /// Volume of the box.
+    pub fn volume(&self) -> f64 {
+        let l = self.lengths();
+        l.x * l.y * l.z
+    }
+
+    /// Minimum-image separation of `d` on periodic axes (exactly odd: mi(−d) = −mi(d)).
+    #[inline]
+    pub fn min_image(&self, mut d: Vec3) -> Vec3 {
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.hi[ax] - self.lo[ax];
+                let t = d[ax] / l;
+                // Round half away from zero without a libm call; odd in t by construction.
+                let n = ((t.abs() + 0.5) as i64) as f64;
+                d[ax] -= l * if t < 0.0 { -n } else { n };
+            }
+        }
+        d
+    }
+
+    /// Position wrapped into [lo, hi) on periodic axes.
+    #[inline]
+    pub fn wrap(&self, mut p: Vec3) -> Vec3 {
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.hi[ax] - self.lo[ax];
+                let mut s = (p[ax] - self.lo[ax]).rem_euclid(l);
+                if s >= l {
+                    s = 0.0;
+                }
+                p[ax] = self.lo[ax] + s;
+            }
+        }
+        p
+    }
+}
+
+/// Result of a pair-force evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairStats {
+    /// Number of interacting pairs (r < r_c), each counted once.
+    pub pairs: usize,
+    /// Conservative energy Σ a r_c (1 − r/r_c)²/2 over those pairs.
+    pub energy: f64,
+}
+
+/// Pre-computed pair kernel for one time step: the single implementation of the DPD pair
+/// force used by [`add_pair_forces`] and [`add_cross_forces`].
+#[derive(Clone, Copy, Debug)]
+pub struct PairKernel {
+    a: f64,
+    gamma: f64,
+    sigma_dt: f64,
+    rc: f64,
+    rc2: f64,
+    inv_rc: f64,
+    k: f64,
+}
+
+impl PairKernel {
+    /// Kernel for `params` and time step `dt` (σ/√dt is folded in).
+    pub fn new(params: &DpdParams, dt: f64) -> Self {
+        PairKernel {
+            a: params.a,
+            gamma: params.gamma,
+            sigma_dt: params.sigma() / dt.sqrt(),
+            rc: params.rc,
+            rc2: params.rc * params.rc,
+            inv_rc: 1.0 / params.rc,
+            k: params.k,
+        }
+    }
+
+    /// Squared cut-off.
+    #[inline]
+    pub fn rc2(&self) -> f64 {
+        self.rc2
+    }
+
+    /// Force on i and pair energy for separation `dx = x_i − x_j` (minimum image already
+    /// applied), relative velocity `dv = v_i − v_j` and random sample `theta`; `None` for
+    /// r ≥ r_c. At r = 0 (direction undefined) the force is zero. The result is exactly odd
+    /// in (dx, dv): swapping i and j negates the force bit for bit.
+    #[inline]
+    pub fn force(&self, dx: &Vec3, dv: &Vec3, theta: f64) -> Option<(Vec3, f64)> {
+        let r2 = dx.norm_squared();
+        if r2 >= self.rc2 {
+            return None;
+        }
+        let r = r2.sqrt();
+        let w = 1.0 - r * self.inv_rc;
+        let energy = 0.5 * self.a * self.rc * w * w;
+        if r < 1e-12 * self.rc {
+            return Some((Vec3::zeros(), energy));
+        }
+        let e = dx / r;
+        let wr = if self.k == 1.0 {
+            w
+        } else if self.k == 0.5 {
+            w.sqrt()
+        } else if self.k == 0.25 {
+            w.sqrt().sqrt()
+        } else {
+            w.powf(self.k)
+        };
+        let mag = self.a * w - self.gamma * wr * wr * dv.dot(&e) + self.sigma_dt * wr * theta;
+        Some((e * mag, energy))
+    }
+}
+
+/// Convenience wrapper of [`PairKernel::force`] for one pair.
+pub fn pair_force(params: &DpdParams, dx: &Vec3, dv: &Vec3, theta: f64, dt: f64) -> Option<(Vec3, f64)> {
+    PairKernel::new(params, dt).force(dx, dv, theta)
+}
+
+/// Cell list for neighbour search in a box, optionally periodic per axis. Cells have edge
+/// ≥ cutoff; particles outside a non-periodic axis' range go to the edge cells (still
+/// correct). Periodic axes shorter than 2·cutoff are not supported (single image).
+#[derive(Clone, Debug)]
+pub struct CellList {
+    lo: Vec3,
+    len: Vec3,
+    inv_h: Vec3,
+    n: [usize; 3],
+    periodic: [bool; 3],
+    /// `start[c]..start[c+1]` indexes `order` for cell c.
+    start: Vec<usize>,
+    /// Particle indices sorted by cell (stable: increasing index within a cell).
+    order: Vec<usize>,
+    /// Cell of each entry of `order`.
+    cell_of_sorted: Vec<usize>,
+}
+
+/// One axis of a neighbour-cell stencil: cell index, image shift, or "use minimum image".
+#[derive(Clone, Copy, Debug, Default)]
+struct AxisNeighbour {
+    cell: usize,
+    shift: f64,
+    min_image: bool,
+}
+
+impl CellList {
+    /// Builds the list of positions `x` in `space` for interaction range `cutoff`.
+    pub fn new(x: &[Vec3], space: &Space, cutoff: f64) -> Self {
+        let len = space.lengths();
+        // Cell edge h ≥ cutoff, enlarged if needed so that there are at most ~4 cells per
+        // particle (sparse or huge boxes).
+        let cap = (4 * x.len()).max(64) as f64;
+        let mut h = cutoff;
+        let count = |h: f64| [0, 1, 2].map(|ax| (len[ax] / h).floor().clamp(1.0, 1e6));
+        while count(h).iter().product::<f64>() > cap {
+            h *= 1.2;
+        }
+        let n = count(h).map(|c| c as usize);
+        let mut inv_h = Vec3::zeros();
+        for ax in 0..3 {
+            inv_h[ax] = n[ax] as f64 / len[ax];
+        }
+        let mut cl = CellList {
+            lo: space.lo,
+            len,
+            inv_h,
+            n,
+            periodic: space.periodic,
+            start: vec![0; n[0] * n[1] * n[2] + 1],
+            order: vec![0; x.len()],
+            cell_of_sorted: vec![0; x.len()],
+        };
+        let cells: Vec<usize> = x.iter().map(|p| cl.cell_index(p)).collect();
+        for &c in &cells {
+            cl.start[c + 1] += 1;
+        }
+        for c in 0..cl.start.len() - 1 {
+            cl.start[c + 1] += cl.start[c];
+        }
+        let mut fill = cl.start.clone();
+        for (i, &c) in cells.iter().enumerate() {
+            cl.order[fill[c]] = i;
+            cl.cell_of_sorted[fill[c]] = c;
+            fill[c] += 1;
+        }
+        cl
+    }
+
+    /// Cells per axis.
+    pub fn dims(&self) -> [usize; 3] {
+        self.n
+    }
+
+    /// Particle indices sorted by cell.
+    pub fn order(&self) -> &[usize] {
+        &self.order
+    }
+
+    #[inline]
+    fn axis_cell(&self, ax: usize, coord: f64) -> usize {
+        let mut s = coord - self.lo[ax];
+        if self.periodic[ax] {
+            // Same arithmetic as Space::wrap, so the cell matches the wrapped position.
+            s = s.rem_euclid(self.len[ax]);
+            if s >= self.len[ax] {
+                s = 0.0;
+            }
+        }
+        let c = (s * self.inv_h[ax]).floor();
+        if c.is_nan() || c < 0.0 {
+            0
+        } else {
+            (c.min(1e15) as usize).min(self.n[ax] - 1)
+        }
+    }
+
+    /// Linear index of the cell containing `p` (periodic axes wrapped).
+    #[inline]
+    pub fn cell_index(&self, p: &Vec3) -> usize {
+        let c = [self.axis_cell(0, p.x), self.axis_cell(1, p.y), self.axis_cell(2, p.z)];
+        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
+    }
+
+    /// Distinct neighbour cells (including itself) of axis cell c along `ax`, with the
+    /// image shift to subtract from x_i − x_j (positions wrapped into the box).
+    #[inline]
+    fn axis_stencil(&self, ax: usize, c: usize) -> ([AxisNeighbour; 3], usize) {
+        let n = self.n[ax];
+        let mut out = [AxisNeighbour::default(); 3];
+        let mut m = 0;
+        let mi = self.periodic[ax] && n < 3;
+        for d in [-1i64, 0, 1] {
+            let mut cc = c as i64 + d;
+            let mut shift = 0.0;
+            if self.periodic[ax] {
+                if cc < 0 {
+                    shift = -self.len[ax];
+                } else if cc >= n as i64 {
+                    shift = self.len[ax];
+                }
+                cc = cc.rem_euclid(n as i64);
+            } else if cc < 0 || cc >= n as i64 {
+                continue;
+            }
+            let cc = cc as usize;
+            if !out[..m].iter().any(|o| o.cell == cc) {
+                out[m] = AxisNeighbour { cell: cc, shift: if mi { 0.0 } else { shift }, min_image: mi };
+                m += 1;
+            }
+        }
+        (out, m)
+    }
+
+    /// Calls `f(j)` for every particle j in the cells neighbouring the cell of `p`
+    /// (a superset of the particles within the cutoff), in a fixed order.
+    #[inline]
+    pub fn for_each_candidate<F: FnMut(usize)>(&self, p: &Vec3, mut f: F) {
+        let c = self.cell_index(p);
+        self.for_each_in_stencil(c, |k, _, _| f(self.order[k]));
+    }
+
+    /// Calls `f(k, shift, min_image)` with the sorted slot k of every particle in the
+    /// stencil of cell `c`, the image shift per axis and the per-axis minimum-image flags.
+    #[inline]
+    fn for_each_in_stencil<F: FnMut(usize, &Vec3, &[bool; 3])>(&self, c: usize, mut f: F) {
+        let cx = c % self.n[0];
+        let cy = (c / self.n[0]) % self.n[1];
+        let cz = c / (self.n[0] * self.n[1]);
+        let (sx, mx) = self.axis_stencil(0, cx);
+        let (sy, my) = self.axis_stencil(1, cy);
+        let (sz, mz) = self.axis_stencil(2, cz);
+        for z in &sz[..mz] {
+            for y in &sy[..my] {
+                let row = (z.cell * self.n[1] + y.cell) * self.n[0];
+                for x in &sx[..mx] {
+                    let cell = row + x.cell;
+                    let shift = Vec3::new(x.shift, y.shift, z.shift);
+                    let mi = [x.min_image, y.min_image, z.min_image];
+                    for k in self.start[cell]..self.start[cell + 1] {
+                        f(k, &shift, &mi);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Separation x_i − x_j of wrapped positions with the stencil's image shift (or the
+/// minimum image on short periodic axes). Exactly odd under i ↔ j.
+#[inline]
+fn separation(xi: &Vec3, xj: &Vec3, shift: &Vec3, mi: &[bool; 3], len: &Vec3) -> Vec3 {
+    let mut d = xi - xj - shift;
+    if !(mi[0] || mi[1] || mi[2]) {
+        return d;
+    }
+    for ax in 0..3 {
+        if mi[ax] {
+            let t = d[ax] / len[ax];
+            let n = ((t.abs() + 0.5) as i64) as f64;
+            d[ax] -= len[ax] * if t < 0.0 { -n } else { n };
+        }
+    }
+    d
+}
+
+/// Sorted, wrapped copies of positions and velocities for a cell list.
+fn sorted_copies(cl: &CellList, space: &Space, x: &[Vec3], v: &[Vec3]) -> (Vec<Vec3>, Vec<Vec3>) {
+    (cl.order.iter().map(|&i| space.wrap(x[i])).collect(), cl.order.iter().map(|&i| v[i]).collect())
+}
+
+/// Adds the DPD forces of all pairs among `x` within r_c into `f` (`v` the velocities) and
+/// returns the number of interacting pairs (each counted once) and their conservative
+/// energy. Per-particle gather in parallel: deterministic and independent of thread count.
+/// Random samples use `key(seed, step, i, j, PAIR_STREAM)`.
+#[allow(clippy::too_many_arguments)]
+pub fn add_pair_forces(
+    params: &DpdParams,
+    x: &[Vec3],
+    v: &[Vec3],
+    f: &mut [Vec3],
+    space: &Space,
+    seed: u64,
+    step: u64,
+    dt: f64,
+) -> PairStats {
+    assert_eq!(x.len(), v.len());
+    assert_eq!(x.len(), f.len());
+    let kernel = PairKernel::new(params, dt);
+    let cl = CellList::new(x, space, params.rc);
+    let (xs, vs) = sorted_copies(&cl, space, x, v);
+    let len = space.lengths();
+    let per: Vec<(Vec3, usize, f64)> = (0..xs.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|k| {
+            let i = cl.order[k];
+            let (xi, vi) = (xs[k], vs[k]);
+            let mut fi = Vec3::zeros();
+            let mut pairs = 0usize;
+            let mut energy = 0.0;
+            cl.for_each_in_stencil(cl.cell_of_sorted[k], |l, shift, mi| {
+                if l == k {
+                    return;
+                }
+                let dx = separation(&xi, &xs[l], shift, mi, &len);
+                if dx.norm_squared() >= kernel.rc2 {
+                    return;
+                }
+                let j = cl.order[l];
+                let theta = unit_uniform(key(seed, step, i, j, PAIR_STREAM), 0);
+                if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
+                    fi += fij;
+                    if j > i {
+                        pairs += 1;
+                        energy += e;
+                    }
+                }
+            });
+            (fi, pairs, energy)
+        })
+        .collect();
+    let mut stats = PairStats::default();
+    for (k, (fi, p, e)) in per.into_iter().enumerate() {
+        f[cl.order[k]] += fi;
+        stats.pairs += p;
+        stats.energy += e;
+    }
+    stats
+}
+
+/// Gathers onto every particle of set `xa` the forces from set `xb` (cell list of `xb`).
+/// Returns per-a-particle (force, pairs, energy) in the order of `xa`.
+#[allow(clippy::too_many_arguments)]
+fn gather_cross(
+    kernel: &PairKernel,
+    xa: &[Vec3],
+    va: &[Vec3],
+    xb: &[Vec3],
+    vb: &[Vec3],
+    space: &Space,
+    rc: f64,
+    key_of: &(dyn Fn(usize, usize) -> u64 + Sync),
+) -> Vec<(Vec3, usize, f64)> {
+    let cl = CellList::new(xb, space, rc);
+    let (xs, vs) = sorted_copies(&cl, space, xb, vb);
+    let len = space.lengths();
+    (0..xa.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|i| {
+            let (xi, vi) = (space.wrap(xa[i]), va[i]);
+            let mut fi = Vec3::zeros();
+            let mut pairs = 0usize;
+            let mut energy = 0.0;
+            cl.for_each_in_stencil(cl.cell_index(&xa[i]), |l, shift, mi| {
+                let dx = separation(&xi, &xs[l], shift, mi, &len);
+                if dx.norm_squared() >= kernel.rc2 {
+                    return;
+                }
+                let theta = unit_uniform(key_of(i, cl.order[l]), 0);
+                if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
+                    fi += fij;
+                    pairs += 1;
+                    energy += e;
+                }
+            });
+            (fi, pairs, energy)
+        })
+        .collect()
+}
+
+/// Adds the DPD forces between particle set a (`xa`, `va`, forces into `fa`) and set b
+/// (`xb`, `vb`, forces into `fb`), e.g. cytosol particles vs membrane vertices; pairs within
+/// a set are not included. Both sets receive their (equal and opposite) forces. Set-a
+/// particle i and set-b particle j draw `key(seed, step, i, offset_b + j, CROSS_STREAM)`;
+/// `offset_b` must be ≥ `xa.len()` so that keys never collide. The same `params` (a, γ,
+/// r_c, k) apply to the cross pairs. Returns the pairs (each counted once) and energy.
+#[allow(clippy::too_many_arguments)]
+pub fn add_cross_forces(
+    params: &DpdParams,
+    xa: &[Vec3],
+    va: &[Vec3],
+    fa: &mut [Vec3],
+    xb: &[Vec3],
+    vb: &[Vec3],
+    fb: &mut [Vec3],
+    space: &Space,
+    seed: u64,
+    step: u64,
+    dt: f64,
+    offset_b: usize,
+) -> PairStats {
+    assert!(offset_b >= xa.len(), "offset_b must be >= xa.len() for distinct random keys");
+    assert_eq!(xa.len(), va.len());
+    assert_eq!(xa.len(), fa.len());
+    assert_eq!(xb.len(), vb.len());
+    assert_eq!(xb.len(), fb.len());
+    let kernel = PairKernel::new(params, dt);
+    let ka = |i: usize, j: usize| key(seed, step, i, offset_b + j, CROSS_STREAM);
+    let kb = |j: usize, i: usize| key(seed, step, i, offset_b + j, CROSS_STREAM);
+    let on_a = gather_cross(&kernel, xa, va, xb, vb, space, params.rc, &ka);
+    let on_b = gather_cross(&kernel, xb, vb, xa, va, space, params.rc, &kb);
+    let mut stats = PairStats::default();
+    for (i, (fi, p, e)) in on_a.into_iter().enumerate() {
+        fa[i] += fi;
+        stats.pairs += p;
+        stats.energy += e;
+    }
+    for (j, (fj, _, _)) in on_b.into_iter().enumerate() {
+        fb[j] += fj;
+    }
+    stats
+}

@@ -17,3 +17,18 @@ pub trait ForceTerm: Send + Sync {
         self.add_forces(x, &mut scratch)
     }
 }
+
+pub mod area_volume;
+pub mod bending;
+pub mod contact;
+pub mod viscosity;
+pub mod wlc_pow;
+
+pub use area_volume::{GlobalArea, LocalArea, Volume};
+pub use bending::KantorBending;
+pub use contact::BilayerContact;
+pub use viscosity::MembraneViscosity;
+pub use wlc_pow::{SpringParams, WlcPow};
+
+#[cfg(test)]
+mod tests;

@@ -1,1 +1,78 @@
-fn main(){}
+//! `rbc`: validate a scene (`rbc check`) or run it (`rbc run`), starting exactly the
+//! participants it needs and writing `DIR/summary.json`.
+//!
+//! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "rbc", about = "Red blood cell in microchannels: scene checker and run supervisor")]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Validate a scene and print what it derives (model parameters, mesh, stable step, processes).
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Override a scene key (dotted path, value with unit), repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// Run a scene; results and summary.json go to DIR.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scene key (dotted path, value with unit), repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let (scene_path, overrides) = match &cli.command {
+        Cmd::Check { scene, overrides } | Cmd::Run { scene, overrides, .. } => (scene, overrides),
+    };
+    let scene = match scene::load_scene(scene_path, overrides) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("rbc: error: {e}");
+            std::process::exit(2);
+        }
+    };
+    match &cli.command {
+        Cmd::Check { .. } => match coupler::check::describe(&scene) {
+            Ok(text) => print!("{text}"),
+            Err(e) => {
+                eprintln!("rbc: error: scene {}: {e}", scene_path.display());
+                std::process::exit(2);
+            }
+        },
+        Cmd::Run { out, .. } => {
+            if let Err(e) = std::fs::create_dir_all(out) {
+                eprintln!("rbc: error: cannot create output directory {}: {e}", out.display());
+                std::process::exit(1);
+            }
+            match coupler::supervisor::run(&scene, scene_path, overrides, out) {
+                Ok(summary) => {
+                    println!("rbc: {:?} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
+                    println!("rbc: results in {} (summary.json)", out.display());
+                    std::process::exit(summary.status.exit_code());
+                }
+                Err(e) => {
+                    eprintln!("rbc: error: cannot write {}/summary.json: {e}", out.display());
+                    std::process::exit(1);
+                }
+            }
+        }
+    }
+}

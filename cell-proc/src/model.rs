@@ -1,0 +1,385 @@
+//! From a physical scene to the model-unit parameters of the membrane and cytosol.
+//! This is the one place where SI becomes model units (Fedosov et al. 2010 scaling,
+//! PHYSICS.md §5) and back.
+
+use scene::units::BOLTZMANN;
+use scene::{CellSpec, Scene, SpontaneousAngle};
+use serde::Serialize;
+
+use crate::dpd::DpdParams;
+use crate::forces::wlc_pow::shear_modulus_coefficient;
+use crate::forces::{MembraneViscosity, SpringParams};
+use crate::geometry::{area_and_volume, triangle_area, Vec3};
+use crate::mesh::{Mesh, MeshError};
+
+/// Why a scene's cell cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The mesh generator refused the request.
+    #[error("cell mesh: {0}")]
+    Mesh(#[from] MeshError),
+    /// The scene has no `[cell]` table.
+    #[error("the scene has no [cell] table")]
+    NoCell,
+    /// A derived parameter is outside what the model allows.
+    #[error("{key}: {message}")]
+    Invalid {
+        /// Scene key responsible.
+        key: &'static str,
+        /// What is wrong and what is accepted.
+        message: String,
+    },
+}
+
+/// SI size of one model unit of each kind.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct UnitSystem {
+    /// L* (m).
+    pub length_m: f64,
+    /// E* (J).
+    pub energy_j: f64,
+    /// τ (s).
+    pub time_s: f64,
+    /// M* = E* τ² / L*² (kg).
+    pub mass_kg: f64,
+    /// F* = E*/L* (N).
+    pub force_n: f64,
+}
+
+impl UnitSystem {
+    /// Fedosov scaling: L* = D0/D0^M, E* = (Y/Y^M) L*², τ = η_m L*²/(η_m^M E*).
+    pub fn from_scene(scene: &Scene, cell: &CellSpec) -> Self {
+        let u = &scene.units;
+        let length_m = cell.diameter.si() / u.model_diameter;
+        let energy_j = u.young_modulus.si() / u.model_young_modulus * length_m * length_m;
+        let time_s = cell.membrane_viscosity.si() * length_m * length_m / (u.model_membrane_viscosity * energy_j);
+        UnitSystem {
+            length_m,
+            energy_j,
+            time_s,
+            mass_kg: energy_j * time_s * time_s / (length_m * length_m),
+            force_n: energy_j / length_m,
+        }
+    }
+    /// Model units of a 2-D modulus (N/m).
+    pub fn modulus(&self, si: f64) -> f64 {
+        si * self.length_m * self.length_m / self.energy_j
+    }
+    /// Model units of an energy density (Pa).
+    pub fn pressure(&self, si: f64) -> f64 {
+        si * self.length_m.powi(3) / self.energy_j
+    }
+    /// Model units of a dynamic viscosity (Pa s).
+    pub fn viscosity(&self, si: f64) -> f64 {
+        si * self.length_m.powi(3) / (self.energy_j * self.time_s)
+    }
+    /// Model units of a surface viscosity (Pa s m).
+    pub fn surface_viscosity(&self, si: f64) -> f64 {
+        si * self.length_m.powi(2) / (self.energy_j * self.time_s)
+    }
+}
+
+/// Summary statistics of a per-edge quantity (stress-free springs differ edge by edge).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Spread {
+    /// Smallest value.
+    pub min: f64,
+    /// Mean value.
+    pub mean: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Spread {
+    fn of(values: impl Iterator<Item = f64>) -> Self {
+        let (mut min, mut max, mut sum, mut n) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0usize);
+        for v in values {
+            min = min.min(v);
+            max = max.max(v);
+            sum += v;
+            n += 1;
+        }
+        Spread { min, mean: sum / n.max(1) as f64, max }
+    }
+}
+
+/// The membrane's parameters in model units, with the moduli they imply.
+#[derive(Debug, Clone, Serialize)]
+pub struct MembraneParams {
+    /// Number of vertices.
+    pub nv: usize,
+    /// k_BT.
+    pub kbt: f64,
+    /// Target shear modulus μ0.
+    pub mu0: f64,
+    /// Area-compression modulus K = 2μ0 + k_a + k_d.
+    pub area_compression_modulus: f64,
+    /// Young's modulus Y = 4Kμ0/(K + μ0).
+    pub young_modulus: f64,
+    /// x0 = l0/l_max.
+    pub x0: f64,
+    /// POW exponent m.
+    pub m: f64,
+    /// Rest lengths l0 over the edges.
+    pub l0: Spread,
+    /// Maximum lengths l_max over the edges.
+    pub l_max: Spread,
+    /// Persistence lengths p over the edges.
+    pub p: Spread,
+    /// POW coefficients k_p over the edges.
+    pub k_p: Spread,
+    /// Dihedral coefficient k_b.
+    pub kb: f64,
+    /// Bending rigidity k_c = √3/2 k_b.
+    pub kc: f64,
+    /// Spontaneous angle θ0 (rad).
+    pub theta0: f64,
+    /// Global area modulus k_a.
+    pub ka: f64,
+    /// Local area modulus k_d.
+    pub kd: f64,
+    /// Volume modulus k_v.
+    pub kv: f64,
+    /// Target area A0 (the initial discrete area).
+    pub a0: f64,
+    /// Target volume V0 (the initial discrete volume).
+    pub v0: f64,
+    /// Membrane viscosity η_m.
+    pub eta_m: f64,
+    /// γ^T.
+    pub gamma_t: f64,
+    /// γ^C.
+    pub gamma_c: f64,
+    /// Contact stiffness k_bs.
+    pub contact_stiffness: f64,
+    /// Contact distance d_a.
+    pub contact_distance: f64,
+    /// Mass of a vertex (1 model unit).
+    pub vertex_mass: f64,
+}
+
+/// The cytosol's parameters in model units.
+#[derive(Debug, Clone, Serialize)]
+pub struct CytosolParams {
+    /// Number of particles.
+    pub particles: usize,
+    /// Number density n = N / V0.
+    pub number_density: f64,
+    /// Cytosol–cytosol DPD parameters (γ from the target viscosity).
+    pub dpd: DpdParams,
+    /// Cytosol–membrane DPD parameters (same γ, own repulsion).
+    pub membrane_dpd: DpdParams,
+    /// Viscosity the transport formula predicts for `dpd` at `number_density`.
+    pub predicted_viscosity: f64,
+}
+
+/// Everything the cell solver needs, derived once from the scene.
+#[derive(Debug, Clone)]
+pub struct CellModel {
+    /// Model unit sizes.
+    pub units: UnitSystem,
+    /// The initial (rest) mesh, in model units.
+    pub mesh: Mesh,
+    /// Per-edge springs (stress-free or uniform).
+    pub springs: Vec<SpringParams>,
+    /// Per-triangle rest areas.
+    pub triangle_areas: Vec<f64>,
+    /// Membrane parameters.
+    pub membrane: MembraneParams,
+    /// Cytosol parameters, if the scene has one enabled.
+    pub cytosol: Option<CytosolParams>,
+    /// Integrator time step (model units).
+    pub dt: f64,
+    /// λ of the modified velocity-Verlet.
+    pub lambda: f64,
+    /// Random seed.
+    pub seed: u64,
+}
+
+/// θ0 of an ideal sphere triangulated with Nv vertices (PHYSICS.md §1.5).
+pub fn sphere_theta0(nv: usize) -> f64 {
+    let a = 3f64.sqrt() * (nv as f64 - 2.0);
+    let pi = std::f64::consts::PI;
+    ((a - 5.0 * pi) / (a - 3.0 * pi)).acos()
+}
+
+/// Pivkin & Karniadakis (2008) coarse-graining from a fine mesh (Nv_f) to a coarse one
+/// (Nv_c): lengths scale with √((Nv_f−2)/(Nv_c−2)), p inversely, k_p with (l0^c/l0^f)^(m+1),
+/// so that μ0 is unchanged.
+pub fn coarse_grain(fine: &SpringParams, nv_fine: usize, nv_coarse: usize, m: f64) -> SpringParams {
+    let s = ((nv_fine as f64 - 2.0) / (nv_coarse as f64 - 2.0)).sqrt();
+    SpringParams { l0: fine.l0 * s, l_max: fine.l_max * s, p: fine.p / s, k_p: fine.k_p * s.powf(m + 1.0) }
+}
+
+impl CellModel {
+    /// Builds the model of the scene's cell.
+    pub fn from_scene(scene: &Scene) -> Result<Self, ModelError> {
+        let cell = scene.cell.as_ref().ok_or(ModelError::NoCell)?;
+        let units = UnitSystem::from_scene(scene, cell);
+        let mesh = Mesh::evans_fung(cell.vertices, cell.diameter.si() / units.length_m)?;
+        let nv = mesh.vertices.len();
+        let kbt = BOLTZMANN * cell.temperature.si() / units.energy_j;
+        let mu0 = units.modulus(cell.shear_modulus.si());
+        let x0 = 1.0 / cell.max_extension_ratio;
+        let m = cell.pow_exponent;
+        let lengths: Vec<f64> = mesh
+            .edges
+            .iter()
+            .map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm())
+            .collect();
+        let (a0, v0) = area_and_volume(&mesh.vertices, &mesh.triangles);
+        // Stress-free: each edge rests at its own initial length; otherwise every edge rests
+        // at the ideal-lattice length for this area, l0 = √(4A0/(√3(2Nv−4))).
+        let springs: Vec<SpringParams> = if cell.stress_free {
+            lengths.iter().map(|&l| SpringParams::for_shear_modulus(l, x0, m, mu0, kbt)).collect()
+        } else {
+            let l = (4.0 * a0 / (3f64.sqrt() * (2.0 * nv as f64 - 4.0))).sqrt();
+            vec![SpringParams::for_shear_modulus(l, x0, m, mu0, kbt); lengths.len()]
+        };
+        let triangle_areas: Vec<f64> = if cell.stress_free {
+            mesh.triangles
+                .iter()
+                .map(|t| triangle_area(&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]]))
+                .collect()
+        } else {
+            vec![a0 / mesh.triangles.len() as f64; mesh.triangles.len()]
+        };
+        let ka = units.modulus(cell.global_area_modulus.si());
+        let kd = units.modulus(cell.local_area_modulus.si());
+        let kv = units.pressure(cell.volume_modulus.si());
+        let kb = cell.bending_modulus.si() / units.energy_j;
+        let theta0 = match cell.spontaneous_angle {
+            SpontaneousAngle::Sphere => sphere_theta0(nv),
+            SpontaneousAngle::Fixed(a) => a.si(),
+        };
+        let eta_m = units.surface_viscosity(cell.membrane_viscosity.si());
+        let (gamma_t, gamma_c) = MembraneViscosity::gammas_for_viscosity(eta_m);
+        let big_k = 2.0 * mu0 + ka + kd;
+        let membrane = MembraneParams {
+            nv,
+            kbt,
+            mu0,
+            area_compression_modulus: big_k,
+            young_modulus: 4.0 * big_k * mu0 / (big_k + mu0),
+            x0,
+            m,
+            l0: Spread::of(springs.iter().map(|s| s.l0)),
+            l_max: Spread::of(springs.iter().map(|s| s.l_max)),
+            p: Spread::of(springs.iter().map(|s| s.p)),
+            k_p: Spread::of(springs.iter().map(|s| s.k_p)),
+            kb,
+            kc: 3f64.sqrt() / 2.0 * kb,
+            theta0,
+            ka,
+            kd,
+            kv,
+            a0,
+            v0,
+            eta_m,
+            gamma_t,
+            gamma_c,
+            contact_stiffness: units.modulus(cell.contact_stiffness.si()),
+            contact_distance: cell.contact_distance.si() / units.length_m,
+            vertex_mass: 1.0,
+        };
+        let cytosol = match &cell.cytosol {
+            Some(cy) if cy.enabled => {
+                let n = cy.particles as f64 / v0;
+                let rc = cy.cutoff.si() / units.length_m;
+                let mu = units.viscosity(cy.viscosity.si());
+                let gamma = DpdParams::gamma_for_viscosity(mu, n, kbt, rc, cy.weight_exponent, 1.0).ok_or(
+                    ModelError::Invalid {
+                        key: "cell.cytosol.viscosity",
+                        message: format!(
+                            "no DPD friction γ reaches {mu:.4} model units (= {} Pa s) at density {n:.3} and r_c = {rc:.3}; raise particles or cutoff",
+                            cy.viscosity.si()
+                        ),
+                    },
+                )?;
+                let force = |f: f64| f / units.force_n;
+                let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
+                let membrane_dpd = DpdParams { a: force(cy.membrane_repulsion.si()), ..dpd.clone() };
+                let predicted_viscosity = dpd.viscosity(n);
+                Some(CytosolParams { particles: cy.particles, number_density: n, dpd, membrane_dpd, predicted_viscosity })
+            }
+            _ => None,
+        };
+        Ok(CellModel {
+            units,
+            springs,
+            triangle_areas,
+            membrane,
+            cytosol,
+            dt: scene.run.time_step.si() / units.time_s,
+            lambda: scene.run.lambda,
+            seed: scene.run.seed,
+            mesh,
+        })
+    }
+
+    /// Physical shear modulus from the model (N/m) — for reports.
+    pub fn mu0_si(&self) -> f64 {
+        self.membrane.mu0 * self.units.energy_j / self.units.length_m.powi(2)
+    }
+
+    /// Coefficient c of μ0 = c k_BT/(p l0) used for the springs.
+    pub fn shear_coefficient(&self) -> f64 {
+        shear_modulus_coefficient(self.membrane.x0, self.membrane.m)
+    }
+
+    /// Estimate of the largest stable time step (model units) of the explicit integrator:
+    /// min over vertices of 2/ω with ω² = (local stiffness)/m, where the stiffness sums the
+    /// springs at the vertex, the local-area and bending curvatures and the global area and
+    /// volume constraints (via |∂A/∂x|², |∂V/∂x|²), and the friction limit 2m/γ_eff.
+    pub fn stable_time_step(&self) -> f64 {
+        let mb = &self.membrane;
+        let mesh = &self.mesh;
+        let nv = mesh.vertices.len();
+        let x = &mesh.vertices;
+        let mut k = vec![0.0; nv];
+        let mut friction = vec![0.0; nv];
+        for (e, s) in mesh.edges.iter().zip(&self.springs) {
+            let ke = s.stiffness_at_rest(mb.kbt, mb.m);
+            for &v in e {
+                k[v] += ke;
+                friction[v] += mb.gamma_t + mb.gamma_c;
+            }
+        }
+        let mut grad_a = vec![Vec3::zeros(); nv];
+        let mut grad_v = vec![Vec3::zeros(); nv];
+        for (t, &a0k) in mesh.triangles.iter().zip(&self.triangle_areas) {
+            let (x1, x2, x3) = (&x[t[0]], &x[t[1]], &x[t[2]]);
+            let n = (x2 - x1).cross(&(x3 - x1));
+            let four_a = 2.0 * n.norm();
+            let g = [n.cross(&(x3 - x2)) / four_a, n.cross(&(x1 - x3)) / four_a, n.cross(&(x2 - x1)) / four_a];
+            let gv = [x2.cross(x3) / 6.0, x3.cross(x1) / 6.0, x1.cross(x2) / 6.0];
+            for c in 0..3 {
+                k[t[c]] += mb.kd * g[c].norm_squared() / a0k;
+                grad_a[t[c]] += g[c];
+                grad_v[t[c]] += gv[c];
+            }
+        }
+        let h2 = mb.l0.mean * mb.l0.mean;
+        for d in &mesh.dihedrals {
+            for &v in d {
+                k[v] += mb.kb / h2;
+            }
+        }
+        let global: f64 = mb.ka / mb.a0 * grad_a.iter().map(|g| g.norm_squared()).sum::<f64>()
+            + mb.kv / mb.v0 * grad_v.iter().map(|g| g.norm_squared()).sum::<f64>();
+        let mut dt = f64::INFINITY;
+        for v in 0..nv {
+            let omega = (k[v] / mb.vertex_mass).sqrt();
+            dt = dt.min(2.0 / omega);
+            dt = dt.min(2.0 * mb.vertex_mass / friction[v]);
+        }
+        // The global constraints act on one collective mode of total mass Nv·m.
+        dt = dt.min(2.0 / (global / mb.vertex_mass).sqrt());
+        if let Some(cy) = &self.cytosol {
+            // DPD friction: about (4π/3 rc³ n)·γ·⟨ω_D⟩ per particle, ⟨ω_D⟩ ≤ 1.
+            let neighbours = 4.0 / 3.0 * std::f64::consts::PI * cy.dpd.rc.powi(3) * cy.number_density;
+            dt = dt.min(2.0 * cy.dpd.mass / (cy.dpd.gamma * neighbours.max(1.0) * 0.2));
+        }
+        dt
+    }
+}

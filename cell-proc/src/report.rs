@@ -1,0 +1,162 @@
+//! Running a cell-only scene to completion and describing the result: the code shared by
+//! the `cell-proc` binary and the tests. Outputs (all in the run directory):
+//! `stretch.csv` (stretching scenes), `final_state.bin` or `last_good_state.bin`
+//! (bincode [`CellState`](crate::solver::CellState)), and the JSON report.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use scene::{Scene, Status};
+use serde::Serialize;
+
+use crate::model::{CellModel, ModelError};
+use crate::solver::{CellSolver, Counters};
+use crate::stretch::{self, Comparison, StretchProtocol};
+
+/// What a participant reports at the end of its run (the supervisor merges it into
+/// `summary.json`).
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct ParticipantReport {
+    /// Participant name.
+    pub participant: String,
+    /// How it ended.
+    pub status: Status,
+    /// What happened, naming the failed check with step and location.
+    pub message: String,
+    /// Steps completed.
+    pub steps: u64,
+    /// Wall time of the participant's own work.
+    pub wall_time_s: f64,
+    /// Participant-specific results.
+    pub results: serde_json::Value,
+}
+
+/// Results of a cell-only run.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellResults {
+    /// Counters (collisions, escapes, drifts, extensions).
+    pub counters: Counters,
+    /// Comparison with Mills et al. (stretching scenes with reference data at hand).
+    pub mills: Option<Comparison>,
+    /// Levels of the stretch curve completed.
+    pub levels_done: usize,
+    /// Levels requested.
+    pub levels_requested: usize,
+    /// Final relative area error |A−A0|/A0.
+    pub area_error: f64,
+    /// Final relative volume error |V−V0|/V0.
+    pub volume_error: f64,
+    /// Model time step used and the stable-step estimate.
+    pub time_step_model: f64,
+    /// Stable-step estimate (model units).
+    pub stable_time_step_model: f64,
+    /// Files written, relative to the run directory.
+    pub files: Vec<String>,
+}
+
+/// Mills et al. (2004) digitised mean ± SD, shipped with the crate (a copy of
+/// `shared/reference/data/mills2004.csv`).
+pub const MILLS_2004_CSV: &str = include_str!("../data/mills2004.csv");
+
+/// Runs a scene whose only participant is the cell and writes its outputs into `out`.
+/// Returns the report; I/O failures become `Status::Failed` reports, never panics.
+pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, ModelError> {
+    let start = Instant::now();
+    let model = CellModel::from_scene(scene)?;
+    let stable = model.stable_time_step();
+    let dt = model.dt;
+    let units = model.units;
+    let mut solver = CellSolver::new(model, scene.run.check_every, scene.run.max_volume_drift)?;
+    let mut files = Vec::new();
+    let mut status = Status::Ok;
+    let mut message = String::from("completed");
+    let mut mills = None;
+    let (mut levels_done, mut levels_requested) = (0, 0);
+    let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
+
+    let io_result: Result<(), String> = (|| {
+        if let Some(sp) = &scene.stretch {
+            let fmax = sp.max_force.si() / units.force_n;
+            let levels: Vec<f64> = (0..sp.levels).map(|k| fmax * k as f64 / (sp.levels - 1) as f64).collect();
+            levels_requested = levels.len();
+            let protocol = StretchProtocol {
+                levels,
+                vertex_fraction: sp.vertex_fraction,
+                relax_steps: (sp.relax_time.si() / units.time_s / dt).ceil() as u64,
+                average_steps: (sp.average_time.si() / units.time_s / dt).ceil() as u64,
+                sample_every: 10,
+            };
+            let csv_path = out.join("stretch.csv");
+            let mut csv = std::fs::File::create(&csv_path).map_err(|e| fail(e, "stretch.csv"))?;
+            writeln!(csv, "force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um").map_err(|e| fail(e, "stretch.csv"))?;
+            files.push("stretch.csv".to_string());
+            let mut write_err = None;
+            let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, |r, _| {
+                if let Err(e) = writeln!(
+                    csv,
+                    "{:.4},{:.6},{:.6},{:.6},{:.6}",
+                    r.force_pn, r.axial_um, r.transverse_um, r.axial_sd_um, r.axial_drift_um
+                )
+                .and_then(|_| csv.flush())
+                {
+                    write_err.get_or_insert(e);
+                }
+            });
+            if let Some(e) = write_err {
+                return Err(fail(e, "stretch.csv"));
+            }
+            levels_done = outcome.rows.len();
+            if outcome.rows.len() >= 2 {
+                let points = stretch::read_mills_csv(MILLS_2004_CSV).map_err(|e| format!("bundled Mills data: {e}"))?;
+                mills = Some(stretch::compare(&outcome.rows, &points));
+            }
+            if let Some(e) = outcome.failure {
+                status = Status::Unstable;
+                message = format!(
+                    "unstable: {e}; stretch.csv holds the {} of {} levels completed; last good state in last_good_state.bin",
+                    outcome.rows.len(),
+                    levels_requested
+                );
+            }
+        } else {
+            let duration = scene.run.duration.map(|d| d.si()).unwrap_or(0.0);
+            let steps = (duration / units.time_s / dt).ceil() as u64;
+            if let Err(e) = solver.advance(steps, |_| {}) {
+                status = Status::Unstable;
+                message = format!("unstable: {e}; last good state in last_good_state.bin");
+            }
+        }
+        let state_file = if status == Status::Ok { "final_state.bin" } else { "last_good_state.bin" };
+        let bytes = bincode::serialize(&solver.state).map_err(|e| format!("cannot encode the state: {e}"))?;
+        std::fs::write(out.join(state_file), bytes).map_err(|e| fail(e, state_file))?;
+        files.push(state_file.to_string());
+        Ok(())
+    })();
+    if let Err(e) = io_result {
+        status = Status::Failed;
+        message = e;
+    }
+    let xm = solver.state.membrane();
+    let (a, v) = crate::geometry::area_and_volume(xm, &solver.model.mesh.triangles);
+    let mb = &solver.model.membrane;
+    let results = CellResults {
+        counters: solver.counters.clone(),
+        mills,
+        levels_done,
+        levels_requested,
+        area_error: (a - mb.a0).abs() / mb.a0,
+        volume_error: (v - mb.v0).abs() / mb.v0,
+        time_step_model: dt,
+        stable_time_step_model: stable,
+        files,
+    };
+    Ok(ParticipantReport {
+        participant: "cell-proc".into(),
+        status,
+        message,
+        steps: solver.state.step,
+        wall_time_s: start.elapsed().as_secs_f64(),
+        results: serde_json::to_value(results).unwrap_or(serde_json::Value::Null),
+    })
+}

@@ -1,0 +1,383 @@
+//! The cell solver: state, force evaluation and the modified velocity-Verlet step of
+//! membrane vertices and cytosol particles together, with run-time stability checks.
+
+use serde::{Deserialize, Serialize};
+
+use crate::containment;
+use crate::dpd::{self, Space};
+use crate::forces::{
+    BilayerContact, ForceTerm, GlobalArea, KantorBending, LocalArea, MembraneViscosity, Volume, WlcPow,
+};
+use crate::geometry::{area_and_volume, Vec3};
+use crate::model::{CellModel, ModelError};
+use crate::noise;
+
+/// Positions and velocities of every particle: membrane vertices first, then cytosol.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CellState {
+    /// Positions (model units).
+    pub x: Vec<Vec3>,
+    /// Velocities.
+    pub v: Vec<Vec3>,
+    /// Forces at the current positions (kept between steps for velocity-Verlet).
+    pub f: Vec<Vec3>,
+    /// Number of membrane vertices (the first entries).
+    pub n_membrane: usize,
+    /// Steps completed.
+    pub step: u64,
+    /// Model time.
+    pub time: f64,
+}
+
+impl CellState {
+    /// Membrane vertex positions.
+    pub fn membrane(&self) -> &[Vec3] {
+        &self.x[..self.n_membrane]
+    }
+    /// Cytosol particle positions.
+    pub fn cytosol(&self) -> &[Vec3] {
+        &self.x[self.n_membrane..]
+    }
+}
+
+/// A numerical check that failed: which, where and when.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Instability {
+    /// A position, velocity or force is NaN or infinite.
+    #[error("non-finite {quantity} at particle {index} (step {step})")]
+    NonFinite { quantity: &'static str, index: usize, step: u64 },
+    /// An edge reached its maximum length: the WLC spring diverges there.
+    #[error("edge {edge} (vertices {i}-{j}) reached l/l_max = {ratio:.4} ≥ {limit} (step {step})")]
+    EdgeAtMaxLength { edge: usize, i: usize, j: usize, ratio: f64, limit: f64, step: u64 },
+    /// Two adjacent triangles folded onto each other.
+    #[error("inverted triangle at dihedral {dihedral} (vertices {vertices:?}): fold angle {angle_deg:.1} deg (step {step})")]
+    InvertedTriangle { dihedral: usize, vertices: [usize; 4], angle_deg: f64, step: u64 },
+    /// Cytosol particles left the membrane.
+    #[error("{count} cytosol particle(s) escaped the membrane, first {first} (step {step})")]
+    EscapedParticles { count: usize, first: usize, step: u64 },
+    /// The enclosed volume drifted beyond the accepted tolerance.
+    #[error("volume drift |V-V0|/V0 = {drift:.4} > {limit} (step {step})")]
+    VolumeDrift { drift: f64, limit: f64, step: u64 },
+}
+
+/// Extension ratio l/l_max at which a run is stopped: the WLC force diverges at 1.
+pub const MAX_EXTENSION_LIMIT: f64 = 0.99;
+/// Dihedral fold angle beyond which a triangle counts as inverted.
+pub const FOLD_LIMIT_DEG: f64 = 150.0;
+
+/// Energies of the last force evaluation, per term (model units).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Energies {
+    /// (term name, energy) for each conservative membrane term.
+    pub membrane: Vec<(&'static str, f64)>,
+    /// Conservative DPD energy of the cytosol (internal and with the membrane).
+    pub cytosol: f64,
+}
+
+/// Counters accumulated over a run.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Counters {
+    /// Bounce-back collisions of cytosol particles with the membrane.
+    pub collisions: u64,
+    /// Escapes found by the inside test (0 in a healthy run).
+    pub escaped: u64,
+    /// Largest |V−V0|/V0 seen at the checks.
+    pub max_volume_drift: f64,
+    /// Largest |A−A0|/A0 seen at the checks.
+    pub max_area_drift: f64,
+    /// Largest l/l_max seen at the checks.
+    pub max_extension: f64,
+}
+
+/// The solver: model, force terms and state.
+pub struct CellSolver {
+    /// Parameters derived from the scene.
+    pub model: CellModel,
+    /// Conservative membrane terms.
+    pub terms: Vec<Box<dyn ForceTerm>>,
+    springs: WlcPow,
+    viscosity: MembraneViscosity,
+    /// External force on each membrane vertex (e.g. the optical tweezers).
+    pub external: Vec<Vec3>,
+    /// Current state.
+    pub state: CellState,
+    /// Energies of the last evaluation.
+    pub energies: Energies,
+    /// Run counters.
+    pub counters: Counters,
+    /// Steps between checks.
+    pub check_every: usize,
+    /// Accepted volume drift.
+    pub max_volume_drift: f64,
+}
+
+/// Noise stream for the initial cytosol velocities.
+const INIT_STREAM: u64 = 0x494E_4954;
+
+impl CellSolver {
+    /// Builds the force terms and the initial state (membrane at rest, cytosol placed
+    /// uniformly at random inside it with Maxwell velocities at k_BT and no net momentum).
+    pub fn new(model: CellModel, check_every: usize, max_volume_drift: f64) -> Result<Self, ModelError> {
+        let mesh = &model.mesh;
+        let mb = &model.membrane;
+        let springs = WlcPow { edges: mesh.edges.clone(), springs: model.springs.clone(), kbt: mb.kbt, m: mb.m };
+        let terms: Vec<Box<dyn ForceTerm>> = vec![
+            Box::new(springs.clone()),
+            Box::new(KantorBending { dihedrals: mesh.dihedrals.clone(), kb: mb.kb, theta0: mb.theta0 }),
+            Box::new(GlobalArea { triangles: mesh.triangles.clone(), ka: mb.ka, a0: mb.a0 }),
+            Box::new(LocalArea { triangles: mesh.triangles.clone(), kd: mb.kd, a0: model.triangle_areas.clone() }),
+            Box::new(Volume { triangles: mesh.triangles.clone(), kv: mb.kv, v0: mb.v0 }),
+            Box::new(BilayerContact {
+                triangles: mesh.triangles.clone(),
+                stiffness: mb.contact_stiffness,
+                distance: mb.contact_distance,
+            }),
+        ];
+        let viscosity =
+            MembraneViscosity { edges: mesh.edges.clone(), gamma_t: mb.gamma_t, gamma_c: mb.gamma_c, kbt: mb.kbt };
+        let nv = mesh.vertices.len();
+        let mut x = mesh.vertices.clone();
+        let mut v = vec![Vec3::zeros(); nv];
+        if let Some(cy) = &model.cytosol {
+            let clearance = 0.25 * cy.dpd.rc;
+            let placed = place_inside(&mesh.vertices, &mesh.triangles, cy.particles, clearance, model.seed);
+            if placed.len() < cy.particles {
+                return Err(ModelError::Invalid {
+                    key: "cell.cytosol.particles",
+                    message: format!(
+                        "only {} of {} particles fit inside the membrane {clearance:.3} model units away from every vertex",
+                        placed.len(),
+                        cy.particles
+                    ),
+                });
+            }
+            let sd = (cy.dpd.kbt / cy.dpd.mass).sqrt();
+            let mut vel: Vec<Vec3> = (0..placed.len())
+                .map(|i| {
+                    let k = noise::key(model.seed, 0, i, i, INIT_STREAM);
+                    Vec3::new(noise::gaussian(k, 0), noise::gaussian(k, 1), noise::gaussian(k, 2)) * sd
+                })
+                .collect();
+            let mean = vel.iter().sum::<Vec3>() / vel.len() as f64;
+            vel.iter_mut().for_each(|u| *u -= mean);
+            x.extend(placed);
+            v.extend(vel);
+        }
+        let n = x.len();
+        let mut solver = CellSolver {
+            external: vec![Vec3::zeros(); nv],
+            state: CellState { x, v, f: vec![Vec3::zeros(); n], n_membrane: nv, step: 0, time: 0.0 },
+            terms,
+            springs,
+            viscosity,
+            energies: Energies::default(),
+            counters: Counters::default(),
+            check_every,
+            max_volume_drift,
+            model,
+        };
+        let (x, v) = (solver.state.x.clone(), solver.state.v.clone());
+        solver.state.f = solver.forces(&x, &v, 0);
+        Ok(solver)
+    }
+
+    /// Total force on every particle at positions `x` with velocities `v` for step `step`.
+    pub fn forces(&mut self, x: &[Vec3], v: &[Vec3], step: u64) -> Vec<Vec3> {
+        let nv = self.state.n_membrane;
+        let dt = self.model.dt;
+        let seed = self.model.seed;
+        let mut f = vec![Vec3::zeros(); x.len()];
+        let mut energies = Energies::default();
+        {
+            let fm = &mut f[..nv];
+            for t in &self.terms {
+                let e = t.add_forces(&x[..nv], fm);
+                energies.membrane.push((t.name(), e));
+            }
+            self.viscosity.add_forces(&x[..nv], &v[..nv], fm, seed, step, dt);
+            for (fi, e) in fm.iter_mut().zip(&self.external) {
+                *fi += e;
+            }
+        }
+        if let Some(cy) = &self.model.cytosol {
+            let (lo, hi) = bounding_box(x, cy.dpd.rc);
+            let space = Space::new(lo, hi, [false; 3]);
+            let (fmem, fcyt) = f.split_at_mut(nv);
+            let s = dpd::add_pair_forces(&cy.dpd, &x[nv..], &v[nv..], fcyt, &space, seed, step, dt);
+            let c = dpd::add_cross_forces(
+                &cy.membrane_dpd,
+                &x[nv..],
+                &v[nv..],
+                fcyt,
+                &x[..nv],
+                &v[..nv],
+                fmem,
+                &space,
+                seed,
+                step,
+                dt,
+                x.len(),
+            );
+            energies.cytosol = s.energy + c.energy;
+        }
+        self.energies = energies;
+        f
+    }
+
+    /// One modified velocity-Verlet step (Groot & Warren 1997; λ = 0.5 is plain
+    /// velocity-Verlet), with cytosol bounce-back on the moving membrane.
+    pub fn step(&mut self) {
+        let dt = self.model.dt;
+        let lambda = self.model.lambda;
+        let nv = self.state.n_membrane;
+        let m = self.model.membrane.vertex_mass;
+        let mc = self.model.cytosol.as_ref().map_or(1.0, |c| c.dpd.mass);
+        let mass = |i: usize| if i < nv { m } else { mc };
+        let old_x = self.state.x.clone();
+        let n = old_x.len();
+        let mut x_new = old_x.clone();
+        for i in 0..n {
+            x_new[i] += dt * self.state.v[i] + 0.5 * dt * dt * self.state.f[i] / mass(i);
+        }
+        if self.model.cytosol.is_some() {
+            let (xm_new, xc_new) = x_new.split_at_mut(nv);
+            let (vm, vc) = self.state.v.split_at_mut(nv);
+            let stats = containment::bounce_back(
+                &old_x[nv..],
+                xc_new,
+                vc,
+                mc,
+                &old_x[..nv],
+                xm_new,
+                vm,
+                m,
+                &self.model.mesh.triangles,
+                dt,
+            );
+            self.counters.collisions += stats.collisions as u64;
+        }
+        let v_pred: Vec<Vec3> = (0..n).map(|i| self.state.v[i] + lambda * dt * self.state.f[i] / mass(i)).collect();
+        let step = self.state.step + 1;
+        let f_new = self.forces(&x_new, &v_pred, step);
+        for i in 0..n {
+            self.state.v[i] += 0.5 * dt * (self.state.f[i] + f_new[i]) / mass(i);
+        }
+        self.state.x = x_new;
+        self.state.f = f_new;
+        self.state.step = step;
+        self.state.time += dt;
+    }
+
+    /// Runs every check on the current state; the first failure is returned.
+    pub fn check(&mut self) -> Result<(), Instability> {
+        let step = self.state.step;
+        let s = &self.state;
+        for (quantity, values) in [("position", &s.x), ("velocity", &s.v), ("force", &s.f)] {
+            if let Some(index) = values.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+                return Err(Instability::NonFinite { quantity, index, step });
+            }
+        }
+        let nv = s.n_membrane;
+        let xm = &s.x[..nv];
+        let (ratio, edge) = self.springs.max_extension(xm);
+        self.counters.max_extension = self.counters.max_extension.max(ratio);
+        if ratio >= MAX_EXTENSION_LIMIT {
+            let [i, j] = self.model.mesh.edges[edge];
+            return Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step });
+        }
+        let cos_limit = (180.0 - FOLD_LIMIT_DEG).to_radians().cos();
+        for (k, d) in self.model.mesh.dihedrals.iter().enumerate() {
+            let n1 = (xm[d[1]] - xm[d[0]]).cross(&(xm[d[2]] - xm[d[0]]));
+            let n2 = (xm[d[2]] - xm[d[3]]).cross(&(xm[d[1]] - xm[d[3]]));
+            let c = n1.dot(&n2) / (n1.norm() * n2.norm());
+            if c < -cos_limit {
+                let angle_deg = c.clamp(-1.0, 1.0).acos().to_degrees();
+                return Err(Instability::InvertedTriangle { dihedral: k, vertices: *d, angle_deg, step });
+            }
+        }
+        let (a, v) = area_and_volume(xm, &self.model.mesh.triangles);
+        let mb = &self.model.membrane;
+        let drift = (v - mb.v0).abs() / mb.v0;
+        self.counters.max_volume_drift = self.counters.max_volume_drift.max(drift);
+        self.counters.max_area_drift = self.counters.max_area_drift.max((a - mb.a0).abs() / mb.a0);
+        if drift > self.max_volume_drift {
+            return Err(Instability::VolumeDrift { drift, limit: self.max_volume_drift, step });
+        }
+        if self.model.cytosol.is_some() {
+            let outside: Vec<usize> = s.x[nv..]
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| !containment::is_inside(p, xm, &self.model.mesh.triangles))
+                .map(|(i, _)| i)
+                .collect();
+            if let Some(&first) = outside.first() {
+                self.counters.escaped += outside.len() as u64;
+                return Err(Instability::EscapedParticles { count: outside.len(), first, step });
+            }
+        }
+        Ok(())
+    }
+
+    /// Advances `steps` steps, checking every `check_every`; on a failed check the state
+    /// is rolled back to the last state that passed (kept in memory) and the error returned.
+    pub fn advance(&mut self, steps: u64, mut each_step: impl FnMut(&CellSolver)) -> Result<(), Instability> {
+        let mut last_good = self.state.clone();
+        for k in 0..steps {
+            self.step();
+            each_step(self);
+            if (k + 1) % self.check_every as u64 == 0 || k + 1 == steps {
+                if let Err(e) = self.check() {
+                    self.state = last_good;
+                    return Err(e);
+                }
+                last_good = self.state.clone();
+            }
+        }
+        Ok(())
+    }
+
+    /// Kinetic temperature of the membrane vertices, m⟨|v − v_cm|²⟩/3.
+    pub fn membrane_temperature(&self) -> f64 {
+        kinetic_temperature(&self.state.v[..self.state.n_membrane], self.model.membrane.vertex_mass)
+    }
+}
+
+/// m⟨|v − v̄|²⟩/3 over a set of equal-mass particles.
+pub fn kinetic_temperature(v: &[Vec3], mass: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mean = v.iter().sum::<Vec3>() / v.len() as f64;
+    mass * v.iter().map(|u| (u - mean).norm_squared()).sum::<f64>() / (3.0 * v.len() as f64)
+}
+
+fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for p in x {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo - Vec3::repeat(margin), hi + Vec3::repeat(margin))
+}
+
+/// `count` points drawn uniformly inside the closed mesh, each at least `clearance` from
+/// every vertex (rejection sampling in the bounding box; deterministic for a seed).
+fn place_inside(x: &[Vec3], triangles: &[[usize; 3]], count: usize, clearance: f64, seed: u64) -> Vec<Vec3> {
+    let (lo, hi) = bounding_box(x, 0.0);
+    let mut out = Vec::with_capacity(count);
+    let mut trial = 0usize;
+    while out.len() < count && trial < 10_000 * count.max(1) {
+        let k = noise::key(seed, u64::MAX, trial, trial, INIT_STREAM);
+        trial += 1;
+        let p = Vec3::new(
+            lo.x + (hi.x - lo.x) * noise::uniform(k, 0),
+            lo.y + (hi.y - lo.y) * noise::uniform(k, 1),
+            lo.z + (hi.z - lo.z) * noise::uniform(k, 2),
+        );
+        if containment::is_inside(&p, x, triangles) && x.iter().all(|q| (q - p).norm() >= clearance) {
+            out.push(p);
+        }
+    }
+    out
+}

@@ -1,0 +1,223 @@
+//! The Mills et al. (2004) optical-tweezers protocol: equal and opposite forces on the
+//! ε·Nv vertices at each end of the x axis, raised in levels from 0 to F_max; at each level
+//! the cell relaxes, then the axial and transverse diameters are averaged.
+
+use serde::Serialize;
+
+use crate::geometry::Vec3;
+use crate::solver::{CellSolver, Instability};
+
+/// One force level of the curve.
+#[derive(Debug, Clone, Serialize)]
+pub struct StretchRow {
+    /// Total force on each side (pN).
+    pub force_pn: f64,
+    /// Mean axial diameter D_A (µm).
+    pub axial_um: f64,
+    /// Mean transverse diameter D_T (µm): largest extent normal to the axis.
+    pub transverse_um: f64,
+    /// Standard deviation of D_A over the averaging window (µm).
+    pub axial_sd_um: f64,
+    /// Change of the window-half means of D_A (µm): how far from equilibrium.
+    pub axial_drift_um: f64,
+}
+
+/// A Mills et al. reference point: force, D_A ± SD, D_T ± SD.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MillsPoint {
+    /// Force (pN).
+    pub force_pn: f64,
+    /// Mean axial diameter (µm).
+    pub axial_um: f64,
+    /// Its standard deviation (µm).
+    pub axial_sd_um: f64,
+    /// Mean transverse diameter (µm).
+    pub transverse_um: f64,
+    /// Its standard deviation (µm).
+    pub transverse_sd_um: f64,
+}
+
+/// Reads `force_pN,axial_um,axial_sd_um,transverse_um,transverse_sd_um` (comment lines `#`).
+pub fn read_mills_csv(text: &str) -> Result<Vec<MillsPoint>, String> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') || line.starts_with("force") {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("line {}: {e}", n + 1))?;
+        if v.len() != 5 {
+            return Err(format!("line {}: expected 5 columns, found {}", n + 1, v.len()));
+        }
+        out.push(MillsPoint { force_pn: v[0], axial_um: v[1], axial_sd_um: v[2], transverse_um: v[3], transverse_sd_um: v[4] });
+    }
+    Ok(out)
+}
+
+/// How the simulated curve compares with the reference data.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// RMS of (D_A − mean) and (D_T − mean) over all tabulated forces together (µm).
+    pub rms_um: f64,
+    /// RMS of the axial differences alone (µm).
+    pub axial_rms_um: f64,
+    /// RMS of the transverse differences alone (µm).
+    pub transverse_rms_um: f64,
+    /// Largest |difference| / SD over all points and both diameters.
+    pub worst_sd_ratio: f64,
+    /// Whether every point lies within mean ± 1 SD.
+    pub within_one_sd: bool,
+    /// Per point: (force, sim D_A, sim D_T, Mills D_A, Mills D_T).
+    pub points: Vec<[f64; 5]>,
+}
+
+/// Linear interpolation of the simulated curve at force `f` (clamped to its range).
+fn interpolate(rows: &[StretchRow], f: f64, pick: impl Fn(&StretchRow) -> f64) -> f64 {
+    let k = rows.iter().position(|r| r.force_pn >= f).unwrap_or(rows.len() - 1).max(1);
+    let (a, b) = (&rows[k - 1], &rows[k]);
+    let t = ((f - a.force_pn) / (b.force_pn - a.force_pn)).clamp(0.0, 1.0);
+    pick(a) + t * (pick(b) - pick(a))
+}
+
+/// Compares a curve (at least two rows, increasing force) with the reference points
+/// inside its force range.
+pub fn compare(rows: &[StretchRow], mills: &[MillsPoint]) -> Comparison {
+    let fmax = rows.last().map_or(0.0, |r| r.force_pn);
+    let (mut sa, mut st, mut n, mut worst) = (0.0, 0.0, 0usize, 0.0f64);
+    let mut points = Vec::new();
+    for m in mills.iter().filter(|m| m.force_pn <= fmax + 1e-9) {
+        let da = interpolate(rows, m.force_pn, |r| r.axial_um);
+        let dt = interpolate(rows, m.force_pn, |r| r.transverse_um);
+        sa += (da - m.axial_um).powi(2);
+        st += (dt - m.transverse_um).powi(2);
+        n += 1;
+        worst = worst.max((da - m.axial_um).abs() / m.axial_sd_um).max((dt - m.transverse_um).abs() / m.transverse_sd_um);
+        points.push([m.force_pn, da, dt, m.axial_um, m.transverse_um]);
+    }
+    let n = n.max(1) as f64;
+    Comparison {
+        rms_um: ((sa + st) / (2.0 * n)).sqrt(),
+        axial_rms_um: (sa / n).sqrt(),
+        transverse_rms_um: (st / n).sqrt(),
+        worst_sd_ratio: worst,
+        within_one_sd: worst <= 1.0,
+        points,
+    }
+}
+
+/// Axial extent along x and the largest extent in the y–z plane (sampled every 0.5°).
+pub fn diameters(x: &[Vec3]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in x {
+        lo = lo.min(p.x);
+        hi = hi.max(p.x);
+    }
+    let mut transverse = 0.0f64;
+    for k in 0..360 {
+        let a = (k as f64) * std::f64::consts::PI / 360.0;
+        let (c, s) = (a.cos(), a.sin());
+        let (mut l, mut h) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in x {
+            let q = c * p.y + s * p.z;
+            l = l.min(q);
+            h = h.max(q);
+        }
+        transverse = transverse.max(h - l);
+    }
+    (hi - lo, transverse)
+}
+
+/// Protocol settings in model units.
+#[derive(Debug, Clone)]
+pub struct StretchProtocol {
+    /// Force levels (model force units), first 0.
+    pub levels: Vec<f64>,
+    /// Fraction ε of vertices loaded at each end.
+    pub vertex_fraction: f64,
+    /// Steps of relaxation per level.
+    pub relax_steps: u64,
+    /// Steps of averaging per level.
+    pub average_steps: u64,
+    /// Steps between samples in the averaging window.
+    pub sample_every: u64,
+}
+
+/// Outcome of a stretching run: the rows done, and the failure if one stopped it.
+#[derive(Debug)]
+pub struct StretchOutcome {
+    /// Completed levels.
+    pub rows: Vec<StretchRow>,
+    /// The check that stopped the run, if any (the state is the last good one).
+    pub failure: Option<Instability>,
+}
+
+/// The ε·Nv vertices with the largest and the smallest x (at least one each).
+pub fn loaded_vertices(x: &[Vec3], fraction: f64) -> (Vec<usize>, Vec<usize>) {
+    let n = ((fraction * x.len() as f64).round() as usize).max(1);
+    let mut order: Vec<usize> = (0..x.len()).collect();
+    order.sort_by(|&a, &b| x[a].x.total_cmp(&x[b].x));
+    (order[x.len() - n..].to_vec(), order[..n].to_vec())
+}
+
+/// Runs the protocol. `length_um` and `force_pn` convert model lengths and forces for the
+/// rows; `on_level` sees each finished row (for progress and incremental output).
+pub fn run(
+    solver: &mut CellSolver,
+    protocol: &StretchProtocol,
+    length_um: f64,
+    force_pn: f64,
+    mut on_level: impl FnMut(&StretchRow, &CellSolver),
+) -> StretchOutcome {
+    let nv = solver.state.n_membrane;
+    let (plus, minus) = loaded_vertices(&solver.state.x[..nv], protocol.vertex_fraction);
+    let mut rows = Vec::new();
+    for &force in &protocol.levels {
+        solver.external.iter_mut().for_each(|f| *f = Vec3::zeros());
+        let per = force / plus.len() as f64;
+        for &i in &plus {
+            solver.external[i] = Vec3::new(per, 0.0, 0.0);
+        }
+        for &i in &minus {
+            solver.external[i] = Vec3::new(-per / minus.len() as f64 * plus.len() as f64, 0.0, 0.0);
+        }
+        if let Err(e) = solver.advance(protocol.relax_steps, |_| {}) {
+            return StretchOutcome { rows, failure: Some(e) };
+        }
+        let mut samples: Vec<(f64, f64)> = Vec::new();
+        let every = protocol.sample_every.max(1);
+        let result = solver.advance(protocol.average_steps, |s| {
+            if s.state.step % every == 0 {
+                samples.push(diameters(&s.state.x[..nv]));
+            }
+        });
+        if let Err(e) = result {
+            return StretchOutcome { rows, failure: Some(e) };
+        }
+        let n = samples.len().max(1) as f64;
+        let mean_a = samples.iter().map(|s| s.0).sum::<f64>() / n;
+        let mean_t = samples.iter().map(|s| s.1).sum::<f64>() / n;
+        let sd_a = (samples.iter().map(|s| (s.0 - mean_a).powi(2)).sum::<f64>() / n).sqrt();
+        let half = samples.len() / 2;
+        let drift = if half > 0 {
+            let first = samples[..half].iter().map(|s| s.0).sum::<f64>() / half as f64;
+            let second = samples[half..].iter().map(|s| s.0).sum::<f64>() / (samples.len() - half) as f64;
+            second - first
+        } else {
+            0.0
+        };
+        let row = StretchRow {
+            force_pn: force * force_pn,
+            axial_um: mean_a * length_um,
+            transverse_um: mean_t * length_um,
+            axial_sd_um: sd_a * length_um,
+            axial_drift_um: drift * length_um,
+        };
+        on_level(&row, solver);
+        rows.push(row);
+    }
+    StretchOutcome { rows, failure: None }
+}

@@ -1,0 +1,73 @@
+//! `rbc check`: everything a scene implies, printed before anything runs.
+
+use std::fmt::Write;
+
+use cell_proc::model::CellModel;
+use scene::Scene;
+
+/// The text `rbc check` prints for a scene (or the error that stops it).
+pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
+    let mut s = String::new();
+    let _ = writeln!(s, "scene: {} — {}", scene.scene.name, scene.scene.description);
+    let procs: Vec<&str> = crate::participants(scene).iter().map(|p| p.name()).collect();
+    let _ = writeln!(s, "processes: {}", procs.join(", "));
+    if scene.cell.is_none() {
+        return Ok(s);
+    }
+    let model = CellModel::from_scene(scene)?;
+    let u = &model.units;
+    let mb = &model.membrane;
+    let _ = writeln!(s, "\nunit scales (Fedosov 2010):");
+    let _ = writeln!(s, "  length L* = {:.5} um   energy E* = {:.4e} J   time tau = {:.4} s", u.length_m * 1e6, u.energy_j, u.time_s);
+    let _ = writeln!(s, "  mass M* = {:.4e} kg   force F* = {:.4} pN (1 pN = {:.3} model)", u.mass_kg, u.force_n * 1e12, 1e-12 / u.force_n);
+    let q = model.mesh.quality();
+    let _ = writeln!(s, "\nmesh (Evans-Fung, Nv = {}): {} triangles, {} edges", mb.nv, model.mesh.triangles.len(), model.mesh.edges.len());
+    let _ = writeln!(s, "  {q}");
+    let _ = writeln!(s, "  area A0 = {:.3} um^2 ({:.3} model)   volume V0 = {:.3} um^3 ({:.3} model)",
+        mb.a0 * u.length_m.powi(2) * 1e12, mb.a0, mb.v0 * u.length_m.powi(3) * 1e18, mb.v0);
+    let e2 = u.energy_j / u.length_m.powi(2);
+    let _ = writeln!(s, "\nmembrane, model units (physical in brackets):");
+    let _ = writeln!(s, "  k_BT = {:.5}", mb.kbt);
+    let _ = writeln!(s, "  mu0 = {:.3} [{:.3} uN/m]   K = {:.1} [{:.3e} N/m]   Y = {:.3} [{:.3} uN/m]",
+        mb.mu0, mb.mu0 * e2 * 1e6, mb.area_compression_modulus, mb.area_compression_modulus * e2, mb.young_modulus, mb.young_modulus * e2 * 1e6);
+    let _ = writeln!(s, "  x0 = {:.5}   m = {}   (mu0 = {:.4} k_BT/(p l0))", mb.x0, mb.m, model.shear_coefficient());
+    let lu = u.length_m;
+    for (name, sp, scale, unit) in [
+        ("l0", &mb.l0, lu * 1e6, "um"),
+        ("l_max", &mb.l_max, lu * 1e6, "um"),
+        ("p", &mb.p, lu * 1e9, "nm"),
+    ] {
+        let _ = writeln!(s, "  {name:5} min/mean/max = {:.5} / {:.5} / {:.5}  [{:.4} / {:.4} / {:.4} {unit}]",
+            sp.min, sp.mean, sp.max, sp.min * scale, sp.mean * scale, sp.max * scale);
+    }
+    let kp_si = u.energy_j * lu.powf(mb.m - 1.0);
+    let _ = writeln!(s, "  k_p   min/mean/max = {:.5e} / {:.5e} / {:.5e}  [{:.4e} / {:.4e} / {:.4e} N m^{}]",
+        mb.k_p.min, mb.k_p.mean, mb.k_p.max, mb.k_p.min * kp_si, mb.k_p.mean * kp_si, mb.k_p.max * kp_si, mb.m);
+    let _ = writeln!(s, "  k_b = {:.4} [{:.3e} J]   k_c = {:.4} [{:.3e} J]   theta0 = {:.3} deg",
+        mb.kb, mb.kb * u.energy_j, mb.kc, mb.kc * u.energy_j, mb.theta0.to_degrees());
+    let _ = writeln!(s, "  k_a = {:.1}   k_d = {:.2}   k_v = {:.1}", mb.ka, mb.kd, mb.kv);
+    let _ = writeln!(s, "  eta_m = {:.4}   gamma_T = {:.4}   gamma_C = {:.4}", mb.eta_m, mb.gamma_t, mb.gamma_c);
+    let _ = writeln!(s, "  contact k_bs = {:.4}  d_a = {:.4}", mb.contact_stiffness, mb.contact_distance);
+    match &model.cytosol {
+        Some(cy) => {
+            let _ = writeln!(s, "\ncytosol (Groot-Warren DPD): {} particles, n = {:.4} per model volume", cy.particles, cy.number_density);
+            let _ = writeln!(s, "  a = {:.4}  a_membrane = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}",
+                cy.dpd.a, cy.membrane_dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
+            let visc = u.energy_j * u.time_s / u.length_m.powi(3);
+            let _ = writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, cy.predicted_viscosity * visc * 1e3);
+        }
+        None => {
+            let _ = writeln!(s, "\ncytosol: none");
+        }
+    }
+    let stable = model.stable_time_step();
+    let _ = writeln!(s, "\ntime step: {:.3e} model = {:.3e} s; stable-step estimate {:.3e} model = {:.3e} s (dt/estimate = {:.2}){}",
+        model.dt, model.dt * u.time_s, stable, stable * u.time_s, model.dt / stable,
+        if model.dt > stable { "  WARNING: above the estimate, expect an unstable run" } else { "" });
+    if let Some(sp) = &scene.stretch {
+        let _ = writeln!(s, "\nstretch: 0 to {:.1} pN in {} levels on {:.1} % of the vertices at each end; {} + {} steps per level",
+            sp.max_force.si() * 1e12, sp.levels, sp.vertex_fraction * 100.0,
+            (sp.relax_time.si() / u.time_s / model.dt).ceil(), (sp.average_time.si() / u.time_s / model.dt).ceil());
+    }
+    Ok(s)
+}

@@ -1,0 +1,186 @@
+//! The scene schema: what a TOML file under `configs/` may contain. Every physical
+//! quantity is a string with a unit; unknown keys are errors. Defaults are the values of
+//! the paper (Akerkouch & Le) as corrected in `shared/reference/PHYSICS.md`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::units::*;
+
+/// A whole scene.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Name and description.
+    pub scene: Meta,
+    /// Fedosov unit scaling between physical and model units of the membrane model.
+    #[serde(default)]
+    pub units: ModelUnits,
+    /// The red blood cell; present ⇒ the `cell-proc` participant runs.
+    pub cell: Option<CellSpec>,
+    /// The Mills et al. (2004) stretching protocol (cell only, no fluid).
+    pub stretch: Option<StretchSpec>,
+    /// Time stepping, seed and stability checks.
+    pub run: RunSpec,
+}
+
+/// Scene name and description.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Short name, used in output and logs.
+    pub name: String,
+    /// What the scene is for.
+    #[serde(default)]
+    pub description: String,
+}
+
+/// Fedosov et al. (2010) scaling: model length unit L* = D0 / model_diameter, energy unit
+/// E* = (Y / model_young_modulus) L*², time unit τ from the membrane viscosity,
+/// τ = η_m L*² / (model_membrane_viscosity E*). Mass unit E* τ²/L*² (every particle has
+/// mass 1 model unit).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelUnits {
+    /// Cell diameter in model units (8.07 in the paper for Nv ≤ 3000).
+    pub model_diameter: f64,
+    /// Physical Young's modulus that fixes the energy scale (the paper's 18.9 µN/m).
+    pub young_modulus: Modulus,
+    /// The same modulus in model units (392.5).
+    pub model_young_modulus: f64,
+    /// Membrane viscosity in model units (1.8); the physical value is `cell.membrane_viscosity`.
+    pub model_membrane_viscosity: f64,
+}
+
+impl Default for ModelUnits {
+    fn default() -> Self {
+        ModelUnits {
+            model_diameter: 8.07,
+            young_modulus: Modulus::from_si(18.9e-6),
+            model_young_modulus: 392.5,
+            model_membrane_viscosity: 1.8,
+        }
+    }
+}
+
+/// Spontaneous dihedral angle θ0: the ideal-sphere value at the chosen Nv, or an angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpontaneousAngle {
+    /// θ0 = arccos[(√3(Nv−2) − 5π)/(√3(Nv−2) − 3π)] (PHYSICS.md §1.5).
+    Sphere,
+    /// A given angle.
+    Fixed(Angle),
+}
+
+impl Serialize for SpontaneousAngle {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            SpontaneousAngle::Sphere => s.serialize_str("sphere"),
+            SpontaneousAngle::Fixed(a) => a.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for SpontaneousAngle {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        if text.trim() == "sphere" {
+            return Ok(SpontaneousAngle::Sphere);
+        }
+        Angle::parse(&text)
+            .map(SpontaneousAngle::Fixed)
+            .map_err(|e| serde::de::Error::custom(format!("{}; or \"sphere\"", e.0)))
+    }
+}
+
+/// The membrane and (optionally) its cytosol, in physical units.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellSpec {
+    /// Number of membrane vertices Nv (≥ 100; the paper uses 500–24 472).
+    pub vertices: usize,
+    /// Cell diameter D0 of the Evans–Fung shape.
+    pub diameter: Length,
+    /// Temperature of the thermal noise.
+    pub temperature: Temperature,
+    /// In-plane shear modulus μ0 that the WLC–POW network reproduces.
+    pub shear_modulus: Modulus,
+    /// Dihedral bending coefficient k_b (bending rigidity k_c = √3/2 k_b).
+    pub bending_modulus: Energy,
+    /// Spontaneous angle θ0: "sphere" or an angle ("0 deg").
+    pub spontaneous_angle: SpontaneousAngle,
+    /// l_max / l0 (2.2 in the paper: x0 = 1/2.2).
+    pub max_extension_ratio: f64,
+    /// POW exponent m (2).
+    pub pow_exponent: f64,
+    /// Global area modulus k_a.
+    pub global_area_modulus: Modulus,
+    /// Local area modulus k_d.
+    pub local_area_modulus: Modulus,
+    /// Volume modulus k_v.
+    pub volume_modulus: Pressure,
+    /// Membrane (surface) viscosity η_m.
+    pub membrane_viscosity: SurfaceViscosity,
+    /// Bilayer–cytoskeleton contact stiffness k_bs.
+    pub contact_stiffness: Modulus,
+    /// Bilayer–cytoskeleton activation distance d_a.
+    pub contact_distance: Length,
+    /// Stress-free springs: every edge rests at its initial length (recommended, PHYSICS §2.1).
+    pub stress_free: bool,
+    /// DPD cytosol inside the membrane (absent or `enabled = false`: none).
+    pub cytosol: Option<CytosolSpec>,
+}
+
+/// Groot–Warren DPD cytosol.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CytosolSpec {
+    /// On/off switch so a scene can keep its cytosol block and turn it off with `--set`.
+    pub enabled: bool,
+    /// Number of particles N_f (the paper: 100, a number density ≈ 1 per model volume).
+    pub particles: usize,
+    /// Target cytosol viscosity (6 mPa s for λ = 5); sets γ by the transport formula.
+    pub viscosity: Viscosity,
+    /// Cut-off radius r_c.
+    pub cutoff: Length,
+    /// Conservative repulsion a between cytosol particles.
+    pub repulsion: Force,
+    /// Conservative repulsion between cytosol particles and membrane vertices.
+    pub membrane_repulsion: Force,
+    /// Weight exponent k of ω^R = (1 − r/r_c)^k (1 in Groot–Warren; 0.25 is common).
+    pub weight_exponent: f64,
+}
+
+/// The Mills et al. (2004) optical-tweezers protocol.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StretchSpec {
+    /// Largest total force on each side.
+    pub max_force: Force,
+    /// Number of force levels from 0 to `max_force` inclusive (the paper: 16).
+    pub levels: usize,
+    /// Fraction ε of the vertices that carry the force at each end (0.02–0.05).
+    pub vertex_fraction: f64,
+    /// Relaxation time at each force level before measuring.
+    pub relax_time: Time,
+    /// Averaging time at each level after relaxation.
+    pub average_time: Time,
+}
+
+/// Time stepping, random seed and run-time checks.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Time step of the membrane/DPD integrator.
+    pub time_step: Time,
+    /// λ of the modified velocity-Verlet (0.5 = plain velocity-Verlet; the paper: 0.65).
+    pub lambda: f64,
+    /// Seed of every random force (same seed ⇒ same result).
+    pub seed: u64,
+    /// Steps between stability checks (1 = every step).
+    pub check_every: usize,
+    /// Largest accepted relative volume drift |V−V0|/V0 before the run stops as unstable.
+    pub max_volume_drift: f64,
+    /// Simulated time of a scene without a protocol (a free cell relaxing).
+    #[serde(default)]
+    pub duration: Option<Time>,
+}

@@ -1,0 +1,63 @@
+//! The run summary contract: `DIR/summary.json` exists at the end of every run, written
+//! atomically (temporary file + rename), so a reader never sees half a summary.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Completed; the results are whole.
+    Ok,
+    /// Stopped by a numerical check; results up to the last good state are kept.
+    Unstable,
+    /// Failed for another reason (bad input, a participant died, interrupted).
+    Failed,
+}
+
+impl Status {
+    /// Process exit code for this status: 0 ok, 3 unstable, 1 failed (2 is bad input).
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Status::Ok => 0,
+            Status::Unstable => 3,
+            Status::Failed => 1,
+        }
+    }
+}
+
+/// The content of `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// "ok", "unstable" or "failed".
+    pub status: Status,
+    /// One line saying what happened (the check that tripped, with step and where).
+    pub message: String,
+    /// Wall-clock time of the whole run.
+    pub wall_time_s: f64,
+    /// Time steps completed.
+    pub steps: u64,
+    /// Participants started (e.g. `["cell-proc"]`).
+    pub processes: Vec<String>,
+    /// The resolved scene (after overrides), quantities in SI.
+    pub scene: serde_json::Value,
+    /// Solver-specific results (measured errors, counts, output files).
+    pub results: serde_json::Value,
+}
+
+impl RunSummary {
+    /// Writes `dir/summary.json` atomically.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        write_json_atomic(&dir.join("summary.json"), self)
+    }
+}
+
+/// Writes any serialisable value as pretty JSON via a temporary file and a rename.
+pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    std::fs::write(&tmp, text + "\n")?;
+    std::fs::rename(&tmp, path)
+}

@@ -1,0 +1,129 @@
+//! Semantic checks that the type system cannot express: signs, ranges, consistency.
+
+use std::path::Path;
+
+use crate::load::SceneError;
+use crate::spec::{Scene, SpontaneousAngle};
+
+/// Smallest membrane mesh the generator and the model accept.
+pub const MIN_VERTICES: usize = 100;
+/// Largest membrane mesh accepted (memory and mesh-generation time).
+pub const MAX_VERTICES: usize = 30_000;
+
+struct Checker<'a> {
+    path: &'a Path,
+}
+
+impl Checker<'_> {
+    fn positive(&self, key: &str, v: f64) -> Result<(), SceneError> {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(SceneError::invalid(self.path, key, v, "a positive finite value"))
+        }
+    }
+    fn non_negative(&self, key: &str, v: f64) -> Result<(), SceneError> {
+        if v >= 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(SceneError::invalid(self.path, key, v, "a finite value ≥ 0"))
+        }
+    }
+    fn range(&self, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), SceneError> {
+        if v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(SceneError::invalid(self.path, key, v, what))
+        }
+    }
+}
+
+/// Checks a deserialised scene; the first problem found is returned.
+pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
+    let c = Checker { path };
+    let u = &scene.units;
+    c.positive("units.model_diameter", u.model_diameter)?;
+    c.positive("units.young_modulus", u.young_modulus.si())?;
+    c.positive("units.model_young_modulus", u.model_young_modulus)?;
+    c.positive("units.model_membrane_viscosity", u.model_membrane_viscosity)?;
+    let r = &scene.run;
+    c.positive("run.time_step", r.time_step.si())?;
+    c.range("run.lambda", r.lambda, 0.0, 1.0, "a value in [0, 1] (0.5 = velocity-Verlet, 0.65 = Groot–Warren)")?;
+    if r.check_every == 0 {
+        return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
+    }
+    c.positive("run.max_volume_drift", r.max_volume_drift)?;
+    if let Some(d) = r.duration {
+        c.non_negative("run.duration", d.si())?;
+    }
+    if scene.stretch.is_none() && r.duration.is_none() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "run.duration".into(),
+            message: "missing: a scene without a [stretch] protocol needs a duration, e.g. \"2 s\"".into(),
+        });
+    }
+    if let Some(cell) = &scene.cell {
+        if !(MIN_VERTICES..=MAX_VERTICES).contains(&cell.vertices) {
+            return Err(SceneError::invalid(
+                path,
+                "cell.vertices",
+                cell.vertices,
+                &format!("an integer in {MIN_VERTICES}..={MAX_VERTICES}"),
+            ));
+        }
+        c.positive("cell.diameter", cell.diameter.si())?;
+        c.positive("cell.temperature", cell.temperature.si())?;
+        c.positive("cell.shear_modulus", cell.shear_modulus.si())?;
+        c.non_negative("cell.bending_modulus", cell.bending_modulus.si())?;
+        if let SpontaneousAngle::Fixed(a) = cell.spontaneous_angle {
+            c.range("cell.spontaneous_angle", a.si().to_degrees(), -90.0, 90.0, "\"sphere\" or an angle in [−90, 90] deg")?;
+        }
+        if !(cell.max_extension_ratio > 1.0 && cell.max_extension_ratio.is_finite()) {
+            return Err(SceneError::invalid(path, "cell.max_extension_ratio", cell.max_extension_ratio, "a ratio l_max/l0 > 1 (2.2 in the paper)"));
+        }
+        if !(cell.pow_exponent > 0.0 && cell.pow_exponent != 1.0) {
+            return Err(SceneError::invalid(path, "cell.pow_exponent", cell.pow_exponent, "m > 0 and m ≠ 1 (2 in the paper)"));
+        }
+        c.non_negative("cell.global_area_modulus", cell.global_area_modulus.si())?;
+        c.non_negative("cell.local_area_modulus", cell.local_area_modulus.si())?;
+        c.non_negative("cell.volume_modulus", cell.volume_modulus.si())?;
+        c.non_negative("cell.membrane_viscosity", cell.membrane_viscosity.si())?;
+        c.non_negative("cell.contact_stiffness", cell.contact_stiffness.si())?;
+        c.positive("cell.contact_distance", cell.contact_distance.si())?;
+        if let Some(cy) = &cell.cytosol {
+            if cy.enabled && cy.particles == 0 {
+                return Err(SceneError::invalid(path, "cell.cytosol.particles", 0, "≥ 1 when the cytosol is enabled"));
+            }
+            c.positive("cell.cytosol.viscosity", cy.viscosity.si())?;
+            c.positive("cell.cytosol.cutoff", cy.cutoff.si())?;
+            c.non_negative("cell.cytosol.repulsion", cy.repulsion.si())?;
+            c.non_negative("cell.cytosol.membrane_repulsion", cy.membrane_repulsion.si())?;
+            c.positive("cell.cytosol.weight_exponent", cy.weight_exponent)?;
+        }
+    }
+    if let Some(s) = &scene.stretch {
+        if scene.cell.is_none() {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: "stretch".into(),
+                message: "a stretching test needs a [cell] table".into(),
+            });
+        }
+        c.non_negative("stretch.max_force", s.max_force.si())?;
+        if s.levels < 2 {
+            return Err(SceneError::invalid(path, "stretch.levels", s.levels, "an integer ≥ 2 (0 and max_force included)"));
+        }
+        c.range("stretch.vertex_fraction", s.vertex_fraction, 1e-3, 0.25, "a fraction in [0.001, 0.25] (2–5 % is usual)")?;
+        c.positive("stretch.relax_time", s.relax_time.si())?;
+        c.positive("stretch.average_time", s.average_time.si())?;
+    }
+    if scene.cell.is_none() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "cell".into(),
+            message: "the scene has nothing to run: add a [cell] table (fluid scenes arrive with the fluid solver)".into(),
+        });
+    }
+    Ok(())
+}

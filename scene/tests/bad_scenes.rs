@@ -1,0 +1,80 @@
+//! Bad input gets a clear error naming the file, the key, the value and what is accepted.
+
+use std::path::{Path, PathBuf};
+
+fn stretch_scene() -> (PathBuf, String) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    (path, text)
+}
+
+fn error_of(text: &str, overrides: &[&str]) -> String {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    scene::parse_scene(text, Path::new("bad.toml"), &o).unwrap_err().to_string()
+}
+
+#[test]
+fn shipped_stretch_scenes_load() {
+    for nv in [500, 1000, 3000] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../configs/stretch/nv{nv}.toml"));
+        let s = scene::load_scene(&path, &[]).unwrap();
+        assert_eq!(s.cell.unwrap().vertices, nv);
+    }
+}
+
+#[test]
+fn missing_unit_names_file_key_value_and_accepted_units() {
+    let (_, text) = stretch_scene();
+    let e = error_of(&text, &["cell.diameter=7.82"]);
+    assert!(e.contains("bad.toml") && e.contains("cell.diameter"), "{e}");
+    assert!(e.contains("7.82") && e.contains("um"), "{e}");
+}
+
+#[test]
+fn unknown_unit_and_wrong_dimension_are_errors() {
+    let (_, text) = stretch_scene();
+    let e = error_of(&text, &["cell.shear_modulus=6.3 uN/furlong"]);
+    assert!(e.contains("cell.shear_modulus") && e.contains("furlong"), "{e}");
+    let e = error_of(&text, &["cell.shear_modulus=6.3 pN"]);
+    assert!(e.contains("wrong dimension") && e.contains("uN/m"), "{e}");
+}
+
+#[test]
+fn unknown_and_missing_keys_are_errors() {
+    let (_, text) = stretch_scene();
+    let e = error_of(&text, &["cell.shear_modulos=6.3 uN/m"]);
+    assert!(e.contains("shear_modulos") && e.contains("unknown field"), "{e}");
+    let e = error_of(&text.replace("temperature = \"298 K\"\n", ""), &[]);
+    assert!(e.contains("cell") && e.contains("temperature"), "{e}");
+}
+
+#[test]
+fn negative_moduli_and_too_few_vertices_are_rejected() {
+    let (_, text) = stretch_scene();
+    let e = error_of(&text, &["cell.shear_modulus=-6.3 uN/m"]);
+    assert!(e.contains("cell.shear_modulus") && e.contains("positive"), "{e}");
+    let e = error_of(&text, &["cell.vertices=20"]);
+    assert!(e.contains("cell.vertices") && e.contains("20") && e.contains("100"), "{e}");
+    let e = error_of(&text, &["run.lambda=1.5"]);
+    assert!(e.contains("run.lambda"), "{e}");
+}
+
+#[test]
+fn overrides_change_values_with_units() {
+    let (path, text) = stretch_scene();
+    let s = scene::parse_scene(&text, &path, &["stretch.max_force=400 pN".into(), "cell.vertices=1000".into()]).unwrap();
+    assert!((s.stretch.unwrap().max_force.si() - 400e-12).abs() < 1e-24);
+    assert_eq!(s.cell.unwrap().vertices, 1000);
+    let e = error_of(&text, &["novalue"]);
+    assert!(e.contains("KEY=VALUE"), "{e}");
+}
+
+#[test]
+fn resolved_scene_serialises_to_a_scene_that_loads_again() {
+    let (path, text) = stretch_scene();
+    let s = scene::parse_scene(&text, &path, &[]).unwrap();
+    let again = toml::to_string(&s).unwrap();
+    let s2 = scene::parse_scene(&again, &path, &[]).unwrap();
+    assert_eq!(s2.cell.as_ref().unwrap().shear_modulus, s.cell.as_ref().unwrap().shear_modulus);
+    assert_eq!(s2.stretch.as_ref().unwrap().relax_time, s.stretch.as_ref().unwrap().relax_time);
+}
