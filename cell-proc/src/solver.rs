@@ -127,11 +127,7 @@ impl CellSolver {
             Box::new(GlobalArea { triangles: mesh.triangles.clone(), ka: mb.ka, a0: mb.a0 }),
             Box::new(LocalArea { triangles: mesh.triangles.clone(), kd: mb.kd, a0: model.triangle_areas.clone() }),
             Box::new(Volume { triangles: mesh.triangles.clone(), kv: mb.kv, v0: mb.v0 }),
-            Box::new(BilayerContact {
-                triangles: mesh.triangles.clone(),
-                stiffness: mb.contact_stiffness,
-                distance: mb.contact_distance,
-            }),
+            Box::new(BilayerContact::new(mesh.triangles.clone(), mb.contact_stiffness, mb.contact_distance)),
         ];
         let viscosity =
             MembraneViscosity { edges: mesh.edges.clone(), gamma_t: mb.gamma_t, gamma_c: mb.gamma_c, kbt: mb.kbt };

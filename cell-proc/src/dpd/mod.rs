@@ -168,6 +168,10 @@ impl Space {
     }
 }
 
+/// Particles per parallel task: below a few hundred particles the rayon hand-off costs
+/// more than the pair work (measured on the 100-particle cytosol), so small sets run serially.
+const PARALLEL_CHUNK: usize = 256;
+
 /// Result of a pair-force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PairStats {
@@ -460,7 +464,7 @@ pub fn add_pair_forces(
     let len = space.lengths();
     let per: Vec<(Vec3, usize, f64)> = (0..xs.len())
         .into_par_iter()
-        .with_min_len(64)
+        .with_min_len(PARALLEL_CHUNK)
         .map(|k| {
             let i = cl.order[k];
             let (xi, vi) = (xs[k], vs[k]);
@@ -515,7 +519,7 @@ fn gather_cross(
     let len = space.lengths();
     (0..xa.len())
         .into_par_iter()
-        .with_min_len(64)
+        .with_min_len(PARALLEL_CHUNK)
         .map(|i| {
             let (xi, vi) = (space.wrap(xa[i]), va[i]);
             let mut fi = Vec3::zeros();

@@ -22,10 +22,24 @@ pub struct KantorBending {
 pub fn dihedral_angle(x1: &Vec3, x2: &Vec3, x3: &Vec3, x4: &Vec3) -> f64 {
     let xi = (x2 - x1).cross(&(x3 - x1));
     let zeta = (x3 - x4).cross(&(x2 - x4));
-    let c = (xi.dot(&zeta) / (xi.norm() * zeta.norm())).clamp(-1.0, 1.0);
-    let s = (1.0 - c * c).sqrt();
-    let sign = if (xi - zeta).dot(&(x1 - x4)) < 0.0 { -1.0 } else { 1.0 };
-    (sign * s).atan2(c)
+    angle_from_normals(x1, x4, &xi, &zeta)
+}
+
+/// θ from the two area normals ξ (triangle 1,2,3) and ζ (triangle 4,3,2).
+#[inline]
+fn angle_from_normals(x1: &Vec3, x4: &Vec3, xi: &Vec3, zeta: &Vec3) -> f64 {
+    let (c, s) = cos_sin_from_normals(x1, x4, xi, zeta);
+    s.atan2(c)
+}
+
+/// (cos θ, sin θ) without trigonometric calls; |sin θ| = |ξ × ζ|/(|ξ||ζ|) keeps full
+/// accuracy near θ = 0, the sign is + when (ξ − ζ)·(x1 − x4) ≥ 0 (convex).
+#[inline]
+fn cos_sin_from_normals(x1: &Vec3, x4: &Vec3, xi: &Vec3, zeta: &Vec3) -> (f64, f64) {
+    let inv = 1.0 / (xi.norm_squared() * zeta.norm_squared()).sqrt();
+    let c = xi.dot(zeta) * inv;
+    let s = xi.cross(zeta).norm() * inv;
+    (c, if (xi - zeta).dot(&(x1 - x4)) < 0.0 { -s } else { s })
 }
 
 impl ForceTerm for KantorBending {
@@ -34,14 +48,20 @@ impl ForceTerm for KantorBending {
     }
 
     fn add_forces(&self, x: &[Vec3], f: &mut [Vec3]) -> f64 {
+        let (s0, c0) = self.theta0.sin_cos();
         let mut energy = 0.0;
         for d in &self.dihedrals {
             let (x1, x2, x3, x4) = (&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]]);
-            let theta = dihedral_angle(x1, x2, x3, x4);
-            energy += self.kb * (1.0 - (theta - self.theta0).cos());
+            let xi = (x2 - x1).cross(&(x3 - x1));
+            let zeta = (x3 - x4).cross(&(x2 - x4));
+            let (ct, st) = cos_sin_from_normals(x1, x4, &xi, &zeta);
+            // sin(θ−θ0) and cos(θ−θ0) by the addition formulas.
+            let s = st * c0 - ct * s0;
+            let c = ct * c0 + st * s0;
+            energy += self.kb * (1.0 - c);
             // F_k = −k_b sin(θ−θ0) ∂θ/∂x_k, with ∂θ/∂x_k = −g_k (hinge gradients below).
-            let c = self.kb * (theta - self.theta0).sin();
-            let g = hinge_gradients(x1, x2, x3, x4);
+            let c = self.kb * s;
+            let g = hinge_gradients(x1, x2, x3, x4, &xi, &zeta);
             for (k, gk) in g.iter().enumerate() {
                 f[d[k]] += c * gk;
             }
@@ -55,11 +75,11 @@ impl ForceTerm for KantorBending {
 /// invariance. Unlike the cos θ chain rule it has no 1/sin θ, so it stays exact for
 /// nearly flat hinges with θ0 ≠ 0 (where the form of PHYSICS.md §2.2 loses accuracy).
 #[inline]
-pub fn hinge_gradients(x1: &Vec3, x2: &Vec3, x3: &Vec3, x4: &Vec3) -> [Vec3; 4] {
+/// `xi` = (x2 − x1) × (x3 − x1) and `zeta` = (x3 − x4) × (x2 − x4) are passed in because
+/// the caller already has them.
+pub fn hinge_gradients(x1: &Vec3, x2: &Vec3, x3: &Vec3, x4: &Vec3, xi: &Vec3, zeta: &Vec3) -> [Vec3; 4] {
     let e = x3 - x2;
     let le = e.norm();
-    let xi = (x2 - x1).cross(&(x3 - x1));
-    let zeta = (x3 - x4).cross(&(x2 - x4));
     let a = xi / xi.norm_squared();
     let b = zeta / zeta.norm_squared();
     [

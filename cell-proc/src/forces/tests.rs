@@ -104,7 +104,7 @@ fn bilayer_contact_is_the_gradient_of_its_energy_and_pushes_sheets_apart() {
     for p in &mut mesh.vertices {
         p.z *= 0.1;
     }
-    let contact = BilayerContact { triangles: mesh.triangles.clone(), stiffness: 50.0, distance: 0.3 };
+    let contact = BilayerContact::new(mesh.triangles.clone(), 50.0, 0.3);
     let pairs = contact.active_pairs(&mesh.vertices);
     assert!(pairs > 20, "only {pairs} facing pairs: the test would be vacuous");
     let mut f = vec![Vec3::zeros(); mesh.vertices.len()];

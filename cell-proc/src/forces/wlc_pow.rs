@@ -67,8 +67,10 @@ impl WlcPow {
     fn edge(&self, s: &SpringParams, l: f64) -> (f64, f64) {
         let x = l / s.l_max;
         let u_wlc = self.kbt * s.l_max / (4.0 * s.p) * (3.0 * x * x - 2.0 * x * x * x) / (1.0 - x);
-        let u_pow = s.k_p / ((self.m - 1.0) * l.powf(self.m - 1.0));
-        let f = self.kbt / s.p * wlc_bracket(x) - s.k_p / l.powf(self.m);
+        // m = 2 (the paper's value) avoids two powf calls per edge.
+        let (l_m1, l_m) = if self.m == 2.0 { (l, l * l) } else { (l.powf(self.m - 1.0), l.powf(self.m)) };
+        let u_pow = s.k_p / ((self.m - 1.0) * l_m1);
+        let f = self.kbt / s.p * wlc_bracket(x) - s.k_p / l_m;
         (u_wlc + u_pow, f)
     }
 
