@@ -91,7 +91,7 @@ fn main() {
         let mut solver = CellSolver::new(model, 20, 0.05).unwrap();
         let t = median_time(5, || {
             for _ in 0..200 {
-                solver.step();
+                solver.step().unwrap();
             }
         });
         println!("cytosol {cytosol}: {:.3} ms per step", t / 200.0 * 1e3);

@@ -52,6 +52,9 @@ pub enum Instability {
     /// Two adjacent triangles folded onto each other.
     #[error("inverted triangle at dihedral {dihedral} (vertices {vertices:?}): fold angle {angle_deg:.1} deg (step {step})")]
     InvertedTriangle { dihedral: usize, vertices: [usize; 4], angle_deg: f64, step: u64 },
+    /// A particle moved further in one step than the explicit integrator can resolve.
+    #[error("particle {index} moved {distance:.3e} model lengths in one step, more than {limit:.3e} (half the shortest rest edge): time step too large (step {step})")]
+    StepTooLarge { index: usize, distance: f64, limit: f64, step: u64 },
     /// Cytosol particles left the membrane.
     #[error("{count} cytosol particle(s) escaped the membrane, first {first} (step {step})")]
     EscapedParticles { count: usize, first: usize, step: u64 },
@@ -221,8 +224,10 @@ impl CellSolver {
     }
 
     /// One modified velocity-Verlet step (Groot & Warren 1997; λ = 0.5 is plain
-    /// velocity-Verlet), with cytosol bounce-back on the moving membrane.
-    pub fn step(&mut self) {
+    /// velocity-Verlet), with cytosol bounce-back on the moving membrane. Non-finite
+    /// positions or forces are caught here, every step, before they reach the neighbour
+    /// search; the state is then left as it was before the step.
+    pub fn step(&mut self) -> Result<(), Instability> {
         let dt = self.model.dt;
         let lambda = self.model.lambda;
         let nv = self.state.n_membrane;
@@ -235,6 +240,15 @@ impl CellSolver {
         for i in 0..n {
             x_new[i] += dt * self.state.v[i] + 0.5 * dt * dt * self.state.f[i] / mass(i);
         }
+        let step = self.state.step + 1;
+        first_non_finite("position", &x_new, step)?;
+        let limit = 0.5 * self.model.membrane.l0.min;
+        if let Some((index, d)) =
+            x_new.iter().zip(&old_x).map(|(a, b)| (a - b).norm()).enumerate().find(|(_, d)| *d > limit)
+        {
+            return Err(Instability::StepTooLarge { index, distance: d, limit, step });
+        }
+        let v_old = self.state.v.clone();
         if self.model.cytosol.is_some() {
             let (xm_new, xc_new) = x_new.split_at_mut(nv);
             let (vm, vc) = self.state.v.split_at_mut(nv);
@@ -253,8 +267,11 @@ impl CellSolver {
             self.counters.collisions += stats.collisions as u64;
         }
         let v_pred: Vec<Vec3> = (0..n).map(|i| self.state.v[i] + lambda * dt * self.state.f[i] / mass(i)).collect();
-        let step = self.state.step + 1;
         let f_new = self.forces(&x_new, &v_pred, step);
+        if let Err(e) = first_non_finite("force", &f_new, step) {
+            self.state.v = v_old;
+            return Err(e);
+        }
         for i in 0..n {
             self.state.v[i] += 0.5 * dt * (self.state.f[i] + f_new[i]) / mass(i);
         }
@@ -262,6 +279,7 @@ impl CellSolver {
         self.state.f = f_new;
         self.state.step = step;
         self.state.time += dt;
+        Ok(())
     }
 
     /// Runs every check on the current state; the first failure is returned.
@@ -269,9 +287,7 @@ impl CellSolver {
         let step = self.state.step;
         let s = &self.state;
         for (quantity, values) in [("position", &s.x), ("velocity", &s.v), ("force", &s.f)] {
-            if let Some(index) = values.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-                return Err(Instability::NonFinite { quantity, index, step });
-            }
+            first_non_finite(quantity, values, step)?;
         }
         let nv = s.n_membrane;
         let xm = &s.x[..nv];
@@ -319,7 +335,10 @@ impl CellSolver {
     pub fn advance(&mut self, steps: u64, mut each_step: impl FnMut(&CellSolver)) -> Result<(), Instability> {
         let mut last_good = self.state.clone();
         for k in 0..steps {
-            self.step();
+            if let Err(e) = self.step() {
+                self.state = last_good;
+                return Err(e);
+            }
             each_step(self);
             if (k + 1) % self.check_every as u64 == 0 || k + 1 == steps {
                 if let Err(e) = self.check() {
@@ -335,6 +354,14 @@ impl CellSolver {
     /// Kinetic temperature of the membrane vertices, m⟨|v − v_cm|²⟩/3.
     pub fn membrane_temperature(&self) -> f64 {
         kinetic_temperature(&self.state.v[..self.state.n_membrane], self.model.membrane.vertex_mass)
+    }
+}
+
+/// The first non-finite entry of `values`, as an instability of `quantity` at `step`.
+fn first_non_finite(quantity: &'static str, values: &[Vec3], step: u64) -> Result<(), Instability> {
+    match values.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        Some(index) => Err(Instability::NonFinite { quantity, index, step }),
+        None => Ok(()),
     }
 }
 

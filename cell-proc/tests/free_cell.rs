@@ -1,0 +1,71 @@
+//! A free cell at rest: the constraints keep area and volume, the thermal noise of the
+//! membrane viscosity reaches the set temperature (fluctuation–dissipation), and a run is
+//! bitwise reproducible for a seed whatever the number of threads.
+
+mod common;
+
+use cell_proc::geometry::area_and_volume;
+use cell_proc::model::CellModel;
+use cell_proc::solver::CellSolver;
+
+fn free_cell(overrides: &[&str]) -> CellSolver {
+    let mut o = vec!["run.duration=1 s"];
+    o.extend_from_slice(overrides);
+    let mut s = common::scene("stretch/nv500.toml", &o);
+    s.stretch = None;
+    CellSolver::new(CellModel::from_scene(&s).unwrap(), 20, 0.05).unwrap()
+}
+
+#[test]
+fn relaxed_cell_keeps_area_and_volume() {
+    let mut solver = free_cell(&[]);
+    solver.advance(3000, |_| {}).unwrap();
+    let mb = &solver.model.membrane;
+    let (a, v) = area_and_volume(solver.state.membrane(), &solver.model.mesh.triangles);
+    let (ea, ev) = ((a - mb.a0).abs() / mb.a0, (v - mb.v0).abs() / mb.v0);
+    println!("after 3000 steps (11.8 tau): area error {ea:.2e}, volume error {ev:.2e}");
+    // Thermal fluctuations at k_BT = 0.091 move both by ~1e-3; the stated tolerance is 0.5 %.
+    assert!(ea < 5e-3, "area error {ea}");
+    assert!(ev < 5e-3, "volume error {ev}");
+    assert!(ea > 0.0 && ev > 0.0, "a thermal membrane never sits exactly on its targets");
+    assert_eq!(solver.counters.escaped, 0);
+}
+
+#[test]
+fn membrane_noise_reaches_the_set_temperature() {
+    let mut solver = free_cell(&["cell.cytosol.enabled=false", "run.time_step=0.5 ms"]);
+    let kbt = solver.model.membrane.kbt;
+    solver.advance(1000, |_| {}).unwrap();
+    let mut sum = 0.0;
+    let mut n = 0;
+    solver
+        .advance(4000, |s| {
+            sum += s.membrane_temperature();
+            n += 1;
+        })
+        .unwrap();
+    let t = sum / n as f64;
+    println!("membrane kinetic temperature {t:.5} vs k_BT {kbt:.5} ({:+.2} %)", (t / kbt - 1.0) * 100.0);
+    assert!((t / kbt - 1.0).abs() < 0.03, "membrane temperature {t} vs {kbt}");
+}
+
+#[test]
+fn same_seed_gives_bitwise_identical_runs_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut solver = free_cell(&["cell.cytosol.particles=300"]);
+            solver.advance(200, |_| {}).unwrap();
+            solver.state
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.v, b.v);
+    let c = {
+        let mut solver = free_cell(&["run.seed=2", "cell.cytosol.particles=300"]);
+        solver.advance(200, |_| {}).unwrap();
+        solver.state
+    };
+    assert_ne!(a.x, c.x, "a different seed must give a different trajectory");
+}

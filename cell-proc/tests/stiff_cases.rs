@@ -1,0 +1,75 @@
+//! Stiff and extreme inputs: each run either completes and stays physical, or stops as
+//! `unstable` naming the check, with the last good state written. Never a panic.
+
+mod common;
+
+use cell_proc::report::{run_cell_scene, ParticipantReport};
+use scene::Status;
+
+const SHORT: [&str; 3] = ["stretch.relax_time=1 s", "stretch.average_time=0.5 s", "stretch.levels=3"];
+
+fn run(name: &str, extra: &[&str]) -> (ParticipantReport, std::path::PathBuf) {
+    let mut o: Vec<&str> = SHORT.to_vec();
+    o.extend_from_slice(extra);
+    let s = common::scene("stretch/nv500.toml", &o);
+    let out = common::out_dir(name);
+    let r = run_cell_scene(&s, &out).expect("the scene builds");
+    println!("{name}: {:?} after {} steps: {}", r.status, r.steps, r.message);
+    (r, out)
+}
+
+/// A completed run must be physical: constraints held, nothing escaped, springs below l_max.
+fn assert_physical(r: &ParticipantReport) {
+    let res = &r.results;
+    let f = |k: &str| res[k].as_f64().unwrap();
+    assert!(f("area_error") < 0.05, "area error {}", f("area_error"));
+    assert!(f("volume_error") < 0.05, "volume error {}", f("volume_error"));
+    assert_eq!(res["counters"]["escaped"].as_u64(), Some(0));
+    assert!(res["counters"]["max_extension"].as_f64().unwrap() < 0.99);
+}
+
+/// An unstable run names the check with its step, and keeps the last good state.
+fn assert_diagnosed(r: &ParticipantReport, out: &std::path::Path, check: &str) {
+    assert_eq!(r.status, Status::Unstable, "{}", r.message);
+    assert!(r.message.contains(check), "message does not name `{check}`: {}", r.message);
+    assert!(r.message.contains("step"), "{}", r.message);
+    let state = std::fs::read(out.join("last_good_state.bin")).expect("last good state kept");
+    let s: cell_proc::solver::CellState = bincode::deserialize(&state).unwrap();
+    assert!(s.x.iter().all(|p| p.iter().all(|c| c.is_finite())), "the kept state is not good");
+}
+
+#[test]
+fn forces_up_to_400_pn_complete_physically() {
+    let (r, out) = run("f400", &["stretch.max_force=400 pN"]);
+    assert_eq!(r.status, Status::Ok, "{}", r.message);
+    assert_physical(&r);
+    let csv = std::fs::read_to_string(out.join("stretch.csv")).unwrap();
+    let last: Vec<f64> = csv.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((last[0] - 400.0).abs() < 1e-6 && last[1] > 17.0, "400 pN row {last:?}");
+}
+
+#[test]
+fn constraint_stiffness_times_100_is_stable_or_diagnosed() {
+    let (r, out) = run(
+        "k100",
+        &["cell.global_area_modulus=2.36e-2 N/m", "cell.local_area_modulus=4.8e-4 N/m", "cell.volume_modulus=24850 Pa"],
+    );
+    match r.status {
+        Status::Ok => assert_physical(&r),
+        _ => assert_diagnosed(&r, &out, "step"),
+    }
+}
+
+#[test]
+fn time_step_ten_times_too_large_is_diagnosed() {
+    let (r, out) = run("dt10", &["run.time_step=10 ms"]);
+    assert_diagnosed(&r, &out, "step");
+    assert_eq!(r.results["levels_done"].as_u64(), Some(0));
+}
+
+#[test]
+fn coarsest_mesh_nv200_completes_physically() {
+    let (r, _) = run("nv200", &["cell.vertices=200"]);
+    assert_eq!(r.status, Status::Ok, "{}", r.message);
+    assert_physical(&r);
+}
