@@ -1,0 +1,97 @@
+//! End-to-end: the real `rbc` and `cell-proc` binaries on the stretching scenes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The directory cargo put the workspace binaries in (next to this test's `deps/`).
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let p = dir.join(name);
+    assert!(p.exists(), "{} not built: run the README's test command (cargo test --release --workspace)", p.display());
+    p
+}
+
+fn scene(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rbc-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+const SHORT: [&str; 6] = ["--set", "stretch.levels=3", "--set", "stretch.relax_time=0.5 s", "--set", "stretch.average_time=0.2 s"];
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json exists")).unwrap()
+}
+
+#[test]
+fn rbc_run_starts_cell_proc_alone_and_writes_the_summary_contract() {
+    let out = out_dir("ok");
+    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
+    args.extend(SHORT.iter().map(|s| s.to_string()));
+    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", bin("cell-proc")).status().unwrap();
+    assert!(st.success());
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    assert_eq!(s["processes"], serde_json::json!(["cell-proc"]));
+    assert!(s["steps"].as_u64().unwrap() > 0);
+    assert!(s["wall_time_s"].as_f64().unwrap() > 0.0);
+    assert!(s["message"].as_str().unwrap().contains("completed"));
+    // The resolved scene carries the overrides, in SI.
+    assert_eq!(s["scene"]["stretch"]["levels"], 3);
+    assert_eq!(s["scene"]["stretch"]["relax_time"], "5e-1 s");
+    let csv = std::fs::read_to_string(out.join("stretch.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("force_pN,axial_um,transverse_um"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 3);
+    assert!((rows[2][0] - 200.0).abs() < 1e-9);
+    assert!(rows[2][1] > rows[0][1] + 5.0 && rows[2][2] < rows[0][2] - 2.0, "the cell did not stretch: {rows:?}");
+    assert_eq!(s["results"]["cell-proc"]["counters"]["escaped"], 0);
+    assert!(out.join("final_state.bin").exists());
+}
+
+#[test]
+fn an_unstable_run_exits_3_names_the_check_and_keeps_the_last_good_state() {
+    let out = out_dir("unstable");
+    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
+    args.extend(SHORT.iter().map(|s| s.to_string()));
+    args.extend(["--set".into(), "run.time_step=20 ms".into()]);
+    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", bin("cell-proc")).status().unwrap();
+    assert_eq!(st.code(), Some(3));
+    let s = summary(&out);
+    assert_eq!(s["status"], "unstable");
+    let msg = s["message"].as_str().unwrap();
+    assert!(msg.contains("step") && msg.contains("time step too large"), "{msg}");
+    assert!(out.join("last_good_state.bin").exists());
+    assert!(!out.join("final_state.bin").exists(), "an unstable run must not present a final state");
+}
+
+#[test]
+fn cell_proc_by_hand_runs_the_same_scene_and_writes_its_own_summary() {
+    let out = out_dir("by-hand");
+    let mut args = vec!["--scene".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
+    args.extend(SHORT.iter().map(|s| s.to_string()));
+    let st = Command::new(bin("cell-proc")).args(&args).status().unwrap();
+    assert!(st.success());
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    assert_eq!(s["processes"], serde_json::json!(["cell-proc"]));
+    assert!(out.join("stretch.csv").exists());
+}
+
+#[test]
+fn a_missing_participant_binary_is_a_failed_run_with_a_summary() {
+    let out = out_dir("missing");
+    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
+    args.extend(SHORT.iter().map(|s| s.to_string()));
+    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", "/nonexistent/cell-proc").status().unwrap();
+    assert_eq!(st.code(), Some(1));
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    assert!(s["message"].as_str().unwrap().contains("could not start"), "{}", s["message"]);
+}
