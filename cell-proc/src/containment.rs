@@ -285,8 +285,10 @@ const EDGE_TOL: f64 = 1e-9;
 /// linearly from `x_old` to `x_new`. For each particle the earliest time t ∈ [0, 1] at which
 /// it lies in the plane of a moving triangle and inside it (roots of the cubic coplanarity
 /// condition) is found. The particle's velocity `vel` is reflected relative to the local
-/// wall velocity (bounce-back u_new = 2 u_wall − u_old, u_wall = Σ w_k (x_new − x_old)_k / dt
-/// with the barycentric weights w at the hit), the particle is placed on its original side
+/// wall velocity u_wall = Σ w_k (x_new − x_old)_k / dt (barycentric weights w at the hit) as
+/// a two-body collision with the wall point of effective mass 1/Σ(w_k²/M): the relative
+/// velocity is reversed, momentum and energy are conserved (an infinitely heavy wall,
+/// u_new = 2 u_wall − u_old, is the limit M → ∞). The particle is placed on its original side
 /// of the triangle's end position, a small fraction (1 %) of the relative displacement off
 /// the hit point, and the vertices' velocities `v_mem` receive the opposite momentum change
 /// weighted by w (masses `particle_mass`, `vertex_mass`), so total momentum is conserved.
@@ -381,9 +383,15 @@ pub fn bounce_back(
         let (xw0, xw1) = (interp(x_old), interp(x_new));
         let u_wall = (xw1 - xw0) / dt;
         let u_old = vel[i];
-        let u_new = 2.0 * u_wall - u_old;
-        let dp = particle_mass * (u_new - u_old);
-        vel[i] = u_new;
+        // Two-body bounce-back: the relative velocity u − u_wall is reversed in the frame of
+        // the particle and the wall point, whose effective mass is 1/Σ(w_k²/M). The impulse
+        // J = −2μ(u − u_wall) with the reduced mass μ conserves momentum and kinetic energy;
+        // treating the wall as infinitely heavy (u_new = 2u_wall − u) would not, and heated
+        // the cytosol of the stretching test until a particle ran away.
+        let inv_wall_mass: f64 = w.iter().map(|wk| wk * wk).sum::<f64>() / vertex_mass;
+        let mu = 1.0 / (1.0 / particle_mass + inv_wall_mass);
+        let dp = -2.0 * mu * (u_old - u_wall);
+        vel[i] = u_old + dp / particle_mass;
         for (&k, &wk) in tri.iter().zip(&w) {
             v_mem[k] -= dp * (wk / vertex_mass);
         }
@@ -523,20 +531,29 @@ mod tests {
         let mut vel = vec![Vec3::new(0.2, -0.1, 1.0)];
         let mut p_new = vec![p_old[0] + vel[0] * dt];
         assert!(!is_inside(&p_new[0], &x, &t));
-        let mut vm = vec![Vec3::new(0.01, 0.0, -0.02); 8];
+        // Vertices at rest, consistent with the static positions (u_wall = 0).
+        let mut vm = vec![Vec3::zeros(); 8];
         let before = momentum(&vel, mp, &vm, mv);
         let s = bounce_back(&p_old, &mut p_new, &mut vel, mp, &x, &x, &mut vm, mv, &t, dt);
         assert_eq!(s.collisions, 1);
         assert!(is_inside(&p_new[0], &x, &t), "ended at {}", p_new[0]);
         assert!(p_new[0].z < 1.0 && p_new[0].z > 0.99);
-        assert!((vel[0] - Vec3::new(-0.2, 0.1, -1.0)).norm() < 1e-15, "bounce-back reverses velocity");
+        // A static wall of finite mass: the velocity is reversed and scaled by 2μ/m − 1.
+        let u0 = Vec3::new(0.2, -0.1, 1.0);
+        let scale = -vel[0].dot(&u0) / u0.norm_squared();
+        assert!((vel[0] + scale * u0).norm() < 1e-14 && scale > 0.0 && scale < 1.0, "reversed: {}", vel[0]);
         let after = momentum(&vel, mp, &vm, mv);
         assert!((after - before).norm() < 1e-12, "momentum {before} -> {after}");
-        assert!((s.impulse_on_membrane - Vec3::new(0.4, -0.2, 2.0)).norm() < 1e-12);
+        assert!((s.impulse_on_membrane - (u0 - vel[0]) * mp).norm() < 1e-12);
+        let energy = |v: &[Vec3], vm: &[Vec3]| {
+            0.5 * mp * v.iter().map(|u| u.norm_squared()).sum::<f64>() + 0.5 * mv * vm.iter().map(|u| u.norm_squared()).sum::<f64>()
+        };
+        let e0 = energy(&[u0], &[Vec3::zeros(); 8]);
+        assert!((energy(&vel, &vm) - e0).abs() < 1e-12 * e0, "kinetic energy not conserved");
         // Only the vertices of the top face received momentum.
         for (k, v) in vm.iter().enumerate() {
             if k < 4 {
-                assert_eq!(*v, Vec3::new(0.01, 0.0, -0.02));
+                assert_eq!(*v, Vec3::zeros());
             }
         }
     }
@@ -583,11 +600,14 @@ mod tests {
         let mut vm = vec![Vec3::zeros(); 3];
         let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, &mut vm, 2.0, &t, dt);
         assert_eq!(s.collisions, 1);
-        assert!((vel[0] - Vec3::new(0.0, 0.0, 10.0)).norm() < 1e-12, "2 u_wall: {}", vel[0]);
+        // Wall point of effective mass 1/Σ(w²/M) = 2/0.375 hit at u_wall = 5 ẑ: the particle
+        // leaves with 2μ u_wall, μ = 1/(1 + 0.375/2) (→ 2 u_wall for an infinitely heavy wall).
+        let mu = 1.0 / (1.0 + 0.375 / 2.0);
+        assert!((vel[0] - Vec3::new(0.0, 0.0, 10.0 * mu)).norm() < 1e-12, "2 μ u_wall: {}", vel[0]);
         assert!(p_new[0].z > 0.5 && p_new[0].z < 0.51, "placed ahead of the wall: {}", p_new[0]);
         assert!((momentum(&vel, 1.0, &vm, 2.0)).norm() < 1e-12);
         // Weights: the particle hit at (0.25, 0.25): w = (0.5, 0.25, 0.25).
-        assert!((vm[0] - Vec3::new(0.0, 0.0, -10.0 * 0.5 / 2.0)).norm() < 1e-12);
+        assert!((vm[0] - Vec3::new(0.0, 0.0, -10.0 * mu * 0.5 / 2.0)).norm() < 1e-12);
 
         // Expanding cube (scaled about its centre by 1 → 1.3) against resting particles
         // just outside two faces; one far particle is untouched.

@@ -298,7 +298,17 @@ impl CellModel {
                 )?;
                 let force = |f: f64| f / units.force_n;
                 let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
-                let membrane_dpd = DpdParams { a: force(cy.membrane_repulsion.si()), ..dpd.clone() };
+                // A cytosol particle next to the membrane sees ~σ_v π r_c² vertices (σ_v = Nv/A0)
+                // instead of ~n 4π/3 r_c³ cytosol neighbours: scaling γ by their ratio gives it
+                // the bulk friction at the wall at every Nv, and keeps the explicit friction
+                // limit γ_total dt/m independent of the mesh resolution.
+                let wall_neighbours = nv as f64 / a0 * std::f64::consts::PI * rc * rc;
+                let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
+                let membrane_dpd = DpdParams {
+                    a: force(cy.membrane_repulsion.si()),
+                    gamma: gamma * bulk_neighbours / wall_neighbours,
+                    ..dpd.clone()
+                };
                 let predicted_viscosity = dpd.viscosity(n);
                 Some(CytosolParams { particles: cy.particles, number_density: n, dpd, membrane_dpd, predicted_viscosity })
             }
@@ -376,9 +386,14 @@ impl CellModel {
         // The global constraints act on one collective mode of total mass Nv·m.
         dt = dt.min(2.0 / (global / mb.vertex_mass).sqrt());
         if let Some(cy) = &self.cytosol {
-            // DPD friction: about (4π/3 rc³ n)·γ·⟨ω_D⟩ per particle, ⟨ω_D⟩ ≤ 1.
-            let neighbours = 4.0 / 3.0 * std::f64::consts::PI * cy.dpd.rc.powi(3) * cy.number_density;
-            dt = dt.min(2.0 * cy.dpd.mass / (cy.dpd.gamma * neighbours.max(1.0) * 0.2));
+            // DPD friction on a particle at the wall: bulk neighbours (4π/3 r_c³ n) and wall
+            // vertices (Nv/A0 π r_c²), each weighted by ⟨ω_D⟩ ≈ 0.2 over the cut-off sphere.
+            let pi = std::f64::consts::PI;
+            let rc = cy.dpd.rc;
+            let bulk = 4.0 / 3.0 * pi * rc.powi(3) * cy.number_density;
+            let wall = nv as f64 / mb.a0 * pi * rc * rc;
+            let friction = 0.2 * (cy.dpd.gamma * bulk + cy.membrane_dpd.gamma * wall);
+            dt = dt.min(2.0 * cy.dpd.mass / friction);
         }
         dt
     }

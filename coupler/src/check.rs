@@ -51,8 +51,10 @@ pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
     match &model.cytosol {
         Some(cy) => {
             let _ = writeln!(s, "\ncytosol (Groot-Warren DPD): {} particles, n = {:.4} per model volume", cy.particles, cy.number_density);
-            let _ = writeln!(s, "  a = {:.4}  a_membrane = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}",
-                cy.dpd.a, cy.membrane_dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
+            let _ = writeln!(s, "  a = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}",
+                cy.dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
+            let _ = writeln!(s, "  with membrane vertices: a = {:.4}  gamma = {:.3} (bulk friction matched at the wall)",
+                cy.membrane_dpd.a, cy.membrane_dpd.gamma);
             let visc = u.energy_j * u.time_s / u.length_m.powi(3);
             let _ = writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, cy.predicted_viscosity * visc * 1e3);
         }

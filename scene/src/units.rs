@@ -233,14 +233,25 @@ impl<K: Kind> fmt::Display for Quantity<K> {
 
 impl<'de, K: Kind> serde::Deserialize<'de> for Quantity<K> {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d).map_err(|_| {
-            serde::de::Error::custom(format!(
+        #[derive(serde::Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Text(String),
+            Number(f64),
+        }
+        match Raw::deserialize(d) {
+            Ok(Raw::Text(text)) => Quantity::parse(&text).map_err(|e| serde::de::Error::custom(e.0)),
+            Ok(Raw::Number(n)) => Err(serde::de::Error::custom(format!(
+                "the number {n} has no unit: write a {} as a string with its unit, such as {}",
+                K::NAME,
+                K::EXAMPLES
+            ))),
+            Err(_) => Err(serde::de::Error::custom(format!(
                 "expected a string with a unit: a {} such as {}",
                 K::NAME,
                 K::EXAMPLES
-            ))
-        })?;
-        Quantity::parse(&text).map_err(|e| serde::de::Error::custom(e.0))
+            ))),
+        }
     }
 }
 

@@ -1,0 +1,49 @@
+//! The validation of the cell solver: the shipped Nv = 500 stretching scene against
+//! Mills et al. (2004), run in full (16 levels, cytosol on). Nv = 1000 and 3000 run as
+//! longer jobs (`docs/stretch.md`), not in CI.
+
+mod common;
+
+use cell_proc::report::run_cell_scene;
+use scene::Status;
+
+#[test]
+fn nv500_stretch_curve_follows_mills_2004_and_keeps_its_cytosol() {
+    let s = common::scene("stretch/nv500.toml", &[]);
+    let out = common::out_dir("mills500");
+    let r = run_cell_scene(&s, &out).unwrap();
+    assert_eq!(r.status, Status::Ok, "{}", r.message);
+    let res = &r.results;
+    assert_eq!(res["levels_done"].as_u64(), Some(16));
+
+    // Cytosol stays inside: the inside test ran at every check and found nobody outside.
+    assert_eq!(res["counters"]["escaped"].as_u64(), Some(0));
+    println!("bounce-back collisions: {}", res["counters"]["collisions"]);
+
+    let m = &res["mills"];
+    println!("{}", serde_json::to_string_pretty(m).unwrap());
+    let sd = cell_proc::stretch::read_mills_csv(cell_proc::report::MILLS_2004_CSV).unwrap();
+    let points = m["points"].as_array().unwrap();
+    assert_eq!(points.len(), sd.len(), "every tabulated force is compared");
+    for (p, ref_point) in points.iter().zip(&sd) {
+        let p: Vec<f64> = p.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let (za, zt) = ((p[1] - p[3]) / ref_point.axial_sd_um, (p[2] - p[4]) / ref_point.transverse_sd_um);
+        println!("F = {:6.2} pN: D_A {:+.2} SD, D_T {:+.2} SD", p[0], za, zt);
+        // D_A lies within mean ± 1 SD everywhere; D_T within 1.15 SD (it touches 1 SD near
+        // 38 pN whatever the shear modulus: docs/stretch.md).
+        assert!(za.abs() <= 1.0, "D_A at {} pN is {za:+.2} SD from Mills", p[0]);
+        assert!(zt.abs() <= 1.15, "D_T at {} pN is {zt:+.2} SD from Mills", p[0]);
+    }
+    let rms = m["rms_um"].as_f64().unwrap();
+    assert!(rms < 0.8, "RMS distance to the Mills means {rms} um");
+
+    // The curve itself: D_A grows and D_T shrinks with the force.
+    let csv = std::fs::read_to_string(out.join("stretch.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 16);
+    for w in rows.windows(2) {
+        assert!(w[1][1] > w[0][1] && w[1][2] < w[0][2] + 0.02, "not monotone: {w:?}");
+    }
+    // Each level is relaxed: the drift of D_A within the averaging window is small.
+    assert!(rows.iter().all(|r| r[4].abs() < 0.05), "a level is not relaxed: {rows:?}");
+}
