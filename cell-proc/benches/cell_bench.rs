@@ -85,15 +85,25 @@ fn main() {
         println!("threads {threads}: {:.3} ms per evaluation, {pairs} pairs, {:.2e} pair updates/s", t * 1e3, pairs as f64 / t);
     }
 
-    println!("\n# whole solver step, configs/stretch/nv500.toml (Nv = 500, 100 cytosol particles)");
-    for cytosol in [false, true] {
-        let model = CellModel::from_scene(&scene_with(500, cytosol)).unwrap();
-        let mut solver = CellSolver::new(model, 20, 0.05).unwrap();
-        let t = median_time(5, || {
-            for _ in 0..200 {
-                solver.step().unwrap();
+    println!("\n# whole solver step of the shipped scene (configs/stretch/nv500.toml with cell.vertices set; 300 cytosol particles)");
+    println!("{:>6} {:>8} {:>12} {:>12} {:>8}", "Nv", "cytosol", "1 thread ms", "2 threads ms", "speed-up");
+    for nv in [500, 3000] {
+        for cytosol in [false, true] {
+            let mut per_step = Vec::new();
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let t = pool.install(|| {
+                    let model = CellModel::from_scene(&scene_with(nv, cytosol)).unwrap();
+                    let mut solver = CellSolver::new(model, 20, 0.05).unwrap();
+                    median_time(5, || {
+                        for _ in 0..50 {
+                            solver.step().unwrap();
+                        }
+                    }) / 50.0
+                });
+                per_step.push(t);
             }
-        });
-        println!("cytosol {cytosol}: {:.3} ms per step", t / 200.0 * 1e3);
+            println!("{nv:>6} {cytosol:>8} {:>12.3} {:>12.3} {:>8.2}", per_step[0] * 1e3, per_step[1] * 1e3, per_step[0] / per_step[1]);
+        }
     }
 }

@@ -92,7 +92,17 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
             writeln!(csv, "force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um").map_err(|e| fail(e, "stretch.csv"))?;
             files.push("stretch.csv".to_string());
             let mut write_err = None;
+            let total = protocol.levels.len();
+            let mut done = 0usize;
             let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, |r, _| {
+                done += 1;
+                eprintln!(
+                    "cell-proc: level {done:>2}/{total}: F = {:7.2} pN  D_A = {:6.3} um  D_T = {:6.3} um  ({:.1} s)",
+                    r.force_pn,
+                    r.axial_um,
+                    r.transverse_um,
+                    start.elapsed().as_secs_f64()
+                );
                 if let Err(e) = writeln!(
                     csv,
                     "{:.4},{:.6},{:.6},{:.6},{:.6}",

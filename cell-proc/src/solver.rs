@@ -1,6 +1,7 @@
 //! The cell solver: state, force evaluation and the modified velocity-Verlet step of
 //! membrane vertices and cytosol particles together, with run-time stability checks.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::containment;
@@ -65,6 +66,9 @@ pub enum Instability {
 
 /// Extension ratio l/l_max at which a run is stopped: the WLC force diverges at 1.
 pub const MAX_EXTENSION_LIMIT: f64 = 0.99;
+/// Below this many vertices the membrane terms run one after the other: the hand-off to
+/// the thread pool costs more than it saves (measured with `cell_bench`).
+pub const PARALLEL_TERMS_MIN_VERTICES: usize = 2000;
 /// Dihedral fold angle beyond which a triangle counts as inverted.
 pub const FOLD_LIMIT_DEG: f64 = 150.0;
 
@@ -189,9 +193,28 @@ impl CellSolver {
         let mut energies = Energies::default();
         {
             let fm = &mut f[..nv];
-            for t in &self.terms {
-                let e = t.add_forces(&x[..nv], fm);
-                energies.membrane.push((t.name(), e));
+            let xm = &x[..nv];
+            if nv >= PARALLEL_TERMS_MIN_VERTICES {
+                // Terms evaluate concurrently into their own buffers, summed in a fixed order:
+                // the result is the same bit for bit whatever the thread count.
+                let parts: Vec<(Vec<Vec3>, f64)> = self
+                    .terms
+                    .par_iter()
+                    .map(|t| {
+                        let mut buf = vec![Vec3::zeros(); nv];
+                        let e = t.add_forces(xm, &mut buf);
+                        (buf, e)
+                    })
+                    .collect();
+                for (t, (buf, e)) in self.terms.iter().zip(parts) {
+                    fm.iter_mut().zip(&buf).for_each(|(a, b)| *a += b);
+                    energies.membrane.push((t.name(), e));
+                }
+            } else {
+                for t in &self.terms {
+                    let e = t.add_forces(xm, fm);
+                    energies.membrane.push((t.name(), e));
+                }
             }
             self.viscosity.add_forces(&x[..nv], &v[..nv], fm, seed, step, dt);
             for (fi, e) in fm.iter_mut().zip(&self.external) {

@@ -42,6 +42,9 @@ fn main() {
         eprintln!("cell-proc: error: cannot create output directory {}: {e}", args.out.display());
         std::process::exit(1);
     }
+    if let Some(id) = &args.run_id {
+        eprintln!("cell-proc: joining run {id}");
+    }
     let report = match cell_proc::report::run_cell_scene(&scene, &args.out) {
         Ok(r) => r,
         Err(e) => {
@@ -68,7 +71,6 @@ fn main() {
         eprintln!("cell-proc: error: cannot write the report in {}: {e}", args.out.display());
         std::process::exit(1);
     }
-    let _ = args.run_id;
     std::process::exit(report.status.exit_code());
 }
 
