@@ -9,8 +9,9 @@
 //! [`model`] turns physical parameters into model units, [`forces`] holds one type per
 //! interaction (each adds into a force buffer and reports its energy), [`dpd`] the cytosol
 //! pair forces and their cell list, [`containment`] keeps cytosol inside the membrane,
-//! [`integrator`] advances the state, [`checks`] detects numerical trouble, and
-//! [`stretch`] drives the Mills et al. (2004) optical-tweezers protocol.
+//! [`solver`] holds the state, integrates it and detects numerical trouble, [`stretch`]
+//! drives the Mills et al. (2004) optical-tweezers protocol and [`report`] runs a
+//! cell-only scene and writes its outputs.
 
 pub mod geometry;
 pub mod mesh;

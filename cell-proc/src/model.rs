@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::dpd::DpdParams;
 use crate::forces::wlc_pow::shear_modulus_coefficient;
+use crate::forces::area_volume::{area_gradients, volume_gradients};
 use crate::forces::{MembraneViscosity, SpringParams};
 use crate::geometry::{area_and_volume, triangle_area, Vec3};
 use crate::mesh::{Mesh, MeshError};
@@ -171,6 +172,10 @@ pub struct CytosolParams {
     pub membrane_dpd: DpdParams,
     /// Viscosity the transport formula predicts for `dpd` at `number_density`.
     pub predicted_viscosity: f64,
+    /// Expected cytosol neighbours of a particle, n·4π/3 r_c³.
+    pub bulk_neighbours: f64,
+    /// Expected membrane vertices within r_c of a particle at the wall, Nv/A0·π r_c².
+    pub wall_neighbours: f64,
 }
 
 /// Everything the cell solver needs, derived once from the scene.
@@ -209,6 +214,33 @@ pub fn sphere_theta0(nv: usize) -> f64 {
 pub fn coarse_grain(fine: &SpringParams, nv_fine: usize, nv_coarse: usize, m: f64) -> SpringParams {
     let s = ((nv_fine as f64 - 2.0) / (nv_coarse as f64 - 2.0)).sqrt();
     SpringParams { l0: fine.l0 * s, l_max: fine.l_max * s, p: fine.p / s, k_p: fine.k_p * s.powf(m + 1.0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pivkin_coarse_graining_keeps_mu0_and_matches_the_direct_derivation() {
+        let (x0, m, kbt, mu0) = (1.0 / 2.2, 2.0, 0.0910, 130.8);
+        // Fine spectrin-level spring at Nv_f = 27 344 (Fedosov's finest), coarse at 500.
+        let fine = SpringParams::for_shear_modulus(0.0753, x0, m, mu0, kbt);
+        let coarse = coarse_grain(&fine, 27_344, 500, m);
+        let direct = SpringParams::for_shear_modulus(coarse.l0, x0, m, mu0, kbt);
+        for (a, b) in [(coarse.l_max, direct.l_max), (coarse.p, direct.p), (coarse.k_p, direct.k_p)] {
+            assert!((a / b - 1.0).abs() < 1e-12, "{a} vs {b}");
+        }
+        let mu = |s: &SpringParams| shear_modulus_coefficient(x0, m) * kbt / (s.p * s.l0);
+        assert!((mu(&coarse) / mu0 - 1.0).abs() < 1e-12);
+        assert!((coarse.l0 / fine.l0 - (27_342.0f64 / 498.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sphere_theta0_matches_the_tabulated_angles() {
+        for (nv, deg) in [(500, 6.96), (1000, 4.90), (3000, 2.82), (9000, 1.63)] {
+            assert!((sphere_theta0(nv).to_degrees() - deg).abs() < 0.01, "Nv {nv}");
+        }
+    }
 }
 
 impl CellModel {
@@ -299,32 +331,54 @@ impl CellModel {
                 let force = |f: f64| f / units.force_n;
                 let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
                 // A cytosol particle next to the membrane sees ~σ_v π r_c² vertices (σ_v = Nv/A0)
-                // instead of ~n 4π/3 r_c³ cytosol neighbours: scaling γ by their ratio gives it
-                // the bulk friction at the wall at every Nv, and keeps the explicit friction
-                // limit γ_total dt/m independent of the mesh resolution.
+                // instead of ~n 4π/3 r_c³ cytosol neighbours. Scaling γ and a by their ratio
+                // gives the wall the bulk's friction and repulsion at every Nv (without it the
+                // wall repels twice as hard at Nv = 1000 as at 500 and no particle reaches the
+                // membrane), and keeps the friction limit γ_total dt/m independent of Nv.
                 let wall_neighbours = nv as f64 / a0 * std::f64::consts::PI * rc * rc;
                 let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
+                let wall_scale = bulk_neighbours / wall_neighbours;
                 let membrane_dpd = DpdParams {
-                    a: force(cy.membrane_repulsion.si()),
-                    gamma: gamma * bulk_neighbours / wall_neighbours,
+                    a: force(cy.membrane_repulsion.si()) * wall_scale,
+                    gamma: gamma * wall_scale,
                     ..dpd.clone()
                 };
                 let predicted_viscosity = dpd.viscosity(n);
-                Some(CytosolParams { particles: cy.particles, number_density: n, dpd, membrane_dpd, predicted_viscosity })
+                Some(CytosolParams {
+                    particles: cy.particles,
+                    number_density: n,
+                    dpd,
+                    membrane_dpd,
+                    predicted_viscosity,
+                    bulk_neighbours,
+                    wall_neighbours,
+                })
             }
             _ => None,
         };
+        let dt = scene.run.time_step.si() / units.time_s;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ModelError::Invalid {
+                key: "run.time_step",
+                message: format!("is {dt} in model units (time unit τ = {} s)", units.time_s),
+            });
+        }
         Ok(CellModel {
             units,
             springs,
             triangle_areas,
             membrane,
             cytosol,
-            dt: scene.run.time_step.si() / units.time_s,
+            dt,
             lambda: scene.run.lambda,
             seed: scene.run.seed,
             mesh,
         })
+    }
+
+    /// Number of time steps that covers `seconds` of physical time (rounded up).
+    pub fn steps_for(&self, seconds: f64) -> u64 {
+        (seconds / self.units.time_s / self.dt).ceil() as u64
     }
 
     /// Physical shear modulus from the model (N/m) — for reports.
@@ -359,10 +413,8 @@ impl CellModel {
         let mut grad_v = vec![Vec3::zeros(); nv];
         for (t, &a0k) in mesh.triangles.iter().zip(&self.triangle_areas) {
             let (x1, x2, x3) = (&x[t[0]], &x[t[1]], &x[t[2]]);
-            let n = (x2 - x1).cross(&(x3 - x1));
-            let four_a = 2.0 * n.norm();
-            let g = [n.cross(&(x3 - x2)) / four_a, n.cross(&(x1 - x3)) / four_a, n.cross(&(x2 - x1)) / four_a];
-            let gv = [x2.cross(x3) / 6.0, x3.cross(x1) / 6.0, x1.cross(x2) / 6.0];
+            let g = area_gradients(x1, x2, x3);
+            let gv = volume_gradients(x1, x2, x3);
             for c in 0..3 {
                 k[t[c]] += mb.kd * g[c].norm_squared() / a0k;
                 grad_a[t[c]] += g[c];
@@ -383,16 +435,14 @@ impl CellModel {
             dt = dt.min(2.0 / omega);
             dt = dt.min(2.0 * mb.vertex_mass / friction[v]);
         }
-        // The global constraints act on one collective mode of total mass Nv·m.
+        // The global constraints act on one collective mode (ω² = (k_a/A0 |∇A|² + k_v/V0 |∇V|²)/m
+        // with the mode vector normalised).
         dt = dt.min(2.0 / (global / mb.vertex_mass).sqrt());
         if let Some(cy) = &self.cytosol {
-            // DPD friction on a particle at the wall: bulk neighbours (4π/3 r_c³ n) and wall
-            // vertices (Nv/A0 π r_c²), each weighted by ⟨ω_D⟩ ≈ 0.2 over the cut-off sphere.
-            let pi = std::f64::consts::PI;
-            let rc = cy.dpd.rc;
-            let bulk = 4.0 / 3.0 * pi * rc.powi(3) * cy.number_density;
-            let wall = nv as f64 / mb.a0 * pi * rc * rc;
-            let friction = 0.2 * (cy.dpd.gamma * bulk + cy.membrane_dpd.gamma * wall);
+            // DPD friction on a particle at the wall: bulk neighbours and wall vertices, each
+            // weighted by the mean dissipative weight over the cut-off sphere.
+            let w = cy.dpd.mean_dissipative_weight();
+            let friction = w * (cy.dpd.gamma * cy.bulk_neighbours + cy.membrane_dpd.gamma * cy.wall_neighbours);
             dt = dt.min(2.0 * cy.dpd.mass / friction);
         }
         dt

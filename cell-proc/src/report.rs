@@ -77,16 +77,8 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
 
     let io_result: Result<(), String> = (|| {
         if let Some(sp) = &scene.stretch {
-            let fmax = sp.max_force.si() / units.force_n;
-            let levels: Vec<f64> = (0..sp.levels).map(|k| fmax * k as f64 / (sp.levels - 1) as f64).collect();
-            levels_requested = levels.len();
-            let protocol = StretchProtocol {
-                levels,
-                vertex_fraction: sp.vertex_fraction,
-                relax_steps: (sp.relax_time.si() / units.time_s / dt).ceil() as u64,
-                average_steps: (sp.average_time.si() / units.time_s / dt).ceil() as u64,
-                sample_every: 10,
-            };
+            let protocol = StretchProtocol::from_spec(sp, &solver.model);
+            levels_requested = protocol.levels.len();
             let csv_path = out.join("stretch.csv");
             let mut csv = std::fs::File::create(&csv_path).map_err(|e| fail(e, "stretch.csv"))?;
             writeln!(csv, "force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um").map_err(|e| fail(e, "stretch.csv"))?;
@@ -117,10 +109,8 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
                 return Err(fail(e, "stretch.csv"));
             }
             levels_done = outcome.rows.len();
-            if outcome.rows.len() >= 2 {
-                let points = stretch::read_mills_csv(MILLS_2004_CSV).map_err(|e| format!("bundled Mills data: {e}"))?;
-                mills = Some(stretch::compare(&outcome.rows, &points));
-            }
+            let points = stretch::read_mills_csv(MILLS_2004_CSV).map_err(|e| format!("bundled Mills data: {e}"))?;
+            mills = stretch::compare(&outcome.rows, &points);
             if let Some(e) = outcome.failure {
                 status = Status::Unstable;
                 message = format!(
@@ -130,8 +120,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
                 );
             }
         } else {
-            let duration = scene.run.duration.map(|d| d.si()).unwrap_or(0.0);
-            let steps = (duration / units.time_s / dt).ceil() as u64;
+            let steps = solver.model.steps_for(scene.run.duration.map(|d| d.si()).unwrap_or(0.0));
             if let Err(e) = solver.advance(steps, |_| {}) {
                 status = Status::Unstable;
                 message = format!("unstable: {e}; last good state in last_good_state.bin");

@@ -88,6 +88,8 @@ pub struct Counters {
     pub collisions: u64,
     /// Escapes found by the inside test (0 in a healthy run).
     pub escaped: u64,
+    /// Cytosol particles tested for being inside the membrane, summed over the checks.
+    pub inside_tests: u64,
     /// Largest |V−V0|/V0 seen at the checks.
     pub max_volume_drift: f64,
     /// Largest |A−A0|/A0 seen at the checks.
@@ -345,6 +347,7 @@ impl CellSolver {
                 .filter(|(_, p)| !containment::is_inside(p, xm, &self.model.mesh.triangles))
                 .map(|(i, _)| i)
                 .collect();
+            self.counters.inside_tests += (s.x.len() - nv) as u64;
             if let Some(&first) = outside.first() {
                 self.counters.escaped += outside.len() as u64;
                 return Err(Instability::EscapedParticles { count: outside.len(), first, step });

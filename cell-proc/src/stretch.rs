@@ -79,13 +79,17 @@ pub struct Comparison {
 fn interpolate(rows: &[StretchRow], f: f64, pick: impl Fn(&StretchRow) -> f64) -> f64 {
     let k = rows.iter().position(|r| r.force_pn >= f).unwrap_or(rows.len() - 1).max(1);
     let (a, b) = (&rows[k - 1], &rows[k]);
-    let t = ((f - a.force_pn) / (b.force_pn - a.force_pn)).clamp(0.0, 1.0);
+    let span = b.force_pn - a.force_pn;
+    let t = if span > 0.0 { ((f - a.force_pn) / span).clamp(0.0, 1.0) } else { 0.0 };
     pick(a) + t * (pick(b) - pick(a))
 }
 
-/// Compares a curve (at least two rows, increasing force) with the reference points
-/// inside its force range.
-pub fn compare(rows: &[StretchRow], mills: &[MillsPoint]) -> Comparison {
+/// Compares a curve (increasing force) with the reference points inside its force range;
+/// `None` with fewer than two rows.
+pub fn compare(rows: &[StretchRow], mills: &[MillsPoint]) -> Option<Comparison> {
+    if rows.len() < 2 {
+        return None;
+    }
     let fmax = rows.last().map_or(0.0, |r| r.force_pn);
     let (mut sa, mut st, mut n, mut worst) = (0.0, 0.0, 0usize, 0.0f64);
     let mut points = Vec::new();
@@ -95,18 +99,21 @@ pub fn compare(rows: &[StretchRow], mills: &[MillsPoint]) -> Comparison {
         sa += (da - m.axial_um).powi(2);
         st += (dt - m.transverse_um).powi(2);
         n += 1;
-        worst = worst.max((da - m.axial_um).abs() / m.axial_sd_um).max((dt - m.transverse_um).abs() / m.transverse_sd_um);
+        for z in [(da - m.axial_um).abs() / m.axial_sd_um, (dt - m.transverse_um).abs() / m.transverse_sd_um] {
+            // NaN propagates: a broken curve must not look like a perfect one.
+            worst = if z.is_nan() || worst.is_nan() { f64::NAN } else { worst.max(z) };
+        }
         points.push([m.force_pn, da, dt, m.axial_um, m.transverse_um]);
     }
     let n = n.max(1) as f64;
-    Comparison {
+    Some(Comparison {
         rms_um: ((sa + st) / (2.0 * n)).sqrt(),
         axial_rms_um: (sa / n).sqrt(),
         transverse_rms_um: (st / n).sqrt(),
         worst_sd_ratio: worst,
         within_one_sd: worst <= 1.0,
         points,
-    }
+    })
 }
 
 /// Axial extent along x and the largest extent in the y–z plane (sampled every 0.5°).
@@ -146,6 +153,21 @@ pub struct StretchProtocol {
     pub sample_every: u64,
 }
 
+impl StretchProtocol {
+    /// The scene's `[stretch]` table in model units for `model`: levels 0..max in equal
+    /// steps (`levels` values, so `levels − 1` increments), step counts from the times.
+    pub fn from_spec(spec: &scene::StretchSpec, model: &crate::model::CellModel) -> Self {
+        let fmax = spec.max_force.si() / model.units.force_n;
+        StretchProtocol {
+            levels: (0..spec.levels).map(|k| fmax * k as f64 / (spec.levels - 1) as f64).collect(),
+            vertex_fraction: spec.vertex_fraction,
+            relax_steps: model.steps_for(spec.relax_time.si()),
+            average_steps: model.steps_for(spec.average_time.si()).max(1),
+            sample_every: 10,
+        }
+    }
+}
+
 /// Outcome of a stretching run: the rows done, and the failure if one stopped it.
 #[derive(Debug)]
 pub struct StretchOutcome {
@@ -182,15 +204,20 @@ pub fn run(
             solver.external[i] = Vec3::new(per, 0.0, 0.0);
         }
         for &i in &minus {
-            solver.external[i] = Vec3::new(-per / minus.len() as f64 * plus.len() as f64, 0.0, 0.0);
+            solver.external[i] = Vec3::new(-force / minus.len() as f64, 0.0, 0.0);
         }
         if let Err(e) = solver.advance(protocol.relax_steps, |_| {}) {
             return StretchOutcome { rows, failure: Some(e) };
         }
         let mut samples: Vec<(f64, f64)> = Vec::new();
         let every = protocol.sample_every.max(1);
-        let result = solver.advance(protocol.average_steps, |s| {
-            if s.state.step % every == 0 {
+        let window_start = solver.state.step;
+        let window_end = window_start + protocol.average_steps.max(1);
+        // Samples every `every` steps counted from the start of the window, and always the
+        // last step, so even a window shorter than `every` has one.
+        let result = solver.advance(protocol.average_steps.max(1), |s| {
+            let k = s.state.step - window_start;
+            if k % every == 0 || s.state.step == window_end {
                 samples.push(diameters(&s.state.x[..nv]));
             }
         });

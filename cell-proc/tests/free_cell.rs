@@ -49,23 +49,25 @@ fn membrane_noise_reaches_the_set_temperature() {
     assert!((t / kbt - 1.0).abs() < 0.03, "membrane temperature {t} vs {kbt}");
 }
 
+/// Runs `steps` steps on `threads` threads and returns the final state.
+fn run_on(threads: usize, steps: u64, overrides: &[&str]) -> cell_proc::solver::CellState {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut solver = free_cell(overrides);
+        solver.advance(steps, |_| {}).unwrap();
+        solver.state
+    })
+}
+
 #[test]
 fn same_seed_gives_bitwise_identical_runs_on_one_and_two_threads() {
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut solver = free_cell(&["cell.cytosol.particles=300"]);
-            solver.advance(200, |_| {}).unwrap();
-            solver.state
-        })
-    };
-    let (a, b) = (run(1), run(2));
-    assert_eq!(a.x, b.x);
-    assert_eq!(a.v, b.v);
-    let c = {
-        let mut solver = free_cell(&["run.seed=2", "cell.cytosol.particles=300"]);
-        solver.advance(200, |_| {}).unwrap();
-        solver.state
-    };
+    // Nv = 500: serial membrane terms, parallel DPD; Nv = 2000: membrane terms in parallel.
+    for (nv, steps) in [("cell.vertices=500", 200), ("cell.vertices=2000", 40)] {
+        let (a, b) = (run_on(1, steps, &[nv]), run_on(2, steps, &[nv]));
+        assert!(a.step == steps && a.n_membrane >= 500);
+        assert_eq!(a.x, b.x, "{nv}");
+        assert_eq!(a.v, b.v, "{nv}");
+    }
+    let (a, c) = (run_on(2, 200, &[]), run_on(2, 200, &["run.seed=2"]));
     assert_ne!(a.x, c.x, "a different seed must give a different trajectory");
 }

@@ -56,14 +56,14 @@ fn constraint_stiffness_times_100_is_stable_or_diagnosed() {
     );
     match r.status {
         Status::Ok => assert_physical(&r),
-        _ => assert_diagnosed(&r, &out, "step"),
+        _ => assert_diagnosed(&r, &out, "time step too large"),
     }
 }
 
 #[test]
 fn time_step_ten_times_too_large_is_diagnosed() {
-    let (r, out) = run("dt10", &["run.time_step=10 ms"]);
-    assert_diagnosed(&r, &out, "step");
+    let (r, out) = run("dt10", &["run.time_step=20 ms"]);
+    assert_diagnosed(&r, &out, "time step too large");
     assert_eq!(r.results["levels_done"].as_u64(), Some(0));
 }
 

@@ -16,8 +16,10 @@ fn nv500_stretch_curve_follows_mills_2004_and_keeps_its_cytosol() {
     let res = &r.results;
     assert_eq!(res["levels_done"].as_u64(), Some(16));
 
-    // Cytosol stays inside: the inside test ran at every check and found nobody outside.
+    // Cytosol stays inside: the winding-number test ran on every particle at every check
+    // (at least every 20 of the 36000 steps, 300 particles each) and found nobody outside.
     assert_eq!(res["counters"]["escaped"].as_u64(), Some(0));
+    assert!(res["counters"]["inside_tests"].as_u64().unwrap() >= 36000 / 20 * 300);
     println!("bounce-back collisions: {}", res["counters"]["collisions"]);
 
     let m = &res["mills"];

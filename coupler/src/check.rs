@@ -5,6 +5,16 @@ use std::fmt::Write;
 use cell_proc::model::CellModel;
 use scene::Scene;
 
+/// Builds what the participants will build (model, initial state) so that a scene that
+/// cannot run is refused with exit code 2 before any process starts.
+pub fn preflight(scene: &Scene) -> Result<(), cell_proc::model::ModelError> {
+    if scene.cell.is_some() {
+        let model = CellModel::from_scene(scene)?;
+        cell_proc::solver::CellSolver::new(model, scene.run.check_every, scene.run.max_volume_drift)?;
+    }
+    Ok(())
+}
+
 /// The text `rbc check` prints for a scene (or the error that stops it).
 pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
     let mut s = String::new();
@@ -29,7 +39,7 @@ pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
     let _ = writeln!(s, "\nmembrane, model units (physical in brackets):");
     let _ = writeln!(s, "  k_BT = {:.5}", mb.kbt);
     let _ = writeln!(s, "  mu0 = {:.3} [{:.3} uN/m]   K = {:.1} [{:.3e} N/m]   Y = {:.3} [{:.3} uN/m]",
-        mb.mu0, mb.mu0 * e2 * 1e6, mb.area_compression_modulus, mb.area_compression_modulus * e2, mb.young_modulus, mb.young_modulus * e2 * 1e6);
+        mb.mu0, model.mu0_si() * 1e6, mb.area_compression_modulus, mb.area_compression_modulus * e2, mb.young_modulus, mb.young_modulus * e2 * 1e6);
     let _ = writeln!(s, "  x0 = {:.5}   m = {}   (mu0 = {:.4} k_BT/(p l0))", mb.x0, mb.m, model.shear_coefficient());
     let lu = u.length_m;
     for (name, sp, scale, unit) in [
@@ -53,7 +63,7 @@ pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
             let _ = writeln!(s, "\ncytosol (Groot-Warren DPD): {} particles, n = {:.4} per model volume", cy.particles, cy.number_density);
             let _ = writeln!(s, "  a = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}",
                 cy.dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
-            let _ = writeln!(s, "  with membrane vertices: a = {:.4}  gamma = {:.3} (bulk friction matched at the wall)",
+            let _ = writeln!(s, "  with membrane vertices: a = {:.4}  gamma = {:.3} (per vertex; bulk repulsion and friction matched at the wall)",
                 cy.membrane_dpd.a, cy.membrane_dpd.gamma);
             let visc = u.energy_j * u.time_s / u.length_m.powi(3);
             let _ = writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, cy.predicted_viscosity * visc * 1e3);
@@ -67,9 +77,10 @@ pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
         model.dt, model.dt * u.time_s, stable, stable * u.time_s, model.dt / stable,
         if model.dt > stable { "  WARNING: above the estimate, expect an unstable run" } else { "" });
     if let Some(sp) = &scene.stretch {
-        let _ = writeln!(s, "\nstretch: 0 to {:.1} pN in {} levels on {:.1} % of the vertices at each end; {} + {} steps per level",
-            sp.max_force.si() * 1e12, sp.levels, sp.vertex_fraction * 100.0,
-            (sp.relax_time.si() / u.time_s / model.dt).ceil(), (sp.average_time.si() / u.time_s / model.dt).ceil());
+        let p = cell_proc::stretch::StretchProtocol::from_spec(sp, &model);
+        let _ = writeln!(s, "\nstretch: 0 to {:.1} pN in {} levels on {:.1} % of the vertices at each end; {} + {} steps per level, {} in all",
+            sp.max_force.si() * 1e12, p.levels.len(), sp.vertex_fraction * 100.0,
+            p.relax_steps, p.average_steps, (p.relax_steps + p.average_steps) * p.levels.len() as u64);
     }
     Ok(s)
 }

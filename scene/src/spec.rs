@@ -144,7 +144,9 @@ pub struct CytosolSpec {
     pub cutoff: Length,
     /// Conservative repulsion a between cytosol particles.
     pub repulsion: Force,
-    /// Conservative repulsion between cytosol particles and membrane vertices.
+    /// Conservative repulsion between cytosol particles and the membrane, as the value for
+    /// a wall as dense as the bulk: the per-vertex a (and γ) are scaled by
+    /// (n 4π/3 r_c³)/(Nv/A0 π r_c²) so that the wall acts the same at every Nv.
     pub membrane_repulsion: Force,
     /// Weight exponent k of ω^R = (1 − r/r_c)^k (1 in Groot–Warren; 0.25 is common).
     pub weight_exponent: f64,

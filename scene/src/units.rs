@@ -82,6 +82,9 @@ pub fn parse_unit(expr: &str) -> Result<(f64, Dimension), UnitError> {
                     "unknown unit `{sym}` (known: m g s K N Pa J Hz rad deg, prefixes p n u µ m c k M G)"
                 ))
             })?;
+            if pow.abs() > 8 {
+                return Err(UnitError(format!("power {pow} in unit factor `{factor}` is out of range (|power| ≤ 8)")));
+            }
             let p = pow * sign;
             scale *= s.powi(p);
             for (k, dk) in d.iter().enumerate() {

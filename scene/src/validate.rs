@@ -82,13 +82,13 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         if !(cell.max_extension_ratio > 1.0 && cell.max_extension_ratio.is_finite()) {
             return Err(SceneError::invalid(path, "cell.max_extension_ratio", cell.max_extension_ratio, "a ratio l_max/l0 > 1 (2.2 in the paper)"));
         }
-        if !(cell.pow_exponent > 0.0 && cell.pow_exponent != 1.0) {
+        if !(cell.pow_exponent > 0.0 && cell.pow_exponent != 1.0 && cell.pow_exponent.is_finite()) {
             return Err(SceneError::invalid(path, "cell.pow_exponent", cell.pow_exponent, "m > 0 and m ≠ 1 (2 in the paper)"));
         }
         c.non_negative("cell.global_area_modulus", cell.global_area_modulus.si())?;
         c.non_negative("cell.local_area_modulus", cell.local_area_modulus.si())?;
         c.non_negative("cell.volume_modulus", cell.volume_modulus.si())?;
-        c.non_negative("cell.membrane_viscosity", cell.membrane_viscosity.si())?;
+        c.positive("cell.membrane_viscosity", cell.membrane_viscosity.si())?; // it sets the time unit
         c.non_negative("cell.contact_stiffness", cell.contact_stiffness.si())?;
         c.positive("cell.contact_distance", cell.contact_distance.si())?;
         if let Some(cy) = &cell.cytosol {
@@ -110,7 +110,7 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
                 message: "a stretching test needs a [cell] table".into(),
             });
         }
-        c.non_negative("stretch.max_force", s.max_force.si())?;
+        c.positive("stretch.max_force", s.max_force.si())?;
         if s.levels < 2 {
             return Err(SceneError::invalid(path, "stretch.levels", s.levels, "an integer ≥ 2 (0 and max_force included)"));
         }

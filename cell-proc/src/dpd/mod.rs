@@ -61,6 +61,12 @@ impl DpdParams {
         DpdParams { a: 25.0, gamma: 4.5, kbt: 1.0, rc: 1.0, k: 1.0, mass: 1.0 }
     }
 
+    /// Volume average of ω_D = (1 − r/r_c)^(2k) over the cut-off sphere,
+    /// 6/((2k+1)(2k+2)(2k+3)): 0.1 at k = 1, 0.46 at k = 0.25 (friction-limit estimates).
+    pub fn mean_dissipative_weight(&self) -> f64 {
+        6.0 / rising(2.0 * self.k, 3)
+    }
+
     /// Random-force amplitude σ = √(2 γ k_BT) (fluctuation–dissipation).
     pub fn sigma(&self) -> f64 {
         (2.0 * self.gamma * self.kbt).sqrt()

@@ -5,17 +5,28 @@
 use super::ForceTerm;
 use crate::geometry::{triangle_area_vector, Vec3};
 
-/// Adds −coef · ∂A_k/∂x to the three vertices of triangle t, where
+/// ∂A_k/∂x for the three vertices of triangle (x1, x2, x3):
 /// ∂A_k/∂x1 = (n × x32)/(4 A_k) with n = x21 × x31 (cyclic in 1, 2, 3).
 #[inline]
-fn add_area_gradient(x: &[Vec3], t: &[usize; 3], coef: f64, f: &mut [Vec3]) {
-    let (x1, x2, x3) = (&x[t[0]], &x[t[1]], &x[t[2]]);
+pub fn area_gradients(x1: &Vec3, x2: &Vec3, x3: &Vec3) -> [Vec3; 3] {
     let n = triangle_area_vector(x1, x2, x3);
-    let four_a = 2.0 * n.norm();
-    let s = -coef / four_a;
-    f[t[0]] += s * n.cross(&(x3 - x2));
-    f[t[1]] += s * n.cross(&(x1 - x3));
-    f[t[2]] += s * n.cross(&(x2 - x1));
+    let inv_four_a = 1.0 / (2.0 * n.norm());
+    [n.cross(&(x3 - x2)) * inv_four_a, n.cross(&(x1 - x3)) * inv_four_a, n.cross(&(x2 - x1)) * inv_four_a]
+}
+
+/// ∂V_k/∂x for the three vertices of triangle (x1, x2, x3), V_k = x1·(x2 × x3)/6.
+#[inline]
+pub fn volume_gradients(x1: &Vec3, x2: &Vec3, x3: &Vec3) -> [Vec3; 3] {
+    [x2.cross(x3) / 6.0, x3.cross(x1) / 6.0, x1.cross(x2) / 6.0]
+}
+
+/// Adds −coef · ∂A_k/∂x to the three vertices of triangle t.
+#[inline]
+fn add_area_gradient(x: &[Vec3], t: &[usize; 3], coef: f64, f: &mut [Vec3]) {
+    let g = area_gradients(&x[t[0]], &x[t[1]], &x[t[2]]);
+    for (v, gv) in t.iter().zip(&g) {
+        f[*v] -= coef * gv;
+    }
 }
 
 /// Global area constraint.
@@ -94,12 +105,12 @@ impl ForceTerm for Volume {
             .iter()
             .map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0)
             .sum();
-        let coef = -self.kv * (volume - self.v0) / self.v0 / 6.0;
+        let coef = -self.kv * (volume - self.v0) / self.v0;
         for t in &self.triangles {
-            let (x1, x2, x3) = (&x[t[0]], &x[t[1]], &x[t[2]]);
-            f[t[0]] += coef * x2.cross(x3);
-            f[t[1]] += coef * x3.cross(x1);
-            f[t[2]] += coef * x1.cross(x2);
+            let g = volume_gradients(&x[t[0]], &x[t[1]], &x[t[2]]);
+            for (v, gv) in t.iter().zip(&g) {
+                f[*v] += coef * gv;
+            }
         }
         0.5 * self.kv * (volume - self.v0).powi(2) / self.v0
     }

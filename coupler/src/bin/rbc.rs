@@ -58,6 +58,10 @@ fn main() {
             }
         },
         Cmd::Run { out, .. } => {
+            if let Err(e) = coupler::check::preflight(&scene) {
+                eprintln!("rbc: error: scene {}: {e}", scene_path.display());
+                std::process::exit(2);
+            }
             if let Err(e) = std::fs::create_dir_all(out) {
                 eprintln!("rbc: error: cannot create output directory {}: {e}", out.display());
                 std::process::exit(1);
