@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::dpd::DpdParams;
 use crate::forces::wlc_pow::shear_modulus_coefficient;
 use crate::forces::area_volume::{area_gradients, volume_gradients};
+use crate::forces::bending::dihedral_angle;
 use crate::forces::{MembraneViscosity, SpringParams};
 use crate::geometry::{area_and_volume, triangle_area, Vec3};
 use crate::mesh::{Mesh, MeshError};
@@ -133,8 +134,8 @@ pub struct MembraneParams {
     pub kb: f64,
     /// Bending rigidity k_c = √3/2 k_b.
     pub kc: f64,
-    /// Spontaneous angle θ0 (rad).
-    pub theta0: f64,
+    /// Spontaneous angle θ0 (rad): min/mean/max over the dihedrals.
+    pub theta0: Spread,
     /// Global area modulus k_a.
     pub ka: f64,
     /// Local area modulus k_d.
@@ -189,6 +190,8 @@ pub struct CellModel {
     pub springs: Vec<SpringParams>,
     /// Per-triangle rest areas.
     pub triangle_areas: Vec<f64>,
+    /// Spontaneous angle of each dihedral (same order as `mesh.dihedrals`).
+    pub dihedral_theta0: Vec<f64>,
     /// Membrane parameters.
     pub membrane: MembraneParams,
     /// Cytosol parameters, if the scene has one enabled.
@@ -280,9 +283,13 @@ impl CellModel {
         let kd = units.modulus(cell.local_area_modulus.si());
         let kv = units.pressure(cell.volume_modulus.si());
         let kb = cell.bending_modulus.si() / units.energy_j;
-        let theta0 = match cell.spontaneous_angle {
-            SpontaneousAngle::Sphere => sphere_theta0(nv),
-            SpontaneousAngle::Fixed(a) => a.si(),
+        let dihedral_theta0: Vec<f64> = match cell.spontaneous_angle {
+            SpontaneousAngle::Sphere => vec![sphere_theta0(nv); mesh.dihedrals.len()],
+            SpontaneousAngle::Fixed(a) => vec![a.si(); mesh.dihedrals.len()],
+            SpontaneousAngle::Initial => {
+                let x = &mesh.vertices;
+                mesh.dihedrals.iter().map(|d| dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect()
+            }
         };
         let eta_m = units.surface_viscosity(cell.membrane_viscosity.si());
         let (gamma_t, gamma_c) = MembraneViscosity::gammas_for_viscosity(eta_m);
@@ -301,7 +308,7 @@ impl CellModel {
             k_p: Spread::of(springs.iter().map(|s| s.k_p)),
             kb,
             kc: 3f64.sqrt() / 2.0 * kb,
-            theta0,
+            theta0: Spread::of(dihedral_theta0.iter().copied()),
             ka,
             kd,
             kv,
@@ -367,6 +374,7 @@ impl CellModel {
             units,
             springs,
             triangle_areas,
+            dihedral_theta0,
             membrane,
             cytosol,
             dt,

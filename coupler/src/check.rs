@@ -53,8 +53,8 @@ pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
     let kp_si = u.energy_j * lu.powf(mb.m - 1.0);
     let _ = writeln!(s, "  k_p   min/mean/max = {:.5e} / {:.5e} / {:.5e}  [{:.4e} / {:.4e} / {:.4e} N m^{}]",
         mb.k_p.min, mb.k_p.mean, mb.k_p.max, mb.k_p.min * kp_si, mb.k_p.mean * kp_si, mb.k_p.max * kp_si, mb.m);
-    let _ = writeln!(s, "  k_b = {:.4} [{:.3e} J]   k_c = {:.4} [{:.3e} J]   theta0 = {:.3} deg",
-        mb.kb, mb.kb * u.energy_j, mb.kc, mb.kc * u.energy_j, mb.theta0.to_degrees());
+    let _ = writeln!(s, "  k_b = {:.4} [{:.3e} J]   k_c = {:.4} [{:.3e} J]   theta0 = {:.3} deg (min/max over dihedrals {:.3} / {:.3})",
+        mb.kb, mb.kb * u.energy_j, mb.kc, mb.kc * u.energy_j, mb.theta0.mean.to_degrees(), mb.theta0.min.to_degrees(), mb.theta0.max.to_degrees());
     let _ = writeln!(s, "  k_a = {:.1}   k_d = {:.2}   k_v = {:.1}", mb.ka, mb.kd, mb.kv);
     let _ = writeln!(s, "  eta_m = {:.4}   gamma_T = {:.4}   gamma_C = {:.4}", mb.eta_m, mb.gamma_t, mb.gamma_c);
     let _ = writeln!(s, "  contact k_bs = {:.4}  d_a = {:.4}", mb.contact_stiffness, mb.contact_distance);

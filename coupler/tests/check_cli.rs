@@ -30,7 +30,7 @@ fn check_prints_model_parameters_mesh_quality_stable_step_and_processes() {
 
 #[test]
 fn check_derives_the_sphere_theta0_for_the_chosen_nv() {
-    let out = rbc(&["check", &scene("stretch/nv1000.toml")]);
+    let out = rbc(&["check", &scene("stretch/nv1000.toml"), "--set", "cell.spontaneous_angle=sphere"]);
     let text = String::from_utf8(out.stdout).unwrap();
     // θ0 = arccos[(√3(Nv−2) − 5π)/(√3(Nv−2) − 3π)] = 4.90° at Nv = 1000 (PHYSICS.md §1.5).
     assert!(text.contains("theta0 = 4.9"), "{text}");

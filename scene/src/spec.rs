@@ -67,6 +67,9 @@ impl Default for ModelUnits {
 pub enum SpontaneousAngle {
     /// θ0 = arccos[(√3(Nv−2) − 5π)/(√3(Nv−2) − 3π)] (PHYSICS.md §1.5).
     Sphere,
+    /// Each dihedral's angle on the initial (Evans–Fung) mesh: stress-free bending, the
+    /// rest shape carries no bending load.
+    Initial,
     /// A given angle.
     Fixed(Angle),
 }
@@ -75,6 +78,7 @@ impl Serialize for SpontaneousAngle {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
             SpontaneousAngle::Sphere => s.serialize_str("sphere"),
+            SpontaneousAngle::Initial => s.serialize_str("initial"),
             SpontaneousAngle::Fixed(a) => a.serialize(s),
         }
     }
@@ -83,12 +87,14 @@ impl Serialize for SpontaneousAngle {
 impl<'de> Deserialize<'de> for SpontaneousAngle {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let text = String::deserialize(d)?;
-        if text.trim() == "sphere" {
-            return Ok(SpontaneousAngle::Sphere);
+        match text.trim() {
+            "sphere" => return Ok(SpontaneousAngle::Sphere),
+            "initial" => return Ok(SpontaneousAngle::Initial),
+            _ => {}
         }
         Angle::parse(&text)
             .map(SpontaneousAngle::Fixed)
-            .map_err(|e| serde::de::Error::custom(format!("{}; or \"sphere\"", e.0)))
+            .map_err(|e| serde::de::Error::custom(format!("{}; or \"sphere\" or \"initial\"", e.0)))
     }
 }
 
@@ -106,7 +112,7 @@ pub struct CellSpec {
     pub shear_modulus: Modulus,
     /// Dihedral bending coefficient k_b (bending rigidity k_c = √3/2 k_b).
     pub bending_modulus: Energy,
-    /// Spontaneous angle θ0: "sphere" or an angle ("0 deg").
+    /// Spontaneous angle θ0: "sphere", "initial" (per dihedral, stress-free) or an angle ("0 deg").
     pub spontaneous_angle: SpontaneousAngle,
     /// l_max / l0 (2.2 in the paper: x0 = 1/2.2).
     pub max_extension_ratio: f64,
