@@ -31,13 +31,13 @@ fn nv500_stretch_curve_follows_mills_2004_and_keeps_its_cytosol() {
         let p: Vec<f64> = p.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         let (za, zt) = ((p[1] - p[3]) / ref_point.axial_sd_um, (p[2] - p[4]) / ref_point.transverse_sd_um);
         println!("F = {:6.2} pN: D_A {:+.2} SD, D_T {:+.2} SD", p[0], za, zt);
-        // D_A lies within mean ± 1 SD everywhere; D_T within 1.15 SD (it touches 1 SD near
-        // 38 pN whatever the shear modulus: docs/stretch.md).
+        // Both diameters lie within mean ± 1 SD at every tabulated force (measured: worst
+        // 0.88 SD, D_A at 20 pN; docs/stretch.md).
         assert!(za.abs() <= 1.0, "D_A at {} pN is {za:+.2} SD from Mills", p[0]);
-        assert!(zt.abs() <= 1.15, "D_T at {} pN is {zt:+.2} SD from Mills", p[0]);
+        assert!(zt.abs() <= 1.0, "D_T at {} pN is {zt:+.2} SD from Mills", p[0]);
     }
     let rms = m["rms_um"].as_f64().unwrap();
-    assert!(rms < 0.8, "RMS distance to the Mills means {rms} um");
+    assert!(rms < 0.7, "RMS distance to the Mills means {rms} um");
 
     // The curve itself: D_A grows and D_T shrinks with the force.
     let csv = std::fs::read_to_string(out.join("stretch.csv")).unwrap();
