@@ -17,6 +17,17 @@ pub enum Status {
     Failed,
 }
 
+impl std::fmt::Display for Status {
+    /// The word used in `summary.json`: `ok`, `unstable` or `failed`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Status::Ok => "ok",
+            Status::Unstable => "unstable",
+            Status::Failed => "failed",
+        })
+    }
+}
+
 impl Status {
     /// Process exit code for this status: 0 ok, 3 unstable, 1 failed (2 is bad input).
     pub fn exit_code(self) -> i32 {

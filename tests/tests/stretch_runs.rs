@@ -24,17 +24,29 @@ fn out_dir(name: &str) -> PathBuf {
 
 const SHORT: [&str; 6] = ["--set", "stretch.levels=3", "--set", "stretch.relax_time=0.5 s", "--set", "stretch.average_time=0.2 s"];
 
+/// Runs `program` (`rbc run` or `cell-proc`) on the short Nv = 500 stretch with `extra`
+/// arguments; returns the exit code and the output directory.
+fn run_short(name: &str, program: &str, extra: &[&str], cell_proc: &Path) -> (Option<i32>, PathBuf) {
+    let out = out_dir(name);
+    let (out_s, scene_s) = (out.to_string_lossy().into_owned(), scene("stretch/nv500.toml"));
+    let mut args: Vec<&str> = match program {
+        "rbc" => vec!["run", &scene_s, "--out", &out_s],
+        _ => vec!["--scene", &scene_s, "--out", &out_s],
+    };
+    args.extend(SHORT);
+    args.extend(extra);
+    let st = Command::new(bin(program)).args(&args).env("RBC_CELL_PROC", cell_proc).status().unwrap();
+    (st.code(), out)
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json exists")).unwrap()
 }
 
 #[test]
 fn rbc_run_starts_cell_proc_alone_and_writes_the_summary_contract() {
-    let out = out_dir("ok");
-    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
-    args.extend(SHORT.iter().map(|s| s.to_string()));
-    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", bin("cell-proc")).status().unwrap();
-    assert!(st.success());
+    let (code, out) = run_short("ok", "rbc", &[], &bin("cell-proc"));
+    assert_eq!(code, Some(0));
     let s = summary(&out);
     assert_eq!(s["status"], "ok");
     assert_eq!(s["processes"], serde_json::json!(["cell-proc"]));
@@ -57,12 +69,8 @@ fn rbc_run_starts_cell_proc_alone_and_writes_the_summary_contract() {
 
 #[test]
 fn an_unstable_run_exits_3_names_the_check_and_keeps_the_last_good_state() {
-    let out = out_dir("unstable");
-    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
-    args.extend(SHORT.iter().map(|s| s.to_string()));
-    args.extend(["--set".into(), "run.time_step=20 ms".into()]);
-    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", bin("cell-proc")).status().unwrap();
-    assert_eq!(st.code(), Some(3));
+    let (code, out) = run_short("unstable", "rbc", &["--set", "run.time_step=20 ms"], &bin("cell-proc"));
+    assert_eq!(code, Some(3));
     let s = summary(&out);
     assert_eq!(s["status"], "unstable");
     let msg = s["message"].as_str().unwrap();
@@ -73,11 +81,8 @@ fn an_unstable_run_exits_3_names_the_check_and_keeps_the_last_good_state() {
 
 #[test]
 fn cell_proc_by_hand_runs_the_same_scene_and_writes_its_own_summary() {
-    let out = out_dir("by-hand");
-    let mut args = vec!["--scene".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
-    args.extend(SHORT.iter().map(|s| s.to_string()));
-    let st = Command::new(bin("cell-proc")).args(&args).status().unwrap();
-    assert!(st.success());
+    let (code, out) = run_short("by-hand", "cell-proc", &[], &bin("cell-proc"));
+    assert_eq!(code, Some(0));
     let s = summary(&out);
     assert_eq!(s["status"], "ok");
     assert_eq!(s["processes"], serde_json::json!(["cell-proc"]));
@@ -86,11 +91,8 @@ fn cell_proc_by_hand_runs_the_same_scene_and_writes_its_own_summary() {
 
 #[test]
 fn a_missing_participant_binary_is_a_failed_run_with_a_summary() {
-    let out = out_dir("missing");
-    let mut args = vec!["run".to_string(), scene("stretch/nv500.toml"), "--out".into(), out.to_string_lossy().into()];
-    args.extend(SHORT.iter().map(|s| s.to_string()));
-    let st = Command::new(bin("rbc")).args(&args).env("RBC_CELL_PROC", "/nonexistent/cell-proc").status().unwrap();
-    assert_eq!(st.code(), Some(1));
+    let (code, out) = run_short("missing", "rbc", &[], Path::new("/nonexistent/cell-proc"));
+    assert_eq!(code, Some(1));
     let s = summary(&out);
     assert_eq!(s["status"], "failed");
     assert!(s["message"].as_str().unwrap().contains("could not start"), "{}", s["message"]);

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use scene::{RunSummary, Status};
+use scene::RunSummary;
 
 #[derive(Parser)]
 #[command(name = "cell-proc", about = "Red-blood-cell DPD membrane and cytosol solver (one participant of an rbc run)")]
@@ -52,7 +52,7 @@ fn main() {
             std::process::exit(2);
         }
     };
-    eprintln!("cell-proc: {} after {} steps in {:.1} s: {}", status_word(report.status), report.steps, report.wall_time_s, report.message);
+    eprintln!("cell-proc: {} after {} steps in {:.1} s: {}", report.status, report.steps, report.wall_time_s, report.message);
     let written = if args.participant {
         scene::write_json_atomic(&args.out.join("cell-proc.json"), &report)
     } else {
@@ -72,12 +72,4 @@ fn main() {
         std::process::exit(1);
     }
     std::process::exit(report.status.exit_code());
-}
-
-fn status_word(s: Status) -> &'static str {
-    match s {
-        Status::Ok => "ok",
-        Status::Unstable => "unstable",
-        Status::Failed => "failed",
-    }
 }

@@ -68,7 +68,7 @@ fn main() {
             }
             match coupler::supervisor::run(&scene, scene_path, overrides, out) {
                 Ok(summary) => {
-                    println!("rbc: {:?} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
+                    println!("rbc: {} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
                     println!("rbc: results in {} (summary.json)", out.display());
                     std::process::exit(summary.status.exit_code());
                 }
