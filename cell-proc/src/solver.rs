@@ -341,10 +341,12 @@ impl CellSolver {
             return Err(Instability::VolumeDrift { drift, limit: self.max_volume_drift, step });
         }
         if self.model.cytosol.is_some() {
+            // The winding-number test is O(particles × triangles): the costliest check, in parallel.
+            let triangles = &self.model.mesh.triangles;
             let outside: Vec<usize> = s.x[nv..]
-                .iter()
+                .par_iter()
                 .enumerate()
-                .filter(|(_, p)| !containment::is_inside(p, xm, &self.model.mesh.triangles))
+                .filter(|(_, p)| !containment::is_inside(p, xm, triangles))
                 .map(|(i, _)| i)
                 .collect();
             self.counters.inside_tests += (s.x.len() - nv) as u64;

@@ -9,8 +9,28 @@ use scene::Status;
 
 #[test]
 fn nv500_stretch_curve_follows_mills_2004_and_keeps_its_cytosol() {
-    let s = common::scene("stretch/nv500.toml", &[]);
-    let out = common::out_dir("mills500");
+    check_mills("nv500", 0.7);
+}
+
+/// Longer job (≈ 3 min on 2 cores): `cargo test --release -p cell-proc --test stretch_mills -- --ignored`.
+#[test]
+#[ignore = "long: about 3 minutes; run with --ignored (docs/stretch.md)"]
+fn nv1000_stretch_curve_follows_mills_2004() {
+    check_mills("nv1000", 0.6);
+}
+
+/// Longer job (≈ 6 min on 2 cores).
+#[test]
+#[ignore = "long: about 6 minutes; run with --ignored (docs/stretch.md)"]
+fn nv3000_stretch_curve_follows_mills_2004() {
+    check_mills("nv3000", 0.6);
+}
+
+/// Runs `configs/stretch/<name>.toml` in full and checks it against Mills et al.: every
+/// tabulated D_A and D_T within mean ± 1 SD, RMS below `max_rms_um`, no escapes.
+fn check_mills(name: &str, max_rms_um: f64) {
+    let s = common::scene(&format!("stretch/{name}.toml"), &[]);
+    let out = common::out_dir(name);
     let r = run_cell_scene(&s, &out).unwrap();
     assert_eq!(r.status, Status::Ok, "{}", r.message);
     let res = &r.results;
@@ -37,7 +57,7 @@ fn nv500_stretch_curve_follows_mills_2004_and_keeps_its_cytosol() {
         assert!(zt.abs() <= 1.0, "D_T at {} pN is {zt:+.2} SD from Mills", p[0]);
     }
     let rms = m["rms_um"].as_f64().unwrap();
-    assert!(rms < 0.7, "RMS distance to the Mills means {rms} um");
+    assert!(rms < max_rms_um, "RMS distance to the Mills means {rms} um");
 
     // The curve itself: D_A grows and D_T shrinks with the force.
     let csv = std::fs::read_to_string(out.join("stretch.csv")).unwrap();
