@@ -1,7 +1,8 @@
 //! Keeping cytosol particles inside the membrane.
 //!
-//! * [`is_inside`] / [`count_outside`]: winding-number test by the sum of signed solid
-//!   angles (Van Oosterom & Strackee 1983) over a closed, outward-oriented triangle mesh.
+//! * [`is_inside`] / [`count_outside`]: ray-parity inside test over a closed triangle mesh,
+//!   checked against the winding number (sum of signed solid angles, Van Oosterom &
+//!   Strackee 1983, [`is_inside_by_winding`]).
 //! * [`bounce_back`]: continuous collision detection of particles moving linearly during a
 //!   step against triangles whose vertices move linearly, with bounce-back reflection
 //!   relative to the local wall velocity and the opposite momentum given to the vertices.
@@ -29,9 +30,46 @@ pub fn winding_number(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> f64 {
 
 /// Winding-number (solid-angle) inside test: true if `p` is inside the closed
 /// outward-oriented triangle mesh (`x` vertices, `triangles` index triples), i.e. the sum
-/// of signed solid angles exceeds 2π (it is ≈ 4π inside and ≈ 0 outside).
-pub fn is_inside(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> bool {
+/// of signed solid angles exceeds 2π (it is ≈ 4π inside and ≈ 0 outside). Robust for any
+/// closed mesh, but one atan2 per triangle: the reference for [`is_inside`].
+pub fn is_inside_by_winding(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> bool {
     winding_number(p, x, triangles) > 0.5
+}
+
+/// A fixed ray direction with irrational-looking components, so that a ray through an
+/// edge or a vertex of the mesh has probability zero for particles placed by dynamics.
+const RAY: Vec3 = Vec3::new(0.267_261_241_912_424_4, 0.534_522_483_824_848_8, 0.801_783_725_737_273_2);
+
+/// Inside test by ray parity: `p` is inside a closed mesh when the ray from `p` along a
+/// fixed generic direction crosses an odd number of triangles (Möller–Trumbore). About
+/// ten times cheaper than the winding number (no trigonometry) and equal to it on every
+/// point tested (`containment` tests); the solver runs it on every particle at every check.
+pub fn is_inside(p: &Vec3, x: &[Vec3], triangles: &[[usize; 3]]) -> bool {
+    let mut crossings = 0usize;
+    for t in triangles {
+        let (a, b, c) = (&x[t[0]], &x[t[1]], &x[t[2]]);
+        let (e1, e2) = (b - a, c - a);
+        let q = RAY.cross(&e2);
+        let det = e1.dot(&q);
+        if det.abs() < 1e-300 {
+            continue; // ray parallel to the triangle's plane
+        }
+        let inv = 1.0 / det;
+        let s = p - a;
+        let u = s.dot(&q) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let r = s.cross(&e1);
+        let v = RAY.dot(&r) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        if e2.dot(&r) * inv > 0.0 {
+            crossings += 1;
+        }
+    }
+    crossings % 2 == 1
 }
 
 /// Number of `points` not inside the mesh (parallel over points).
@@ -483,6 +521,23 @@ mod tests {
 
     fn momentum(vp: &[Vec3], mp: f64, vm: &[Vec3], mv: f64) -> Vec3 {
         vp.iter().fold(Vec3::zeros(), |s, v| s + v * mp) + vm.iter().fold(Vec3::zeros(), |s, v| s + v * mv)
+    }
+
+    #[test]
+    fn ray_parity_agrees_with_the_winding_number_on_an_rbc_mesh() {
+        let mesh = crate::mesh::Mesh::evans_fung(500, 8.0).unwrap();
+        let (x, t) = (&mesh.vertices, &mesh.triangles);
+        let (mut inside, mut n) = (0, 0);
+        for i in 0..4000 {
+            let k = key(11, 0, i, i, 3);
+            let p = Vec3::new(uniform(k, 0) * 9.0 - 4.5, uniform(k, 1) * 9.0 - 4.5, uniform(k, 2) * 3.0 - 1.5);
+            let a = is_inside(&p, x, t);
+            assert_eq!(a, is_inside_by_winding(&p, x, t), "disagree at {p}");
+            inside += a as usize;
+            n += 1;
+        }
+        // A real mix: the cell fills roughly a third of this box.
+        assert!(inside > n / 10 && inside < n / 2, "{inside} of {n} inside");
     }
 
     #[test]

@@ -13,7 +13,8 @@ pub fn scene(rel: &str, overrides: &[&str]) -> scene::Scene {
     scene::load_scene(&config(rel), &o).expect("shipped scene loads")
 }
 
-/// A fresh empty directory under the target's temporary area.
+/// A fresh empty directory under the temporary area (not every test binary uses it).
+#[allow(dead_code)]
 pub fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("cell-proc-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

@@ -13,9 +13,17 @@ pub struct KantorBending {
     pub dihedrals: Vec<[usize; 4]>,
     /// Bending coefficient k_b (model energy units). k_c = (√3/2) k_b.
     pub kb: f64,
-    /// Spontaneous angle θ0 of each dihedral in radians (> 0 bends outward, like a sphere):
+    /// (sin θ0, cos θ0) of each dihedral, θ0 in radians (> 0 bends outward, like a sphere):
     /// one value for all (the Fedosov model) or each dihedral's initial angle (stress-free).
-    pub theta0: Vec<f64>,
+    rest: Vec<(f64, f64)>,
+}
+
+impl KantorBending {
+    /// Bending on `dihedrals` with coefficient `kb` and one spontaneous angle per dihedral.
+    pub fn new(dihedrals: Vec<[usize; 4]>, kb: f64, theta0: &[f64]) -> Self {
+        assert_eq!(dihedrals.len(), theta0.len(), "one θ0 per dihedral");
+        KantorBending { dihedrals, kb, rest: theta0.iter().map(|t| t.sin_cos()).collect() }
+    }
 }
 
 /// Signed dihedral angle θ of (v1, v2, v3, v4): 0 when flat, positive on a convex
@@ -50,8 +58,7 @@ impl ForceTerm for KantorBending {
 
     fn add_forces(&self, x: &[Vec3], f: &mut [Vec3]) -> f64 {
         let mut energy = 0.0;
-        for (d, theta0) in self.dihedrals.iter().zip(&self.theta0) {
-            let (s0, c0) = theta0.sin_cos();
+        for (d, &(s0, c0)) in self.dihedrals.iter().zip(&self.rest) {
             let (x1, x2, x3, x4) = (&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]]);
             let xi = (x2 - x1).cross(&(x3 - x1));
             let zeta = (x3 - x4).cross(&(x2 - x4));

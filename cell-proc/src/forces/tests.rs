@@ -40,8 +40,8 @@ fn all_terms(rest: &Mesh) -> Vec<Box<dyn ForceTerm>> {
         .collect();
     vec![
         Box::new(WlcPow { edges: rest.edges.clone(), springs, kbt, m: 2.0 }),
-        Box::new(KantorBending { dihedrals: rest.dihedrals.clone(), kb: 6.117, theta0: vec![0.12; rest.dihedrals.len()] }),
-        Box::new(KantorBending { dihedrals: rest.dihedrals.clone(), kb: 6.117, theta0: vec![0.0; rest.dihedrals.len()] }),
+        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, &vec![0.12; rest.dihedrals.len()])),
+        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, &vec![0.0; rest.dihedrals.len()])),
         Box::new(GlobalArea { triangles: rest.triangles.clone(), ka: 4900.0, a0: 0.97 * a0 }),
         Box::new(LocalArea { triangles: rest.triangles.clone(), kd: 100.0, a0: local_a0 }),
         Box::new(Volume { triangles: rest.triangles.clone(), kv: 5000.0, v0: 1.05 * v0 }),
@@ -198,12 +198,12 @@ fn stress_free_bending_has_no_force_at_the_rest_shape() {
     let x = &mesh.vertices;
     let theta0: Vec<f64> =
         mesh.dihedrals.iter().map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect();
-    let term = KantorBending { dihedrals: mesh.dihedrals.clone(), kb: 6.117, theta0 };
+    let term = KantorBending::new(mesh.dihedrals.clone(), 6.117, &theta0);
     let mut f = vec![Vec3::zeros(); x.len()];
     let e = term.add_forces(x, &mut f);
     assert!(e.abs() < 1e-12 && f.iter().all(|v| v.norm() < 1e-10), "energy {e}");
     // …and the uniform-θ0 model does load the rest shape.
-    let uniform = KantorBending { dihedrals: mesh.dihedrals.clone(), kb: 6.117, theta0: vec![0.12; mesh.dihedrals.len()] };
+    let uniform = KantorBending::new(mesh.dihedrals.clone(), 6.117, &vec![0.12; mesh.dihedrals.len()]);
     let mut f = vec![Vec3::zeros(); x.len()];
     uniform.add_forces(x, &mut f);
     assert!(f.iter().map(|v| v.norm()).fold(0.0, f64::max) > 0.1);
