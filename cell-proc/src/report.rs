@@ -47,10 +47,12 @@ pub struct CellResults {
     pub area_error: f64,
     /// Final relative volume error |V−V0|/V0.
     pub volume_error: f64,
-    /// Model time step used and the stable-step estimate.
-    pub time_step_model: f64,
-    /// Stable-step estimate (model units).
-    pub stable_time_step_model: f64,
+    /// Time step used (s).
+    pub time_step_s: f64,
+    /// Stable-step estimate at rest (s).
+    pub stable_time_step_s: f64,
+    /// Model time unit τ (s): the two steps above in model units are divided by it.
+    pub time_unit_s: f64,
     /// Files written, relative to the run directory.
     pub files: Vec<String>,
 }
@@ -146,8 +148,9 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
         levels_requested,
         area_error: (a - mb.a0).abs() / mb.a0,
         volume_error: (v - mb.v0).abs() / mb.v0,
-        time_step_model: dt,
-        stable_time_step_model: stable,
+        time_step_s: dt * units.time_s,
+        stable_time_step_s: stable * units.time_s,
+        time_unit_s: units.time_s,
         files,
     };
     Ok(ParticipantReport {
