@@ -11,20 +11,34 @@
 //!   Verified: residual ≤ 1e-12 for every BC and mixed boxes, 1-D eigenvalues against
 //!   the dense stencil matrix, duct flow against the series solution at second order
 //!   (NUMERICS §4).
+//! - [`ib`]: immersed-boundary kernels ([`ib::Kernel`]: Peskin 4-point, Roma 3-point),
+//!   [`ib::spread`] / [`ib::interpolate`] on a MAC component field ([`ib::FieldLayout`]:
+//!   staggering, periodic or bounded ends); force-conserving, linear-exact, adjoint.
+//! - [`mac`]: the staggered MAC channel periodic in x with no-slip walls in y and z, its
+//!   divergence/gradient, the exact projection and the Stokes step (backward Euler or BDF2
+//!   viscosity, flow rate imposed to round-off). Verified: divergence after projection,
+//!   time order on the decaying duct mode, the fully developed profile.
+//! - [`waveform`]: the inflow bulk velocity U(t) ([`Waveform`]): `I0` constant after
+//!   relaxation and linear ramp, `Is` stepwise (T_f = T/5, ψ_b = −ψ_f/4, linear ramps),
+//!   `I1`–`I4` half-sine pulsatile (PHYSICS §1.10 correction), CSV tables; analytic
+//!   displacement, peak shear rate U/L_z and Reynolds number.
 //!
-//! What is next: the staggered MAC grid and its time step (implicit viscosity by BDF2 with
-//! these Helmholtz solves, rotational pressure correction with the Poisson solve, explicit
-//! advection); the inflow profile from the 2-D duct solve; the participant binary and its
-//! coupling backend (through the coupler; this crate never links iceoryx2 or rerun); the
-//! immersed-boundary kernels (Peskin 4-point, Roma 3-point) for spreading and
-//! interpolation.
+//! What is next (the rest of the fluid issue): the full Navier–Stokes step (explicit
+//! advection, rotational pressure correction) for the `channel` (inflow/outflow) and
+//! `shear` backends as well; the inflow profile from the 2-D duct solve; variable
+//! viscosity; the fluid-only scenes and the `fluid-proc` participant binary (coupled
+//! through the coupler; this crate never links iceoryx2 or rerun).
 
 #![warn(missing_docs)]
 
 pub mod error;
 pub mod grid;
+pub mod ib;
+pub mod mac;
 pub mod transforms;
+pub mod waveform;
 
 pub use error::FluidError;
 pub use grid::Grid;
 pub use transforms::{apply_operator, Bc, HelmholtzSolver, LineScratch, Transform1d};
+pub use waveform::{SinusoidalKind, Waveform, WaveformError};
