@@ -363,7 +363,7 @@ impl CellModel {
             }
             _ => None,
         };
-        let dt = scene.run.time_step.si() / units.time_s;
+        let dt = scene.run_spec().time_step.si() / units.time_s;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ModelError::Invalid {
                 key: "run.time_step",
@@ -378,8 +378,8 @@ impl CellModel {
             membrane,
             cytosol,
             dt,
-            lambda: scene.run.lambda,
-            seed: scene.run.seed,
+            lambda: scene.run_spec().lambda,
+            seed: scene.run_spec().seed,
             mesh,
         })
     }

@@ -14,23 +14,8 @@ use crate::model::{CellModel, ModelError};
 use crate::solver::{CellSolver, Counters};
 use crate::stretch::{self, Comparison, StretchProtocol};
 
-/// What a participant reports at the end of its run (the supervisor merges it into
-/// `summary.json`).
-#[derive(Debug, Clone, Serialize, serde::Deserialize)]
-pub struct ParticipantReport {
-    /// Participant name.
-    pub participant: String,
-    /// How it ended.
-    pub status: Status,
-    /// What happened, naming the failed check with step and location.
-    pub message: String,
-    /// Steps completed.
-    pub steps: u64,
-    /// Wall time of the participant's own work.
-    pub wall_time_s: f64,
-    /// Participant-specific results.
-    pub results: serde_json::Value,
-}
+/// The report type, defined in `scene` so the supervisor and every participant share it.
+pub use scene::ParticipantReport;
 
 /// Results of a cell-only run.
 #[derive(Debug, Clone, Serialize)]
@@ -69,7 +54,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
     let stable = model.stable_time_step();
     let dt = model.dt;
     let units = model.units;
-    let mut solver = CellSolver::new(model, scene.run.check_every, scene.run.max_volume_drift)?;
+    let mut solver = CellSolver::new(model, scene.run_spec().check_every, scene.run_spec().max_volume_drift)?;
     let mut files = Vec::new();
     let mut status = Status::Ok;
     let mut message = String::from("completed");
@@ -122,7 +107,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
                 );
             }
         } else {
-            let steps = solver.model.steps_for(scene.run.duration.map(|d| d.si()).unwrap_or(0.0));
+            let steps = solver.model.steps_for(scene.run_spec().duration.map(|d| d.si()).unwrap_or(0.0));
             if let Err(e) = solver.advance(steps, |_| {}) {
                 status = Status::Unstable;
                 message = format!("unstable: {e}; last good state in last_good_state.bin");

@@ -1,29 +1,93 @@
 //! `rbc check`: everything a scene implies, printed before anything runs.
 
 use std::fmt::Write;
+use std::path::Path;
 
 use cell_proc::model::CellModel;
 use scene::Scene;
 
-/// Builds what the participants will build (model, initial state) so that a scene that
-/// cannot run is refused with exit code 2 before any process starts.
-pub fn preflight(scene: &Scene) -> Result<(), cell_proc::model::ModelError> {
+/// Builds what the participants will build (model, initial state, fluid solver and
+/// waveform) so that a scene that cannot run is refused with exit code 2 before any
+/// process starts. A scene with both a cell and a fluid is refused for now. The error
+/// names the scene file.
+pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
+    if scene.cell.is_some() && scene.fluid.is_some() {
+        return Err(format!("scene `{}`: has both [cell] and [fluid]: coupled runs arrive with the coupling issue", path.display()));
+    }
     if scene.cell.is_some() {
-        let model = CellModel::from_scene(scene)?;
-        cell_proc::solver::CellSolver::new(model, scene.run.check_every, scene.run.max_volume_drift)?;
+        let named = |e: cell_proc::model::ModelError| format!("scene {}: {e}", path.display());
+        let model = CellModel::from_scene(scene).map_err(named)?;
+        let run = scene.run_spec();
+        cell_proc::solver::CellSolver::new(model, run.check_every, run.max_volume_drift).map_err(named)?;
+    }
+    if scene.fluid.is_some() {
+        fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
     }
     Ok(())
 }
 
-/// The text `rbc check` prints for a scene (or the error that stops it).
-pub fn describe(scene: &Scene) -> Result<String, cell_proc::model::ModelError> {
+/// Formats with 4 significant digits, trailing zeros dropped ("200", "0.0833", "1.2e-6").
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..6).contains(&e) {
+        let decimals = (3 - e).max(0) as usize;
+        let t = format!("{x:.decimals$}");
+        if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t }
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// The fluid part of `rbc check`.
+fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), String> {
+    let Some(f) = &scene.fluid else { return Ok(()) };
+    let (waveform, _) = fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    let g = fluid_proc::scene_run::grid_of(f);
+    let (lx, ly, lz) = (f.length.si(), f.width.si(), f.height.si());
+    let nu = f.viscosity.si() / f.density.si();
+    let _ = writeln!(s, "
+fluid ({}, Stokes):", f.backend.name());
+    let _ = writeln!(s, "  domain L_x x L_y x L_z = {} x {} x {} um", sig(lx * 1e6), sig(ly * 1e6), sig(lz * 1e6));
+    let _ = writeln!(s, "  grid {} x {} x {} cells, spacing h = {} x {} x {} um",
+        g.n[0], g.n[1], g.n[2], sig(g.h[0] * 1e6), sig(g.h[1] * 1e6), sig(g.h[2] * 1e6));
+    let _ = writeln!(s, "  viscosity mu = {} mPa s, density rho = {} kg/m^3, nu = mu/rho = {} m^2/s",
+        sig(f.viscosity.si() * 1e3), sig(f.density.si()), sig(nu));
+    let u = waveform.peak_velocity();
+    let _ = writeln!(s, "  inflow {:?}: peak velocity U = {} mm/s", f.inflow.kind, sig(u * 1e3));
+    let _ = writeln!(s, "  peak shear rate U/L_z = {} s^-1", sig(waveform.peak_shear_rate(lz)));
+    let _ = writeln!(s, "  Reynolds number Re = U L_y/nu = {} (length: the width L_y)", sig(waveform.reynolds(ly, nu)));
+    match (waveform.period(), waveform.net_displacement_per_period()) {
+        (Some(t), Some(d)) => {
+            let _ = writeln!(s, "  period T = {} ms, net plasma displacement per period = {} um", sig(t * 1e3), sig(d * 1e6));
+        }
+        _ => {
+            let _ = writeln!(s, "  not periodic (no displacement per period)");
+        }
+    }
+    let _ = writeln!(s, "  viscous time L_z^2/nu = {} ms", sig(lz * lz / nu * 1e3));
+    let _ = writeln!(s, "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {} steps",
+        sig(f.time_step.si() * 1e3), f.scheme, sig(f.duration.si() * 1e3), fluid_proc::scene_run::steps_of(f));
+    Ok(())
+}
+
+/// The text `rbc check` prints for a scene (or the error that stops it, naming the scene
+/// file `path`; a fluid table waveform is read relative to it).
+pub fn describe(scene: &Scene, path: &Path) -> Result<String, String> {
     let mut s = String::new();
     let _ = writeln!(s, "scene: {} — {}", scene.scene.name, scene.scene.description);
     let procs: Vec<&str> = crate::participants(scene).iter().map(|p| p.name()).collect();
     let _ = writeln!(s, "processes: {}", procs.join(", "));
+    describe_fluid(scene, path, &mut s)?;
     if scene.cell.is_none() {
         return Ok(s);
     }
+    describe_cell(scene, s).map_err(|e| format!("scene {}: {e}", path.display()))
+}
+
+fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::model::ModelError> {
     let model = CellModel::from_scene(scene)?;
     let u = &model.units;
     let mb = &model.membrane;

@@ -15,6 +15,8 @@ use scene::Scene;
 pub enum Participant {
     /// The cell solver (`cell-proc`).
     Cell,
+    /// The plasma solver (`fluid-proc`).
+    Fluid,
 }
 
 impl Participant {
@@ -22,16 +24,21 @@ impl Participant {
     pub fn name(self) -> &'static str {
         match self {
             Participant::Cell => "cell-proc",
+            Participant::Fluid => "fluid-proc",
         }
     }
 }
 
 /// The participants a scene starts: exactly those it needs. A scene with a cell and no
-/// fluid (the stretching test) starts `cell-proc` alone.
+/// fluid (the stretching test) starts `cell-proc` alone, a fluid-only scene `fluid-proc`
+/// alone. (A scene with both is refused by [`check::preflight`] until the coupling issue.)
 pub fn participants(scene: &Scene) -> Vec<Participant> {
     let mut p = Vec::new();
     if scene.cell.is_some() {
         p.push(Participant::Cell);
+    }
+    if scene.fluid.is_some() {
+        p.push(Participant::Fluid);
     }
     p
 }

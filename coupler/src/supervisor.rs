@@ -61,7 +61,7 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
                 continue;
             }
         };
-        let report: Option<cell_proc::report::ParticipantReport> =
+        let report: Option<scene::ParticipantReport> =
             std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
         match report {
             Some(r) => {

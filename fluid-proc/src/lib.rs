@@ -23,11 +23,14 @@
 //!   `I1`–`I4` half-sine pulsatile (PHYSICS §1.10 correction), CSV tables; analytic
 //!   displacement, peak shear rate U/L_z and Reynolds number.
 //!
+//! - [`scene_run`]: a fluid-only scene (`[fluid]`, backend `periodic-channel`) run by the
+//!   Stokes step with Q(t) = U(t) L_y L_z; `series.csv` and `profile.csv`; the
+//!   `fluid-proc` participant binary (`src/bin/fluid-proc.rs`) around it.
+//!
 //! What is next (the rest of the fluid issue): the full Navier–Stokes step (explicit
 //! advection, rotational pressure correction) for the `channel` (inflow/outflow) and
 //! `shear` backends as well; the inflow profile from the 2-D duct solve; variable
-//! viscosity; the fluid-only scenes and the `fluid-proc` participant binary (coupled
-//! through the coupler; this crate never links iceoryx2 or rerun).
+//! viscosity; coupling through the coupler (this crate never links iceoryx2 or rerun).
 
 #![warn(missing_docs)]
 
@@ -35,6 +38,7 @@ pub mod error;
 pub mod grid;
 pub mod ib;
 pub mod mac;
+pub mod scene_run;
 pub mod transforms;
 pub mod waveform;
 

@@ -182,6 +182,7 @@ pub struct StokesChannel {
     /// c × this field changes the flow rate without breaking no-slip or incompressibility
     /// (it is x-independent and along x), with the flow rate it carries.
     unit_response: [(Vec<f64>, f64); 2],
+    forcing: f64,
     steps: u64,
 }
 
@@ -218,6 +219,7 @@ impl StokesChannel {
             nu,
             dt,
             scheme,
+            forcing: 0.0,
             steps: 0,
         })
     }
@@ -251,9 +253,21 @@ impl StokesChannel {
             let (g, q_unit) = &self.unit_response[slot];
             let c = (q - self.grids.flow_rate(&next)) / q_unit;
             next.u.iter_mut().zip(g).for_each(|(u, g)| *u += c * g);
+            self.forcing = c;
+        } else {
+            self.forcing = 0.0;
         }
         self.previous = Some(std::mem::replace(&mut self.vel, next));
         self.steps += 1;
+    }
+
+    /// The forcing coefficient c of the last step (m/s², SI): the uniform x-acceleration
+    /// that the flow-rate constraint added (the added field is c × the one-step response
+    /// to a unit acceleration). It is the body force per unit mass of a mean pressure
+    /// gradient: −dp/dx = ρ c, so the pressure drop over the periodic length is
+    /// Δp = ρ c L_x. Zero before the first step and after an unconstrained step.
+    pub fn forcing(&self) -> f64 {
+        self.forcing
     }
 
     /// Max |div| of the current field (1/s).

@@ -12,4 +12,4 @@ pub mod validate;
 
 pub use load::{load_scene, parse_scene, SceneError};
 pub use spec::*;
-pub use summary::{write_json_atomic, RunSummary, Status};
+pub use summary::{write_json_atomic, ParticipantReport, RunSummary, Status};

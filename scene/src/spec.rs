@@ -19,8 +19,24 @@ pub struct Scene {
     pub cell: Option<CellSpec>,
     /// The Mills et al. (2004) stretching protocol (cell only, no fluid).
     pub stretch: Option<StretchSpec>,
-    /// Time stepping, seed and stability checks.
-    pub run: RunSpec,
+    /// The plasma; present ⇒ the `fluid-proc` participant runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fluid: Option<FluidSpec>,
+    /// Time stepping, seed and stability checks of the cell solver (required with a
+    /// `[cell]`; a fluid-only scene sets its step in `[fluid]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunSpec>,
+}
+
+impl Scene {
+    /// The `[run]` table of a scene with a `[cell]` (validation guarantees it is there).
+    ///
+    /// # Panics
+    /// On a scene without `[run]`, which [`crate::validate::validate`] refuses when the
+    /// scene has a `[cell]`; only cell code calls this.
+    pub fn run_spec(&self) -> &RunSpec {
+        self.run.as_ref().expect("validated scene: a [cell] scene has a [run] table")
+    }
 }
 
 /// Scene name and description.
@@ -191,4 +207,113 @@ pub struct RunSpec {
     /// Simulated time of a scene without a protocol (a free cell relaxing).
     #[serde(default)]
     pub duration: Option<Time>,
+}
+
+/// Which fluid domain and solver a `[fluid]` table asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FluidBackend {
+    /// A channel periodic in x with no-slip walls in y and z, driven by the flow rate
+    /// Q(t) = U(t) L_y L_z (Stokes; the only backend implemented).
+    PeriodicChannel,
+    /// Inflow/outflow channel (not implemented yet).
+    Channel,
+    /// Shear box (not implemented yet).
+    Shear,
+}
+
+impl FluidBackend {
+    /// The word used in scenes.
+    pub fn name(self) -> &'static str {
+        match self {
+            FluidBackend::PeriodicChannel => "periodic-channel",
+            FluidBackend::Channel => "channel",
+            FluidBackend::Shear => "shear",
+        }
+    }
+}
+
+/// Time integration of the fluid's viscous term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FluidScheme {
+    /// Second-order backward differentiation (first step backward Euler).
+    Bdf2,
+    /// Backward Euler (first order).
+    BackwardEuler,
+}
+
+/// The plasma domain, its properties and its time stepping.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSpec {
+    /// Domain and solver: "periodic-channel" ("channel", "shear": not implemented yet).
+    pub backend: FluidBackend,
+    /// L_x, the periodic length along the flow.
+    pub length: Length,
+    /// L_y, the channel width.
+    pub width: Length,
+    /// L_z, the channel height (the paper's shear rate is U/L_z).
+    pub height: Length,
+    /// Cells [n_x, n_y, n_z] (n_y, n_z ≥ 2).
+    pub cells: [usize; 3],
+    /// Dynamic viscosity μ of the plasma ("1.2 mPa s").
+    pub viscosity: Viscosity,
+    /// Density ρ of the plasma ("1000 kg/m^3"); ν = μ/ρ.
+    pub density: Density,
+    /// Fluid time step.
+    pub time_step: Time,
+    /// Simulated time.
+    pub duration: Time,
+    /// "bdf2" or "backward-euler".
+    pub scheme: FluidScheme,
+    /// The bulk velocity U(t) imposed as the flow rate U L_y L_z.
+    pub inflow: InflowSpec,
+}
+
+/// The kind of inflow waveform.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InflowKind {
+    /// I0: no flow for `relax_time`, a linear ramp over `ramp_time`, then `velocity`.
+    Constant,
+    /// Is: `forward_velocity` for T/5, −forward_velocity/4 for 4T/5, ramps of `ramp_time`.
+    Stepwise,
+    /// I1–I4 half-sine pulses (`waveform`, `amplitude`, `period`).
+    Sinusoidal,
+    /// A `time_s,velocity_m_s` CSV (`file`, relative to the scene file).
+    Table,
+}
+
+/// `[fluid.inflow]`: the waveform U(t). Which keys are needed depends on `kind`; a key of
+/// another kind is an error.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InflowSpec {
+    /// "constant", "stepwise", "sinusoidal" or "table".
+    pub kind: InflowKind,
+    /// constant: plateau velocity ψ0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<Velocity>,
+    /// constant: no-flow relaxation time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relax_time: Option<Time>,
+    /// constant, stepwise: linear ramp duration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ramp_time: Option<Time>,
+    /// stepwise: forward velocity ψ_f.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forward_velocity: Option<Velocity>,
+    /// stepwise, sinusoidal: period T.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period: Option<Time>,
+    /// sinusoidal: "I1", "I2", "I3" or "I4".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waveform: Option<String>,
+    /// sinusoidal: amplitude A.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<Velocity>,
+    /// table: CSV file, relative to the scene file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
 }

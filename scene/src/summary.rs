@@ -72,3 +72,22 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> std::io::Resul
     std::fs::write(&tmp, text + "\n")?;
     std::fs::rename(&tmp, path)
 }
+
+/// What a participant reports at the end of its run (`DIR/<participant>.json`); the
+/// supervisor merges it into `summary.json`. One definition for every participant and the
+/// supervisor.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ParticipantReport {
+    /// Participant name.
+    pub participant: String,
+    /// How it ended.
+    pub status: Status,
+    /// What happened, naming the failed check with step and location.
+    pub message: String,
+    /// Steps completed.
+    pub steps: u64,
+    /// Wall time of the participant's own work.
+    pub wall_time_s: f64,
+    /// Participant-specific results.
+    pub results: serde_json::Value,
+}

@@ -164,6 +164,8 @@ kinds! {
     AngleK = [0, 0, 0, 0, 1], "angle", "\"6.96 deg\", \"0.12 rad\"";
     /// m/s.
     VelocityK = [0, 1, -1, 0, 0], "velocity", "\"2 mm/s\"";
+    /// kg/m³.
+    DensityK = [1, -3, 0, 0, 0], "mass density", "\"1000 kg/m^3\", \"1.025 g/cm^3\"";
     /// 1/m³.
     NumberDensityK = [0, -3, 0, 0, 0], "number density", "\"1 /um^3\"";
 }
@@ -290,6 +292,8 @@ pub type SurfaceViscosity = Quantity<SurfaceViscosityK>;
 pub type Angle = Quantity<AngleK>;
 /// Velocity in m/s.
 pub type Velocity = Quantity<VelocityK>;
+/// Mass density in kg/m³.
+pub type Density = Quantity<DensityK>;
 /// Number density in 1/m³.
 pub type NumberDensity = Quantity<NumberDensityK>;
 
@@ -321,6 +325,8 @@ mod tests {
         assert!(close(Angle::parse("180 deg").unwrap().si(), std::f64::consts::PI));
         assert!(close(Velocity::parse("2 mm/s").unwrap().si(), 2e-3));
         assert!(close(NumberDensity::parse("1 /um^3").unwrap().si(), 1e18));
+        assert!(close(Density::parse("1000 kg/m^3").unwrap().si(), 1000.0));
+        assert!(close(Density::parse("1.025 g/cm^3").unwrap().si(), 1025.0));
         assert!(close(Time::parse("1e-3 s").unwrap().si(), 1e-3));
     }
 

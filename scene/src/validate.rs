@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use crate::load::SceneError;
-use crate::spec::{Scene, SpontaneousAngle};
+use crate::spec::{FluidBackend, FluidSpec, InflowKind, Scene, SpontaneousAngle};
 
 /// Smallest membrane mesh the generator and the model accept.
 pub const MIN_VERTICES: usize = 100;
@@ -29,6 +29,14 @@ impl Checker<'_> {
             Err(SceneError::invalid(self.path, key, v, "a finite value ≥ 0"))
         }
     }
+    /// As [`Checker::positive`], naming the value with its SI unit ("-1e-5 m").
+    fn positive_q<K: crate::units::Kind>(&self, key: &str, q: crate::units::Quantity<K>) -> Result<(), SceneError> {
+        if q.si() > 0.0 && q.si().is_finite() {
+            Ok(())
+        } else {
+            Err(SceneError::invalid(self.path, key, q, "a positive finite value"))
+        }
+    }
     fn range(&self, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), SceneError> {
         if v >= lo && v <= hi {
             Ok(())
@@ -46,22 +54,40 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     c.positive("units.young_modulus", u.young_modulus.si())?;
     c.positive("units.model_young_modulus", u.model_young_modulus)?;
     c.positive("units.model_membrane_viscosity", u.model_membrane_viscosity)?;
-    let r = &scene.run;
-    c.positive("run.time_step", r.time_step.si())?;
-    c.range("run.lambda", r.lambda, 0.0, 1.0, "a value in [0, 1] (0.5 = velocity-Verlet, 0.65 = Groot–Warren)")?;
-    if r.check_every == 0 {
-        return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
-    }
-    c.positive("run.max_volume_drift", r.max_volume_drift)?;
-    if let Some(d) = r.duration {
-        c.non_negative("run.duration", d.si())?;
-    }
-    if scene.stretch.is_none() && r.duration.is_none() {
+    if scene.cell.is_none() && scene.fluid.is_none() {
         return Err(SceneError::Key {
             path: path.into(),
-            key: "run.duration".into(),
-            message: "missing: a scene without a [stretch] protocol needs a duration, e.g. \"2 s\"".into(),
+            key: "cell".into(),
+            message: "the scene has nothing to run: add a [cell] table or a [fluid] table".into(),
         });
+    }
+    if scene.cell.is_some() && scene.run.is_none() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "run".into(),
+            message: "missing: a scene with a [cell] needs a [run] table (time_step, lambda, seed, check_every, max_volume_drift)".into(),
+        });
+    }
+    if let Some(r) = &scene.run {
+        c.positive("run.time_step", r.time_step.si())?;
+        c.range("run.lambda", r.lambda, 0.0, 1.0, "a value in [0, 1] (0.5 = velocity-Verlet, 0.65 = Groot–Warren)")?;
+        if r.check_every == 0 {
+            return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
+        }
+        c.positive("run.max_volume_drift", r.max_volume_drift)?;
+        if let Some(d) = r.duration {
+            c.non_negative("run.duration", d.si())?;
+        }
+        if scene.cell.is_some() && scene.stretch.is_none() && r.duration.is_none() {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: "run.duration".into(),
+                message: "missing: a scene without a [stretch] protocol needs a duration, e.g. \"2 s\"".into(),
+            });
+        }
+    }
+    if let Some(f) = &scene.fluid {
+        validate_fluid(&c, f)?;
     }
     if let Some(cell) = &scene.cell {
         if !(MIN_VERTICES..=MAX_VERTICES).contains(&cell.vertices) {
@@ -118,12 +144,103 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         c.positive("stretch.relax_time", s.relax_time.si())?;
         c.positive("stretch.average_time", s.average_time.si())?;
     }
-    if scene.cell.is_none() {
+    Ok(())
+}
+
+/// Largest number of fluid cells accepted (memory: about 20 arrays of this size).
+pub const MAX_FLUID_CELLS: usize = 16_000_000;
+
+fn validate_fluid(c: &Checker<'_>, f: &FluidSpec) -> Result<(), SceneError> {
+    let path = c.path;
+    if f.backend != FluidBackend::PeriodicChannel {
         return Err(SceneError::Key {
             path: path.into(),
-            key: "cell".into(),
-            message: "the scene has nothing to run: add a [cell] table (fluid scenes arrive with the fluid solver)".into(),
+            key: "fluid.backend".into(),
+            message: format!(
+                "`{}` is not implemented yet; accepted: \"periodic-channel\" (\"channel\" and \"shear\" arrive with the Navier–Stokes step)",
+                f.backend.name()
+            ),
         });
+    }
+    c.positive_q("fluid.length", f.length)?;
+    c.positive_q("fluid.width", f.width)?;
+    c.positive_q("fluid.height", f.height)?;
+    let [nx, ny, nz] = f.cells;
+    let cells = format!("[{nx}, {ny}, {nz}]");
+    if nx < 1 || ny < 2 || nz < 2 || nx.saturating_mul(ny).saturating_mul(nz) > MAX_FLUID_CELLS {
+        return Err(SceneError::invalid(
+            path,
+            "fluid.cells",
+            cells,
+            &format!("[n_x, n_y, n_z] with n_x ≥ 1, n_y ≥ 2, n_z ≥ 2 (no-slip walls in y and z) and at most {MAX_FLUID_CELLS} cells"),
+        ));
+    }
+    c.positive_q("fluid.viscosity", f.viscosity)?;
+    c.positive_q("fluid.density", f.density)?;
+    c.positive_q("fluid.time_step", f.time_step)?;
+    c.positive_q("fluid.duration", f.duration)?;
+    if f.duration.si() < f.time_step.si() {
+        return Err(SceneError::invalid(path, "fluid.duration", f.duration, "a duration of at least one fluid.time_step"));
+    }
+    let steps = f.duration.si() / f.time_step.si();
+    if steps > 1e8 {
+        return Err(SceneError::invalid(path, "fluid.duration", f.duration, "at most 1e8 time steps (duration / time_step)"));
+    }
+    let i = &f.inflow;
+    let (kind, needed): (&str, &[&str]) = match i.kind {
+        InflowKind::Constant => ("constant", &["velocity", "relax_time", "ramp_time"]),
+        InflowKind::Stepwise => ("stepwise", &["forward_velocity", "period", "ramp_time"]),
+        InflowKind::Sinusoidal => ("sinusoidal", &["waveform", "amplitude", "period"]),
+        InflowKind::Table => ("table", &["file"]),
+    };
+    let present = [
+        ("velocity", i.velocity.is_some()),
+        ("relax_time", i.relax_time.is_some()),
+        ("ramp_time", i.ramp_time.is_some()),
+        ("forward_velocity", i.forward_velocity.is_some()),
+        ("period", i.period.is_some()),
+        ("waveform", i.waveform.is_some()),
+        ("amplitude", i.amplitude.is_some()),
+        ("file", i.file.is_some()),
+    ];
+    for (key, is) in present {
+        let key_path = format!("fluid.inflow.{key}");
+        if needed.contains(&key) && !is {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: key_path,
+                message: format!("missing: kind = \"{kind}\" needs {}", needed.join(", ")),
+            });
+        }
+        if !needed.contains(&key) && is {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: key_path,
+                message: format!("not a key of kind = \"{kind}\", which takes {}", needed.join(", ")),
+            });
+        }
+    }
+    for (key, t) in [("relax_time", i.relax_time), ("ramp_time", i.ramp_time)] {
+        if let Some(t) = t {
+            if !(t.si() >= 0.0 && t.si().is_finite()) {
+                return Err(SceneError::invalid(path, &format!("fluid.inflow.{key}"), t, "a finite time ≥ 0"));
+            }
+        }
+    }
+    if let Some(p) = i.period {
+        c.positive_q("fluid.inflow.period", p)?;
+    }
+    if let Some(w) = &i.waveform {
+        if !["I1", "I2", "I3", "I4"].contains(&w.as_str()) {
+            return Err(SceneError::invalid(path, "fluid.inflow.waveform", format!("`{w}`"), "\"I1\", \"I2\", \"I3\" or \"I4\""));
+        }
+    }
+    for (key, v) in [("velocity", i.velocity), ("forward_velocity", i.forward_velocity), ("amplitude", i.amplitude)] {
+        if let Some(v) = v {
+            if !v.si().is_finite() {
+                return Err(SceneError::invalid(path, &format!("fluid.inflow.{key}"), v, "a finite velocity"));
+            }
+        }
     }
     Ok(())
 }

@@ -78,3 +78,40 @@ fn resolved_scene_serialises_to_a_scene_that_loads_again() {
     assert_eq!(s2.cell.as_ref().unwrap().shear_modulus, s.cell.as_ref().unwrap().shear_modulus);
     assert_eq!(s2.stretch.as_ref().unwrap().relax_time, s.stretch.as_ref().unwrap().relax_time);
 }
+
+#[test]
+fn a_scene_needs_a_cell_or_a_fluid_and_a_cell_needs_run() {
+    let e = error_of("[scene]\nname = \"empty\"\n", &[]);
+    assert!(e.contains("nothing to run") && e.contains("[cell]") && e.contains("[fluid]"), "{e}");
+    let (_, text) = stretch_scene();
+    let cut = &text[..text.find("[run]").unwrap()];
+    let e = error_of(cut, &[]);
+    assert!(e.contains("key `run`") && e.contains("missing"), "{e}");
+}
+
+#[test]
+fn fluid_scenes_load_and_bad_fluid_keys_are_named() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/channel/periodic-channel1-I1U1.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let s = scene::parse_scene(&text, &path, &[]).unwrap();
+    let f = s.fluid.as_ref().unwrap();
+    assert_eq!(f.cells, [8, 24, 20]);
+    assert!((f.density.si() - 1000.0).abs() < 1e-12 && s.run.is_none() && s.cell.is_none());
+    for (set, key, what) in [
+        ("fluid.backend=shear", "fluid.backend", "`shear` is not implemented yet"),
+        ("fluid.backend=lattice", "fluid.backend", "periodic-channel"),
+        ("fluid.width=0 um", "fluid.width", "positive"),
+        ("fluid.viscosity=1.2 mPa", "fluid.viscosity", "wrong dimension"),
+        ("fluid.scheme=rk4", "fluid.scheme", "bdf2"),
+        ("fluid.inflow.waveform=I5", "fluid.inflow.waveform", "I4"),
+        ("fluid.inflow.velocity=1 mm/s", "fluid.inflow.velocity", "not a key of kind = \"sinusoidal\""),
+        ("fluid.colour=red", "colour", "unknown field"),
+    ] {
+        let e = error_of(&text, &[set]);
+        assert!(e.contains("bad.toml") && e.contains(key) && e.contains(what), "{set}: {e}");
+    }
+    // The resolved fluid scene serialises to a scene that loads again.
+    let again = toml::to_string(&s).unwrap();
+    let s2 = scene::parse_scene(&again, &path, &[]).unwrap();
+    assert_eq!(s2.fluid.unwrap().duration, f.duration);
+}

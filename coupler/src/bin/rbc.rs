@@ -50,16 +50,16 @@ fn main() {
         }
     };
     match &cli.command {
-        Cmd::Check { .. } => match coupler::check::describe(&scene) {
+        Cmd::Check { .. } => match coupler::check::describe(&scene, scene_path) {
             Ok(text) => print!("{text}"),
             Err(e) => {
-                eprintln!("rbc: error: scene {}: {e}", scene_path.display());
+                eprintln!("rbc: error: {e}");
                 std::process::exit(2);
             }
         },
         Cmd::Run { out, .. } => {
-            if let Err(e) = coupler::check::preflight(&scene) {
-                eprintln!("rbc: error: scene {}: {e}", scene_path.display());
+            if let Err(e) = coupler::check::preflight(&scene, scene_path) {
+                eprintln!("rbc: error: {e}");
                 std::process::exit(2);
             }
             if let Err(e) = std::fs::create_dir_all(out) {
