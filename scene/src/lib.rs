@@ -5,6 +5,7 @@
 //! SI to its own model units once, in its constructor.
 
 pub mod load;
+pub mod participant;
 pub mod spec;
 pub mod summary;
 pub mod units;

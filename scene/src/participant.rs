@@ -1,0 +1,80 @@
+//! The command line and the end-of-run contract shared by every participant binary
+//! (`cell-proc`, `fluid-proc`): the same arguments, the same report files, the same exit
+//! codes (0 ok, 1 failed, 2 bad scene or arguments, 3 unstable).
+
+use std::path::{Path, PathBuf};
+
+use crate::{ParticipantReport, RunSummary, Scene};
+
+/// Arguments of a participant binary (flatten into the binary's own clap parser).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ParticipantArgs {
+    /// Scene file (TOML).
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override a scene key (dotted path, value with its unit), repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Run as a participant of `rbc run`: write `<name>.json` for the supervisor instead
+    /// of `summary.json`.
+    #[arg(long)]
+    pub participant: bool,
+    /// Run id given by the supervisor.
+    #[arg(long)]
+    pub run_id: Option<String>,
+}
+
+/// Loads the scene, runs `run(scene, scene_path, out_dir)` and writes its report: as
+/// `<name>.json` under the supervisor, as `summary.json` by hand. `run` returns `Err` for
+/// a scene this participant cannot run (exit code 2). Never returns.
+pub fn run_participant(
+    name: &str,
+    args: &ParticipantArgs,
+    run: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>,
+) -> ! {
+    let scene = match crate::load_scene(&args.scene, &args.overrides) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{name}: error: {e}");
+            std::process::exit(2);
+        }
+    };
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        eprintln!("{name}: error: cannot create output directory {}: {e}", args.out.display());
+        std::process::exit(1);
+    }
+    if let Some(id) = &args.run_id {
+        eprintln!("{name}: joining run {id}");
+    }
+    let report = match run(&scene, &args.scene, &args.out) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{name}: error: {e}");
+            std::process::exit(2);
+        }
+    };
+    eprintln!("{name}: {} after {} steps in {:.1} s: {}", report.status, report.steps, report.wall_time_s, report.message);
+    let written = if args.participant {
+        crate::write_json_atomic(&args.out.join(format!("{name}.json")), &report)
+    } else {
+        // The same shape as the supervisor's summary: results keyed by participant.
+        RunSummary {
+            status: report.status,
+            message: format!("{name}: {}", report.message),
+            wall_time_s: report.wall_time_s,
+            steps: report.steps,
+            processes: vec![name.to_string()],
+            scene: serde_json::to_value(&scene).unwrap_or_default(),
+            results: serde_json::json!({ name: report.results }),
+        }
+        .write(&args.out)
+    };
+    if let Err(e) = written {
+        eprintln!("{name}: error: cannot write the report in {}: {e}", args.out.display());
+        std::process::exit(1);
+    }
+    std::process::exit(report.status.exit_code());
+}
