@@ -1,1 +1,25 @@
-//! Workspace end-to-end tests live in `tests/`.
+//! Helpers shared by the workspace end-to-end tests in `tests/tests/`: where the built
+//! binaries are, the shipped scenes, fresh output folders.
+
+use std::path::{Path, PathBuf};
+
+/// The directory cargo put the workspace binaries in (next to the test's `deps/`).
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(Path::parent).expect("target directory");
+    let p = dir.join(name);
+    assert!(p.exists(), "{} not built: run the README's test command (cargo test --release --workspace)", p.display());
+    p
+}
+
+/// Path of a shipped scene under `configs/`.
+pub fn scene(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
+}
+
+/// A fresh (absent) output folder for test `name` of this process.
+pub fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rbc-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}

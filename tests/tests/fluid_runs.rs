@@ -1,28 +1,12 @@
 //! End-to-end: the real `rbc` and `fluid-proc` binaries on the fluid-only channel scenes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+
+use workspace_tests::{bin, out_dir, scene};
 
 use fluid_proc::{Bc, Grid, HelmholtzSolver};
 
-/// The directory cargo put the workspace binaries in (next to this test's `deps/`).
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let p = dir.join(name);
-    assert!(p.exists(), "{} not built: run the README's test command (cargo test --release --workspace)", p.display());
-    p
-}
-
-fn scene(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rbc-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 const I0: &str = "channel/periodic-channel1-I0U3.toml";
 const I1: &str = "channel/periodic-channel1-I1U1.toml";

@@ -3,24 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The directory cargo put the workspace binaries in (next to this test's `deps/`).
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let p = dir.join(name);
-    assert!(p.exists(), "{} not built: run the README's test command (cargo test --release --workspace)", p.display());
-    p
-}
+use workspace_tests::{bin, out_dir, scene};
 
-fn scene(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rbc-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 const SHORT: [&str; 6] = ["--set", "stretch.levels=3", "--set", "stretch.relax_time=0.5 s", "--set", "stretch.average_time=0.2 s"];
 
