@@ -8,12 +8,9 @@ use scene::Scene;
 
 /// Builds what the participants will build (model, initial state, fluid solver and
 /// waveform) so that a scene that cannot run is refused with exit code 2 before any
-/// process starts. A scene with both a cell and a fluid is refused for now. The error
-/// names the scene file.
+/// process starts. The error names the scene file.
 pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
-    if scene.cell.is_some() && scene.fluid.is_some() {
-        return Err(format!("scene `{}`: has both [cell] and [fluid]: coupled runs arrive with the coupling issue", path.display()));
-    }
+    // A scene with both [cell] and [fluid] is refused by the scene validation itself.
     if scene.cell.is_some() {
         let named = |e: cell_proc::model::ModelError| format!("scene {}: {e}", path.display());
         let model = CellModel::from_scene(scene).map_err(named)?;

@@ -126,7 +126,8 @@ fn profile_ratio(solver: &StokesChannel, u_peak: f64) -> Option<f64> {
     let i = nx / 2;
     let vals: Vec<f64> = (0..nz).flat_map(|k| (0..ny).map(move |j| (j, k))).map(|(j, k)| solver.vel.u[g.idx(i, j, k)]).collect();
     let mean = vals.iter().sum::<f64>() / vals.len() as f64;
-    (mean.abs() > 1e-9 * u_peak).then(|| vals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v)) / mean)
+    // Forward flow only: at rest or reversing, u_max/u_mean says nothing about the profile.
+    (mean > 1e-9 * u_peak).then(|| vals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v)) / mean)
 }
 
 /// Runs a fluid-only scene and writes its outputs into `out`. Scene problems are

@@ -61,6 +61,22 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             message: "the scene has nothing to run: add a [cell] table or a [fluid] table".into(),
         });
     }
+    if scene.cell.is_some() && scene.fluid.is_some() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "fluid".into(),
+            message: "a scene with both [cell] and [fluid] is a coupled run, which arrives with the coupling issue; \
+                      accepted: [cell] alone or [fluid] alone"
+                .into(),
+        });
+    }
+    if scene.cell.is_none() && scene.run.is_some() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "run".into(),
+            message: "the [run] table belongs to the cell solver; a fluid-only scene sets fluid.time_step and fluid.duration".into(),
+        });
+    }
     if scene.cell.is_some() && scene.run.is_none() {
         return Err(SceneError::Key {
             path: path.into(),

@@ -129,10 +129,12 @@ fn a_scene_with_both_cell_and_fluid_is_refused_until_the_coupling_issue() {
     std::fs::write(&path, format!("{stretch}\n{fluid}")).unwrap();
     let p = path.to_string_lossy().into_owned();
     let o = dir.join("out").to_string_lossy().into_owned();
-    let r = rbc(&["run", &p, "--out", &o]);
-    assert_eq!(r.status.code(), Some(2));
-    let err = String::from_utf8(r.stderr).unwrap();
-    assert!(err.contains("coupled runs arrive with the coupling issue"), "{err}");
+    for args in [vec!["run", p.as_str(), "--out", o.as_str()], vec!["check", p.as_str()]] {
+        let r = rbc(&args);
+        assert_eq!(r.status.code(), Some(2), "rbc {}", args[0]);
+        let err = String::from_utf8(r.stderr).unwrap();
+        assert!(err.contains("coupled run, which arrives with the coupling issue") && err.contains("coupled.toml"), "{err}");
+    }
     assert!(!dir.join("out").join("summary.json").exists());
     let st = Command::new(bin("fluid-proc")).args(["--scene", &p, "--out", &o]).status().unwrap();
     assert_eq!(st.code(), Some(2));

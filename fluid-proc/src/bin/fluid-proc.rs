@@ -15,13 +15,8 @@ struct Cli {
 
 fn main() {
     let cli = Cli::parse();
+    // Scenes with both [cell] and [fluid] are refused by the scene validation (exit 2).
     run_participant("fluid-proc", &cli.args, |scene, scene_path, out| {
-        if scene.cell.is_some() {
-            return Err(format!(
-                "scene `{}`: has both [cell] and [fluid]: coupled runs arrive with the coupling issue",
-                scene_path.display()
-            ));
-        }
         fluid_proc::scene_run::run_fluid_scene(scene, scene_path, out).map_err(|e| e.to_string())
     })
 }
