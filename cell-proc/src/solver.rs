@@ -250,8 +250,9 @@ impl CellSolver {
 
     /// One modified velocity-Verlet step (Groot & Warren 1997; λ = 0.5 is plain
     /// velocity-Verlet), with cytosol bounce-back on the moving membrane. Non-finite
-    /// positions or forces are caught here, every step, before they reach the neighbour
-    /// search; the state is then left as it was before the step.
+    /// positions or forces and over-long moves are caught here, every step, before they
+    /// reach the neighbour search. On `Err` the state is not a valid step (bounce-back may
+    /// have changed velocities): [`advance`](Self::advance) restores the last good state.
     pub fn step(&mut self) -> Result<(), Instability> {
         let dt = self.model.dt;
         let lambda = self.model.lambda;
@@ -273,7 +274,6 @@ impl CellSolver {
         {
             return Err(Instability::StepTooLarge { index, distance: d, limit, step });
         }
-        let v_old = self.state.v.clone();
         if self.model.cytosol.is_some() {
             let (xm_new, xc_new) = x_new.split_at_mut(nv);
             let (vm, vc) = self.state.v.split_at_mut(nv);
@@ -293,10 +293,7 @@ impl CellSolver {
         }
         let v_pred: Vec<Vec3> = (0..n).map(|i| self.state.v[i] + lambda * dt * self.state.f[i] / mass(i)).collect();
         let f_new = self.forces(&x_new, &v_pred, step);
-        if let Err(e) = first_non_finite("force", &f_new, step) {
-            self.state.v = v_old;
-            return Err(e);
-        }
+        first_non_finite("force", &f_new, step)?;
         for i in 0..n {
             self.state.v[i] += 0.5 * dt * (self.state.f[i] + f_new[i]) / mass(i);
         }
@@ -393,14 +390,7 @@ fn first_non_finite(quantity: &'static str, values: &[Vec3], step: u64) -> Resul
     }
 }
 
-/// m⟨|v − v̄|²⟩/3 over a set of equal-mass particles.
-pub fn kinetic_temperature(v: &[Vec3], mass: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    let mean = v.iter().sum::<Vec3>() / v.len() as f64;
-    mass * v.iter().map(|u| (u - mean).norm_squared()).sum::<f64>() / (3.0 * v.len() as f64)
-}
+pub use crate::dpd::kinetic_temperature;
 
 fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(f64::INFINITY);

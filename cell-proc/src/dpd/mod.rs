@@ -109,6 +109,16 @@ impl DpdParams {
     }
 }
 
+/// Kinetic temperature m⟨|v − v̄|²⟩/3 of a set of equal-mass particles (the mean velocity
+/// is removed, so a drifting set is not counted as hot).
+pub fn kinetic_temperature(v: &[Vec3], mass: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mean = v.iter().sum::<Vec3>() / v.len() as f64;
+    mass * v.iter().map(|u| (u - mean).norm_squared()).sum::<f64>() / (3.0 * v.len() as f64)
+}
+
 /// The simulation box: bounds and periodicity per axis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Space {

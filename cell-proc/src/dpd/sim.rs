@@ -122,10 +122,9 @@ impl DpdBox {
         self.f = f_new;
     }
 
-    /// Kinetic temperature m⟨v²⟩/3 (nothing subtracted).
+    /// Kinetic temperature m⟨|v − v̄|²⟩/3 (the box starts with zero net momentum and keeps it).
     pub fn kinetic_temperature(&self) -> f64 {
-        let s: f64 = self.v.iter().map(|v| v.norm_squared()).sum();
-        self.params.mass * s / (3.0 * self.x.len().max(1) as f64)
+        super::kinetic_temperature(&self.v, self.params.mass)
     }
 
     /// Total momentum m Σ v.
