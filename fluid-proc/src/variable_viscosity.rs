@@ -1,0 +1,979 @@
+//! Variable viscosity for the plasma solver: the stress form `−∇·[μ(∇u + ∇uᵀ)]` on the
+//! MAC grid of the periodic channel, and a solver of `(αρ I + A) u = f` by conjugate
+//! gradients preconditioned with the exact transform solver ([`HelmholtzSolver`]) at a
+//! constant reference viscosity. This is the viscosity-contrast path of NUMERICS §3 (last
+//! bullet): μ(x) = μ_o + (μ_i − μ_o) I(x) for an indicator I ∈ [0, 1], λ = μ_i/μ_o = 5.
+//!
+//! # Domain and unknowns
+//! The periodic channel: cells n = [n_x, n_y, n_z], spacing h, periodic in x, no-slip walls
+//! at rest at y = 0, L_y and z = 0, L_z. Arrays are flat, x fastest ([`Grid::idx`]):
+//! - u: n_x × n_y × n_z, at (i h_x, (j+½) h_y, (k+½) h_z); transform BCs
+//!   (`Periodic`, `DirichletFace`, `DirichletFace`) (antisymmetric ghost at the walls);
+//! - v: n_x × (n_y−1) × n_z, at ((i+½) h_x, (j+1) h_y, (k+½) h_z) (interior y-faces; v = 0
+//!   on the wall faces); BCs (`Periodic`, `DirichletNode`, `DirichletFace`);
+//! - w: n_x × n_y × (n_z−1), at z-face k+1; BCs (`Periodic`, `DirichletFace`, `DirichletNode`).
+//!
+//! [`ChannelComponents`] holds the three grids and [`COMPONENT_BC`] their conditions. A
+//! velocity is `[Vec<f64>; 3]` (the same shape as `mac::MacVelocity`).
+//!
+//! # Discretisation (standard staggered stress form)
+//! Normal stresses at cell centres, shear stresses at cell edges:
+//! - τ_xx = 2μ_c (u_{i+1} − u_i)/h_x, likewise τ_yy, τ_zz with the wall faces' v = 0, w = 0;
+//! - τ_xy = μ_xy (∂_y u + ∂_x v) on xy-edges (i h_x, j h_y, (k+½) h_z), j = 0..n_y, and
+//!   likewise τ_xz on xz-edges, τ_yz on yz-edges, walls included. On a wall edge the wall
+//!   normal velocity is zero along the wall, so its tangential difference vanishes (∂_x v = 0
+//!   on y = 0), and the wall-normal difference uses the no-slip ghost u_ghost = −u:
+//!   ∂_y u = 2 u_0 / h_y. Corner edges (on a y-wall and a z-wall) carry no stress.
+//! - Each velocity row is minus the divergence of its stresses over its own control volume:
+//!   (A u)_x = −[δ_x τ_xx + δ_y τ_xy + δ_z τ_xz], and so on.
+//!
+//! **Edge viscosity.** μ on an edge is the mean of the 4 cell centres around it:
+//! [`EdgeAverage::Arithmetic`] (the default) or [`EdgeAverage::Harmonic`]. Next to a wall
+//! the cells beyond it are mirror images (even ghost, μ_ghost = μ of the cell inside), so a
+//! wall edge takes the mean of its 2 fluid cells and a corner edge its one cell — the same
+//! reflection the no-slip ghost makes for the velocity. Either mean stays within
+//! [μ_min, μ_max] of the cells, which is what the definiteness and the preconditioner bound
+//! below need. The mirror makes the wall-edge μ first-order accurate where ∂_n μ ≠ 0, an
+//! O(h) flux error in the first cell layer only, which (as for the no-slip ghost itself)
+//! still gives a second-order solution: measured with ∂_n μ ≠ 0 at the walls. Arithmetic is
+//! the default because nothing measured separates the two: the same orders (1.83–1.96 vs
+//! 1.86–1.94) and the same iteration counts (±1) on the λ = 5 sphere. (Harmonic is the exact
+//! choice for shear across a layer parallel to the edge, arithmetic for shear along it; a
+//! membrane has both.)
+//!
+//! **Symmetric form.** Each stress is a coefficient times a strain s_e = c_eᵀ u (a linear
+//! combination of at most 4 unknowns) and each row takes back c_e τ_e, so
+//! A = Σ_e μ_e c_e c_eᵀ (+ 2μ_c for the normal strains): symmetric with respect to the
+//! **plain dot product** of the unknowns, with no weights. This holds because every unknown
+//! of every component has the same control volume h_x h_y h_z on the uniform grid; the
+//! half-size control volume of a wall edge appears as the factor 2 of its one-sided strain
+//! (weight ½ × (2 u_0/h)² in the energy). A is positive semi-definite by construction and
+//! positive definite because the wall terms remove the rigid motions (a uniform translation
+//! along x has strain 2U/h on every wall edge); with αρ > 0 the sum is positive definite
+//! regardless. Tested: ⟨Au, v⟩ = ⟨u, Av⟩ to ≤ 5e-16 relative (random fields, random μ with
+//! a ratio up to 20), the dense matrix of a 3 × 3 × 3 box symmetric to 1e-17 and Cholesky
+//! factorisable (positive definite at αρ = 0).
+//!
+//! **Constant μ.** A(u) = −μ (L_h u + G D u) for every u, where L_h is the 7-point vector
+//! Laplacian of the transform solvers (the same ghosts) and G D the MAC grad-div (the
+//! identity δ_y δ_x v = δ_x δ_y v holds discretely, walls included, since v = 0 on the
+//! whole wall); tested to 3e-16. On a discretely divergence-free field A(u) = −μ L_h u
+//! (tested to 4e-16). So for constant μ = μ_ref PCG stops after one iteration when
+//! f = (αρ − μ L_h) u with D u = 0 (tested: 1 iteration, residual 6e-16); a general f also
+//! excites the grad-div part, P⁻¹(αρ + A) has eigenvalues in [1, 2] (measured
+//! [1.000, 1.998]) and takes 13 iterations to 1e-12.
+//!
+//! # Solver
+//! [`VariableViscositySolver`] solves `(αρ I + A) u = f` for the three components together by
+//! preconditioned conjugate gradients; the preconditioner is, per component, the exact
+//! transform solve of `(αρ I − μ_ref L_h) z = r`. The relative residual is the Euclidean
+//! (plain dot product) norm ‖f − (αρ + A) u‖/‖f‖; the caller's u is the initial guess (warm
+//! start from the previous step); failure to converge is an error
+//! ([`ViscousError::NotConverged`]) naming the iterations and residual.
+//!
+//! **Reference viscosity and the bound on κ.** With no-slip walls
+//! ∫ 2|ε(u)|² = ∫ |∇u|² + (∇·u)² and ∫ (∇·u)² ≤ ∫ |∇u|², so
+//! μ_min ∫|∇u|² ≤ ∫ 2μ|ε(u)|² ≤ 2 μ_max ∫|∇u|²: the spectrum of the preconditioned Stokes
+//! operator lies in [μ_min/μ_ref, 2 μ_max/μ_ref], κ ≤ 2 μ_max/μ_min = 2λ = 10 for λ = 5,
+//! whatever μ_ref. With αρ > 0 each Rayleigh quotient is pulled toward 1, so the same bound
+//! holds for any μ_ref ∈ [μ_min, 2 μ_max] (worse outside). The bound is sharp: on the λ = 5
+//! sphere the Lanczos estimates ([`SolveStats::eigenvalue_estimate`]) are [0.88, 8.8] with
+//! μ_ref = 1.36 mPa s, i.e. exactly [μ_min/μ_ref, 2μ_max/μ_ref], κ ≈ 9.9–10.0 (NUMERICS'
+//! "κ ≲ 5" misses the factor 2 of the grad-div part). In this regime αρ ≪ μ/h² even at
+//! Δt = 1e-5 s, so the choice of μ_ref hardly matters (a scalar factor of the preconditioner
+//! drops out of CG): Min, Mean, √(min·max), Max and 2·Max all take 34–38 iterations. The
+//! default [`ReferenceViscosity::Mean`] (volume mean of μ) is inside the safe range for any
+//! field and weights the fluid where most of it is.
+//!
+//! **Optional scaling** ([`Scaling::Viscosity`]): z = S H⁻¹ S r with S = √(μ_ref/μ̄) at the
+//! velocity points. It cuts the iterations by ~20 % (35 → 29 random f, 37 → 22 body force) for
+//! a smooth indicator (tanh profile of width h), but raises them by ~50 % (34 → 52) for a
+//! sharp 0/1 indicator, so it is off by default.
+//!
+//! # Measured (release, 2 shared cores; `tests/variable_viscosity.rs`)
+//! λ = 5 sphere (radius L_z/4 = 2 µm, centred) in a 64 × 32 × 32 channel (h = 0.25 µm,
+//! 16 × 8 × 8 µm), μ_o = 1.2 mPa s, μ_i = 6 mPa s, ρ = 1000 kg/m³, zero initial guess,
+//! default options:
+//! - tolerance 1e-10: 34–38 iterations for Δt = 1e-5 s and Δt = 1 s (nearly Stokes), a
+//!   random or a uniform body-force right-hand side, a tanh (width h) or a sharp indicator;
+//!   the test asserts ≤ 45;
+//! - iterations against the tolerance (random f, either Δt): 14 (1e-4), 20–21 (1e-6),
+//!   27–28 (1e-8), 34–35 (1e-10), 41–42 (1e-12) — 3.5 iterations per decade, the rate
+//!   (√κ − 1)/(√κ + 1) ≈ 0.52 of κ = 10;
+//! - time: 13.6–14.4 ms per iteration (stress operator 4.9 ms, preconditioner = 3 transform
+//!   solves 7.0 ms, the rest vector updates and dot products), 0.46–0.52 s per solve to
+//!   1e-10, set-up (planning, μ_ref) 2–4 ms.
+//!
+//! Manufactured solution (μ = μ_o(3 + 2 cos cos cos) ∈ [μ_o, 5μ_o] with ∂_n μ ≠ 0 on the
+//! walls; u periodic in x, zero on every wall, not divergence-free; 24 × 12 × 10 µm box,
+//! grids 24 × 12 × 10, 48 × 24 × 20, 96 × 48 × 40): max-norm relative errors 1.29e-2,
+//! 3.43e-3, 9.62e-4 (Δt = 1e-5 s, arithmetic), observed orders 1.91, 1.83; Stokes 1.96, 1.84;
+//! harmonic 1.90, 1.86 / 1.94, 1.86; a fourth grid 192 × 96 × 80 gives 2.55e-4, order 1.92
+//! (Stokes, arithmetic). 36–39 iterations at tolerance 1e-11 on every grid: the count does
+//! not grow with the resolution.
+
+use rayon::prelude::*;
+
+use crate::transforms::{Bc, HelmholtzSolver};
+use crate::{FluidError, Grid};
+
+/// Transform boundary conditions of u, v, w (homogeneous no-slip walls, periodic x).
+pub const COMPONENT_BC: [[Bc; 3]; 3] = [
+    [Bc::Periodic, Bc::DirichletFace, Bc::DirichletFace],
+    [Bc::Periodic, Bc::DirichletNode, Bc::DirichletFace],
+    [Bc::Periodic, Bc::DirichletFace, Bc::DirichletNode],
+];
+
+/// Chunk length of the deterministic parallel reductions (fixed, so sums are bitwise
+/// identical for any thread count).
+const REDUCE_CHUNK: usize = 4096;
+
+/// Errors of the variable-viscosity operator and solver.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ViscousError {
+    /// The grid is unusable (from [`Grid::new`] or the transform solver).
+    #[error(transparent)]
+    Setup(#[from] FluidError),
+    /// A viscosity value, indicator or array length is invalid.
+    #[error("invalid viscosity: {0}")]
+    InvalidViscosity(String),
+    /// α, ρ or the solver options are invalid.
+    #[error("invalid solver parameters: {0}")]
+    InvalidParameters(String),
+    /// PCG reached the iteration limit above the tolerance (u holds the last iterate).
+    #[error(
+        "variable-viscosity PCG did not converge: relative residual {relative_residual:.3e} \
+         after {iterations} iterations (tolerance {tolerance:.1e})"
+    )]
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// ‖f − (αρ + A) u‖/‖f‖ of the last iterate.
+        relative_residual: f64,
+        /// The requested tolerance.
+        tolerance: f64,
+    },
+    /// A non-finite right-hand side, or a non-positive curvature p·Ap (impossible for a
+    /// valid operator in exact arithmetic; it means NaN/Inf entered).
+    #[error("variable-viscosity PCG broke down at iteration {iteration}: {reason}")]
+    Breakdown {
+        /// Iteration at which it happened (0: before the first).
+        iteration: usize,
+        /// What was seen.
+        reason: String,
+    },
+}
+
+/// The three velocity grids of the periodic channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChannelComponents {
+    /// The cells (also u's grid).
+    pub cells: Grid,
+    /// Grids of u, v, w: n, n − e_y, n − e_z cells.
+    pub grids: [Grid; 3],
+}
+
+impl ChannelComponents {
+    /// The grids for `cells`; needs n_y, n_z ≥ 2.
+    pub fn new(cells: Grid) -> Result<Self, FluidError> {
+        let cells = Grid::new(cells.n, cells.h)?;
+        let [nx, ny, nz] = cells.n;
+        if ny < 2 || nz < 2 {
+            return Err(FluidError::InvalidGrid(format!(
+                "a walled channel needs at least 2 cells across y and z, got {ny} × {nz}"
+            )));
+        }
+        Ok(Self {
+            cells,
+            grids: [
+                cells,
+                Grid::new([nx, ny - 1, nz], cells.h)?,
+                Grid::new([nx, ny, nz - 1], cells.h)?,
+            ],
+        })
+    }
+
+    /// Lengths of the u, v, w arrays.
+    pub fn lens(&self) -> [usize; 3] {
+        self.grids.map(|g| g.len())
+    }
+
+    /// A zero velocity.
+    pub fn zero_velocity(&self) -> [Vec<f64>; 3] {
+        self.lens().map(|n| vec![0.0; n])
+    }
+
+    /// Physical position of unknown `(i, j, k)` of component `c` (box corner at 0).
+    pub fn position(&self, c: usize, i: usize, j: usize, k: usize) -> [f64; 3] {
+        let [hx, hy, hz] = self.cells.h;
+        let at = |m: usize, h: f64, own: bool| if own { (m + 1) as f64 * h } else { (m as f64 + 0.5) * h };
+        [
+            if c == 0 { i as f64 * hx } else { (i as f64 + 0.5) * hx },
+            at(j, hy, c == 1),
+            at(k, hz, c == 2),
+        ]
+    }
+}
+
+/// How an edge viscosity is formed from its 4 surrounding cell centres.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum EdgeAverage {
+    /// (μ₁ + μ₂ + μ₃ + μ₄)/4 (default).
+    #[default]
+    Arithmetic,
+    /// 4/(1/μ₁ + 1/μ₂ + 1/μ₃ + 1/μ₄).
+    Harmonic,
+}
+
+impl EdgeAverage {
+    #[inline]
+    fn mean4(self, a: f64, b: f64, c: f64, d: f64) -> f64 {
+        match self {
+            EdgeAverage::Arithmetic => 0.25 * (a + b + c + d),
+            EdgeAverage::Harmonic => 4.0 / (1.0 / a + 1.0 / b + 1.0 / c + 1.0 / d),
+        }
+    }
+}
+
+/// A viscosity field: μ at cell centres (Pa s) and the edge values the stress form needs.
+///
+/// Edge arrays (x fastest): `xy` on (i h_x, j h_y, (k+½) h_z), n_x × (n_y+1) × n_z;
+/// `xz` on (i h_x, (j+½) h_y, k h_z), n_x × n_y × (n_z+1); `yz` on ((i+½) h_x, j h_y, k h_z),
+/// n_x × (n_y+1) × (n_z+1). Wall and corner edges average the available cells (mirror ghost).
+#[derive(Clone, Debug)]
+pub struct ViscosityField {
+    cells: Grid,
+    average: EdgeAverage,
+    cell: Vec<f64>,
+    xy: Vec<f64>,
+    xz: Vec<f64>,
+    yz: Vec<f64>,
+    min: f64,
+    max: f64,
+    mean: f64,
+}
+
+impl ViscosityField {
+    /// μ given at the cell centres (`mu.len() == cells.len()`, every value finite and > 0).
+    pub fn new(cells: Grid, mu: Vec<f64>, average: EdgeAverage) -> Result<Self, ViscousError> {
+        let cells = Grid::new(cells.n, cells.h)?;
+        if mu.len() != cells.len() {
+            return Err(ViscousError::InvalidViscosity(format!(
+                "{} cell values for a grid of {} cells",
+                mu.len(),
+                cells.len()
+            )));
+        }
+        if let Some(p) = mu.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+            return Err(ViscousError::InvalidViscosity(format!(
+                "μ = {} at cell {:?}: must be finite and > 0",
+                mu[p],
+                cells.ijk(p)
+            )));
+        }
+        let [nx, ny, nz] = cells.n;
+        let c = |i: usize, j: usize, k: usize| mu[cells.idx(i, j, k)];
+        let im = |i: usize| (i + nx - 1) % nx;
+        // Cells below/above an edge at node index m (0..=n) along a walled axis; beyond
+        // a wall the mirror cell is the one inside.
+        let lo = |m: usize| m.saturating_sub(1);
+        let hi = |m: usize, n: usize| m.min(n - 1);
+        let mut xy = vec![0.0; nx * (ny + 1) * nz];
+        for k in 0..nz {
+            for j in 0..=ny {
+                for i in 0..nx {
+                    let (jl, jh) = (lo(j), hi(j, ny));
+                    xy[i + nx * (j + (ny + 1) * k)] =
+                        average.mean4(c(im(i), jl, k), c(i, jl, k), c(im(i), jh, k), c(i, jh, k));
+                }
+            }
+        }
+        let mut xz = vec![0.0; nx * ny * (nz + 1)];
+        for k in 0..=nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let (kl, kh) = (lo(k), hi(k, nz));
+                    xz[i + nx * (j + ny * k)] =
+                        average.mean4(c(im(i), j, kl), c(i, j, kl), c(im(i), j, kh), c(i, j, kh));
+                }
+            }
+        }
+        let mut yz = vec![0.0; nx * (ny + 1) * (nz + 1)];
+        for k in 0..=nz {
+            for j in 0..=ny {
+                for i in 0..nx {
+                    let (jl, jh, kl, kh) = (lo(j), hi(j, ny), lo(k), hi(k, nz));
+                    yz[i + nx * (j + (ny + 1) * k)] =
+                        average.mean4(c(i, jl, kl), c(i, jh, kl), c(i, jl, kh), c(i, jh, kh));
+                }
+            }
+        }
+        let min = mu.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = mu.iter().copied().fold(0.0, f64::max);
+        // Clamped into [min, max] (a uniform field's mean is then exactly its value).
+        let mean = (mu.iter().sum::<f64>() / mu.len() as f64).clamp(min, max);
+        Ok(Self { cells, average, cell: mu, xy, xz, yz, min, max, mean })
+    }
+
+    /// A uniform viscosity μ.
+    pub fn uniform(cells: Grid, mu: f64) -> Result<Self, ViscousError> {
+        Self::new(cells, vec![mu; cells.len()], EdgeAverage::Arithmetic)
+    }
+
+    /// μ = μ_o + (μ_i − μ_o) I from a cell-centred indicator I (1 inside the cell, 0 in the
+    /// plasma). Values are clamped to [0, 1] (a spread or smoothed indicator over- and
+    /// undershoots slightly); NaN is an error.
+    pub fn from_indicator(
+        cells: Grid,
+        indicator: &[f64],
+        mu_outer: f64,
+        mu_inner: f64,
+        average: EdgeAverage,
+    ) -> Result<Self, ViscousError> {
+        for (name, m) in [("μ_o", mu_outer), ("μ_i", mu_inner)] {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(ViscousError::InvalidViscosity(format!("{name} = {m}: must be finite and > 0")));
+            }
+        }
+        if let Some(p) = indicator.iter().position(|x| x.is_nan()) {
+            return Err(ViscousError::InvalidViscosity(format!("indicator is NaN at flat index {p}")));
+        }
+        let mu = indicator.iter().map(|&x| mu_outer + (mu_inner - mu_outer) * x.clamp(0.0, 1.0)).collect();
+        Self::new(cells, mu, average)
+    }
+
+    /// The cell grid.
+    pub fn grid(&self) -> &Grid {
+        &self.cells
+    }
+
+    /// The edge average in use.
+    pub fn average(&self) -> EdgeAverage {
+        self.average
+    }
+
+    /// μ at the cell centres.
+    pub fn cell(&self) -> &[f64] {
+        &self.cell
+    }
+
+    /// μ on the xy-edges (n_x × (n_y+1) × n_z).
+    pub fn edge_xy(&self) -> &[f64] {
+        &self.xy
+    }
+
+    /// μ on the xz-edges (n_x × n_y × (n_z+1)).
+    pub fn edge_xz(&self) -> &[f64] {
+        &self.xz
+    }
+
+    /// μ on the yz-edges (n_x × (n_y+1) × (n_z+1)).
+    pub fn edge_yz(&self) -> &[f64] {
+        &self.yz
+    }
+
+    /// Smallest cell value.
+    pub fn min(&self) -> f64 {
+        self.min
+    }
+
+    /// Largest cell value.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// Mean over the cells (= volume mean on the uniform grid).
+    pub fn mean(&self) -> f64 {
+        self.mean
+    }
+}
+
+/// The discrete stress-form operator `out = αρ u + A(u)`, `A(u) = −∇·[μ(∇u + ∇uᵀ)]`, with
+/// its stress scratch (allocated once).
+#[derive(Clone, Debug)]
+pub struct StressOperator {
+    comps: ChannelComponents,
+    mu: ViscosityField,
+    /// τ_xx, τ_yy, τ_zz at cell centres.
+    normal: [Vec<f64>; 3],
+    /// τ_xy, τ_xz, τ_yz on the edges (layouts of [`ViscosityField`]).
+    shear: [Vec<f64>; 3],
+}
+
+impl StressOperator {
+    /// The operator for a viscosity field (its grid gives the channel).
+    pub fn new(mu: ViscosityField) -> Result<Self, ViscousError> {
+        let comps = ChannelComponents::new(mu.cells)?;
+        let n = comps.cells.len();
+        let shear = [mu.xy.len(), mu.xz.len(), mu.yz.len()].map(|m| vec![0.0; m]);
+        Ok(Self { comps, mu, normal: [vec![0.0; n], vec![0.0; n], vec![0.0; n]], shear })
+    }
+
+    /// The channel grids.
+    pub fn components(&self) -> &ChannelComponents {
+        &self.comps
+    }
+
+    /// The viscosity field.
+    pub fn viscosity(&self) -> &ViscosityField {
+        &self.mu
+    }
+
+    /// Replaces the viscosity (same cell grid).
+    pub fn set_viscosity(&mut self, mu: ViscosityField) -> Result<(), ViscousError> {
+        if mu.cells != self.comps.cells {
+            return Err(ViscousError::InvalidViscosity(format!(
+                "viscosity grid {:?} differs from the operator's {:?}",
+                mu.cells, self.comps.cells
+            )));
+        }
+        self.mu = mu;
+        Ok(())
+    }
+
+    /// `out = αρ u + A(u)` with `alpha_rho` = αρ (0 for A alone).
+    ///
+    /// # Panics
+    /// If a component of `u` or `out` has the wrong length.
+    pub fn apply(&mut self, alpha_rho: f64, u: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
+        let lens = self.comps.lens();
+        for c in 0..3 {
+            assert_eq!(u[c].len(), lens[c], "StressOperator::apply: component {c} of u has the wrong length");
+            assert_eq!(out[c].len(), lens[c], "StressOperator::apply: component {c} of out has the wrong length");
+        }
+        self.stresses(u);
+        self.divergence(alpha_rho, u, out);
+    }
+
+    /// Fills the six stress arrays from the velocity.
+    fn stresses(&mut self, vel: &[Vec<f64>; 3]) {
+        let [nx, ny, nz] = self.comps.cells.n;
+        let [hx, hy, hz] = self.comps.cells.h;
+        let (u, v, w) = (&vel[0][..], &vel[1][..], &vel[2][..]);
+        let iu = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+        let iv = |i: usize, j: usize, k: usize| i + nx * (j + (ny - 1) * k);
+        let iw = iu;
+        let im = |i: usize| (i + nx - 1) % nx;
+        let ip = |i: usize| (i + 1) % nx;
+        let mu = &self.mu;
+        let [txx, tyy, tzz] = &mut self.normal;
+        let [txy, txz, tyz] = &mut self.shear;
+
+        txx.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let m = mu.cell[iu(i, j, k)];
+                    s[i + nx * j] = 2.0 * m * (u[iu(ip(i), j, k)] - u[iu(i, j, k)]) / hx;
+                }
+            }
+        });
+        tyy.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let top = if j + 1 < ny { v[iv(i, j, k)] } else { 0.0 };
+                    let bot = if j > 0 { v[iv(i, j - 1, k)] } else { 0.0 };
+                    s[i + nx * j] = 2.0 * mu.cell[iu(i, j, k)] * (top - bot) / hy;
+                }
+            }
+        });
+        tzz.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let top = if k + 1 < nz { w[iw(i, j, k)] } else { 0.0 };
+                    let bot = if k > 0 { w[iw(i, j, k - 1)] } else { 0.0 };
+                    s[i + nx * j] = 2.0 * mu.cell[iu(i, j, k)] * (top - bot) / hz;
+                }
+            }
+        });
+        // τ_xy on (i, j, k+½), j = 0..=n_y.
+        txy.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, s)| {
+            for j in 0..=ny {
+                for i in 0..nx {
+                    let (dyu, dxv) = if j == 0 {
+                        (2.0 * u[iu(i, 0, k)] / hy, 0.0)
+                    } else if j == ny {
+                        (-2.0 * u[iu(i, ny - 1, k)] / hy, 0.0)
+                    } else {
+                        (
+                            (u[iu(i, j, k)] - u[iu(i, j - 1, k)]) / hy,
+                            (v[iv(i, j - 1, k)] - v[iv(im(i), j - 1, k)]) / hx,
+                        )
+                    };
+                    let e = i + nx * j;
+                    s[e] = mu.xy[e + nx * (ny + 1) * k] * (dyu + dxv);
+                }
+            }
+        });
+        // τ_xz on (i, j+½, k), k = 0..=n_z.
+        txz.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let (dzu, dxw) = if k == 0 {
+                        (2.0 * u[iu(i, j, 0)] / hz, 0.0)
+                    } else if k == nz {
+                        (-2.0 * u[iu(i, j, nz - 1)] / hz, 0.0)
+                    } else {
+                        (
+                            (u[iu(i, j, k)] - u[iu(i, j, k - 1)]) / hz,
+                            (w[iw(i, j, k - 1)] - w[iw(im(i), j, k - 1)]) / hx,
+                        )
+                    };
+                    let e = i + nx * j;
+                    s[e] = mu.xz[e + nx * ny * k] * (dzu + dxw);
+                }
+            }
+        });
+        // τ_yz on (i+½, j, k), j = 0..=n_y, k = 0..=n_z.
+        tyz.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, s)| {
+            for j in 0..=ny {
+                for i in 0..nx {
+                    // ∂_z v: v lives on interior y-nodes only (zero on the y-walls).
+                    let dzv = if j == 0 || j == ny {
+                        0.0
+                    } else if k == 0 {
+                        2.0 * v[iv(i, j - 1, 0)] / hz
+                    } else if k == nz {
+                        -2.0 * v[iv(i, j - 1, nz - 1)] / hz
+                    } else {
+                        (v[iv(i, j - 1, k)] - v[iv(i, j - 1, k - 1)]) / hz
+                    };
+                    let dyw = if k == 0 || k == nz {
+                        0.0
+                    } else if j == 0 {
+                        2.0 * w[iw(i, 0, k - 1)] / hy
+                    } else if j == ny {
+                        -2.0 * w[iw(i, ny - 1, k - 1)] / hy
+                    } else {
+                        (w[iw(i, j, k - 1)] - w[iw(i, j - 1, k - 1)]) / hy
+                    };
+                    let e = i + nx * j;
+                    s[e] = mu.yz[e + nx * (ny + 1) * k] * (dzv + dyw);
+                }
+            }
+        });
+    }
+
+    /// Rows: `out = αρ u − div τ` per component.
+    fn divergence(&self, alpha_rho: f64, vel: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
+        let [nx, ny, _] = self.comps.cells.n;
+        let [hx, hy, hz] = self.comps.cells.h;
+        let (ihx, ihy, ihz) = (1.0 / hx, 1.0 / hy, 1.0 / hz);
+        let [txx, tyy, tzz] = &self.normal;
+        let [txy, txz, tyz] = &self.shear;
+        let c = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+        let exy = |i: usize, j: usize, k: usize| i + nx * (j + (ny + 1) * k);
+        let exz = c;
+        let eyz = exy;
+        let im = |i: usize| (i + nx - 1) % nx;
+        let ip = |i: usize| (i + 1) % nx;
+        let [ou, ov, ow] = out;
+
+        ou.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let div = (txx[c(i, j, k)] - txx[c(im(i), j, k)]) * ihx
+                        + (txy[exy(i, j + 1, k)] - txy[exy(i, j, k)]) * ihy
+                        + (txz[exz(i, j, k + 1)] - txz[exz(i, j, k)]) * ihz;
+                    let p = i + nx * j;
+                    s[p] = alpha_rho * vel[0][p + nx * ny * k] - div;
+                }
+            }
+        });
+        // v row (i, j, k) sits on y-node j+1 between cells j and j+1.
+        ov.par_chunks_mut(nx * (ny - 1)).enumerate().for_each(|(k, s)| {
+            for j in 0..ny - 1 {
+                for i in 0..nx {
+                    let div = (txy[exy(ip(i), j + 1, k)] - txy[exy(i, j + 1, k)]) * ihx
+                        + (tyy[c(i, j + 1, k)] - tyy[c(i, j, k)]) * ihy
+                        + (tyz[eyz(i, j + 1, k + 1)] - tyz[eyz(i, j + 1, k)]) * ihz;
+                    let p = i + nx * j;
+                    s[p] = alpha_rho * vel[1][p + nx * (ny - 1) * k] - div;
+                }
+            }
+        });
+        // w row (i, j, k) sits on z-node k+1 between cells k and k+1.
+        ow.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let div = (txz[exz(ip(i), j, k + 1)] - txz[exz(i, j, k + 1)]) * ihx
+                        + (tyz[eyz(i, j + 1, k + 1)] - tyz[eyz(i, j, k + 1)]) * ihy
+                        + (tzz[c(i, j, k + 1)] - tzz[c(i, j, k)]) * ihz;
+                    let p = i + nx * j;
+                    s[p] = alpha_rho * vel[2][p + nx * ny * k] - div;
+                }
+            }
+        });
+    }
+}
+
+/// The constant viscosity of the preconditioner.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ReferenceViscosity {
+    /// Smallest cell μ.
+    Min,
+    /// Largest cell μ.
+    Max,
+    /// Volume mean of μ (default).
+    #[default]
+    Mean,
+    /// √(μ_min μ_max).
+    GeometricMinMax,
+    /// A given value (Pa s, > 0).
+    Value(f64),
+}
+
+impl ReferenceViscosity {
+    /// The value for a field.
+    pub fn value(self, mu: &ViscosityField) -> f64 {
+        match self {
+            ReferenceViscosity::Min => mu.min,
+            ReferenceViscosity::Max => mu.max,
+            ReferenceViscosity::Mean => mu.mean,
+            ReferenceViscosity::GeometricMinMax => (mu.min * mu.max).sqrt(),
+            ReferenceViscosity::Value(v) => v,
+        }
+    }
+}
+
+/// Options of [`VariableViscositySolver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PcgOptions {
+    /// Stop when ‖f − (αρ + A) u‖₂ ≤ tolerance · ‖f‖₂ (default 1e-10).
+    pub tolerance: f64,
+    /// Iteration limit (default 200).
+    pub max_iterations: usize,
+    /// μ_ref of the preconditioner (default [`ReferenceViscosity::Mean`]).
+    pub reference: ReferenceViscosity,
+    /// Diagonal scaling around the constant-μ solve (default [`Scaling::None`]).
+    pub scaling: Scaling,
+}
+
+/// Symmetric diagonal scaling of the preconditioner: `z = S H⁻¹ S r` with H the
+/// constant-μ_ref transform solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Scaling {
+    /// S = I: the plain constant-μ_ref solve (default: robust for sharp and smooth μ).
+    #[default]
+    None,
+    /// S = diag(√(μ_ref/μ̄)) with μ̄ the mean of the 2 cells beside each velocity point,
+    /// so that the preconditioner acts as (−∇·μ∇)⁻¹ locally. Fewer iterations for a smooth
+    /// indicator (transition over a few cells), more for a sharp 0/1 one (module docs).
+    Viscosity,
+}
+
+impl Default for PcgOptions {
+    fn default() -> Self {
+        Self { tolerance: 1e-10, max_iterations: 200, reference: ReferenceViscosity::Mean, scaling: Scaling::None }
+    }
+}
+
+/// What a converged solve did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveStats {
+    /// PCG iterations (0 when the initial guess already met the tolerance).
+    pub iterations: usize,
+    /// Final ‖r‖/‖f‖ (recursively updated residual).
+    pub relative_residual: f64,
+    /// ‖r₀‖/‖f‖ of the initial guess.
+    pub initial_relative_residual: f64,
+    /// Extreme eigenvalues [λ_min, λ_max] of the preconditioned operator P⁻¹(αρ + A)
+    /// estimated from the CG coefficients (Lanczos); their ratio estimates κ. Inner bounds
+    /// of the true extremes, tight after enough iterations; [1, 1] when no iteration ran.
+    pub eigenvalue_estimate: [f64; 2],
+}
+
+/// Extreme eigenvalues of the Lanczos tridiagonal of CG (coefficients a_j = α_j, b_j = β_j):
+/// T_jj = 1/α_j + β_{j−1}/α_{j−1}, T_{j,j+1} = √β_j/α_j. Sturm-sequence bisection.
+fn lanczos_extremes(alphas: &[f64], betas: &[f64]) -> [f64; 2] {
+    let m = alphas.len();
+    if m == 0 {
+        return [1.0, 1.0];
+    }
+    let diag: Vec<f64> =
+        (0..m).map(|j| 1.0 / alphas[j] + if j > 0 { betas[j - 1] / alphas[j - 1] } else { 0.0 }).collect();
+    let off2: Vec<f64> = (0..m.saturating_sub(1)).map(|j| betas[j] / (alphas[j] * alphas[j])).collect();
+    // Number of eigenvalues below x.
+    let below = |x: f64| {
+        let mut count = 0;
+        let mut d = 1.0;
+        for j in 0..m {
+            d = diag[j] - x - if j > 0 { off2[j - 1] / d } else { 0.0 };
+            if d == 0.0 {
+                d = f64::MIN_POSITIVE;
+            }
+            if d < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    let radius = |j: usize| {
+        (if j > 0 { off2[j - 1].sqrt() } else { 0.0 }) + if j + 1 < m { off2[j].sqrt() } else { 0.0 }
+    };
+    let lo0 = (0..m).map(|j| diag[j] - radius(j)).fold(f64::INFINITY, f64::min);
+    let hi0 = (0..m).map(|j| diag[j] + radius(j)).fold(f64::NEG_INFINITY, f64::max);
+    let kth = |k: usize| {
+        let (mut lo, mut hi) = (lo0, hi0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if below(mid) > k {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    [kth(0), kth(m - 1)]
+}
+
+/// Solver of `(αρ I + A) u = f` for the three components coupled, by PCG with the
+/// per-component exact transform solve at μ_ref as preconditioner (see the module docs).
+pub struct VariableViscositySolver {
+    op: StressOperator,
+    alpha: f64,
+    rho: f64,
+    options: PcgOptions,
+    mu_ref: f64,
+    pre: [HelmholtzSolver; 3],
+    /// The diagonal of S per component (empty for [`Scaling::None`]).
+    scale: [Vec<f64>; 3],
+    r: [Vec<f64>; 3],
+    z: [Vec<f64>; 3],
+    p: [Vec<f64>; 3],
+    q: [Vec<f64>; 3],
+}
+
+fn check_parameters(alpha: f64, rho: f64, options: &PcgOptions) -> Result<(), ViscousError> {
+    if !(alpha.is_finite() && alpha >= 0.0 && rho.is_finite() && rho >= 0.0) {
+        return Err(ViscousError::InvalidParameters(format!("α = {alpha}, ρ = {rho}: both must be finite and ≥ 0")));
+    }
+    if !(options.tolerance.is_finite() && options.tolerance > 0.0) || options.max_iterations == 0 {
+        return Err(ViscousError::InvalidParameters(format!(
+            "tolerance {} must be finite and > 0, max_iterations {} ≥ 1",
+            options.tolerance, options.max_iterations
+        )));
+    }
+    Ok(())
+}
+
+fn preconditioners(comps: &ChannelComponents, alpha_rho: f64, mu_ref: f64) -> Result<[HelmholtzSolver; 3], ViscousError> {
+    if !(mu_ref.is_finite() && mu_ref > 0.0) {
+        return Err(ViscousError::InvalidParameters(format!("reference viscosity {mu_ref}: must be finite and > 0")));
+    }
+    let make = |c: usize| HelmholtzSolver::new(comps.grids[c], COMPONENT_BC[c], alpha_rho, mu_ref);
+    Ok([make(0)?, make(1)?, make(2)?])
+}
+
+/// √(μ_ref/μ̄) at every velocity point, μ̄ the mean of the two cells beside it.
+fn scaling(comps: &ChannelComponents, mu: &ViscosityField, mu_ref: f64, kind: Scaling) -> [Vec<f64>; 3] {
+    if kind == Scaling::None {
+        return [Vec::new(), Vec::new(), Vec::new()];
+    }
+    let g = comps.cells;
+    let [nx, _, _] = g.n;
+    let m = |i: usize, j: usize, k: usize| mu.cell[g.idx(i, j, k)];
+    let f = |a: f64, b: f64| (2.0 * mu_ref / (a + b)).sqrt();
+    [0, 1, 2].map(|c| {
+        let gc = comps.grids[c];
+        (0..gc.len())
+            .map(|p| {
+                let [i, j, k] = gc.ijk(p);
+                match c {
+                    0 => f(m((i + nx - 1) % nx, j, k), m(i, j, k)),
+                    1 => f(m(i, j, k), m(i, j + 1, k)),
+                    _ => f(m(i, j, k), m(i, j, k + 1)),
+                }
+            })
+            .collect()
+    })
+}
+
+/// Σ a·b over the three components, deterministic (fixed chunks, sequential combination).
+fn dot(a: &[Vec<f64>; 3], b: &[Vec<f64>; 3]) -> f64 {
+    let mut total = 0.0;
+    for c in 0..3 {
+        let parts: Vec<f64> = a[c]
+            .par_chunks(REDUCE_CHUNK)
+            .zip(b[c].par_chunks(REDUCE_CHUNK))
+            .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+            .collect();
+        total += parts.iter().sum::<f64>();
+    }
+    total
+}
+
+impl VariableViscositySolver {
+    /// The solver for `(αρ I + A) u = f`: `alpha` = 1/Δt (backward Euler) or 3/(2Δt)
+    /// (BDF2), 0 for steady Stokes; `rho` the density (kg/m³).
+    pub fn new(mu: ViscosityField, alpha: f64, rho: f64, options: PcgOptions) -> Result<Self, ViscousError> {
+        check_parameters(alpha, rho, &options)?;
+        let op = StressOperator::new(mu)?;
+        let mu_ref = options.reference.value(&op.mu);
+        let pre = preconditioners(&op.comps, alpha * rho, mu_ref)?;
+        let scale = scaling(&op.comps, &op.mu, mu_ref, options.scaling);
+        let zero = op.comps.zero_velocity();
+        Ok(Self {
+            op,
+            alpha,
+            rho,
+            options,
+            mu_ref,
+            pre,
+            scale,
+            r: zero.clone(),
+            z: zero.clone(),
+            p: zero.clone(),
+            q: zero,
+        })
+    }
+
+    /// The channel grids.
+    pub fn components(&self) -> &ChannelComponents {
+        &self.op.comps
+    }
+
+    /// The viscosity field.
+    pub fn viscosity(&self) -> &ViscosityField {
+        &self.op.mu
+    }
+
+    /// μ_ref of the preconditioner (Pa s).
+    pub fn reference_viscosity(&self) -> f64 {
+        self.mu_ref
+    }
+
+    /// αρ.
+    pub fn alpha_rho(&self) -> f64 {
+        self.alpha * self.rho
+    }
+
+    /// The options.
+    pub fn options(&self) -> &PcgOptions {
+        &self.options
+    }
+
+    /// Changes α (e.g. from backward Euler's 1/Δt to BDF2's 3/(2Δt)); re-plans the
+    /// preconditioner.
+    pub fn set_alpha(&mut self, alpha: f64) -> Result<(), ViscousError> {
+        check_parameters(alpha, self.rho, &self.options)?;
+        self.pre = preconditioners(&self.op.comps, alpha * self.rho, self.mu_ref)?;
+        self.alpha = alpha;
+        Ok(())
+    }
+
+    /// Replaces the viscosity (a moved indicator; same grid). The preconditioner is
+    /// re-planned only when μ_ref changes.
+    pub fn set_viscosity(&mut self, mu: ViscosityField) -> Result<(), ViscousError> {
+        let mu_ref = self.options.reference.value(&mu);
+        if mu_ref != self.mu_ref {
+            self.pre = preconditioners(&self.op.comps, self.alpha * self.rho, mu_ref)?;
+            self.mu_ref = mu_ref;
+        }
+        self.scale = scaling(&self.op.comps, &mu, mu_ref, self.options.scaling);
+        self.op.set_viscosity(mu)
+    }
+
+    /// z = S H⁻¹ S r (q is free scratch whenever this is called).
+    fn precondition(&mut self) {
+        for c in 0..3 {
+            if self.scale[c].is_empty() {
+                self.pre[c].solve(&self.r[c], &mut self.z[c]);
+            } else {
+                let s = &self.scale[c];
+                self.q[c].par_iter_mut().zip(&self.r[c]).zip(s).for_each(|((q, r), s)| *q = r * s);
+                self.pre[c].solve(&self.q[c], &mut self.z[c]);
+                self.z[c].par_iter_mut().zip(s).for_each(|(z, s)| *z *= s);
+            }
+        }
+    }
+
+    /// `out = (αρ I + A) u`.
+    pub fn apply(&mut self, u: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
+        let ar = self.alpha * self.rho;
+        self.op.apply(ar, u, out);
+    }
+
+    /// Solves `(αρ I + A) u = f` by PCG from the initial guess in `u`. On
+    /// [`ViscousError::NotConverged`] `u` holds the last iterate.
+    ///
+    /// # Panics
+    /// If a component of `f` or `u` has the wrong length.
+    pub fn solve(&mut self, f: &[Vec<f64>; 3], u: &mut [Vec<f64>; 3]) -> Result<SolveStats, ViscousError> {
+        let lens = self.op.comps.lens();
+        for c in 0..3 {
+            assert_eq!(f[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of f has the wrong length");
+            assert_eq!(u[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of u has the wrong length");
+        }
+        let tol = self.options.tolerance;
+        let fnorm = dot(f, f).sqrt();
+        if !fnorm.is_finite() {
+            return Err(ViscousError::Breakdown { iteration: 0, reason: format!("‖f‖ = {fnorm}") });
+        }
+        if fnorm == 0.0 {
+            u.iter_mut().for_each(|c| c.iter_mut().for_each(|x| *x = 0.0));
+            return Ok(SolveStats {
+                iterations: 0,
+                relative_residual: 0.0,
+                initial_relative_residual: 0.0,
+                eigenvalue_estimate: [1.0, 1.0],
+            });
+        }
+        let ar = self.alpha * self.rho;
+        // r = f − (αρ + A) u.
+        self.op.apply(ar, u, &mut self.q);
+        for c in 0..3 {
+            self.r[c].par_iter_mut().zip(&f[c]).zip(&self.q[c]).for_each(|((r, f), q)| *r = f - q);
+        }
+        let initial = dot(&self.r, &self.r).sqrt() / fnorm;
+        if !initial.is_finite() {
+            return Err(ViscousError::Breakdown { iteration: 0, reason: format!("initial residual {initial}") });
+        }
+        if initial <= tol {
+            return Ok(SolveStats {
+                iterations: 0,
+                relative_residual: initial,
+                initial_relative_residual: initial,
+                eigenvalue_estimate: [1.0, 1.0],
+            });
+        }
+        self.precondition();
+        for c in 0..3 {
+            self.p[c].copy_from_slice(&self.z[c]);
+        }
+        let mut rz = dot(&self.r, &self.z);
+        let mut rel = initial;
+        let (mut alphas, mut betas) = (Vec::new(), Vec::new());
+        for it in 1..=self.options.max_iterations {
+            self.op.apply(ar, &self.p, &mut self.q);
+            let pq = dot(&self.p, &self.q);
+            if !(pq.is_finite() && pq > 0.0 && rz.is_finite()) {
+                return Err(ViscousError::Breakdown { iteration: it, reason: format!("p·Ap = {pq:e}, r·z = {rz:e}") });
+            }
+            let a = rz / pq;
+            alphas.push(a);
+            for (c, uc) in u.iter_mut().enumerate() {
+                uc.par_iter_mut().zip(&self.p[c]).for_each(|(x, p)| *x += a * p);
+                self.r[c].par_iter_mut().zip(&self.q[c]).for_each(|(r, q)| *r -= a * q);
+            }
+            rel = dot(&self.r, &self.r).sqrt() / fnorm;
+            if rel <= tol {
+                return Ok(SolveStats {
+                    iterations: it,
+                    relative_residual: rel,
+                    initial_relative_residual: initial,
+                    eigenvalue_estimate: lanczos_extremes(&alphas, &betas),
+                });
+            }
+            self.precondition();
+            let rz_new = dot(&self.r, &self.z);
+            let beta = rz_new / rz;
+            betas.push(beta);
+            rz = rz_new;
+            for c in 0..3 {
+                self.p[c].par_iter_mut().zip(&self.z[c]).for_each(|(p, z)| *p = z + beta * *p);
+            }
+        }
+        Err(ViscousError::NotConverged { iterations: self.options.max_iterations, relative_residual: rel, tolerance: tol })
+    }
+}
