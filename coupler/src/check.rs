@@ -5,6 +5,7 @@ use std::path::Path;
 
 use cell_proc::model::CellModel;
 use scene::Scene;
+use fluid_proc::scene_run::Drive;
 
 /// Builds what the participants will build (model, initial state, fluid solver and
 /// waveform) so that a scene that cannot run is refused with exit code 2 before any
@@ -41,29 +42,49 @@ fn sig(x: f64) -> String {
 /// The fluid part of `rbc check`.
 fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), String> {
     let Some(f) = &scene.fluid else { return Ok(()) };
-    let (waveform, _) = fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    let (drive, solver) = fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
     let g = fluid_proc::scene_run::grid_of(f);
     let (lx, ly, lz) = (f.length.si(), f.width.si(), f.height.si());
     let nu = f.viscosity.si() / f.density.si();
-    let _ = writeln!(s, "
-fluid ({}, Stokes):", f.backend.name());
+    let _ = writeln!(s, "\nfluid ({}, incompressible Navier-Stokes, explicit advection):", f.backend.name());
     let _ = writeln!(s, "  domain L_x x L_y x L_z = {} x {} x {} um", sig(lx * 1e6), sig(ly * 1e6), sig(lz * 1e6));
-    let _ = writeln!(s, "  grid {} x {} x {} cells, spacing h = {} x {} x {} um",
-        g.n[0], g.n[1], g.n[2], sig(g.h[0] * 1e6), sig(g.h[1] * 1e6), sig(g.h[2] * 1e6));
+    let _ = writeln!(s, "  grid {} x {} x {} cells ({} unknowns), spacing h = {} x {} x {} um",
+        g.n[0], g.n[1], g.n[2], g.len(), sig(g.h[0] * 1e6), sig(g.h[1] * 1e6), sig(g.h[2] * 1e6));
+    let _ = writeln!(s, "  axes {:?}", solver.layout.kinds);
     let _ = writeln!(s, "  viscosity mu = {} mPa s, density rho = {} kg/m^3, nu = mu/rho = {} m^2/s",
         sig(f.viscosity.si() * 1e3), sig(f.density.si()), sig(nu));
-    let u = waveform.peak_velocity();
-    let _ = writeln!(s, "  inflow {:?}: peak velocity U = {} mm/s", f.inflow.kind, sig(u * 1e3));
-    let _ = writeln!(s, "  peak shear rate U/L_z = {} s^-1", sig(waveform.peak_shear_rate(lz)));
-    let _ = writeln!(s, "  Reynolds number Re = U L_y/nu = {} (length: the width L_y)", sig(waveform.reynolds(ly, nu)));
-    match (waveform.period(), waveform.net_displacement_per_period()) {
-        (Some(t), Some(d)) => {
-            let _ = writeln!(s, "  period T = {} ms, net plasma displacement per period = {} um", sig(t * 1e3), sig(d * 1e6));
+    let h_min = g.h.iter().cloned().fold(f64::INFINITY, f64::min);
+    let peak = match &drive {
+        Drive::FlowRate(w) | Drive::Inflow(w, _) => {
+            let kind = f.inflow.as_ref().map(|i| format!("{:?}", i.kind)).unwrap_or_default();
+            let profile = match &drive {
+                Drive::Inflow(..) => format!(", profile {:?}", f.inflow_profile.unwrap_or(scene::InflowProfile::Plug)),
+                _ => String::new(),
+            };
+            let u = w.peak_velocity();
+            let _ = writeln!(s, "  inflow {kind}{profile}: peak velocity U = {} mm/s", sig(u * 1e3));
+            let _ = writeln!(s, "  peak shear rate U/L_z = {} s^-1", sig(w.peak_shear_rate(lz)));
+            let _ = writeln!(s, "  Reynolds number Re = U L_y/nu = {} (length: the width L_y)", sig(w.reynolds(ly, nu)));
+            match (w.period(), w.net_displacement_per_period()) {
+                (Some(t), Some(d)) => {
+                    let _ = writeln!(s, "  period T = {} ms, net plasma displacement per period = {} um", sig(t * 1e3), sig(d * 1e6));
+                }
+                _ => {
+                    let _ = writeln!(s, "  not periodic (no displacement per period)");
+                }
+            }
+            u
         }
-        _ => {
-            let _ = writeln!(s, "  not periodic (no displacement per period)");
+        Drive::Shear { rate, period } => {
+            let _ = writeln!(s, "  shear rate {} s^-1 ({}), walls at z = 0, L_z moving at -/+ {} mm/s",
+                sig(*rate), period.map_or("steady".to_string(), |p| format!("oscillating, period {} ms", sig(p * 1e3))), sig(0.5 * rate * lz * 1e3));
+            let _ = writeln!(s, "  Reynolds number Re = gamma L_z^2/nu = {}", sig(rate.abs() * lz * lz / nu));
+            drive.peak_velocity(lz)
         }
-    }
+    };
+    // The flow's largest speed is about twice the bulk velocity (duct) or the wall speed.
+    let _ = writeln!(s, "  advective time-step limit (Courant 1 at 2 x peak velocity): {} ms",
+        sig(h_min / (2.0 * peak.abs()).max(f64::MIN_POSITIVE) * 1e3));
     let _ = writeln!(s, "  viscous time L_z^2/nu = {} ms", sig(lz * lz / nu * 1e3));
     let _ = writeln!(s, "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {} steps",
         sig(f.time_step.si() * 1e3), f.scheme, sig(f.duration.si() * 1e3), fluid_proc::scene_run::steps_of(f));

@@ -1,277 +1,413 @@
-//! Staggered MAC discretisation of a channel that is periodic in x with no-slip walls at
-//! y = 0, L_y and z = 0, L_z (the `periodic-channel` domain of the fluid issue), and its
-//! Stokes step: implicit viscosity (backward Euler or BDF2) by exact Helmholtz solves,
-//! projection to a divergence-free field by an exact Poisson solve, and a flow-rate
-//! constraint Q(t) = U(t) L_y L_z met to round-off.
+//! The staggered MAC discretisation of a box with a boundary kind per axis, shared by the
+//! three fluid backends:
 //!
-//! Layout (cells n = [n_x, n_y, n_z], spacing h, x fastest in every array):
-//! - u at x-faces x = i h_x (i = 0..n_x, periodic), cell-centred in y and z: n_x × n_y × n_z;
-//! - v at interior y-faces y = j h_y (j = 1..n_y−1; the wall faces carry v = 0): n_x × (n_y−1) × n_z;
-//! - w at interior z-faces: n_x × n_y × (n_z−1);
-//! - p at cell centres: n_x × n_y × n_z.
+//! | backend | x | y | z |
+//! |---|---|---|---|
+//! | `periodic-channel` | [`AxisKind::Periodic`] | [`AxisKind::Walls`] | [`AxisKind::Walls`] |
+//! | `channel` | [`AxisKind::InflowOutflow`] | [`AxisKind::Walls`] | [`AxisKind::Walls`] |
+//! | `shear` | [`AxisKind::Periodic`] | [`AxisKind::Periodic`] | [`AxisKind::Walls`] (moving in x) |
 //!
-//! With these operators D·G is the 7-point Laplacian with Neumann walls, so the projected
-//! field is divergence-free to solver precision. Advection is not in this step yet (the
-//! channel regime has Re ≈ 0.01–0.04; it comes with the full Navier–Stokes step).
+//! Unknowns (cells n = [n_x, n_y, n_z], spacing h, flat arrays x fastest): component c of
+//! the velocity sits on the c-faces and at cell centres along the other two axes; the
+//! pressure at cell centres. Along its own axis a component stores
+//! - `Periodic`: the n faces 0..n−1 (face n is face 0);
+//! - `Walls`: the n−1 interior faces 1..n−1 (the wall faces carry the wall's normal
+//!   velocity, zero);
+//! - `InflowOutflow` (x only): the n faces 1..n (face 0 carries the inflow u = U(t) f(y,z);
+//!   face n, the outflow, is unknown with the do-nothing condition ∂u/∂x = 0).
+//!
+//! Every stencil works on [`Padded`] copies: the interior plus one ghost layer per side,
+//! addressed by *physical* index (face index along the component's axis, cell index
+//! along the others), filled by the ghost rule of each (component, axis, side):
+//!
+//! | axis kind | normal component, low / high | tangential component, low / high | pressure |
+//! |---|---|---|---|
+//! | `Periodic` | wrap | wrap | wrap |
+//! | `Walls` | wall face = 0 / 0 | 2 g − u₀ / 2 g − u_{n−1} (g: wall velocity) | mirror / mirror |
+//! | `InflowOutflow` | face 0 = inflow / u_{n+1} = u_{n−1} | −u₀ / u_{n−1} | mirror / −p_{n−1} (p = 0 at the outflow face) |
+//!
+//! With homogeneous data these are exactly the [`Bc`] rules of the transform solver
+//! ([`MacLayout::velocity_bc`], [`MacLayout::pressure_bc`]), so the 7-point stencil on a
+//! padded field is the transform solver's operator, and D·G is its Poisson operator: the
+//! projected velocity is divergence-free to round-off.
 
-use crate::transforms::{Bc, HelmholtzSolver};
+use rayon::prelude::*;
+
+use crate::transforms::Bc;
 use crate::{FluidError, Grid};
 
-/// Time integration of the viscous term.
+/// The boundary kind of one axis of the box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TimeScheme {
-    /// Backward Euler: first order.
-    BackwardEuler,
-    /// Second-order backward differentiation (the first step is backward Euler).
-    Bdf2,
+pub enum AxisKind {
+    /// Periodic.
+    Periodic,
+    /// No-slip walls at both ends (tangential velocity: the wall's, [`BoundaryValues::wall`]).
+    Walls,
+    /// Velocity inflow at the low end, do-nothing outflow at the high end (x only).
+    InflowOutflow,
 }
 
-/// Velocity components of a MAC field.
+/// Velocity components of a MAC field, `[u, v, w]` (m/s), each on its own grid
+/// ([`MacLayout::component`]).
+pub type MacVelocity = [Vec<f64>; 3];
+
+/// Time-dependent boundary data (m/s).
 #[derive(Clone, Debug, PartialEq)]
-pub struct MacVelocity {
-    /// x-velocity at x-faces (m/s).
-    pub u: Vec<f64>,
-    /// y-velocity at interior y-faces (m/s).
-    pub v: Vec<f64>,
-    /// z-velocity at interior z-faces (m/s).
-    pub w: Vec<f64>,
+pub struct BoundaryValues {
+    /// Inflow u on the face x = 0 at the cell-centred (y, z) points, n_y × n_z (y fastest);
+    /// empty unless axis 0 is [`AxisKind::InflowOutflow`].
+    pub inflow: Vec<f64>,
+    /// Velocity of the walls, `wall[axis][side]` (side 0 low, 1 high); only the tangential
+    /// components of a [`AxisKind::Walls`] axis are used.
+    pub wall: [[[f64; 3]; 2]; 3],
 }
 
-/// The grids of the four unknowns of a periodic channel.
+impl BoundaryValues {
+    /// Walls at rest and no inflow.
+    pub fn at_rest(layout: &MacLayout) -> Self {
+        let inflow = if layout.kinds[0] == AxisKind::InflowOutflow { vec![0.0; layout.cells.n[1] * layout.cells.n[2]] } else { Vec::new() };
+        BoundaryValues { inflow, wall: [[[0.0; 3]; 2]; 3] }
+    }
+}
+
+/// A copy of one unknown with one ghost layer per side, addressed by physical index.
 #[derive(Clone, Debug)]
-pub struct ChannelGrids {
-    /// Cells of the channel.
+pub struct Padded {
+    /// Physical index of the first stored point per axis (−1 or 0).
+    pub lo: [isize; 3],
+    /// Stored points per axis (interior + 2).
+    pub dims: [usize; 3],
+    /// Values, x fastest.
+    pub data: Vec<f64>,
+    base: isize,
+}
+
+impl Padded {
+    fn new(interior: [usize; 3], offset: [usize; 3]) -> Self {
+        let dims = interior.map(|n| n + 2);
+        let lo = offset.map(|o| o as isize - 1);
+        let base = -(lo[0] + dims[0] as isize * (lo[1] + dims[1] as isize * lo[2]));
+        Padded { lo, dims, data: vec![0.0; dims[0] * dims[1] * dims[2]], base }
+    }
+
+    /// Flat index of physical point `p`.
+    #[inline(always)]
+    pub fn index(&self, p: [isize; 3]) -> usize {
+        (self.base + p[0] + self.dims[0] as isize * (p[1] + self.dims[1] as isize * p[2])) as usize
+    }
+
+    /// Value at physical point `p`.
+    #[inline(always)]
+    pub fn at(&self, p: [isize; 3]) -> f64 {
+        self.data[self.index(p)]
+    }
+
+    /// Stride of one step along axis `a` in `data`.
+    #[inline(always)]
+    pub fn stride(&self, a: usize) -> usize {
+        match a {
+            0 => 1,
+            1 => self.dims[0],
+            _ => self.dims[0] * self.dims[1],
+        }
+    }
+}
+
+/// A ghost rule: ghost = `data` + `coef` × the stored point at physical index `from`
+/// along the padded axis.
+#[derive(Clone, Copy, Debug)]
+struct Ghost {
+    from: isize,
+    coef: f64,
+    data: f64,
+}
+
+/// The MAC layout of a box: its cells, the kind of each axis and the grid of each unknown.
+#[derive(Clone, Debug)]
+pub struct MacLayout {
+    /// The cells.
     pub cells: Grid,
-    /// Grid of u (same dims as the cells).
-    pub u: Grid,
-    /// Grid of v (n_y − 1 interior faces in y).
-    pub v: Grid,
-    /// Grid of w (n_z − 1 interior faces in z).
-    pub w: Grid,
+    /// Boundary kind per axis.
+    pub kinds: [AxisKind; 3],
+    /// Grid of each velocity component (interior unknowns).
+    pub component: [Grid; 3],
 }
 
-impl ChannelGrids {
-    /// Grids for `cells`; needs at least 2 cells across y and z.
-    pub fn new(cells: Grid) -> Result<Self, FluidError> {
-        let [nx, ny, nz] = cells.n;
-        if ny < 2 || nz < 2 {
-            return Err(FluidError::InvalidGrid(format!(
-                "a walled channel needs at least 2 cells across y and z, got {ny} × {nz}"
-            )));
-        }
-        Ok(ChannelGrids {
-            u: cells.clone(),
-            v: Grid::new([nx, ny - 1, nz], cells.h)?,
-            w: Grid::new([nx, ny, nz - 1], cells.h)?,
-            cells,
-        })
-    }
-
-    /// A zero velocity field of the right sizes.
-    pub fn zero_velocity(&self) -> MacVelocity {
-        MacVelocity { u: vec![0.0; self.u.len()], v: vec![0.0; self.v.len()], w: vec![0.0; self.w.len()] }
-    }
-
-    /// Cell-centred divergence of `vel` (1/s); wall faces carry zero normal velocity.
-    pub fn divergence(&self, vel: &MacVelocity, div: &mut [f64]) {
-        let g = &self.cells;
-        let [nx, ny, nz] = g.n;
-        let [hx, hy, hz] = g.h;
-        for k in 0..nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let ip = (i + 1) % nx;
-                    let du = vel.u[g.idx(ip, j, k)] - vel.u[g.idx(i, j, k)];
-                    let v_hi = if j + 1 < ny { vel.v[self.v.idx(i, j, k)] } else { 0.0 };
-                    let v_lo = if j > 0 { vel.v[self.v.idx(i, j - 1, k)] } else { 0.0 };
-                    let w_hi = if k + 1 < nz { vel.w[self.w.idx(i, j, k)] } else { 0.0 };
-                    let w_lo = if k > 0 { vel.w[self.w.idx(i, j, k - 1)] } else { 0.0 };
-                    div[g.idx(i, j, k)] = du / hx + (v_hi - v_lo) / hy + (w_hi - w_lo) / hz;
-                }
+impl MacLayout {
+    /// The layout of `cells` with `kinds`; `InflowOutflow` only along x, at least 2 cells
+    /// across a `Walls` axis.
+    pub fn new(cells: Grid, kinds: [AxisKind; 3]) -> Result<Self, FluidError> {
+        let cells = Grid::new(cells.n, cells.h)?;
+        for a in 0..3 {
+            if kinds[a] == AxisKind::InflowOutflow && a != 0 {
+                return Err(FluidError::InvalidGrid(format!("inflow/outflow is supported along x only, not axis {a}")));
+            }
+            if kinds[a] == AxisKind::Walls && cells.n[a] < 2 {
+                return Err(FluidError::InvalidGrid(format!("a walled axis needs at least 2 cells, axis {a} has {}", cells.n[a])));
             }
         }
-    }
-
-    /// Subtracts `scale` × ∇φ (φ cell-centred) from the face velocities.
-    pub fn subtract_gradient(&self, phi: &[f64], scale: f64, vel: &mut MacVelocity) {
-        let g = &self.cells;
-        let [nx, ny, nz] = g.n;
-        let [hx, hy, hz] = g.h;
-        for k in 0..nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let im = (i + nx - 1) % nx;
-                    vel.u[g.idx(i, j, k)] -= scale * (phi[g.idx(i, j, k)] - phi[g.idx(im, j, k)]) / hx;
-                    if j + 1 < ny {
-                        vel.v[self.v.idx(i, j, k)] -= scale * (phi[g.idx(i, j + 1, k)] - phi[g.idx(i, j, k)]) / hy;
-                    }
-                    if k + 1 < nz {
-                        vel.w[self.w.idx(i, j, k)] -= scale * (phi[g.idx(i, j, k + 1)] - phi[g.idx(i, j, k)]) / hz;
-                    }
-                }
+        let component = [0, 1, 2].map(|c| {
+            let mut n = cells.n;
+            if kinds[c] == AxisKind::Walls {
+                n[c] -= 1;
             }
-        }
-    }
-
-    /// Volume flow rate through the plane x = 0 (m³/s).
-    pub fn flow_rate(&self, vel: &MacVelocity) -> f64 {
-        let g = &self.cells;
-        let [_, ny, nz] = g.n;
-        let da = g.h[1] * g.h[2];
-        (0..nz).flat_map(|k| (0..ny).map(move |j| (j, k))).map(|(j, k)| vel.u[g.idx(0, j, k)]).sum::<f64>() * da
-    }
-}
-
-/// Boundary conditions of each unknown's Helmholtz/Poisson problem.
-const U_BC: [Bc; 3] = [Bc::Periodic, Bc::DirichletFace, Bc::DirichletFace];
-const V_BC: [Bc; 3] = [Bc::Periodic, Bc::DirichletNode, Bc::DirichletFace];
-const W_BC: [Bc; 3] = [Bc::Periodic, Bc::DirichletFace, Bc::DirichletNode];
-const P_BC: [Bc; 3] = [Bc::Periodic, Bc::NeumannFace, Bc::NeumannFace];
-
-/// Projection onto divergence-free fields: u ← u − ∇φ with L_h φ = D u.
-pub struct Projection {
-    grids: ChannelGrids,
-    poisson: HelmholtzSolver,
-    div: Vec<f64>,
-    phi: Vec<f64>,
-}
-
-impl Projection {
-    /// The projection for a channel.
-    pub fn new(grids: ChannelGrids) -> Result<Self, FluidError> {
-        let n = grids.cells.len();
-        // (0·I − 1·L_h) φ = −D u: the transform solver's sign convention.
-        let poisson = HelmholtzSolver::new(grids.cells.clone(), P_BC, 0.0, 1.0)?;
-        Ok(Projection { grids, poisson, div: vec![0.0; n], phi: vec![0.0; n] })
-    }
-
-    /// Makes `vel` divergence-free (in place); returns the max |div| before projection.
-    pub fn project(&mut self, vel: &mut MacVelocity) -> f64 {
-        self.grids.divergence(vel, &mut self.div);
-        let before = self.div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
-        self.div.iter_mut().for_each(|d| *d = -*d);
-        self.poisson.solve(&self.div, &mut self.phi);
-        self.grids.subtract_gradient(&self.phi, 1.0, vel);
-        before
-    }
-
-    /// Max |div| of `vel` (1/s).
-    pub fn max_divergence(&mut self, vel: &MacVelocity) -> f64 {
-        self.grids.divergence(vel, &mut self.div);
-        self.div.iter().fold(0.0f64, |m, d| m.max(d.abs()))
-    }
-}
-
-/// The Stokes step of a flow-rate-driven periodic channel.
-pub struct StokesChannel {
-    /// The grids.
-    pub grids: ChannelGrids,
-    /// Kinematic viscosity ν (m²/s).
-    pub nu: f64,
-    /// Time step (s).
-    pub dt: f64,
-    /// Scheme for the viscous term.
-    pub scheme: TimeScheme,
-    /// Current velocity.
-    pub vel: MacVelocity,
-    previous: Option<MacVelocity>,
-    /// Helmholtz solvers of u, v, w for the backward-Euler [0] and BDF2 [1] coefficients.
-    solvers: [[HelmholtzSolver; 3]; 2],
-    projection: Projection,
-    /// Response of one step to a unit uniform x-forcing (BE and BDF2 coefficient): adding
-    /// c × this field changes the flow rate without breaking no-slip or incompressibility
-    /// (it is x-independent and along x), with the flow rate it carries.
-    unit_response: [(Vec<f64>, f64); 2],
-    forcing: f64,
-    steps: u64,
-}
-
-impl StokesChannel {
-    /// A channel at rest.
-    pub fn new(cells: Grid, nu: f64, dt: f64, scheme: TimeScheme) -> Result<Self, FluidError> {
-        if !(nu > 0.0 && nu.is_finite() && dt > 0.0 && dt.is_finite()) {
-            return Err(FluidError::InvalidCoefficients(format!("ν = {nu} m²/s and dt = {dt} s must be positive")));
-        }
-        let grids = ChannelGrids::new(cells)?;
-        let projection = Projection::new(grids.clone())?;
-        let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
-            Ok([
-                HelmholtzSolver::new(grids.u.clone(), U_BC, alpha, nu)?,
-                HelmholtzSolver::new(grids.v.clone(), V_BC, alpha, nu)?,
-                HelmholtzSolver::new(grids.w.clone(), W_BC, alpha, nu)?,
-            ])
-        };
-        let mut solvers = [build(1.0 / dt)?, build(1.5 / dt)?];
-        let unit_response = [0usize, 1].map(|slot| {
-            let mut g = vec![0.0; grids.u.len()];
-            solvers[slot][0].solve(&vec![1.0; grids.u.len()], &mut g);
-            let vel = MacVelocity { u: g, v: vec![0.0; grids.v.len()], w: vec![0.0; grids.w.len()] };
-            let q = grids.flow_rate(&vel);
-            (vel.u, q)
+            Grid { n, h: cells.h }
         });
-        Ok(StokesChannel {
-            vel: grids.zero_velocity(),
-            previous: None,
-            solvers,
-            projection,
-            unit_response,
-            grids,
-            nu,
-            dt,
-            scheme,
-            forcing: 0.0,
-            steps: 0,
+        Ok(MacLayout { cells, kinds, component })
+    }
+
+    /// Offset o of component `c` along axis `a`: array index m holds physical index m + o
+    /// (1 when the component's own axis stores faces from 1, else 0).
+    pub fn offset(&self, c: usize, a: usize) -> usize {
+        usize::from(a == c && self.kinds[a] != AxisKind::Periodic)
+    }
+
+    fn offsets(&self, c: usize) -> [usize; 3] {
+        [0, 1, 2].map(|a| self.offset(c, a))
+    }
+
+    /// The transform solver's boundary conditions of component `c` (homogeneous data).
+    pub fn velocity_bc(&self, c: usize) -> [Bc; 3] {
+        [0, 1, 2].map(|a| match (self.kinds[a], a == c) {
+            (AxisKind::Periodic, _) => Bc::Periodic,
+            (AxisKind::Walls, true) => Bc::DirichletNode,
+            (AxisKind::Walls, false) => Bc::DirichletFace,
+            (AxisKind::InflowOutflow, true) => Bc::DirichletNeumannNode,
+            (AxisKind::InflowOutflow, false) => Bc::DirichletNeumann,
         })
     }
 
-    /// Steps taken.
-    pub fn steps(&self) -> u64 {
-        self.steps
+    /// The transform solver's boundary conditions of the pressure (correction).
+    pub fn pressure_bc(&self) -> [Bc; 3] {
+        self.kinds.map(|k| match k {
+            AxisKind::Periodic => Bc::Periodic,
+            AxisKind::Walls => Bc::NeumannFace,
+            AxisKind::InflowOutflow => Bc::NeumannDirichlet,
+        })
     }
 
-    /// Advances one step with the flow rate `flow_rate` (m³/s) imposed at the new time, or
-    /// no constraint when `None` (a freely decaying field).
-    pub fn step(&mut self, flow_rate: Option<f64>) {
-        let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
-        let slot = usize::from(bdf2);
-        // BDF2: (3uⁿ⁺¹ − 4uⁿ + uⁿ⁻¹)/(2dt) = ν L uⁿ⁺¹; BE: (uⁿ⁺¹ − uⁿ)/dt = ν L uⁿ⁺¹.
-        let dt = self.dt;
-        let rhs = |now: &[f64], before: Option<&[f64]>| -> Vec<f64> {
-            match before {
-                Some(b) => now.iter().zip(b).map(|(n, b)| (4.0 * n - b) / (2.0 * dt)).collect(),
-                None => now.iter().map(|n| n / dt).collect(),
+    /// A zero velocity field.
+    pub fn zero_velocity(&self) -> MacVelocity {
+        [0, 1, 2].map(|c| vec![0.0; self.component[c].len()])
+    }
+
+    /// An empty padded copy of component `c`.
+    pub fn padded_component(&self, c: usize) -> Padded {
+        Padded::new(self.component[c].n, self.offsets(c))
+    }
+
+    /// An empty padded copy of the pressure.
+    pub fn padded_pressure(&self) -> Padded {
+        Padded::new(self.cells.n, [0; 3])
+    }
+
+    /// Ghost rule of component `c` (`None`: pressure) along axis `a`, side `hi`, next to
+    /// physical index `p` along the other axes: which stored point it copies and the
+    /// boundary value it adds.
+    fn ghost(&self, c: Option<usize>, a: usize, hi: bool, n_int: usize, other: [isize; 3], bv: &BoundaryValues) -> Ghost {
+        let o = c.map_or(0, |c| self.offset(c, a)) as isize;
+        let first = o;
+        let last = o + n_int as isize - 1;
+        let copy = |from: isize, coef: f64| Ghost { from, coef, data: 0.0 };
+        match (self.kinds[a], c) {
+            (AxisKind::Periodic, _) => copy(if hi { first } else { last }, 1.0),
+            (AxisKind::Walls, None) => copy(if hi { last } else { first }, 1.0),
+            (AxisKind::Walls, Some(c)) if c == a => Ghost { from: first, coef: 0.0, data: 0.0 },
+            (AxisKind::Walls, Some(c)) => {
+                let g = bv.wall[a][usize::from(hi)][c];
+                Ghost { from: if hi { last } else { first }, coef: -1.0, data: 2.0 * g }
             }
-        };
-        let prev = if bdf2 { self.previous.as_ref() } else { None };
-        let mut next = self.grids.zero_velocity();
-        let [su, sv, sw] = &mut self.solvers[slot];
-        su.solve(&rhs(&self.vel.u, prev.map(|p| p.u.as_slice())), &mut next.u);
-        sv.solve(&rhs(&self.vel.v, prev.map(|p| p.v.as_slice())), &mut next.v);
-        sw.solve(&rhs(&self.vel.w, prev.map(|p| p.w.as_slice())), &mut next.w);
-        self.projection.project(&mut next);
-        if let Some(q) = flow_rate {
-            let (g, q_unit) = &self.unit_response[slot];
-            let c = (q - self.grids.flow_rate(&next)) / q_unit;
-            next.u.iter_mut().zip(g).for_each(|(u, g)| *u += c * g);
-            self.forcing = c;
-        } else {
-            self.forcing = 0.0;
+            (AxisKind::InflowOutflow, None) => if hi { copy(last, -1.0) } else { copy(first, 1.0) },
+            (AxisKind::InflowOutflow, Some(0)) => {
+                if hi {
+                    // Mirror about the outflow face n: u_{n+1} = u_{n−1} (one cell: the inflow face).
+                    if n_int >= 2 {
+                        copy(last - 1, 1.0)
+                    } else {
+                        Ghost { from: first, coef: 0.0, data: self.inflow_at(other, bv) }
+                    }
+                } else {
+                    Ghost { from: first, coef: 0.0, data: self.inflow_at(other, bv) }
+                }
+            }
+            (AxisKind::InflowOutflow, Some(_)) => if hi { copy(last, 1.0) } else { copy(first, -1.0) },
         }
-        self.previous = Some(std::mem::replace(&mut self.vel, next));
-        self.steps += 1;
     }
 
-    /// The forcing coefficient c of the last step (m/s², SI): the uniform x-acceleration
-    /// that the flow-rate constraint added (the added field is c × the one-step response
-    /// to a unit acceleration). It is the body force per unit mass of a mean pressure
-    /// gradient: −dp/dx = ρ c, so the pressure drop over the periodic length is
-    /// Δp = ρ c L_x. Zero before the first step and after an unconstrained step.
-    pub fn forcing(&self) -> f64 {
-        self.forcing
+    fn inflow_at(&self, p: [isize; 3], bv: &BoundaryValues) -> f64 {
+        let ny = self.cells.n[1] as isize;
+        if bv.inflow.is_empty() || p[1] < 0 || p[2] < 0 || p[1] >= ny || p[2] >= self.cells.n[2] as isize {
+            return 0.0;
+        }
+        bv.inflow[(p[1] + ny * p[2]) as usize]
     }
 
-    /// Max |div| of the current field (1/s).
-    pub fn max_divergence(&mut self) -> f64 {
-        self.projection.max_divergence(&self.vel)
+    /// Copies `data` (component `c`, or the pressure when `c` is `None`) into `out` and
+    /// fills its ghosts from the boundary values `bv`. Ghosts are filled axis by axis over
+    /// the already padded extent, so edge and corner ghosts are defined too.
+    pub fn pad(&self, c: Option<usize>, data: &[f64], bv: &BoundaryValues, out: &mut Padded) {
+        let n = c.map_or(self.cells.n, |c| self.component[c].n);
+        let o = c.map_or([0; 3], |c| self.offsets(c)).map(|o| o as isize);
+        assert_eq!(data.len(), n[0] * n[1] * n[2], "pad: data has the wrong length");
+        let [nx, ny, _] = n;
+        let dims = out.dims;
+        // Interior rows (x fastest): one memcpy per (j, k) row.
+        out.data
+            .par_chunks_mut(dims[0] * dims[1])
+            .enumerate()
+            .filter(|(kp, _)| *kp >= 1 && *kp <= n[2])
+            .for_each(|(kp, slab)| {
+                let k = kp - 1;
+                for j in 0..ny {
+                    let src = &data[(j + ny * k) * nx..(j + ny * k + 1) * nx];
+                    let row = (j + 1) * dims[0] + 1;
+                    slab[row..row + nx].copy_from_slice(src);
+                }
+            });
+        for a in 0..3 {
+            let (b, d) = ((a + 1) % 3, (a + 2) % 3);
+            let range = |ax: usize| -> std::ops::Range<isize> {
+                // Axes already padded (< a) span their ghosts; later ones only the interior.
+                if ax < a {
+                    out.lo[ax]..out.lo[ax] + dims[ax] as isize
+                } else {
+                    o[ax]..o[ax] + n[ax] as isize
+                }
+            };
+            for q in range(d) {
+                for r in range(b) {
+                    for hi in [false, true] {
+                        let mut p = [0isize; 3];
+                        p[b] = r;
+                        p[d] = q;
+                        let Ghost { from, coef, data: value } = self.ghost(c, a, hi, n[a], p, bv);
+                        let mut src = p;
+                        src[a] = from;
+                        let mut dst = p;
+                        dst[a] = if hi { o[a] + n[a] as isize } else { o[a] - 1 };
+                        let v = if coef == 0.0 { 0.0 } else { coef * out.at(src) };
+                        let di = out.index(dst);
+                        out.data[di] = v + value;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Cell-centred divergence of the padded velocity (1/s), into `div` (cells).
+    pub fn divergence(&self, vel: &[Padded; 3], div: &mut [f64]) {
+        let [nx, ny, _] = self.cells.n;
+        let ih = self.cells.h.map(|h| 1.0 / h);
+        div.par_chunks_mut(nx * ny).enumerate().for_each(|(k, slab)| {
+            let k = k as isize;
+            for j in 0..ny as isize {
+                for i in 0..nx as isize {
+                    let mut d = 0.0;
+                    for (a, comp) in vel.iter().enumerate() {
+                        let mut p = [i, j, k];
+                        let lo = comp.at(p);
+                        p[a] += 1;
+                        d += (comp.at(p) - lo) * ih[a];
+                    }
+                    slab[(j as usize) * nx + i as usize] = d;
+                }
+            }
+        });
+    }
+
+    /// Subtracts `scale` × ∇φ (φ padded, cell-centred) from the interior unknowns of `vel`.
+    pub fn subtract_gradient(&self, phi: &Padded, scale: f64, vel: &mut MacVelocity) {
+        for (c, comp) in vel.iter_mut().enumerate() {
+            let g = self.component[c];
+            let o = self.offsets(c).map(|o| o as isize);
+            let f = scale / self.cells.h[c];
+            let stride = phi.stride(c);
+            comp.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
+                for j in 0..g.n[1] {
+                    for i in 0..g.n[0] {
+                        let p = [i as isize + o[0], j as isize + o[1], k as isize + o[2]];
+                        let hi = phi.index(p);
+                        slab[j * g.n[0] + i] -= f * (phi.data[hi] - phi.data[hi - stride]);
+                    }
+                }
+            });
+        }
+    }
+
+    /// The 7-point Laplacian of a padded unknown at its interior points, added × `scale`
+    /// into `out` (the interior array of the same unknown).
+    pub fn add_laplacian(&self, c: Option<usize>, field: &Padded, scale: f64, out: &mut [f64]) {
+        let n = c.map_or(self.cells.n, |c| self.component[c].n);
+        let o = c.map_or([0; 3], |c| self.offsets(c)).map(|o| o as isize);
+        let ih2 = self.cells.h.map(|h| scale / (h * h));
+        let s = [field.stride(0), field.stride(1), field.stride(2)];
+        out.par_chunks_mut(n[0] * n[1]).enumerate().for_each(|(k, slab)| {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let q = field.index([i as isize + o[0], j as isize + o[1], k as isize + o[2]]);
+                    let d = &field.data;
+                    let c2 = 2.0 * d[q];
+                    slab[j * n[0] + i] += ih2[0] * (d[q - s[0]] + d[q + s[0]] - c2)
+                        + ih2[1] * (d[q - s[1]] + d[q + s[1]] - c2)
+                        + ih2[2] * (d[q - s[2]] + d[q + s[2]] - c2);
+                }
+            }
+        });
+    }
+
+    /// The advection term N_c = Σ_d ∂_d(u_c u_d) in divergence form (m/s²) at the interior
+    /// unknowns of every component, into `out`: products of two-point averages on the
+    /// staggered grid (Harlow & Welch), second order, conservative.
+    pub fn advection(&self, vel: &[Padded; 3], out: &mut MacVelocity) {
+        let ih = self.cells.h.map(|h| 1.0 / h);
+        for (c, res) in out.iter_mut().enumerate() {
+            let g = self.component[c];
+            let o = self.offsets(c).map(|o| o as isize);
+            let uc = &vel[c];
+            res.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
+                for j in 0..g.n[1] {
+                    for i in 0..g.n[0] {
+                        let p = [i as isize + o[0], j as isize + o[1], k as isize + o[2]];
+                        let q = uc.index(p);
+                        let sc = uc.stride(c);
+                        let centre = uc.data[q];
+                        // d = c: (u_c averaged to the cell centres on either side)².
+                        let hi = 0.5 * (centre + uc.data[q + sc]);
+                        let lo = 0.5 * (uc.data[q - sc] + centre);
+                        let mut n_c = (hi * hi - lo * lo) * ih[c];
+                        for d in (0..3).filter(|&d| d != c) {
+                            let ud = &vel[d];
+                            let sd = uc.stride(d);
+                            // Flux through the d-faces J = p_d (low) and p_d + 1 (high) of
+                            // the control volume around the c-face.
+                            let flux = |jface: isize, uc_lo: f64, uc_hi: f64| -> f64 {
+                                let mut e = p;
+                                e[d] = jface;
+                                let b = ud.index(e); // u_d at c-cell p_c (the cell above the c-face)
+                                let a = b - ud.stride(c); // c-cell p_c − 1
+                                0.5 * (uc_lo + uc_hi) * 0.5 * (ud.data[a] + ud.data[b])
+                            };
+                            let f_hi = flux(p[d] + 1, centre, uc.data[q + sd]);
+                            let f_lo = flux(p[d], uc.data[q - sd], centre);
+                            n_c += (f_hi - f_lo) * ih[d];
+                        }
+                        slab[j * g.n[0] + i] = n_c;
+                    }
+                }
+            });
+        }
+    }
+
+    /// Volume flow rate through the face x = i (m³/s), i = 0..n_x, from the padded u.
+    pub fn flow_rate_at(&self, u: &Padded, i: usize) -> f64 {
+        let [_, ny, nz] = self.cells.n;
+        let da = self.cells.h[1] * self.cells.h[2];
+        let mut q = 0.0;
+        for k in 0..nz as isize {
+            for j in 0..ny as isize {
+                q += u.at([i as isize, j, k]);
+            }
+        }
+        q * da
     }
 }

@@ -131,11 +131,12 @@ fn ib_layout_sizes() {
     assert!((x[1] - g.h[1]).abs() < 1e-20);
     assert!((x[2] - 3.5 * g.h[2]).abs() < 1e-20);
     // The periodic channel of `mac` stores exactly these arrays.
-    let ch = fluid_proc::mac::ChannelGrids::new(g).unwrap();
+    use fluid_proc::mac::{AxisKind, MacLayout};
+    let ch = MacLayout::new(g, [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls]).unwrap();
     let bc = [Periodic, Wall, Wall];
-    assert_eq!(FieldLayout::new(g, Staggering::XFace, bc).len(), ch.u.len());
-    assert_eq!(FieldLayout::new(g, Staggering::YFace, bc).len(), ch.v.len());
-    assert_eq!(FieldLayout::new(g, Staggering::ZFace, bc).len(), ch.w.len());
+    assert_eq!(FieldLayout::new(g, Staggering::XFace, bc).len(), ch.component[0].len());
+    assert_eq!(FieldLayout::new(g, Staggering::YFace, bc).len(), ch.component[1].len());
+    assert_eq!(FieldLayout::new(g, Staggering::ZFace, bc).len(), ch.component[2].len());
     assert_eq!(FieldLayout::new(g, Staggering::Centre, bc).len(), ch.cells.len());
 }
 

@@ -18,22 +18,22 @@ fn load(over: &[&str]) -> scene::Scene {
 #[test]
 fn every_inflow_kind_builds_its_waveform() {
     let s = load(&[]);
-    let w = waveform_from_spec(&s.fluid.unwrap().inflow, &i0()).unwrap();
+    let w = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap();
     assert_eq!(w, Waveform::constant(2e-3, 0.0, 0.5e-3).unwrap());
     let s = load(&[
         "fluid.inflow={kind = \"stepwise\", forward_velocity = \"2 mm/s\", period = \"100 ms\", ramp_time = \"1 ms\"}",
     ]);
-    let w = waveform_from_spec(&s.fluid.unwrap().inflow, &i0()).unwrap();
+    let w = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap();
     assert_eq!(w, Waveform::stepwise(2e-3, 0.1, 1e-3).unwrap());
     // A ramp longer than T/5 is refused by the constructor, naming the parameter.
     let s = load(&[
         "fluid.inflow={kind = \"stepwise\", forward_velocity = \"2.1 mm/s\", period = \"100 ms\", ramp_time = \"30 ms\"}",
     ]);
-    let e = waveform_from_spec(&s.fluid.unwrap().inflow, &i0()).unwrap_err().to_string();
+    let e = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap_err().to_string();
     assert!(e.contains("fluid.inflow") && e.contains("ramp"), "{e}");
     // A table file is read relative to the scene file; a missing one names the key.
     let s = load(&["fluid.inflow={kind = \"table\", file = \"no-such-waveform.csv\"}"]);
-    let e = waveform_from_spec(&s.fluid.unwrap().inflow, &i0()).unwrap_err().to_string();
+    let e = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap_err().to_string();
     assert!(e.contains("fluid.inflow.file") && e.contains("configs/channel/no-such-waveform.csv"), "{e}");
 }
 
@@ -48,6 +48,7 @@ fn a_short_backward_euler_run_writes_series_and_profile_with_the_steady_pressure
     let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
     assert_eq!(series.lines().next().unwrap(), SERIES_HEADER);
     assert_eq!(series.lines().count(), 21);
+    assert!(out.join("final_state.bin").exists());
     let profile = std::fs::read_to_string(out.join("profile.csv")).unwrap();
     assert_eq!(profile.lines().next().unwrap(), PROFILE_HEADER);
     // Steady Δp = ρ c L_x against the duct series G L_x = 2 × 2.89e5 Pa/m × 24 µm, within

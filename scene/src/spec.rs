@@ -214,11 +214,13 @@ pub struct RunSpec {
 #[serde(rename_all = "kebab-case")]
 pub enum FluidBackend {
     /// A channel periodic in x with no-slip walls in y and z, driven by the flow rate
-    /// Q(t) = U(t) L_y L_z (Stokes; the only backend implemented).
+    /// Q(t) = U(t) L_y L_z (`[fluid.inflow]`).
     PeriodicChannel,
-    /// Inflow/outflow channel (not implemented yet).
+    /// Inflow u = U(t) f(y, z) at x = 0 (`[fluid.inflow]`, `inflow_profile`), do-nothing
+    /// outflow at x = L_x, no-slip walls in y and z: the paper's channels.
     Channel,
-    /// Shear box (not implemented yet).
+    /// Periodic in x and y between walls at z = 0 and z = L_z moving along x at ∓γ̇(t)L_z/2
+    /// (`[fluid.shear]`): simple shear.
     Shear,
 }
 
@@ -247,7 +249,7 @@ pub enum FluidScheme {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FluidSpec {
-    /// Domain and solver: "periodic-channel" ("channel", "shear": not implemented yet).
+    /// Domain and solver: "periodic-channel", "channel" or "shear".
     pub backend: FluidBackend,
     /// L_x, the periodic length along the flow.
     pub length: Length,
@@ -267,8 +269,42 @@ pub struct FluidSpec {
     pub duration: Time,
     /// "bdf2" or "backward-euler".
     pub scheme: FluidScheme,
-    /// The bulk velocity U(t) imposed as the flow rate U L_y L_z.
-    pub inflow: InflowSpec,
+    /// Write a `series.csv` row every this many steps (and after the last); default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series_every: Option<u64>,
+    /// periodic-channel, channel: the bulk velocity U(t) (imposed as the flow rate
+    /// U L_y L_z, or as the inflow U f(y, z)); refused for shear.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inflow: Option<InflowSpec>,
+    /// channel: the inflow profile f(y, z) ("plug": uniform, as in the paper, the
+    /// default; "developed": the discrete fully developed duct profile). Mean 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inflow_profile: Option<InflowProfile>,
+    /// shear: the wall motion; refused for the channels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear: Option<ShearSpec>,
+}
+
+/// The shape f(y, z) of the inflow of a `channel` (mean 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InflowProfile {
+    /// Uniform (the paper's plug inflow).
+    Plug,
+    /// The fully developed duct profile of the grid.
+    Developed,
+}
+
+/// `[fluid.shear]`: walls at z = 0 and z = L_z moving along x at ∓γ̇(t) L_z/2, with
+/// γ̇(t) = rate (no period) or rate · sin(2π t/period).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShearSpec {
+    /// Shear rate γ̇ (amplitude when oscillating), e.g. "100 1/s".
+    pub rate: Rate,
+    /// Period of an oscillating shear; absent: steady.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period: Option<Time>,
 }
 
 /// The kind of inflow waveform.

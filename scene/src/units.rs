@@ -168,6 +168,8 @@ kinds! {
     DensityK = [1, -3, 0, 0, 0], "mass density", "\"1000 kg/m^3\", \"1.025 g/cm^3\"";
     /// 1/m³.
     NumberDensityK = [0, -3, 0, 0, 0], "number density", "\"1 /um^3\"";
+    /// 1/s: shear rate.
+    RateK = [0, 0, -1, 0, 0], "rate (1/s)", "\"100 1/s\", \"100 Hz\"";
 }
 
 /// A quantity of kind `K`, stored in SI. Deserialises from a string with a unit and
@@ -296,6 +298,8 @@ pub type Velocity = Quantity<VelocityK>;
 pub type Density = Quantity<DensityK>;
 /// Number density in 1/m³.
 pub type NumberDensity = Quantity<NumberDensityK>;
+/// Rate in 1/s (shear rate).
+pub type Rate = Quantity<RateK>;
 
 /// Boltzmann's constant (J/K, exact in SI 2019).
 pub const BOLTZMANN: f64 = 1.380_649e-23;

@@ -168,16 +168,6 @@ pub const MAX_FLUID_CELLS: usize = 16_000_000;
 
 fn validate_fluid(c: &Checker<'_>, f: &FluidSpec) -> Result<(), SceneError> {
     let path = c.path;
-    if f.backend != FluidBackend::PeriodicChannel {
-        return Err(SceneError::Key {
-            path: path.into(),
-            key: "fluid.backend".into(),
-            message: format!(
-                "`{}` is not implemented yet; accepted: \"periodic-channel\" (\"channel\" and \"shear\" arrive with the Navier–Stokes step)",
-                f.backend.name()
-            ),
-        });
-    }
     c.positive_q("fluid.length", f.length)?;
     c.positive_q("fluid.width", f.width)?;
     c.positive_q("fluid.height", f.height)?;
@@ -202,7 +192,41 @@ fn validate_fluid(c: &Checker<'_>, f: &FluidSpec) -> Result<(), SceneError> {
     if steps > 1e8 {
         return Err(SceneError::invalid(path, "fluid.duration", f.duration, "at most 1e8 time steps (duration / time_step)"));
     }
-    let i = &f.inflow;
+    if f.series_every == Some(0) {
+        return Err(SceneError::invalid(path, "fluid.series_every", 0, "a whole number of steps ≥ 1"));
+    }
+    let refuse = |key: &str, message: &str| Err(SceneError::Key { path: path.into(), key: key.into(), message: message.into() });
+    match f.backend {
+        FluidBackend::Shear => {
+            if f.inflow.is_some() {
+                return refuse("fluid.inflow", "not a key of backend = \"shear\", which is driven by [fluid.shear]");
+            }
+            if f.inflow_profile.is_some() {
+                return refuse("fluid.inflow_profile", "a key of backend = \"channel\" only");
+            }
+            let Some(sh) = &f.shear else {
+                return refuse("fluid.shear", "missing: backend = \"shear\" needs [fluid.shear] with rate (and period to oscillate)");
+            };
+            if !sh.rate.si().is_finite() {
+                return Err(SceneError::invalid(path, "fluid.shear.rate", sh.rate, "a finite shear rate"));
+            }
+            if let Some(p) = sh.period {
+                c.positive_q("fluid.shear.period", p)?;
+            }
+            return Ok(());
+        }
+        FluidBackend::PeriodicChannel | FluidBackend::Channel => {
+            if f.shear.is_some() {
+                return refuse("fluid.shear", "a key of backend = \"shear\" only; the channels are driven by [fluid.inflow]");
+            }
+            if f.backend == FluidBackend::PeriodicChannel && f.inflow_profile.is_some() {
+                return refuse("fluid.inflow_profile", "a key of backend = \"channel\" only (a periodic channel imposes the flow rate)");
+            }
+        }
+    }
+    let Some(i) = &f.inflow else {
+        return refuse("fluid.inflow", "missing: the channels need [fluid.inflow] with kind = \"constant\", \"stepwise\", \"sinusoidal\" or \"table\"");
+    };
     let (kind, needed): (&str, &[&str]) = match i.kind {
         InflowKind::Constant => ("constant", &["velocity", "relax_time", "ramp_time"]),
         InflowKind::Stepwise => ("stepwise", &["forward_velocity", "period", "ramp_time"]),

@@ -98,7 +98,10 @@ fn fluid_scenes_load_and_bad_fluid_keys_are_named() {
     assert_eq!(f.cells, [8, 24, 20]);
     assert!((f.density.si() - 1000.0).abs() < 1e-12 && s.run.is_none() && s.cell.is_none());
     for (set, key, what) in [
-        ("fluid.backend=shear", "fluid.backend", "`shear` is not implemented yet"),
+        ("fluid.backend=shear", "fluid.inflow", "not a key of backend = \"shear\""),
+        ("fluid.shear={rate = \"100 1/s\"}", "fluid.shear", "a key of backend = \"shear\" only"),
+        ("fluid.inflow_profile=developed", "fluid.inflow_profile", "a key of backend = \"channel\" only"),
+        ("fluid.inflow_profile=parabolic", "fluid.inflow_profile", "plug"),
         ("fluid.backend=lattice", "fluid.backend", "periodic-channel"),
         ("fluid.width=0 um", "fluid.width", "positive"),
         ("fluid.viscosity=1.2 mPa", "fluid.viscosity", "wrong dimension"),
@@ -110,6 +113,15 @@ fn fluid_scenes_load_and_bad_fluid_keys_are_named() {
         let e = error_of(&text, &[set]);
         assert!(e.contains("bad.toml") && e.contains(key) && e.contains(what), "{set}: {e}");
     }
+    // A shear scene needs [fluid.shear] with a rate, and a finite positive period.
+    let shear = text[..text.find("[fluid.inflow]").unwrap()].replace("periodic-channel", "shear");
+    let e = error_of(&shear, &[]);
+    assert!(e.contains("fluid.shear") && e.contains("missing"), "{e}");
+    let e = error_of(&format!("{shear}\n[fluid.shear]\nrate = \"100 1/s\"\nperiod = \"-1 ms\"\n"), &[]);
+    assert!(e.contains("fluid.shear.period") && e.contains("positive"), "{e}");
+    let e = error_of(&format!("{shear}\n[fluid.shear]\nrate = \"100 m/s\"\n"), &[]);
+    assert!(e.contains("fluid.shear.rate") && e.contains("wrong dimension"), "{e}");
+    assert!(scene::parse_scene(&format!("{shear}\n[fluid.shear]\nrate = \"100 1/s\"\n"), &path, &[]).is_ok());
     // The resolved fluid scene serialises to a scene that loads again.
     let again = toml::to_string(&s).unwrap();
     let s2 = scene::parse_scene(&again, &path, &[]).unwrap();

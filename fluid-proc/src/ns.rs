@@ -1,0 +1,462 @@
+//! The incompressible Navier–Stokes step on a [`MacLayout`] (NUMERICS §2): implicit
+//! viscosity (backward Euler or BDF2) by exact transform solves, explicit advection
+//! (extrapolated to the new time for BDF2), and the incremental pressure correction in
+//! rotational form (Guermond, Minev & Shen 2006). With α = 1/Δt (BE) or 3/(2Δt) (BDF2)
+//! and the history h (uⁿ/Δt, or (4uⁿ − uⁿ⁻¹)/(2Δt)):
+//!
+//! 1. (α − ν L) ũ = h − ∇pⁿ − N* + f, ũ = the boundary data at tⁿ⁺¹ (moved to the
+//!    right-hand side), N* = Nⁿ (BE) or 2Nⁿ − Nⁿ⁻¹ (BDF2);
+//! 2. L φ = α D ũ; uⁿ⁺¹ = ũ − ∇φ/α (divergence-free to round-off);
+//! 3. pⁿ⁺¹ = pⁿ + φ − ν D ũ.
+//!
+//! A periodic-in-x layout may add the flow-rate constraint Q(tⁿ⁺¹) = Q: the step adds
+//! c × (the one-step response to a unit x-acceleration), which is x-independent, along x,
+//! divergence-free and zero on the walls; ρc is the mean pressure gradient that drives it.
+//!
+//! Every step ends with three checks on the new state before it replaces the old one (a
+//! failed step leaves the state untouched: the last good state is kept): finite values,
+//! the advective limit (the Courant number Σ_c max|u_c| Δt/h_c ≤ [`MAX_COURANT`], or
+//! viscosity in control: cell Reynolds number ≤ [`MAX_CELL_REYNOLDS`] and |u|²Δt/ν ≤
+//! [`MAX_ADVECTIVE_DIFFUSIVE`], the Stokes regime of the channels), and the divergence
+//! after projection ≤ [`MAX_RELATIVE_DIVERGENCE`] × max|u|/h_min.
+//!
+//! Pressures inside the solver are kinematic (p/ρ, m²/s²); [`NavierStokes::pressure_pa`]
+//! converts.
+
+use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity, Padded};
+use crate::transforms::HelmholtzSolver;
+use crate::FluidError;
+
+/// Time integration of the viscous term.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeScheme {
+    /// Backward Euler: first order.
+    BackwardEuler,
+    /// Second-order backward differentiation (the first step is backward Euler).
+    Bdf2,
+}
+
+/// Largest accepted advective Courant number Σ_c max|u_c| Δt / h_c unless viscosity
+/// controls the explicit advection ([`MAX_CELL_REYNOLDS`], [`MAX_ADVECTIVE_DIFFUSIVE`]).
+/// Explicit advection with the BDF2 extrapolation is stable below about this value;
+/// beyond both limits the run is stopped before it blows up.
+pub const MAX_COURANT: f64 = 1.0;
+
+/// Largest cell Reynolds number max|u_c| h_c/ν at which viscosity is taken to control the
+/// explicit advection beyond [`MAX_COURANT`] (with [`MAX_ADVECTIVE_DIFFUSIVE`]); half the
+/// von Neumann bound 2.
+pub const MAX_CELL_REYNOLDS: f64 = 1.0;
+
+/// Largest |u|²Δt/ν at which viscosity is taken to control the explicit advection beyond
+/// [`MAX_COURANT`]. Von Neumann analysis of central advection (explicit) with implicit
+/// diffusion: a Fourier mode with advective number C = |u|Δt sin(kh)/h and diffusive
+/// number D = ν k̂² Δt is stable when C² ≤ 2D + D² (forward Euler advection; the BDF2
+/// extrapolation has a similar bound); over all modes this holds when U h/ν ≤ 2 and
+/// U²Δt/ν ≤ 2. Probed with the check off (Poiseuille at 1 m/s mean in a 12 × 10 µm
+/// channel, h = 0.5 µm, cell Reynolds number 0.83, transverse noise): stable at
+/// |u|²Δt/ν = 1 over 12 000 steps (Courant 1.24), blowing up at 2 (step 1035), 4 and
+/// 67; so the accepted bound is 0.5.
+pub const MAX_ADVECTIVE_DIFFUSIVE: f64 = 0.5;
+
+/// Largest accepted max|D u| after projection, relative to max|u|/h_min. The exact
+/// projection leaves ≈ 1e-14; anything near this bound means the solve went wrong.
+pub const MAX_RELATIVE_DIVERGENCE: f64 = 1e-8;
+
+/// Which stability check failed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Instability {
+    /// The check: `"finite values"`, `"CFL"` or `"divergence"`.
+    pub check: &'static str,
+    /// What it saw, with the location.
+    pub detail: String,
+}
+
+impl std::fmt::Display for Instability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "check `{}` failed: {}", self.check, self.detail)
+    }
+}
+
+/// What a step measured on its new state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepInfo {
+    /// Max |D u| after the step (1/s).
+    pub max_divergence: f64,
+    /// Σ_c max|u_c| Δt / h_c.
+    pub courant: f64,
+}
+
+/// Names of the velocity components, for messages.
+const COMPONENT: [&str; 3] = ["u", "v", "w"];
+
+/// The Navier–Stokes solver of one box.
+pub struct NavierStokes {
+    /// The layout.
+    pub layout: MacLayout,
+    /// Kinematic viscosity ν (m²/s).
+    pub nu: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Scheme of the viscous term.
+    pub scheme: TimeScheme,
+    /// Velocity at the current time.
+    pub vel: MacVelocity,
+    /// Kinematic pressure p/ρ at the current time (m²/s², cells).
+    pub pressure: Vec<f64>,
+    /// Boundary values of the current time.
+    pub boundary: BoundaryValues,
+    /// Whether the step checks the advective limit (default true). Switch off only to
+    /// probe stability (the tests do, to show the check stops runs that would blow up).
+    pub check_advective_limit: bool,
+    previous: Option<MacVelocity>,
+    advection_previous: Option<MacVelocity>,
+    /// u, v, w solvers for the BE [0] and BDF2 [1] coefficient.
+    solvers: [[HelmholtzSolver; 3]; 2],
+    poisson: HelmholtzSolver,
+    /// Response of one step to a unit x-acceleration and its flow rate, per slot
+    /// (periodic x only).
+    unit_response: Option<[(Vec<f64>, f64); 2]>,
+    forcing: f64,
+    steps: u64,
+    pads: [Padded; 3],
+    pressure_pad: Padded,
+}
+
+impl NavierStokes {
+    /// A box at rest with walls at rest.
+    pub fn new(layout: MacLayout, nu: f64, dt: f64, scheme: TimeScheme) -> Result<Self, FluidError> {
+        if !(nu > 0.0 && nu.is_finite() && dt > 0.0 && dt.is_finite()) {
+            return Err(FluidError::InvalidCoefficients(format!("ν = {nu} m²/s and dt = {dt} s must be positive and finite")));
+        }
+        let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
+            Ok([
+                HelmholtzSolver::new(layout.component[0], layout.velocity_bc(0), alpha, nu)?,
+                HelmholtzSolver::new(layout.component[1], layout.velocity_bc(1), alpha, nu)?,
+                HelmholtzSolver::new(layout.component[2], layout.velocity_bc(2), alpha, nu)?,
+            ])
+        };
+        let mut solvers = [build(1.0 / dt)?, build(1.5 / dt)?];
+        let poisson = HelmholtzSolver::new(layout.cells, layout.pressure_bc(), 0.0, 1.0)?;
+        let pads = [0, 1, 2].map(|c| layout.padded_component(c));
+        let unit_response = (layout.kinds[0] == AxisKind::Periodic).then(|| {
+            [0usize, 1].map(|slot| {
+                let n = layout.component[0].len();
+                let mut g = vec![0.0; n];
+                solvers[slot][0].solve(&vec![1.0; n], &mut g);
+                let q = face0_flow_rate(&layout, &g);
+                (g, q)
+            })
+        });
+        Ok(NavierStokes {
+            vel: layout.zero_velocity(),
+            pressure: vec![0.0; layout.cells.len()],
+            boundary: BoundaryValues::at_rest(&layout),
+            check_advective_limit: true,
+            previous: None,
+            advection_previous: None,
+            solvers,
+            poisson,
+            unit_response,
+            forcing: 0.0,
+            steps: 0,
+            pads,
+            pressure_pad: layout.padded_pressure(),
+            layout,
+            nu,
+            dt,
+            scheme,
+        })
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The forcing coefficient c of the last step (m/s²): the uniform x-acceleration the
+    /// flow-rate constraint added. −dp/dx = ρc, so the mean pressure drop over a periodic
+    /// length L_x is ρ c L_x. Zero without a constraint.
+    pub fn forcing(&self) -> f64 {
+        self.forcing
+    }
+
+    /// Advances one step to tⁿ⁺¹ = tⁿ + Δt with boundary values `boundary` (at tⁿ⁺¹), the
+    /// flow rate `flow_rate` (m³/s, periodic x only; `None`: no constraint) and an optional
+    /// body acceleration `force` (m/s², force density / ρ, at the velocity unknowns).
+    ///
+    /// On a failed check the state is left as it was (the last good state) and the
+    /// failure is returned.
+    ///
+    /// # Panics
+    /// If `flow_rate` is given on a layout that is not periodic in x, or `boundary` or
+    /// `force` has the wrong sizes.
+    pub fn step(&mut self, boundary: &BoundaryValues, flow_rate: Option<f64>, force: Option<&MacVelocity>) -> Result<StepInfo, Instability> {
+        let lay = &self.layout;
+        let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
+        let slot = usize::from(bdf2);
+        let dt = self.dt;
+        let alpha = if bdf2 { 1.5 / dt } else { 1.0 / dt };
+
+        // Advection of the current state (with the current boundary values).
+        for c in 0..3 {
+            lay.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
+        }
+        let mut adv = lay.zero_velocity();
+        lay.advection(&self.pads, &mut adv);
+
+        // Right-hand side: history − ∇pⁿ − N* + f + ν × (boundary data at tⁿ⁺¹).
+        let mut rhs = lay.zero_velocity();
+        for c in 0..3 {
+            let now = &self.vel[c];
+            let r = &mut rhs[c];
+            match (bdf2, &self.previous) {
+                (true, Some(prev)) => r.iter_mut().zip(now).zip(&prev[c]).for_each(|((r, n), b)| *r = (4.0 * n - b) / (2.0 * dt)),
+                _ => r.iter_mut().zip(now).for_each(|(r, n)| *r = n / dt),
+            }
+            match (bdf2, &self.advection_previous) {
+                (true, Some(old)) => r.iter_mut().zip(&adv[c]).zip(&old[c]).for_each(|((r, a), o)| *r -= 2.0 * a - o),
+                _ => r.iter_mut().zip(&adv[c]).for_each(|(r, a)| *r -= a),
+            }
+            if let Some(f) = force {
+                assert_eq!(f[c].len(), r.len(), "NavierStokes::step: force component {c} has the wrong length");
+                r.iter_mut().zip(&f[c]).for_each(|(r, f)| *r += f);
+            }
+            if has_data(lay, c, boundary) {
+                let zero = vec![0.0; r.len()];
+                lay.pad(Some(c), &zero, boundary, &mut self.pads[c]);
+                lay.add_laplacian(Some(c), &self.pads[c], self.nu, r);
+            }
+        }
+        lay.pad(None, &self.pressure, boundary, &mut self.pressure_pad);
+        lay.subtract_gradient(&self.pressure_pad, 1.0, &mut rhs);
+
+        // Viscous solves.
+        let mut next = lay.zero_velocity();
+        for c in 0..3 {
+            self.solvers[slot][c].solve(&rhs[c], &mut next[c]);
+        }
+
+        // Projection and rotational pressure update.
+        let (phi, div) = self.project_with(&mut next, boundary, alpha);
+        let pressure: Vec<f64> = self.pressure.iter().zip(&phi).zip(&div).map(|((p, f), d)| p + f - self.nu * d).collect();
+
+        // Flow-rate constraint.
+        let mut forcing = 0.0;
+        if let Some(q) = flow_rate {
+            let response = self.unit_response.as_ref().expect("NavierStokes::step: a flow-rate constraint needs a layout periodic in x");
+            let (g, q_unit) = &response[slot];
+            let q_now = face0_flow_rate(&self.layout, &next[0]);
+            forcing = (q - q_now) / q_unit;
+            next[0].iter_mut().zip(g).for_each(|(u, g)| *u += forcing * g);
+        }
+
+        // Checks on the new state.
+        let info = self.check(&next, &pressure, boundary)?;
+
+        // Commit.
+        self.previous = Some(std::mem::replace(&mut self.vel, next));
+        self.advection_previous = Some(adv);
+        self.pressure = pressure;
+        self.boundary.clone_from(boundary);
+        self.forcing = forcing;
+        self.steps += 1;
+        Ok(info)
+    }
+
+    /// Projects `vel` (with boundary values `boundary`) onto divergence-free fields:
+    /// L φ = α D u, u ← u − ∇φ/α. Returns φ and D u before the projection.
+    fn project_with(&mut self, vel: &mut MacVelocity, boundary: &BoundaryValues, alpha: f64) -> (Vec<f64>, Vec<f64>) {
+        let lay = &self.layout;
+        for c in 0..3 {
+            lay.pad(Some(c), &vel[c], boundary, &mut self.pads[c]);
+        }
+        let mut div = vec![0.0; lay.cells.len()];
+        lay.divergence(&self.pads, &mut div);
+        let source: Vec<f64> = div.iter().map(|d| -alpha * d).collect();
+        let mut phi = vec![0.0; div.len()];
+        self.poisson.solve(&source, &mut phi);
+        lay.pad(None, &phi, boundary, &mut self.pressure_pad);
+        lay.subtract_gradient(&self.pressure_pad, 1.0 / alpha, vel);
+        (phi, div)
+    }
+
+    /// Projects an arbitrary field `vel` onto the divergence-free fields with the boundary
+    /// values `boundary` (the discrete Leray projection of the step); returns max |D u|
+    /// before and after.
+    pub fn project(&mut self, vel: &mut MacVelocity, boundary: &BoundaryValues) -> (f64, f64) {
+        let (_, div) = self.project_with(vel, boundary, 1.0);
+        let before = div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let saved = std::mem::replace(&mut self.boundary, boundary.clone());
+        let saved_vel = std::mem::replace(&mut self.vel, vel.clone());
+        let after = self.max_divergence();
+        self.vel = saved_vel;
+        self.boundary = saved;
+        (before, after)
+    }
+
+    /// The three checks of a step on a candidate state.
+    fn check(&mut self, next: &MacVelocity, pressure: &[f64], boundary: &BoundaryValues) -> Result<StepInfo, Instability> {
+        let lay = &self.layout;
+        for (c, comp) in next.iter().enumerate() {
+            if let Some(m) = comp.iter().position(|x| !x.is_finite()) {
+                let [i, j, k] = lay.component[c].ijk(m);
+                return Err(Instability {
+                    check: "finite values",
+                    detail: format!("{} = {} at {} index ({i}, {j}, {k}), {}", COMPONENT[c], comp[m], COMPONENT[c], self.where_is(c, m)),
+                });
+            }
+        }
+        if let Some(m) = pressure.iter().position(|x| !x.is_finite()) {
+            let [i, j, k] = lay.cells.ijk(m);
+            return Err(Instability { check: "finite values", detail: format!("p = {} at cell ({i}, {j}, {k})", pressure[m]) });
+        }
+        let mut courant = 0.0;
+        let mut worst = (0.0, 0usize, 0usize);
+        let mut u_max = 0.0f64;
+        let mut cell_reynolds = 0.0f64;
+        let mut speed2 = 0.0;
+        for (c, comp) in next.iter().enumerate() {
+            let (m, v) = comp.iter().enumerate().fold((0, 0.0f64), |(bm, bv), (m, x)| if x.abs() > bv { (m, x.abs()) } else { (bm, bv) });
+            let term = v * self.dt / lay.cells.h[c];
+            courant += term;
+            u_max = u_max.max(v);
+            cell_reynolds = cell_reynolds.max(v * lay.cells.h[c] / self.nu);
+            speed2 += v * v;
+            if term > worst.0 {
+                worst = (term, c, m);
+            }
+        }
+        let damping = speed2 * self.dt / self.nu;
+        let viscous_control = cell_reynolds <= MAX_CELL_REYNOLDS && damping <= MAX_ADVECTIVE_DIFFUSIVE;
+        if self.check_advective_limit && courant > MAX_COURANT && !viscous_control {
+            let (term, c, m) = worst;
+            let [i, j, k] = lay.component[c].ijk(m);
+            let dt_ok = (self.dt * MAX_COURANT / courant).max(if cell_reynolds <= MAX_CELL_REYNOLDS { self.dt * MAX_ADVECTIVE_DIFFUSIVE / damping } else { 0.0 });
+            return Err(Instability {
+                check: "CFL",
+                detail: format!(
+                    "Courant number Σ max|u_c| Δt/h_c = {courant:.3} > {MAX_COURANT} (Δt = {:.3e} s) and viscosity does not control the explicit advection (cell Reynolds number {cell_reynolds:.3} (≤ {MAX_CELL_REYNOLDS} needed), |u|²Δt/ν = {damping:.3} (≤ {MAX_ADVECTIVE_DIFFUSIVE} needed)); the largest Courant term {term:.3} is |{}| = {:.4e} m/s at {} index ({i}, {j}, {k}), {}; reduce the time step below {dt_ok:.3e} s",
+                    self.dt,
+                    COMPONENT[c],
+                    next[c][m].abs(),
+                    COMPONENT[c],
+                    self.where_is(c, m),
+                ),
+            });
+        }
+        let mut pads = [0, 1, 2].map(|c| lay.padded_component(c));
+        for c in 0..3 {
+            lay.pad(Some(c), &next[c], boundary, &mut pads[c]);
+        }
+        let mut div = vec![0.0; lay.cells.len()];
+        lay.divergence(&pads, &mut div);
+        let (m, max_div) = div.iter().enumerate().fold((0, 0.0f64), |(bm, bv), (m, d)| if d.abs() > bv { (m, d.abs()) } else { (bm, bv) });
+        let h_min = lay.cells.h.iter().cloned().fold(f64::INFINITY, f64::min);
+        let scale = (u_max + boundary_speed(boundary)) / h_min;
+        if max_div > MAX_RELATIVE_DIVERGENCE * scale && max_div > 0.0 {
+            let [i, j, k] = lay.cells.ijk(m);
+            return Err(Instability {
+                check: "divergence",
+                detail: format!(
+                    "max |div u| = {max_div:.3e} 1/s at cell ({i}, {j}, {k}) after projection, {:.1e} × max|u|/h (accepted ≤ {MAX_RELATIVE_DIVERGENCE:e})",
+                    max_div / scale
+                ),
+            });
+        }
+        Ok(StepInfo { max_divergence: max_div, courant })
+    }
+
+    /// Physical position of unknown `m` of component `c`, for messages.
+    fn where_is(&self, c: usize, m: usize) -> String {
+        let x = self.position(c, m);
+        format!("x = ({:.4e}, {:.4e}, {:.4e}) m", x[0], x[1], x[2])
+    }
+
+    /// Physical position (m) of unknown `m` of component `c`, the box corner at the origin.
+    pub fn position(&self, c: usize, m: usize) -> [f64; 3] {
+        let ijk = self.layout.component[c].ijk(m);
+        let h = self.layout.cells.h;
+        [0, 1, 2].map(|a| {
+            let idx = (ijk[a] + self.layout.offset(c, a)) as f64;
+            if a == c {
+                idx * h[a]
+            } else {
+                (idx + 0.5) * h[a]
+            }
+        })
+    }
+
+    /// Max |D u| of the current state (1/s).
+    pub fn max_divergence(&mut self) -> f64 {
+        for c in 0..3 {
+            self.layout.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
+        }
+        let mut div = vec![0.0; self.layout.cells.len()];
+        self.layout.divergence(&self.pads, &mut div);
+        div.iter().fold(0.0f64, |m, d| m.max(d.abs()))
+    }
+
+    /// Flow rate through the face x = i (m³/s), i = 0..n_x, of the current state.
+    pub fn flow_rate_at(&mut self, i: usize) -> f64 {
+        self.layout.pad(Some(0), &self.vel[0], &self.boundary, &mut self.pads[0]);
+        self.layout.flow_rate_at(&self.pads[0], i)
+    }
+
+    /// The pressure in Pa for density `rho` (kg/m³), cells.
+    pub fn pressure_pa(&self, rho: f64) -> Vec<f64> {
+        self.pressure.iter().map(|p| rho * p).collect()
+    }
+
+    /// Mean pressure drop along x over the whole length L_x (Pa) for density `rho`:
+    /// periodic x: ρ c L_x from the flow-rate forcing; inflow/outflow: the difference of
+    /// the cross-section means of the first and last cell layers, scaled by
+    /// L_x/(L_x − h_x) to the full length (exact for a linear pressure).
+    pub fn pressure_drop(&self, rho: f64) -> f64 {
+        let g = &self.layout.cells;
+        let [nx, ny, nz] = g.n;
+        match self.layout.kinds[0] {
+            AxisKind::InflowOutflow if nx >= 2 => {
+                let layer = |i: usize| (0..nz).flat_map(|k| (0..ny).map(move |j| (j, k))).map(|(j, k)| self.pressure[g.idx(i, j, k)]).sum::<f64>() / (ny * nz) as f64;
+                rho * (layer(0) - layer(nx - 1)) * nx as f64 / (nx as f64 - 1.0)
+            }
+            AxisKind::InflowOutflow => 0.0,
+            _ => rho * self.forcing * g.extent()[0],
+        }
+    }
+}
+
+/// True when component `c` has non-zero inhomogeneous boundary data in `bv`.
+fn has_data(lay: &MacLayout, c: usize, bv: &BoundaryValues) -> bool {
+    let walls = (0..3).filter(|&a| a != c && lay.kinds[a] == AxisKind::Walls).any(|a| bv.wall[a][0][c] != 0.0 || bv.wall[a][1][c] != 0.0);
+    let inflow = c == 0 && lay.kinds[0] == AxisKind::InflowOutflow && bv.inflow.iter().any(|&u| u != 0.0);
+    walls || inflow
+}
+
+/// Largest boundary speed (m/s), so that a divergence check of a field at rest between
+/// moving walls has a scale.
+fn boundary_speed(bv: &BoundaryValues) -> f64 {
+    let walls = bv.wall.iter().flatten().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    bv.inflow.iter().fold(walls, |m, v| m.max(v.abs()))
+}
+
+/// Flow rate through the face x = 0 of a layout periodic in x (array index 0 along x).
+fn face0_flow_rate(lay: &MacLayout, u: &[f64]) -> f64 {
+    let g = &lay.component[0];
+    let [nx, ny, nz] = g.n;
+    u.iter().step_by(nx).take(ny * nz).sum::<f64>() * g.h[1] * g.h[2]
+}
+
+/// The fully developed inflow profile f(y, z) of a walled cross-section with mean 1: the
+/// discrete solution of −L_yz f = const with f = 0 on the walls (the 2-D duct problem at
+/// the u points of the inlet face), so that a channel fed with U f is x-independent to
+/// round-off when fully developed. n_y × n_z values, y fastest.
+pub fn developed_profile(cells: &crate::Grid) -> Result<Vec<f64>, FluidError> {
+    use crate::transforms::Bc;
+    let [_, ny, nz] = cells.n;
+    let plane = crate::Grid::new([1, ny, nz], cells.h)?;
+    let mut solver = HelmholtzSolver::new(plane, [Bc::Periodic, Bc::DirichletFace, Bc::DirichletFace], 0.0, 1.0)?;
+    let mut f = vec![0.0; ny * nz];
+    solver.solve(&vec![1.0; ny * nz], &mut f);
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    Ok(f.iter().map(|v| v / mean).collect())
+}

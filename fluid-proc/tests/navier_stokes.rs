@@ -1,0 +1,411 @@
+//! The Navier–Stokes step on the three layouts: exact projection, time order on an exact
+//! decaying mode, the flow-rate constraint, the fully developed channel (x-independent to
+//! round-off, exact discrete pressure drop), flux conservation and development of a plug
+//! inflow, the exact linear shear profile, the advection operator (second order, energy
+//! conserving) and the stability checks.
+
+mod common;
+
+use common::Rng;
+use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
+use fluid_proc::ns::{developed_profile, NavierStokes, TimeScheme};
+use fluid_proc::{Grid, Waveform};
+use std::f64::consts::PI;
+
+const NU: f64 = 1.2e-6;
+const PERIODIC_CHANNEL: [AxisKind; 3] = [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls];
+const CHANNEL: [AxisKind; 3] = [AxisKind::InflowOutflow, AxisKind::Walls, AxisKind::Walls];
+const SHEAR: [AxisKind; 3] = [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls];
+
+fn solver(n: [usize; 3], ext: [f64; 3], kinds: [AxisKind; 3], dt: f64, scheme: TimeScheme) -> NavierStokes {
+    let grid = Grid::new(n, [0, 1, 2].map(|a| ext[a] / n[a] as f64)).unwrap();
+    NavierStokes::new(MacLayout::new(grid, kinds).unwrap(), NU, dt, scheme).unwrap()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn projection_is_exact_and_idempotent_on_every_layout() {
+    for kinds in [PERIODIC_CHANNEL, CHANNEL, SHEAR] {
+        let mut ns = solver([12, 10, 8], [6e-6, 4e-6, 3.6e-6], kinds, 1e-5, TimeScheme::Bdf2);
+        let mut rng = Rng(7);
+        let mut vel: MacVelocity = [0, 1, 2].map(|c| rng.vec(ns.layout.component[c].len()).iter().map(|x| 1e-3 * x).collect());
+        let mut bv = BoundaryValues::at_rest(&ns.layout);
+        bv.inflow.iter_mut().for_each(|u| *u = 1e-3 * rng.next_f64());
+        let (before, after) = ns.project(&mut vel, &bv);
+        println!("{kinds:?}: max |div| {before:.3e} -> {after:.3e} 1/s");
+        assert!(before > 1e2, "the random field must start far from divergence-free");
+        assert!(after < 1e-12 * before, "{kinds:?}: divergence after projection {after:e} vs {before:e}");
+        let copy = vel.clone();
+        ns.project(&mut vel, &bv);
+        let change = (0..3).map(|c| max_abs(&vel[c].iter().zip(&copy[c]).map(|(a, b)| a - b).collect::<Vec<_>>())).fold(0.0, f64::max);
+        assert!(change < 1e-15, "{kinds:?}: second projection moved the field by {change:e}");
+    }
+}
+
+/// The duct mode u = sin(πy/L_y) sin(πz/L_z) (v = w = 0) is an exact Navier–Stokes
+/// solution (u·∇u = 0) and, sampled at the u points, an exact eigenvector of the discrete
+/// Laplacian: the error of a run is the time discretisation's alone.
+fn decaying_mode_error(scheme: TimeScheme, steps: u64) -> f64 {
+    let (ny, nz) = (12, 10);
+    let (ly, lz) = (12e-6, 10e-6);
+    let (hy, hz) = (ly / ny as f64, lz / nz as f64);
+    let lambda = (2.0 - 2.0 * (PI / ny as f64).cos()) / (hy * hy) + (2.0 - 2.0 * (PI / nz as f64).cos()) / (hz * hz);
+    let t_end = 2.0 / (NU * lambda);
+    let dt = t_end / steps as f64;
+    let mut ns = solver([4, ny, nz], [4e-6, ly, lz], PERIODIC_CHANNEL, dt, scheme);
+    let g = ns.layout.component[0];
+    let mode = |j: usize, k: usize| (PI * (j as f64 + 0.5) / ny as f64).sin() * (PI * (k as f64 + 0.5) / nz as f64).sin();
+    for (m, u) in ns.vel[0].iter_mut().enumerate() {
+        let [_, j, k] = g.ijk(m);
+        *u = 1e-3 * mode(j, k);
+    }
+    let bv = BoundaryValues::at_rest(&ns.layout);
+    for _ in 0..steps {
+        ns.step(&bv, None, None).unwrap();
+    }
+    let exact = 1e-3 * (-NU * lambda * t_end).exp();
+    let err = (0..g.len()).map(|m| {
+        let [_, j, k] = g.ijk(m);
+        (ns.vel[0][m] - exact * mode(j, k)).abs()
+    });
+    let err = err.fold(0.0, f64::max) / exact;
+    assert!(ns.max_divergence() < 1e-9, "the mode must stay divergence-free");
+    err
+}
+
+#[test]
+fn decaying_duct_mode_is_first_order_in_time_for_backward_euler_and_second_for_bdf2() {
+    for (scheme, expected, tol) in [(TimeScheme::BackwardEuler, 1.0, 0.1), (TimeScheme::Bdf2, 2.0, 0.15)] {
+        let errs: Vec<f64> = [10, 20, 40, 80].iter().map(|&n| decaying_mode_error(scheme, n)).collect();
+        let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        println!("{scheme:?}: relative errors {errs:?}, observed orders {orders:?}");
+        let last = *orders.last().unwrap();
+        assert!((last - expected).abs() < tol, "{scheme:?}: observed order {last} (expected {expected})");
+    }
+}
+
+#[test]
+fn periodic_channel_follows_a_pulsatile_flow_rate_to_round_off_and_reaches_the_duct_profile() {
+    let (ny, nz) = (48, 40);
+    let (ly, lz) = (12e-6, 10e-6);
+    let mut ns = solver([4, ny, nz], [4e-6, ly, lz], PERIODIC_CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let bv = BoundaryValues::at_rest(&ns.layout);
+    // I1 pulses (period 2 ms) then a constant 1 mm/s: the flow rate is met at every step.
+    let pulse = Waveform::sinusoidal_with_period(fluid_proc::SinusoidalKind::I1, 1e-3, 2e-3).unwrap();
+    let mut worst = 0.0f64;
+    for n in 1..=400 {
+        let t = n as f64 * 1e-5;
+        let u = if t < 2e-3 { pulse.velocity(t) } else { 1e-3 };
+        let q = u * ly * lz;
+        ns.step(&bv, Some(q), None).unwrap();
+        worst = worst.max((ns.flow_rate_at(0) - q).abs() / (1e-3 * ly * lz));
+    }
+    println!("worst flow-rate error over the peak flow rate: {worst:.2e}");
+    assert!(worst < 1e-12, "flow rate error {worst:e}");
+    let ratio = max_abs(&ns.vel[0]) / 1e-3;
+    println!("u_max/u_mean = {ratio:.6} on 48 x 40 (exact 2-D grid solve: 2.08353)");
+    assert!((ratio - 2.08353).abs() < 2e-5, "u_max/u_mean = {ratio}");
+    // Δp = ρ c L_x equals the 2-D solve's: G = μ U / mean(f̃) with −L f̃ = 1.
+    let mean_f = mean_of_unit_duct_solve(&ns.layout.cells);
+    let dp_exact = 1000.0 * NU * 1e-3 / mean_f * 4e-6;
+    let dp = ns.pressure_drop(1000.0);
+    println!("pressure drop {dp:.9e} Pa vs the 2-D solve's {dp_exact:.9e} Pa");
+    assert!((dp / dp_exact - 1.0).abs() < 1e-9);
+}
+
+/// mean(f̃) of the 2-D duct solve −L_yz f̃ = 1 with no-slip walls on the grid's section.
+fn mean_of_unit_duct_solve(cells: &Grid) -> f64 {
+    let [_, ny, nz] = cells.n;
+    let plane = Grid::new([1, ny, nz], cells.h).unwrap();
+    let mut s = fluid_proc::HelmholtzSolver::new(plane, [fluid_proc::Bc::Periodic, fluid_proc::Bc::DirichletFace, fluid_proc::Bc::DirichletFace], 0.0, 1.0).unwrap();
+    let mut f = vec![0.0; ny * nz];
+    s.solve(&vec![1.0; ny * nz], &mut f);
+    f.iter().sum::<f64>() / f.len() as f64
+}
+
+fn inflow(ns: &NavierStokes, profile: &[f64], u: f64) -> BoundaryValues {
+    let mut bv = BoundaryValues::at_rest(&ns.layout);
+    bv.inflow.iter_mut().zip(profile).for_each(|(b, f)| *b = u * f);
+    bv
+}
+
+#[test]
+fn channel_fed_with_the_developed_profile_is_x_independent_to_round_off() {
+    let (lx, ly, lz) = (16e-6, 12e-6, 10e-6);
+    let mut ns = solver([16, 24, 20], [lx, ly, lz], CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let profile = developed_profile(&ns.layout.cells).unwrap();
+    let u_in = 1e-3;
+    let bv = inflow(&ns, &profile, u_in);
+    let q_in = u_in * ly * lz;
+    for _ in 0..300 {
+        ns.step(&bv, None, None).unwrap();
+        let q_out = ns.flow_rate_at(16);
+        assert!((q_out - ns.flow_rate_at(0)).abs() < 1e-12 * q_in, "outflow {q_out:e} vs inflow");
+    }
+    let g = ns.layout.component[0];
+    let dev = (0..g.len()).map(|m| {
+        let [_, j, k] = g.ijk(m);
+        (ns.vel[0][m] - u_in * profile[j + 24 * k]).abs()
+    });
+    let dev = dev.fold(0.0, f64::max) / u_in;
+    let cross = max_abs(&ns.vel[1]).max(max_abs(&ns.vel[2])) / u_in;
+    println!("max |u − U f|/U = {dev:.2e}, max |v|,|w| / U = {cross:.2e}");
+    assert!(dev < 1e-10 && cross < 1e-10, "not x-independent: {dev:e}, {cross:e}");
+    let dp_exact = 1000.0 * NU * u_in / mean_of_unit_duct_solve(&ns.layout.cells) * lx;
+    let dp = ns.pressure_drop(1000.0);
+    println!("pressure drop {dp:.9e} Pa vs the 2-D solve's {dp_exact:.9e} Pa");
+    assert!((dp / dp_exact - 1.0).abs() < 1e-8, "Δp = {dp} vs {dp_exact}");
+}
+
+#[test]
+fn plug_inflow_conserves_flux_to_round_off_and_develops_into_the_duct_profile() {
+    let (lx, ly, lz) = (40e-6, 12e-6, 10e-6);
+    let (nx, ny, nz) = (80, 24, 20);
+    let mut ns = solver([nx, ny, nz], [lx, ly, lz], CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let u_in = 1e-3;
+    let bv = inflow(&ns, &vec![1.0; ny * nz], u_in);
+    let q_in = u_in * ly * lz;
+    let mut worst = 0.0f64;
+    for _ in 0..200 {
+        ns.step(&bv, None, None).unwrap();
+        for face in [nx / 2, nx] {
+            worst = worst.max((ns.flow_rate_at(face) - q_in).abs() / q_in);
+        }
+    }
+    println!("worst |Q(x) − Q_in|/Q_in at mid-channel and outflow: {worst:.2e}");
+    assert!(worst < 1e-12);
+    // Far downstream the profile is the developed one (the entrance length is ≈ 7 µm).
+    let profile = developed_profile(&ns.layout.cells).unwrap();
+    let g = ns.layout.component[0];
+    for (x_um, face) in [(5, 10), (10, 20), (20, 40), (40, 80)] {
+        let i = face - 1;
+        let dev = (0..ny * nz).map(|m| (ns.vel[0][g.idx(i, m % ny, m / ny)] - u_in * profile[m]).abs()).fold(0.0, f64::max) / u_in;
+        println!("x = {x_um} um: max |u − U f|/U = {dev:.3e}");
+        if x_um >= 20 {
+            assert!(dev < 1e-3, "not developed at x = {x_um} um: {dev:e}");
+        }
+        if x_um == 5 {
+            assert!(dev > 1e-2, "the plug must still be developing at 5 um: {dev:e}");
+        }
+    }
+}
+
+#[test]
+fn shear_box_reaches_the_exact_linear_profile() {
+    let (lx, ly, lz) = (4e-6, 4e-6, 8e-6);
+    let rate = 1000.0;
+    let mut ns = solver([8, 8, 16], [lx, ly, lz], SHEAR, 2e-5, TimeScheme::Bdf2);
+    let mut bv = BoundaryValues::at_rest(&ns.layout);
+    bv.wall[2][0][0] = -0.5 * rate * lz;
+    bv.wall[2][1][0] = 0.5 * rate * lz;
+    for _ in 0..400 {
+        ns.step(&bv, None, None).unwrap();
+    }
+    let g = ns.layout.component[0];
+    let err = (0..g.len()).map(|m| {
+        let z = ns.position(0, m)[2];
+        (ns.vel[0][m] - rate * (z - 0.5 * lz)).abs()
+    });
+    let err = err.fold(0.0, f64::max) / (0.5 * rate * lz);
+    let cross = max_abs(&ns.vel[1]).max(max_abs(&ns.vel[2]));
+    println!("shear: max |u − γ̇(z − H/2)| / (γ̇H/2) = {err:.2e}, max |v|,|w| = {cross:.2e} m/s");
+    assert!(err < 1e-10 && cross < 1e-14, "linear profile error {err:e}, cross flow {cross:e}");
+}
+
+/// Σ_d ∂_d(u_c u_d) of the analytic field by central differences with a step far below h.
+fn analytic_advection(field: &dyn Fn([f64; 3]) -> [f64; 3], x: [f64; 3], c: usize) -> f64 {
+    let eps = 1e-4 * 1e-6;
+    (0..3)
+        .map(|d| {
+            let mut xp = x;
+            let mut xm = x;
+            xp[d] += eps;
+            xm[d] -= eps;
+            let (fp, fm) = (field(xp), field(xm));
+            (fp[c] * fp[d] - fm[c] * fm[d]) / (2.0 * eps)
+        })
+        .sum()
+}
+
+#[test]
+fn advection_is_second_order_and_conserves_kinetic_energy() {
+    let ext = [8e-6, 6e-6, 5e-6];
+    let [lx, ly, lz] = ext;
+    // Zero on the walls y = 0, L_y and z = 0, L_z (no-slip), periodic in x.
+    let field = move |x: [f64; 3]| -> [f64; 3] {
+        let wall = (PI * x[1] / ly).sin() * (PI * x[2] / lz).sin();
+        let ax = 2.0 * PI * x[0] / lx;
+        [1e-3 * wall * (1.0 + 0.5 * ax.cos()), 3e-4 * wall * ax.sin(), 2e-4 * wall * (ax + 0.3).cos()]
+    };
+    let mut errors = Vec::new();
+    for n in [8usize, 16, 32] {
+        let cells = [2 * n, 3 * n / 2, 5 * n / 4];
+        let ns = solver(cells, ext, PERIODIC_CHANNEL, 1e-5, TimeScheme::Bdf2);
+        let lay = &ns.layout;
+        let vel: MacVelocity = [0, 1, 2].map(|c| (0..lay.component[c].len()).map(|m| field(ns.position(c, m))[c]).collect());
+        let bv = BoundaryValues::at_rest(lay);
+        let mut pads = [0, 1, 2].map(|c| lay.padded_component(c));
+        for c in 0..3 {
+            lay.pad(Some(c), &vel[c], &bv, &mut pads[c]);
+        }
+        let mut adv = lay.zero_velocity();
+        lay.advection(&pads, &mut adv);
+        let mut err = 0.0f64;
+        let mut scale = 0.0f64;
+        for c in 0..3 {
+            for (m, a) in adv[c].iter().enumerate() {
+                let exact = analytic_advection(&field, ns.position(c, m), c);
+                err = err.max((a - exact).abs());
+                scale = scale.max(exact.abs());
+            }
+        }
+        errors.push(err / scale);
+    }
+    let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+    println!("advection: relative max errors {errors:?}, observed orders {orders:?}");
+    assert!(orders.iter().all(|&p| p > 1.8), "observed orders {orders:?}");
+
+    // Energy: Σ u·N(u) dV = 0 for a discretely divergence-free field with no-penetration
+    // walls (the divergence form on the MAC grid conserves kinetic energy).
+    for kinds in [PERIODIC_CHANNEL, SHEAR, CHANNEL] {
+        let mut ns = solver([12, 10, 8], ext, kinds, 1e-5, TimeScheme::Bdf2);
+        let mut rng = Rng(3);
+        let mut vel: MacVelocity = [0, 1, 2].map(|c| rng.vec(ns.layout.component[c].len()).iter().map(|x| 1e-3 * x).collect());
+        let bv = BoundaryValues::at_rest(&ns.layout);
+        ns.project(&mut vel, &bv);
+        let lay = &ns.layout;
+        let mut pads = [0, 1, 2].map(|c| lay.padded_component(c));
+        for c in 0..3 {
+            lay.pad(Some(c), &vel[c], &bv, &mut pads[c]);
+        }
+        let mut adv = lay.zero_velocity();
+        lay.advection(&pads, &mut adv);
+        let (mut dot, mut abs) = (0.0, 0.0);
+        for c in 0..3 {
+            for (u, a) in vel[c].iter().zip(&adv[c]) {
+                dot += u * a;
+                abs += (u * a).abs();
+            }
+        }
+        println!("{kinds:?}: Σ u·N / Σ |u·N| = {:.2e}", dot / abs);
+        if kinds != CHANNEL {
+            // Closed or periodic boxes conserve exactly; the channel's outflow carries energy out.
+            assert!((dot / abs).abs() < 1e-12, "{kinds:?}: advection changes the kinetic energy: {:e}", dot / abs);
+        }
+    }
+}
+
+#[test]
+fn a_time_step_far_beyond_the_advective_limit_stops_with_the_cfl_check_and_keeps_the_state() {
+    // 1 m/s mean flow (Re ≈ 8) in a 12 × 10 µm periodic channel at h = 0.5 µm: the
+    // advective limit is ≈ 0.25 µs, the step 20 µs.
+    let (ly, lz) = (12e-6, 10e-6);
+    let mut ns = solver([8, 24, 20], [4e-6, ly, lz], PERIODIC_CHANNEL, 2e-5, TimeScheme::Bdf2);
+    let bv = BoundaryValues::at_rest(&ns.layout);
+    let before = ns.vel.clone();
+    let e = ns.step(&bv, Some(1.0 * ly * lz), None).unwrap_err();
+    println!("{e}");
+    assert_eq!(e.check, "CFL");
+    assert!(e.detail.contains("index") && e.detail.contains("reduce the time step"), "{e}");
+    assert_eq!(ns.steps(), 0);
+    assert_eq!(ns.vel, before, "the last good state must be kept");
+    // The same flow at a step within the limit runs and meets the flow rate.
+    let mut ns = solver([8, 24, 20], [4e-6, ly, lz], PERIODIC_CHANNEL, 5e-8, TimeScheme::Bdf2);
+    for _ in 0..50 {
+        let info = ns.step(&bv, Some(1.0 * ly * lz), None).unwrap();
+        assert!(info.courant < 1.0);
+    }
+    assert!((ns.flow_rate_at(0) / (ly * lz) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_non_finite_force_stops_with_the_finite_values_check_and_keeps_the_state() {
+    let mut ns = solver([8, 12, 10], [4e-6, 12e-6, 10e-6], CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let profile = vec![1.0; 120];
+    let bv = inflow(&ns, &profile, 1e-3);
+    ns.step(&bv, None, None).unwrap();
+    let good = ns.vel.clone();
+    let mut force = ns.layout.zero_velocity();
+    force[1][17] = f64::NAN;
+    let e = ns.step(&bv, None, Some(&force)).unwrap_err();
+    println!("{e}");
+    assert_eq!(e.check, "finite values");
+    assert_eq!(ns.steps(), 1);
+    assert_eq!(ns.vel, good);
+}
+
+/// Oscillating Couette flow: walls at z = 0, L_z moving at ∓(γ̇₀L_z/2) sin ωt. The periodic
+/// state is u = Im[(γ̇₀L_z/2) sinh(κζ)/sinh(κL_z/2) e^{iωt}], ζ = z − L_z/2, κ = (1+i)√(ω/2ν);
+/// the start-up transient decays with e-folding L_z²/(4π²ν) ≈ 2 µs.
+fn oscillating_shear_error(nz: usize, dt: f64) -> f64 {
+    use rustfft::num_complex::Complex64;
+    let lz = 10e-6;
+    let (rate, period) = (200.0, 1e-3);
+    let omega = 2.0 * PI / period;
+    let mut ns = solver([2, 2, nz], [1e-6, 1e-6, lz], SHEAR, dt, TimeScheme::Bdf2);
+    let steps = (2.0 * period / dt).round() as u64;
+    let wall = |t: f64| 0.5 * rate * lz * (omega * t).sin();
+    let mut bv = BoundaryValues::at_rest(&ns.layout);
+    for n in 1..=steps {
+        let t = n as f64 * dt;
+        bv.wall[2][0][0] = -wall(t);
+        bv.wall[2][1][0] = wall(t);
+        ns.step(&bv, None, None).unwrap();
+    }
+    let t = steps as f64 * dt;
+    let kappa = Complex64::new(1.0, 1.0) * (omega / (2.0 * NU)).sqrt();
+    let phase = Complex64::new(0.0, omega * t).exp();
+    let exact = |z: f64| ((kappa * (z - 0.5 * lz)).sinh() / (kappa * 0.5 * lz).sinh() * phase * (0.5 * rate * lz)).im;
+    let err = (0..ns.vel[0].len()).map(|m| (ns.vel[0][m] - exact(ns.position(0, m)[2])).abs()).fold(0.0, f64::max);
+    err / (0.5 * rate * lz)
+}
+
+#[test]
+fn oscillating_shear_matches_the_analytic_oscillating_couette_flow_at_second_order() {
+    let errs: Vec<f64> = [(10, 20e-6), (20, 10e-6), (40, 5e-6)].iter().map(|&(nz, dt)| oscillating_shear_error(nz, dt)).collect();
+    let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+    println!("oscillating shear (Womersley 0.72): errors over the wall speed {errs:?}, orders {orders:?}");
+    assert!(errs[2] < 2e-3, "error {:e}", errs[2]);
+    assert!(orders.iter().all(|&p| p > 1.8), "observed orders {orders:?}");
+}
+
+#[test]
+fn viscosity_controlled_advection_beyond_courant_one_is_stable_and_the_check_is_needed_where_it_is_not() {
+    let (ly, lz) = (12e-6, 10e-6);
+    let bv_rest = |ns: &NavierStokes| BoundaryValues::at_rest(&ns.layout);
+    let noise = |ns: &mut NavierStokes, amplitude: f64| {
+        let mut rng = Rng(5);
+        ns.vel[1].iter_mut().for_each(|v| *v = amplitude * rng.next_f64());
+    };
+    // Stokes regime: 4 mm/s mean, dt = 0.5 ms, Courant ≈ 8, cell Reynolds 3e-3: accepted,
+    // the transverse noise decays and the flow is the duct flow.
+    let mut ns = solver([16, 24, 20], [8e-6, ly, lz], PERIODIC_CHANNEL, 5e-4, TimeScheme::Bdf2);
+    noise(&mut ns, 1e-6);
+    let bv = bv_rest(&ns);
+    let mut courant: f64 = 0.0;
+    for _ in 0..200 {
+        courant = courant.max(ns.step(&bv, Some(4e-3 * ly * lz), None).unwrap().courant);
+    }
+    let cross = max_abs(&ns.vel[1]).max(max_abs(&ns.vel[2]));
+    println!("Stokes regime: Courant {courant:.2}, final max |v|,|w| = {cross:.2e} m/s");
+    assert!(courant > 5.0 && cross < 1e-15, "Courant {courant}, transverse {cross:e}");
+    // 1 m/s mean (Re ≈ 8), dt = 2.4 µs: |u|²Δt/ν = 8 and Courant 8. The check refuses the
+    // first step; with the check off the same run blows up within 200 steps.
+    for check in [true, false] {
+        let mut ns = solver([16, 24, 20], [8e-6, ly, lz], PERIODIC_CHANNEL, 2.4e-6, TimeScheme::Bdf2);
+        ns.check_advective_limit = check;
+        noise(&mut ns, 1e-3);
+        let bv = bv_rest(&ns);
+        let failure = (1..=200).find_map(|n| ns.step(&bv, Some(1.0 * ly * lz), None).err().map(|e| (n, e)));
+        let (n, e) = failure.expect("the run must fail");
+        println!("check {check}: step {n}: {e}");
+        if check {
+            assert_eq!((n, e.check), (1, "CFL"));
+        } else {
+            assert_ne!(e.check, "CFL");
+        }
+    }
+}
