@@ -23,6 +23,7 @@
 //!   `I1`–`I4` half-sine pulsatile (PHYSICS §1.10 correction), CSV tables; analytic
 //!   displacement, peak shear rate U/L_z and Reynolds number.
 //!
+//! - [`variable_viscosity`]: stress form −∇·[μ(∇u + ∇uᵀ)] for μ(x) (λ = 5), PCG preconditioned by [`HelmholtzSolver`].
 //! - [`scene_run`]: a fluid-only scene (`[fluid]`, backend `periodic-channel`) run by the
 //!   Stokes step with Q(t) = U(t) L_y L_z; `series.csv` and `profile.csv`; the
 //!   `fluid-proc` participant binary (`src/bin/fluid-proc.rs`) around it.
@@ -41,6 +42,7 @@ pub mod mac;
 pub mod ns;
 pub mod scene_run;
 pub mod transforms;
+pub mod variable_viscosity;
 pub mod waveform;
 
 pub use error::FluidError;
