@@ -299,17 +299,14 @@ impl MacLayout {
         let [nx, ny, _] = self.cells.n;
         let ih = self.cells.h.map(|h| 1.0 / h);
         div.par_chunks_mut(nx * ny).enumerate().for_each(|(k, slab)| {
-            let k = k as isize;
-            for j in 0..ny as isize {
-                for i in 0..nx as isize {
-                    let mut d = 0.0;
-                    for (a, comp) in vel.iter().enumerate() {
-                        let mut p = [i, j, k];
-                        let lo = comp.at(p);
-                        p[a] += 1;
-                        d += (comp.at(p) - lo) * ih[a];
-                    }
-                    slab[(j as usize) * nx + i as usize] = d;
+            for (j, row) in slab.chunks_exact_mut(nx).enumerate() {
+                // Low face of cell (0, j, k) along each axis, and the step to the high face.
+                let base = [0, 1, 2].map(|a| vel[a].index([0, j as isize, k as isize]));
+                let step = [0, 1, 2].map(|a| vel[a].stride(a));
+                let (u, v, w) = (&vel[0].data, &vel[1].data, &vel[2].data);
+                for (i, d) in row.iter_mut().enumerate() {
+                    let (a, b, c) = (base[0] + i, base[1] + i, base[2] + i);
+                    *d = (u[a + step[0]] - u[a]) * ih[0] + (v[b + step[1]] - v[b]) * ih[1] + (w[c + step[2]] - w[c]) * ih[2];
                 }
             }
         });
@@ -323,75 +320,85 @@ impl MacLayout {
             let f = scale / self.cells.h[c];
             let stride = phi.stride(c);
             comp.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
-                for j in 0..g.n[1] {
-                    for i in 0..g.n[0] {
-                        let p = [i as isize + o[0], j as isize + o[1], k as isize + o[2]];
-                        let hi = phi.index(p);
-                        slab[j * g.n[0] + i] -= f * (phi.data[hi] - phi.data[hi - stride]);
+                for (j, row) in slab.chunks_exact_mut(g.n[0]).enumerate() {
+                    // The cell above the first face of the row, and the one below.
+                    let hi = phi.index([o[0], j as isize + o[1], k as isize + o[2]]);
+                    let (above, below) = (&phi.data[hi..hi + row.len()], &phi.data[hi - stride..hi - stride + row.len()]);
+                    for ((x, a), b) in row.iter_mut().zip(above).zip(below) {
+                        *x -= f * (a - b);
                     }
                 }
             });
         }
     }
 
-    /// The 7-point Laplacian of a padded unknown at its interior points, added × `scale`
-    /// into `out` (the interior array of the same unknown).
-    pub fn add_laplacian(&self, c: Option<usize>, field: &Padded, scale: f64, out: &mut [f64]) {
-        let n = c.map_or(self.cells.n, |c| self.component[c].n);
-        let o = c.map_or([0; 3], |c| self.offsets(c)).map(|o| o as isize);
-        let ih2 = self.cells.h.map(|h| scale / (h * h));
-        let s = [field.stride(0), field.stride(1), field.stride(2)];
-        out.par_chunks_mut(n[0] * n[1]).enumerate().for_each(|(k, slab)| {
-            for j in 0..n[1] {
-                for i in 0..n[0] {
-                    let q = field.index([i as isize + o[0], j as isize + o[1], k as isize + o[2]]);
-                    let d = &field.data;
-                    let c2 = 2.0 * d[q];
-                    slab[j * n[0] + i] += ih2[0] * (d[q - s[0]] + d[q + s[0]] - c2)
-                        + ih2[1] * (d[q - s[1]] + d[q + s[1]] - c2)
-                        + ih2[2] * (d[q - s[2]] + d[q + s[2]] - c2);
+    /// Adds ν × the inhomogeneous boundary data of component `c` to `rhs` (its interior
+    /// array): the part of the 7-point Laplacian that the ghost values carry beyond what
+    /// the transform solver's homogeneous rule accounts for (the inflow face value U f for
+    /// u next to x = 0, twice the wall velocity for a tangential component next to a wall).
+    pub fn add_boundary_data(&self, c: usize, bv: &BoundaryValues, nu: f64, rhs: &mut [f64]) {
+        let g = self.component[c];
+        let [_, ny, nz] = g.n;
+        let h = self.cells.h;
+        if c == 0 && self.kinds[0] == AxisKind::InflowOutflow && !bv.inflow.is_empty() {
+            // u on face 0 is the ghost of the first unknown (face 1).
+            let f = nu / (h[0] * h[0]);
+            for k in 0..nz {
+                for j in 0..ny {
+                    rhs[g.idx(0, j, k)] += f * bv.inflow[j + ny * k];
                 }
             }
-        });
+        }
+        for a in (0..3).filter(|&a| a != c && self.kinds[a] == AxisKind::Walls) {
+            let f = 2.0 * nu / (h[a] * h[a]);
+            for (side, layer) in [(0usize, 0usize), (1, g.n[a] - 1)] {
+                let value = f * bv.wall[a][side][c];
+                if value == 0.0 {
+                    continue;
+                }
+                for (m, r) in rhs.iter_mut().enumerate() {
+                    if g.ijk(m)[a] == layer {
+                        *r += value;
+                    }
+                }
+            }
+        }
     }
 
     /// The advection term N_c = Σ_d ∂_d(u_c u_d) in divergence form (m/s²) at the interior
     /// unknowns of every component, into `out`: products of two-point averages on the
-    /// staggered grid (Harlow & Welch), second order, conservative.
+    /// staggered grid (Harlow & Welch), second order, conservative. For d ≠ c the flux
+    /// through the d-faces of the control volume around a c-face is the u_c average across
+    /// the d-face times the u_d average along c (the two u_d on either side of the c-face).
     pub fn advection(&self, vel: &[Padded; 3], out: &mut MacVelocity) {
         let ih = self.cells.h.map(|h| 1.0 / h);
         for (c, res) in out.iter_mut().enumerate() {
             let g = self.component[c];
             let o = self.offsets(c).map(|o| o as isize);
             let uc = &vel[c];
+            let [d1, d2] = [(c + 1) % 3, (c + 2) % 3];
             res.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
-                for j in 0..g.n[1] {
-                    for i in 0..g.n[0] {
-                        let p = [i as isize + o[0], j as isize + o[1], k as isize + o[2]];
-                        let q = uc.index(p);
-                        let sc = uc.stride(c);
-                        let centre = uc.data[q];
-                        // d = c: (u_c averaged to the cell centres on either side)².
-                        let hi = 0.5 * (centre + uc.data[q + sc]);
-                        let lo = 0.5 * (uc.data[q - sc] + centre);
+                for (j, row) in slab.chunks_exact_mut(g.n[0]).enumerate() {
+                    let p0 = [o[0], j as isize + o[1], k as isize + o[2]];
+                    let q0 = uc.index(p0);
+                    // Per cross direction d: u_d's array, its index at p0 (the low d-face,
+                    // c-cell above the c-face), its strides along d and c, u_c's stride along d.
+                    let cross = [d1, d2].map(|d| (&vel[d].data, vel[d].index(p0), vel[d].stride(d), vel[d].stride(c), uc.stride(d), ih[d]));
+                    let sc = uc.stride(c);
+                    let u = &uc.data;
+                    for (i, n) in row.iter_mut().enumerate() {
+                        let q = q0 + i;
+                        let centre = u[q];
+                        let hi = 0.5 * (centre + u[q + sc]);
+                        let lo = 0.5 * (u[q - sc] + centre);
                         let mut n_c = (hi * hi - lo * lo) * ih[c];
-                        for d in (0..3).filter(|&d| d != c) {
-                            let ud = &vel[d];
-                            let sd = uc.stride(d);
-                            // Flux through the d-faces J = p_d (low) and p_d + 1 (high) of
-                            // the control volume around the c-face.
-                            let flux = |jface: isize, uc_lo: f64, uc_hi: f64| -> f64 {
-                                let mut e = p;
-                                e[d] = jface;
-                                let b = ud.index(e); // u_d at c-cell p_c (the cell above the c-face)
-                                let a = b - ud.stride(c); // c-cell p_c − 1
-                                0.5 * (uc_lo + uc_hi) * 0.5 * (ud.data[a] + ud.data[b])
-                            };
-                            let f_hi = flux(p[d] + 1, centre, uc.data[q + sd]);
-                            let f_lo = flux(p[d], uc.data[q - sd], centre);
-                            n_c += (f_hi - f_lo) * ih[d];
+                        for &(ud, r0, sdd, scd, sdu, ihd) in &cross {
+                            let r = r0 + i;
+                            let f_hi = 0.5 * (centre + u[q + sdu]) * 0.5 * (ud[r + sdd] + ud[r + sdd - scd]);
+                            let f_lo = 0.5 * (u[q - sdu] + centre) * 0.5 * (ud[r] + ud[r - scd]);
+                            n_c += (f_hi - f_lo) * ihd;
                         }
-                        slab[j * g.n[0] + i] = n_c;
+                        *n = n_c;
                     }
                 }
             });

@@ -24,6 +24,8 @@
 //! converts.
 
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity, Padded};
+use rayon::prelude::*;
+
 use crate::transforms::HelmholtzSolver;
 use crate::FluidError;
 
@@ -120,6 +122,67 @@ pub struct NavierStokes {
     steps: u64,
     pads: [Padded; 3],
     pressure_pad: Padded,
+    work: Work,
+}
+
+/// Scratch arrays of a step, kept between steps (no allocation or page faults per step).
+#[derive(Default)]
+struct Work {
+    advection: MacVelocity,
+    rhs: MacVelocity,
+    next: MacVelocity,
+    div: Vec<f64>,
+    source: Vec<f64>,
+    phi: Vec<f64>,
+    pressure: Vec<f64>,
+}
+
+impl Work {
+    /// Sizes every array for `lay` (a no-op once sized).
+    fn ensure(&mut self, lay: &MacLayout) {
+        for c in 0..3 {
+            let n = lay.component[c].len();
+            for v in [&mut self.advection[c], &mut self.rhs[c], &mut self.next[c]] {
+                v.resize(n, 0.0);
+            }
+        }
+        let n = lay.cells.len();
+        for v in [&mut self.div, &mut self.source, &mut self.phi, &mut self.pressure] {
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+/// (index, value) of the largest |v|; the lowest index among ties, so the result does not
+/// depend on the thread count.
+fn arg_max_abs(v: &[f64]) -> (usize, f64) {
+    const CHUNK: usize = 1 << 15;
+    let better = |a: (usize, f64), b: (usize, f64)| if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) { b } else { a };
+    v.par_chunks(CHUNK)
+        .enumerate()
+        .map(|(n, chunk)| {
+            let mut best = (usize::MAX, 0.0f64);
+            for (m, x) in chunk.iter().enumerate() {
+                if x.abs() > best.1 {
+                    best = (n * CHUNK + m, x.abs());
+                }
+            }
+            best
+        })
+        .reduce(|| (usize::MAX, 0.0), better)
+}
+
+/// Index of the first non-finite value of `v`, if any.
+fn first_non_finite(v: &[f64]) -> Option<usize> {
+    const CHUNK: usize = 1 << 15;
+    v.par_chunks(CHUNK)
+        .enumerate()
+        .filter_map(|(n, chunk)| chunk.iter().position(|x| !x.is_finite()).map(|m| n * CHUNK + m))
+        .min()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.par_iter().fold(|| 0.0f64, |m, x| m.max(x.abs())).reduce(|| 0.0, f64::max)
 }
 
 impl NavierStokes {
@@ -161,6 +224,7 @@ impl NavierStokes {
             steps: 0,
             pads,
             pressure_pad: layout.padded_pressure(),
+            work: Work::default(),
             layout,
             nu,
             dt,
@@ -191,114 +255,125 @@ impl NavierStokes {
     /// If `flow_rate` is given on a layout that is not periodic in x, or `boundary` or
     /// `force` has the wrong sizes.
     pub fn step(&mut self, boundary: &BoundaryValues, flow_rate: Option<f64>, force: Option<&MacVelocity>) -> Result<StepInfo, Instability> {
-        let lay = &self.layout;
         let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
         let slot = usize::from(bdf2);
         let dt = self.dt;
         let alpha = if bdf2 { 1.5 / dt } else { 1.0 / dt };
+        let mut w = std::mem::take(&mut self.work);
+        w.ensure(&self.layout);
 
         // Advection of the current state (with the current boundary values).
         for c in 0..3 {
-            lay.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
+            self.layout.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
         }
-        let mut adv = lay.zero_velocity();
-        lay.advection(&self.pads, &mut adv);
+        self.layout.advection(&self.pads, &mut w.advection);
 
         // Right-hand side: history − ∇pⁿ − N* + f + ν × (boundary data at tⁿ⁺¹).
-        let mut rhs = lay.zero_velocity();
+        let prev = if bdf2 { self.previous.as_ref() } else { None };
+        let adv_old = if bdf2 { self.advection_previous.as_ref() } else { None };
         for c in 0..3 {
-            let now = &self.vel[c];
-            let r = &mut rhs[c];
-            match (bdf2, &self.previous) {
-                (true, Some(prev)) => r.iter_mut().zip(now).zip(&prev[c]).for_each(|((r, n), b)| *r = (4.0 * n - b) / (2.0 * dt)),
-                _ => r.iter_mut().zip(now).for_each(|(r, n)| *r = n / dt),
+            let (now, adv) = (&self.vel[c], &w.advection[c]);
+            let before = prev.map(|p| p[c].as_slice());
+            let old = adv_old.map(|a| a[c].as_slice());
+            let f = force.map(|f| {
+                assert_eq!(f[c].len(), now.len(), "NavierStokes::step: force component {c} has the wrong length");
+                f[c].as_slice()
+            });
+            let r = &mut w.rhs[c];
+            match (before, old) {
+                (Some(b), Some(o)) => r.par_iter_mut().zip(now).zip(b).zip(adv).zip(o).for_each(|((((r, n), b), a), o)| {
+                    *r = (4.0 * n - b) / (2.0 * dt) - (2.0 * a - o);
+                }),
+                _ => r.par_iter_mut().zip(now).zip(adv).for_each(|((r, n), a)| *r = n / dt - a),
             }
-            match (bdf2, &self.advection_previous) {
-                (true, Some(old)) => r.iter_mut().zip(&adv[c]).zip(&old[c]).for_each(|((r, a), o)| *r -= 2.0 * a - o),
-                _ => r.iter_mut().zip(&adv[c]).for_each(|(r, a)| *r -= a),
+            if let Some(f) = f {
+                r.par_iter_mut().zip(f).for_each(|(r, f)| *r += f);
             }
-            if let Some(f) = force {
-                assert_eq!(f[c].len(), r.len(), "NavierStokes::step: force component {c} has the wrong length");
-                r.iter_mut().zip(&f[c]).for_each(|(r, f)| *r += f);
-            }
-            if has_data(lay, c, boundary) {
-                let zero = vec![0.0; r.len()];
-                lay.pad(Some(c), &zero, boundary, &mut self.pads[c]);
-                lay.add_laplacian(Some(c), &self.pads[c], self.nu, r);
-            }
+            self.layout.add_boundary_data(c, boundary, self.nu, r);
         }
-        lay.pad(None, &self.pressure, boundary, &mut self.pressure_pad);
-        lay.subtract_gradient(&self.pressure_pad, 1.0, &mut rhs);
+        self.layout.pad(None, &self.pressure, boundary, &mut self.pressure_pad);
+        self.layout.subtract_gradient(&self.pressure_pad, 1.0, &mut w.rhs);
 
         // Viscous solves.
-        let mut next = lay.zero_velocity();
         for c in 0..3 {
-            self.solvers[slot][c].solve(&rhs[c], &mut next[c]);
+            self.solvers[slot][c].solve(&w.rhs[c], &mut w.next[c]);
         }
 
-        // Projection and rotational pressure update.
-        let (phi, div) = self.project_with(&mut next, boundary, alpha);
-        let pressure: Vec<f64> = self.pressure.iter().zip(&phi).zip(&div).map(|((p, f), d)| p + f - self.nu * d).collect();
+        // Projection and rotational pressure update pⁿ⁺¹ = pⁿ + φ − ν D ũ.
+        self.project_into(&mut w, boundary, alpha);
+        let nu = self.nu;
+        w.pressure.par_iter_mut().zip(&self.pressure).zip(&w.phi).zip(&w.div).for_each(|(((q, p), f), d)| *q = p + f - nu * d);
 
         // Flow-rate constraint.
         let mut forcing = 0.0;
         if let Some(q) = flow_rate {
             let response = self.unit_response.as_ref().expect("NavierStokes::step: a flow-rate constraint needs a layout periodic in x");
             let (g, q_unit) = &response[slot];
-            let q_now = face0_flow_rate(&self.layout, &next[0]);
+            let q_now = face0_flow_rate(&self.layout, &w.next[0]);
             forcing = (q - q_now) / q_unit;
-            next[0].iter_mut().zip(g).for_each(|(u, g)| *u += forcing * g);
+            w.next[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += forcing * g);
         }
 
-        // Checks on the new state.
-        let info = self.check(&next, &pressure, boundary)?;
+        // Checks on the new state; a failure leaves the state as it was.
+        let info = match self.check(&w.next, &w.pressure, boundary, &mut w.div) {
+            Ok(info) => info,
+            Err(e) => {
+                self.work = w;
+                return Err(e);
+            }
+        };
 
-        // Commit.
-        self.previous = Some(std::mem::replace(&mut self.vel, next));
-        self.advection_previous = Some(adv);
-        self.pressure = pressure;
+        // Commit, recycling the buffers of the old state as the next step's scratch.
+        let old_vel = std::mem::replace(&mut self.vel, std::mem::take(&mut w.next));
+        w.next = self.previous.replace(old_vel).unwrap_or_default();
+        w.advection = self.advection_previous.replace(std::mem::take(&mut w.advection)).unwrap_or_default();
+        std::mem::swap(&mut self.pressure, &mut w.pressure);
+        self.work = w;
         self.boundary.clone_from(boundary);
         self.forcing = forcing;
         self.steps += 1;
         Ok(info)
     }
 
-    /// Projects `vel` (with boundary values `boundary`) onto divergence-free fields:
-    /// L φ = α D u, u ← u − ∇φ/α. Returns φ and D u before the projection.
-    fn project_with(&mut self, vel: &mut MacVelocity, boundary: &BoundaryValues, alpha: f64) -> (Vec<f64>, Vec<f64>) {
+    /// Projects `w.next` (with boundary values `boundary`) onto divergence-free fields:
+    /// L φ = α D u, u ← u − ∇φ/α; leaves φ in `w.phi` and D u before the projection in
+    /// `w.div`.
+    fn project_into(&mut self, w: &mut Work, boundary: &BoundaryValues, alpha: f64) {
         let lay = &self.layout;
         for c in 0..3 {
-            lay.pad(Some(c), &vel[c], boundary, &mut self.pads[c]);
+            lay.pad(Some(c), &w.next[c], boundary, &mut self.pads[c]);
         }
-        let mut div = vec![0.0; lay.cells.len()];
-        lay.divergence(&self.pads, &mut div);
-        let source: Vec<f64> = div.iter().map(|d| -alpha * d).collect();
-        let mut phi = vec![0.0; div.len()];
-        self.poisson.solve(&source, &mut phi);
-        lay.pad(None, &phi, boundary, &mut self.pressure_pad);
-        lay.subtract_gradient(&self.pressure_pad, 1.0 / alpha, vel);
-        (phi, div)
+        lay.divergence(&self.pads, &mut w.div);
+        w.source.par_iter_mut().zip(&w.div).for_each(|(s, d)| *s = -alpha * d);
+        self.poisson.solve(&w.source, &mut w.phi);
+        lay.pad(None, &w.phi, boundary, &mut self.pressure_pad);
+        lay.subtract_gradient(&self.pressure_pad, 1.0 / alpha, &mut w.next);
     }
 
     /// Projects an arbitrary field `vel` onto the divergence-free fields with the boundary
     /// values `boundary` (the discrete Leray projection of the step); returns max |D u|
     /// before and after.
     pub fn project(&mut self, vel: &mut MacVelocity, boundary: &BoundaryValues) -> (f64, f64) {
-        let (_, div) = self.project_with(vel, boundary, 1.0);
-        let before = div.iter().fold(0.0f64, |m, d| m.max(d.abs()));
-        let saved = std::mem::replace(&mut self.boundary, boundary.clone());
-        let saved_vel = std::mem::replace(&mut self.vel, vel.clone());
-        let after = self.max_divergence();
-        self.vel = saved_vel;
-        self.boundary = saved;
+        let mut w = std::mem::take(&mut self.work);
+        w.ensure(&self.layout);
+        std::mem::swap(&mut w.next, vel);
+        self.project_into(&mut w, boundary, 1.0);
+        let before = max_abs(&w.div);
+        for c in 0..3 {
+            self.layout.pad(Some(c), &w.next[c], boundary, &mut self.pads[c]);
+        }
+        self.layout.divergence(&self.pads, &mut w.div);
+        let after = max_abs(&w.div);
+        std::mem::swap(&mut w.next, vel);
+        self.work = w;
         (before, after)
     }
 
     /// The three checks of a step on a candidate state.
-    fn check(&mut self, next: &MacVelocity, pressure: &[f64], boundary: &BoundaryValues) -> Result<StepInfo, Instability> {
+    fn check(&mut self, next: &MacVelocity, pressure: &[f64], boundary: &BoundaryValues, div: &mut [f64]) -> Result<StepInfo, Instability> {
         let lay = &self.layout;
         for (c, comp) in next.iter().enumerate() {
-            if let Some(m) = comp.iter().position(|x| !x.is_finite()) {
+            if let Some(m) = first_non_finite(comp) {
                 let [i, j, k] = lay.component[c].ijk(m);
                 return Err(Instability {
                     check: "finite values",
@@ -306,7 +381,7 @@ impl NavierStokes {
                 });
             }
         }
-        if let Some(m) = pressure.iter().position(|x| !x.is_finite()) {
+        if let Some(m) = first_non_finite(pressure) {
             let [i, j, k] = lay.cells.ijk(m);
             return Err(Instability { check: "finite values", detail: format!("p = {} at cell ({i}, {j}, {k})", pressure[m]) });
         }
@@ -316,7 +391,7 @@ impl NavierStokes {
         let mut cell_reynolds = 0.0f64;
         let mut speed2 = 0.0;
         for (c, comp) in next.iter().enumerate() {
-            let (m, v) = comp.iter().enumerate().fold((0, 0.0f64), |(bm, bv), (m, x)| if x.abs() > bv { (m, x.abs()) } else { (bm, bv) });
+            let (m, v) = arg_max_abs(comp);
             let term = v * self.dt / lay.cells.h[c];
             courant += term;
             u_max = u_max.max(v);
@@ -344,13 +419,11 @@ impl NavierStokes {
                 ),
             });
         }
-        let mut pads = [0, 1, 2].map(|c| lay.padded_component(c));
         for c in 0..3 {
-            lay.pad(Some(c), &next[c], boundary, &mut pads[c]);
+            lay.pad(Some(c), &next[c], boundary, &mut self.pads[c]);
         }
-        let mut div = vec![0.0; lay.cells.len()];
-        lay.divergence(&pads, &mut div);
-        let (m, max_div) = div.iter().enumerate().fold((0, 0.0f64), |(bm, bv), (m, d)| if d.abs() > bv { (m, d.abs()) } else { (bm, bv) });
+        lay.divergence(&self.pads, div);
+        let (m, max_div) = arg_max_abs(div);
         let h_min = lay.cells.h.iter().cloned().fold(f64::INFINITY, f64::min);
         let scale = (u_max + boundary_speed(boundary)) / h_min;
         if max_div > MAX_RELATIVE_DIVERGENCE * scale && max_div > 0.0 {
@@ -423,13 +496,6 @@ impl NavierStokes {
             _ => rho * self.forcing * g.extent()[0],
         }
     }
-}
-
-/// True when component `c` has non-zero inhomogeneous boundary data in `bv`.
-fn has_data(lay: &MacLayout, c: usize, bv: &BoundaryValues) -> bool {
-    let walls = (0..3).filter(|&a| a != c && lay.kinds[a] == AxisKind::Walls).any(|a| bv.wall[a][0][c] != 0.0 || bv.wall[a][1][c] != 0.0);
-    let inflow = c == 0 && lay.kinds[0] == AxisKind::InflowOutflow && bv.inflow.iter().any(|&u| u != 0.0);
-    walls || inflow
 }
 
 /// Largest boundary speed (m/s), so that a divergence check of a field at rest between
