@@ -40,6 +40,7 @@ pub mod grid;
 pub mod ib;
 pub mod mac;
 pub mod ns;
+pub mod reference;
 pub mod scene_run;
 pub mod transforms;
 pub mod variable_viscosity;

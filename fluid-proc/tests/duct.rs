@@ -7,6 +7,7 @@
 
 mod common;
 
+use fluid_proc::reference::Duct;
 use fluid_proc::{Bc, Grid, HelmholtzSolver};
 use std::f64::consts::PI;
 
@@ -15,43 +16,14 @@ const H: f64 = 10e-6; // z extent, 2b
 const MU: f64 = 1.2e-3;
 const G: f64 = 2.89e5;
 
-/// Series solution at (y, z) measured from the duct centre, −a ≤ y ≤ a, −b ≤ z ≤ b.
-/// The "1" part of the textbook series is summed in closed form,
-/// Σ_{n odd} (−1)^{(n−1)/2} cos(nπy/2a)/n³ = (π³/32)(1 − y²/a²), which leaves a series
-/// whose terms decay like n⁻³ exp(−nπ(b − |z|)/2a): it reaches 1e-18 relative in at most
-/// a few thousand terms even at the cells next to the walls.
+const DUCT: Duct = Duct { a: 0.5 * W, b: 0.5 * H, gradient: G, mu: MU };
+
 fn u_exact(y: f64, z: f64) -> f64 {
-    let (a, b) = (0.5 * W, 0.5 * H);
-    let mut sum = 0.0;
-    let mut n = 1u32;
-    loop {
-        let nf = n as f64;
-        let q = nf * PI / (2.0 * a);
-        // cosh(q z)/cosh(q b) without overflow.
-        let ratio = (q * (z.abs() - b)).exp() * (1.0 + (-2.0 * q * z.abs()).exp())
-            / (1.0 + (-2.0 * q * b).exp());
-        let sign = if (n / 2) % 2 == 0 { 1.0 } else { -1.0 };
-        let term = ratio / (nf * nf * nf);
-        sum += sign * term * (q * y).cos();
-        if term < 1e-18 || n > 2_000_001 {
-            break;
-        }
-        n += 2;
-    }
-    G / (2.0 * MU) * (a * a - y * y) - 16.0 * a * a * G / (MU * PI.powi(3)) * sum
+    DUCT.velocity(y, z)
 }
 
-/// Mean velocity Q/(4ab) from the flow-rate series (terms ∝ n⁻⁵, 10⁴ odd terms leave
-/// a tail below 1e-17).
 fn u_mean_exact() -> f64 {
-    let (a, b) = (0.5 * W, 0.5 * H);
-    let s: f64 = (0..10_000)
-        .map(|m| {
-            let n = (2 * m + 1) as f64;
-            (n * PI * b / (2.0 * a)).tanh() / n.powi(5)
-        })
-        .sum();
-    a * a * G / (3.0 * MU) * (1.0 - 192.0 * a / (PI.powi(5) * b) * s)
+    DUCT.mean_velocity()
 }
 
 /// The accelerated series agrees with the textbook one (summed directly to n ≈ 4·10⁵,

@@ -12,24 +12,14 @@ use fluid_proc::variable_viscosity::{
 };
 use fluid_proc::{apply_operator, Grid};
 
+mod common;
+use common::Rng;
+
 type Vel = [Vec<f64>; 3];
 
-/// SplitMix64 numbers in [−1, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-
-    fn vel(&mut self, comps: &ChannelComponents, scale: f64) -> Vel {
-        comps.lens().map(|n| (0..n).map(|_| scale * self.next()).collect())
-    }
+/// A random velocity field of amplitude `scale` on the components' grids.
+fn random_vel(rng: &mut Rng, comps: &ChannelComponents, scale: f64) -> Vel {
+    comps.lens().map(|n| rng.vec(n).into_iter().map(|x| scale * x).collect())
 }
 
 fn dot(a: &Vel, b: &Vel) -> f64 {
@@ -115,21 +105,21 @@ fn divergence_free_field(comps: &ChannelComponents, rng: &mut Rng) -> Vel {
     for k in 0..nz {
         for j in 1..ny {
             for i in 0..nx {
-                psi_z[exy(i, j, k)] = rng.next();
+                psi_z[exy(i, j, k)] = rng.next_f64();
             }
         }
     }
     for k in 1..nz {
         for j in 0..ny {
             for i in 0..nx {
-                psi_y[exz(i, j, k)] = rng.next();
+                psi_y[exz(i, j, k)] = rng.next_f64();
             }
         }
     }
     for k in 1..nz {
         for j in 1..ny {
             for i in 0..nx {
-                psi_x[eyz(i, j, k)] = rng.next();
+                psi_x[eyz(i, j, k)] = rng.next_f64();
             }
         }
     }
@@ -156,7 +146,7 @@ fn divergence_free_field(comps: &ChannelComponents, rng: &mut Rng) -> Vel {
 
 fn random_viscosity(grid: Grid, rng: &mut Rng, average: EdgeAverage) -> ViscosityField {
     // μ ∈ [μ_o e^{−1.5}, μ_o e^{1.5}]: a ratio of 20, random from cell to cell.
-    let mu = (0..grid.len()).map(|_| MU_O * (1.5 * rng.next()).exp()).collect();
+    let mu = (0..grid.len()).map(|_| MU_O * (1.5 * rng.next_f64()).exp()).collect();
     ViscosityField::new(grid, mu, average).unwrap()
 }
 
@@ -168,7 +158,7 @@ fn operator_is_symmetric_and_positive_definite() {
     for average in [EdgeAverage::Arithmetic, EdgeAverage::Harmonic] {
         let mut op = StressOperator::new(random_viscosity(grid, &mut rng, average)).unwrap();
         for trial in 0..3 {
-            let (a, b) = (rng.vel(&comps, 1e-3), rng.vel(&comps, 1e-3));
+            let (a, b) = (random_vel(&mut rng, &comps, 1e-3), random_vel(&mut rng, &comps, 1e-3));
             let (mut aa, mut ab) = (comps.zero_velocity(), comps.zero_velocity());
             op.apply(0.0, &a, &mut aa);
             op.apply(0.0, &b, &mut ab);
@@ -247,7 +237,7 @@ fn constant_viscosity_is_the_vector_laplacian_and_pcg_takes_one_iteration() {
     let mut op = StressOperator::new(mu.clone()).unwrap();
 
     // A general field: A u = −μ (L_h u + G D u).
-    let u = rng.vel(&comps, 1e-3);
+    let u = random_vel(&mut rng, &comps, 1e-3);
     let mut au = comps.zero_velocity();
     op.apply(0.0, &u, &mut au);
     let lap = minus_mu_laplacian(&comps, MU_O, &u);
@@ -294,7 +284,7 @@ fn constant_viscosity_is_the_vector_laplacian_and_pcg_takes_one_iteration() {
     // A general right-hand side also has the grad-div part: a few iterations (κ ≤ 2).
     for (dt, bound) in [(1e-5, 16), (1.0, 16)] {
         let mut solver = VariableViscositySolver::new(ViscosityField::uniform(grid, MU_O).unwrap(), 1.0 / dt, RHO, options).unwrap();
-        let f = rng.vel(&comps, 1.0);
+        let f = random_vel(&mut rng, &comps, 1.0);
         let mut x = comps.zero_velocity();
         let stats = solver.solve(&f, &mut x).unwrap();
         let [lo, hi] = stats.eigenvalue_estimate;
@@ -452,7 +442,7 @@ fn manufactured_variable_viscosity_is_second_order() {
     let mut rng = Rng(3);
     let mut worst: f64 = 0.0;
     for _ in 0..50 {
-        let p = [0, 1, 2].map(|a| (0.5 + 0.5 * rng.next()) * m.l[a]);
+        let p = [0, 1, 2].map(|a| (0.5 + 0.5 * rng.next_f64()) * m.l[a]);
         for c in 0..3 {
             let (a, b) = (m.div_stress(c, p), m.div_stress_fd(c, p, 1e-3 * m.l[2]));
             worst = worst.max((a - b).abs() / a.abs().max(1.0));
@@ -511,7 +501,7 @@ fn sphere_grid() -> Grid {
 /// pressure-gradient-driven channel with the viscous sphere in it).
 fn rhs(comps: &ChannelComponents, which: &str) -> Vel {
     match which {
-        "random" => Rng(99).vel(comps, 1e5),
+        "random" => random_vel(&mut Rng(99), comps, 1e5),
         _ => {
             let mut f = comps.zero_velocity();
             f[0].iter_mut().for_each(|x| *x = 2.89e5);
@@ -575,7 +565,7 @@ fn lambda_five_sphere_converges_within_the_measured_bound() {
     // Where the time of one iteration goes on 64 × 32 × 32: one operator application and one
     // preconditioner application (three transform solves).
     let mut op = StressOperator::new(sphere_viscosity(grid, 0.25e-6, EdgeAverage::Arithmetic)).unwrap();
-    let u = Rng(1).vel(&comps, 1e-3);
+    let u = random_vel(&mut Rng(1), &comps, 1e-3);
     let mut out = comps.zero_velocity();
     let reps = 20;
     let t0 = Instant::now();

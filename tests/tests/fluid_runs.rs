@@ -54,10 +54,10 @@ fn constant_inflow_runs_fluid_proc_alone_with_the_imposed_flow_rate_and_the_duct
     let o = out.to_string_lossy().into_owned();
     let r = rbc(&["run", &scene(I0), "--out", &o]);
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["status"], "ok");
-    assert_eq!(summary["processes"], serde_json::json!(["fluid-proc"]));
-    assert_eq!(summary["steps"], 100);
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    assert_eq!(s["processes"], serde_json::json!(["fluid-proc"]));
+    assert_eq!(s["steps"], 100);
 
     let (header, rows) = read_csv(&out.join("series.csv"));
     assert_eq!(header, SERIES_HEADER);
@@ -91,8 +91,7 @@ fn sinusoidal_inflow_runs_by_hand_and_follows_the_waveform() {
     let o = out.to_string_lossy().into_owned();
     let st = Command::new(bin("fluid-proc")).args(["--scene", &scene(I1), "--out", &o]).status().unwrap();
     assert_eq!(st.code(), Some(0));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["processes"], serde_json::json!(["fluid-proc"]));
+    assert_eq!(summary(&out)["processes"], serde_json::json!(["fluid-proc"]));
     let (_, rows) = read_csv(&out.join("series.csv"));
     assert_eq!(rows.len(), 100);
     // Peak forward at t = 10 ms: U = 1 mm/s; backward peak at 40 ms: −1 mm/s.
