@@ -14,24 +14,27 @@
 //! - [`ib`]: immersed-boundary kernels ([`ib::Kernel`]: Peskin 4-point, Roma 3-point),
 //!   [`ib::spread`] / [`ib::interpolate`] on a MAC component field ([`ib::FieldLayout`]:
 //!   staggering, periodic or bounded ends); force-conserving, linear-exact, adjoint.
-//! - [`mac`]: the staggered MAC channel periodic in x with no-slip walls in y and z, its
-//!   divergence/gradient, the exact projection and the Stokes step (backward Euler or BDF2
-//!   viscosity, flow rate imposed to round-off). Verified: divergence after projection,
-//!   time order on the decaying duct mode, the fully developed profile.
+//! - [`mac`]: the staggered MAC layout of a box with a boundary kind per axis
+//!   ([`mac::AxisKind`]: periodic, no-slip walls with a wall velocity, velocity inflow and
+//!   do-nothing outflow), ghost-padded fields ([`mac::Padded`]) whose ghost rules are the
+//!   transform solver's, and the divergence, gradient and advection stencils.
+//! - [`ns`]: the incompressible Navier–Stokes step ([`ns::NavierStokes`]): BE/BDF2
+//!   viscosity by exact transform solves, explicit advection, rotational incremental
+//!   pressure correction, the flow-rate constraint of a periodic channel, and the
+//!   finite-value, advective-limit and divergence checks that keep the last good state.
+//! - [`variable_viscosity`]: the stress form −∇·[μ(∇u + ∇uᵀ)] for μ(x) (λ = 5) on the
+//!   periodic-channel layout, PCG preconditioned by [`HelmholtzSolver`].
 //! - [`waveform`]: the inflow bulk velocity U(t) ([`Waveform`]): `I0` constant after
 //!   relaxation and linear ramp, `Is` stepwise (T_f = T/5, ψ_b = −ψ_f/4, linear ramps),
 //!   `I1`–`I4` half-sine pulsatile (PHYSICS §1.10 correction), CSV tables; analytic
 //!   displacement, peak shear rate U/L_z and Reynolds number.
+//! - [`reference`](mod@reference): analytic solutions for verification (the rectangular-duct series).
+//! - [`scene_run`]: a fluid-only scene (`[fluid]`: `channel`, `periodic-channel`, `shear`)
+//!   run to its outputs (`series.csv`, `profile.csv`, `centreline.csv`, the state file);
+//!   the `fluid-proc` participant binary (`src/bin/fluid-proc.rs`) around it.
 //!
-//! - [`variable_viscosity`]: stress form −∇·[μ(∇u + ∇uᵀ)] for μ(x) (λ = 5), PCG preconditioned by [`HelmholtzSolver`].
-//! - [`scene_run`]: a fluid-only scene (`[fluid]`, backend `periodic-channel`) run by the
-//!   Stokes step with Q(t) = U(t) L_y L_z; `series.csv` and `profile.csv`; the
-//!   `fluid-proc` participant binary (`src/bin/fluid-proc.rs`) around it.
-//!
-//! What is next (the rest of the fluid issue): the full Navier–Stokes step (explicit
-//! advection, rotational pressure correction) for the `channel` (inflow/outflow) and
-//! `shear` backends as well; the inflow profile from the 2-D duct solve; variable
-//! viscosity; coupling through the coupler (this crate never links iceoryx2 or rerun).
+//! Verification and measured figures: `docs/fluid.md`. This crate never links iceoryx2
+//! or rerun; the coupler drives it for coupled scenes.
 
 #![warn(missing_docs)]
 
