@@ -82,9 +82,22 @@ fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), Stri
             drive.peak_velocity(lz)
         }
     };
-    // The flow's largest speed is about twice the bulk velocity (duct) or the wall speed.
-    let _ = writeln!(s, "  advective time-step limit (Courant 1 at 2 x peak velocity): {} ms",
-        sig(h_min / (2.0 * peak.abs()).max(f64::MIN_POSITIVE) * 1e3));
+    // The flow's largest speed is about twice the bulk velocity (duct) or the wall speed;
+    // the step's advective check (fluid_proc::ns) accepts Courant > 1 while viscosity
+    // controls the explicit advection.
+    let u_max = (2.0 * peak.abs()).max(f64::MIN_POSITIVE);
+    let courant_dt = h_min / u_max;
+    let h_max = g.h.iter().cloned().fold(0.0, f64::max);
+    let cell_re = u_max * h_max / nu;
+    let viscous_dt = fluid_proc::ns::MAX_ADVECTIVE_DIFFUSIVE * nu / (u_max * u_max);
+    let limit = if cell_re <= fluid_proc::ns::MAX_CELL_REYNOLDS { courant_dt.max(viscous_dt) } else { courant_dt };
+    let _ = writeln!(s, "  advective limit at 2 x peak velocity: Courant 1 at dt = {} ms; cell Reynolds number {} ({}); time step limit {} ms",
+        sig(courant_dt * 1e3), sig(cell_re),
+        if cell_re <= fluid_proc::ns::MAX_CELL_REYNOLDS { format!("<= {}: viscosity controls advection up to dt = {} ms", fluid_proc::ns::MAX_CELL_REYNOLDS, sig(viscous_dt * 1e3)) } else { "too high for viscous control".to_string() },
+        sig(limit * 1e3));
+    if f.time_step.si() > limit {
+        let _ = writeln!(s, "  WARNING: the time step {} ms is beyond the advective limit: the run will stop `unstable` (check `CFL`)", sig(f.time_step.si() * 1e3));
+    }
     let _ = writeln!(s, "  viscous time L_z^2/nu = {} ms", sig(lz * lz / nu * 1e3));
     let _ = writeln!(s, "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {} steps",
         sig(f.time_step.si() * 1e3), f.scheme, sig(f.duration.si() * 1e3), fluid_proc::scene_run::steps_of(f));

@@ -110,6 +110,11 @@ fn check_prints_the_fluid_numbers_and_bad_fluid_scenes_exit_2_naming_the_key() {
         assert!(text.contains(needle), "`rbc check` lacks `{needle}`:\n{text}");
     }
     assert!(!text.contains("cell-proc"));
+    assert!(text.contains("advective limit") && !text.contains("WARNING"), "{text}");
+    // A time step beyond the advective limit is announced before the run.
+    let r = rbc(&["check", &scene(CHANNEL1), "--set", "fluid.inflow.velocity=1 m/s"]);
+    let text = String::from_utf8(r.stdout).unwrap();
+    assert!(r.status.success() && text.contains("WARNING") && text.contains("check `CFL`"), "{text}");
     let s = scene(I0);
     for (set, key, value) in [
         ("fluid.height=-10 um", "fluid.height", "e-6 m is not accepted: a positive"),
