@@ -18,6 +18,9 @@
 //!   ([`mac::AxisKind`]: periodic, no-slip walls with a wall velocity, velocity inflow and
 //!   do-nothing outflow), ghost-padded fields ([`mac::Padded`]) whose ghost rules are the
 //!   transform solver's, and the divergence, gradient and advection stencils.
+//! - [`markers`]: the IB view of a MAC layout ([`markers::MarkerGrid`]): marker forces
+//!   spread into the step's body acceleration (with the action–reaction residual) and the
+//!   velocity interpolated at the markers, for every backend.
 //! - [`ns`]: the incompressible Navier–Stokes step ([`ns::NavierStokes`]): BE/BDF2
 //!   viscosity by exact transform solves, explicit advection, rotational incremental
 //!   pressure correction, the flow-rate constraint of a periodic channel, and the
@@ -42,6 +45,7 @@ pub mod error;
 pub mod grid;
 pub mod ib;
 pub mod mac;
+pub mod markers;
 pub mod ns;
 pub mod reference;
 pub mod scene_run;

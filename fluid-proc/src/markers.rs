@@ -1,0 +1,137 @@
+//! Lagrangian markers on a [`MacLayout`]: spreading marker forces into the body
+//! acceleration of the Navier–Stokes step and interpolating the velocity at the markers
+//! (NUMERICS §3), with the [`ib`](crate::ib) kernels, for every backend.
+//!
+//! Each velocity component is a [`FieldLayout`] with the ends of its axis kinds
+//! (periodic → [`Boundary::Periodic`], walls → [`Boundary::Wall`], inflow/outflow →
+//! [`Boundary::Bounded`]). The one mismatch with the solver's arrays is u on an
+//! inflow/outflow axis: the IB layout holds the faces 0..n_x, the solver the unknown faces
+//! 1..n_x (face 0 carries the inflow). Interpolation reads face 0 from the boundary values;
+//! spreading drops the weight that falls on face 0 (a Dirichlet face takes no force), and
+//! [`SpreadReport`] says how much force did not reach the unknowns (zero for markers
+//! farther than the kernel support from every non-periodic end: action = reaction).
+
+use rayon::prelude::*;
+
+use crate::ib::{interpolate, spread, Boundary, FieldLayout, Kernel, Staggering};
+use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
+
+/// The IB view of a MAC layout.
+#[derive(Clone, Debug)]
+pub struct MarkerGrid {
+    layout: MacLayout,
+    kernel: Kernel,
+    fields: [FieldLayout; 3],
+}
+
+/// What a spread put on the grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpreadReport {
+    /// Σ_k F_k over the markers (N).
+    pub marker_force_n: [f64; 3],
+    /// Σ over the solver's unknowns of ρ a dV (N): the force the fluid receives.
+    pub grid_force_n: [f64; 3],
+    /// |grid − marker| / Σ_k |F_k| (max over components; 0 when all forces are 0).
+    pub relative_residual: f64,
+}
+
+impl MarkerGrid {
+    /// The IB view of `layout` with `kernel`.
+    pub fn new(layout: MacLayout, kernel: Kernel) -> Self {
+        let boundary = layout.kinds.map(|k| match k {
+            AxisKind::Periodic => Boundary::Periodic,
+            AxisKind::Walls => Boundary::Wall,
+            AxisKind::InflowOutflow => Boundary::Bounded,
+        });
+        let fields = [0, 1, 2].map(|c| FieldLayout::new(layout.cells, Staggering::face(c), boundary));
+        MarkerGrid { layout, kernel, fields }
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// True when u's IB array has one more face along x than the solver's (inflow face 0).
+    fn has_inflow_face(&self) -> bool {
+        self.layout.kinds[0] == AxisKind::InflowOutflow
+    }
+
+    /// Spreads the marker forces `forces` (N) at `positions` (m) into the body acceleration
+    /// `accel` (m/s², force density / `rho`) of the step, overwriting it.
+    ///
+    /// # Panics
+    /// If the lengths differ, `accel` does not have the layout's sizes, or a position is
+    /// not finite.
+    pub fn spread_forces(&self, positions: &[[f64; 3]], forces: &[[f64; 3]], rho: f64, accel: &mut MacVelocity) -> SpreadReport {
+        assert_eq!(positions.len(), forces.len(), "one force per marker");
+        let dv = self.layout.cells.h.iter().product::<f64>();
+        let mut marker = [0.0; 3];
+        let mut grid = [0.0; 3];
+        let mut scale = 0.0f64;
+        for (c, out) in accel.iter_mut().enumerate() {
+            assert_eq!(out.len(), self.layout.component[c].len(), "accel component {c} has the wrong length");
+            let values: Vec<f64> = forces.iter().map(|f| f[c]).collect();
+            marker[c] = values.iter().sum();
+            scale += values.iter().map(|v| v.abs()).sum::<f64>();
+            let mut field = vec![0.0; self.fields[c].len()];
+            spread(self.kernel, &self.fields[c], positions, &values, &mut field);
+            if c == 0 && self.has_inflow_face() {
+                copy_without_first_face(&self.fields[0], &field, out);
+            } else {
+                out.copy_from_slice(&field);
+            }
+            grid[c] = out.par_iter().sum::<f64>() * dv;
+            out.par_iter_mut().for_each(|a| *a /= rho);
+        }
+        let residual = (0..3).map(|c| (grid[c] - marker[c]).abs()).fold(0.0, f64::max);
+        SpreadReport { marker_force_n: marker, grid_force_n: grid, relative_residual: if scale > 0.0 { residual / scale } else { 0.0 } }
+    }
+
+    /// Interpolates the velocity `vel` (with the boundary values `boundary`, which give u
+    /// on the inflow face) at `positions` (m), into `out` (m/s).
+    ///
+    /// # Panics
+    /// If the lengths differ or a position is not finite.
+    pub fn interpolate_velocity(&self, vel: &MacVelocity, boundary: &BoundaryValues, positions: &[[f64; 3]], out: &mut [[f64; 3]]) {
+        assert_eq!(positions.len(), out.len(), "one output per marker");
+        let mut comp = vec![0.0; positions.len()];
+        for c in 0..3 {
+            if c == 0 && self.has_inflow_face() {
+                let field = with_inflow_face(&self.fields[0], &vel[0], &boundary.inflow);
+                interpolate(self.kernel, &self.fields[0], &field, positions, &mut comp);
+            } else {
+                interpolate(self.kernel, &self.fields[c], &vel[c], positions, &mut comp);
+            }
+            for (o, v) in out.iter_mut().zip(&comp) {
+                o[c] = *v;
+            }
+        }
+    }
+
+    /// True when every marker is farther than the kernel support from every non-periodic
+    /// end for every component (spreading then conserves force exactly and interpolation
+    /// is exact for linear fields). Returns the index of the first marker that is not.
+    pub fn first_unsupported(&self, positions: &[[f64; 3]]) -> Option<usize> {
+        positions.iter().position(|x| !self.fields.iter().all(|f| f.fully_supported(self.kernel, *x)))
+    }
+}
+
+/// The IB u array (faces 0..n_x) → the solver's (faces 1..n_x).
+fn copy_without_first_face(ib: &FieldLayout, field: &[f64], out: &mut [f64]) {
+    let [n, _, _] = ib.dims();
+    for (dst, src) in out.chunks_exact_mut(n - 1).zip(field.chunks_exact(n)) {
+        dst.copy_from_slice(&src[1..]);
+    }
+}
+
+/// The solver's u (faces 1..n_x) with face 0 from the inflow values (n_y × n_z).
+fn with_inflow_face(ib: &FieldLayout, u: &[f64], inflow: &[f64]) -> Vec<f64> {
+    let [n, _, _] = ib.dims();
+    let mut field = vec![0.0; ib.len()];
+    for (r, (dst, src)) in field.chunks_exact_mut(n).zip(u.chunks_exact(n - 1)).enumerate() {
+        dst[0] = inflow.get(r).copied().unwrap_or(0.0);
+        dst[1..].copy_from_slice(src);
+    }
+    field
+}
