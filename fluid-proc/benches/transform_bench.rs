@@ -1,12 +1,15 @@
-//! Timing of one transform solve on 150×100×100 (NUMERICS §2 quotes 85–135 ms with
-//! rustdct/rustfft on the CI kind of machine): the pressure Poisson solve (`NeumannFace`
+//! Timing of one transform solve on 150×100×100: the pressure Poisson solve (`NeumannFace`
 //! on every axis, α = 0) and the u-velocity Helmholtz solve (`DirichletNeumannNode` in x,
-//! `DirichletFace` in y and z, α = ρ/Δt, β = μ), on 1 and 2 threads. Median of repeats,
-//! plain `std::time`. Run with `cargo bench -p fluid-proc` (not part of the tests).
+//! `DirichletFace` in y and z, α = ρ/Δt, β = μ), on 1 and 2 threads; the FFTW peer of the
+//! pressure solve is `benches/peer/fftw_peer.sh` (run it in the same session and compare).
+//! Then the 1-D transforms alone, per [`Bc`] at the production lengths: the single-line
+//! rustdct path (`Transform1d::forward`) against the paired path (`forward_pair`, two lines
+//! per complex FFT). Median of repeats, plain `std::time`. Run with
+//! `cargo bench -p fluid-proc --bench transform_bench` (not part of the tests).
 
 use std::time::Instant;
 
-use fluid_proc::{Bc, Grid, HelmholtzSolver};
+use fluid_proc::{Bc, Grid, HelmholtzSolver, Transform1d};
 
 fn median_ms(mut samples: Vec<f64>) -> f64 {
     samples.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -77,6 +80,50 @@ fn main() {
             println!(
                 "  {threads} thread(s)  {name:<54} {ms:8.1} ms/solve  {:6.1} ns/unknown  residual {res:.1e}",
                 ms * 1e6 / n as f64
+            );
+        }
+    }
+
+    // 1-D transforms alone: 10 000 lines of each length (the lines of a 150×100×100 solve
+    // per axis are 10 000 or 15 000), forward then inverse, on 1 thread.
+    let lines = 10_000usize;
+    println!("  1-D, {lines} lines forward + inverse, 1 thread: single-line rustdct vs paired");
+    for bc in Bc::ALL {
+        for len in [99usize, 100, 150] {
+            let t = Transform1d::new(bc, len).expect("plan");
+            let mut s = t.scratch();
+            let mut buf: Vec<f64> = (0..lines * len)
+                .map(|p| ((p % 97) as f64 * 0.1).sin())
+                .collect();
+            let mut time = |paired: bool| {
+                median_ms(
+                    (0..5)
+                        .map(|_| {
+                            let t0 = Instant::now();
+                            if paired {
+                                for two in buf.chunks_exact_mut(2 * len) {
+                                    let (a, b) = two.split_at_mut(len);
+                                    t.forward_pair(a, b, &mut s);
+                                    t.inverse_pair(a, b, &mut s);
+                                }
+                            } else {
+                                for line in buf.chunks_exact_mut(len) {
+                                    t.forward(line, &mut s);
+                                    t.inverse(line, &mut s);
+                                }
+                            }
+                            let c = 1.0 / t.norm();
+                            buf.iter_mut().for_each(|v| *v *= c);
+                            t0.elapsed().as_secs_f64() * 1e3
+                        })
+                        .collect(),
+                )
+            };
+            let (single, paired) = (time(false), time(true));
+            println!(
+                "    {:<22} n = {len:3}: single {single:6.2} ms  paired {paired:6.2} ms  ({:.2}×)",
+                format!("{bc:?}"),
+                single / paired
             );
         }
     }

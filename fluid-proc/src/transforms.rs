@@ -10,7 +10,7 @@
 //! Per axis, with `N` unknowns and spacing `h`, eigenvalues `λ_k = (2 − 2cos θ_k)/h²`
 //! (computed as `4 sin²(θ_k/2)/h²` to avoid cancellation for small θ):
 //!
-//! | [`Bc`] | unknowns | ghost rule | forward / inverse (rustdct) | θ_k, k = 0..N−1 | norm c |
+//! | [`Bc`] | unknowns | ghost rule | forward / inverse | θ_k, k = 0..N−1 | norm c |
 //! |---|---|---|---|---|---|
 //! | `DirichletNode` | interior nodes 1..N | u₀ = u_{N+1} = 0 | DST-I / DST-I | π(k+1)/(N+1) | (N+1)/2 |
 //! | `DirichletFace` | cell centres | u₋₁ = −u₀, u_N = −u_{N−1} | DST-II / DST-III | π(k+1)/N | N/2 |
@@ -20,9 +20,41 @@
 //! | `DirichletNeumannNode` | nodes 1..N (node N on the Neumann wall) | u₀ = 0, u_{N+1} = u_{N−1} | DST-III / DST-II | π(2k+1)/(2N) | N/2 |
 //! | `Periodic` | N points on a ring | u₋₁ = u_{N−1}, u_N = u₀ | Hartley / Hartley (via complex FFT) | 2πk/N | N |
 //!
-//! rustdct's transforms are unnormalised: `inverse(forward(x)) = c x` with the norm `c` of
-//! the table ([`Transform1d::norm`]); the solver folds `1/(c_x c_y c_z)` into the modal
-//! division, so there is one scaling pass.
+//! The transforms are unnormalised (rustdct's convention): `inverse(forward(x)) = c x`
+//! with the norm `c` of the table ([`Transform1d::norm`]); the solver folds
+//! `1/(c_x c_y c_z)` into the modal division, so there is one scaling pass.
+//!
+//! **Two paths per transform.** [`Transform1d::forward`]/[`Transform1d::inverse`] are the
+//! single-line rustdct transforms (the reference). [`Transform1d::forward_pair`]/
+//! [`Transform1d::inverse_pair`] compute the same transforms of two lines at once (same
+//! scaling, same spectral order as [`Bc::eigenvalues`]; equal to the single-line ones to
+//! ≤ 5e-15 relative, tests/transforms.rs) on rustfft complex FFTs whose every input entry
+//! carries data. rustdct instead runs its type-2/3 transforms through a complex FFT of
+//! real input (half of it zero), its even-length type-4 through a DCT-III plus a DST-III
+//! of half length (each again half zero), and its DST-I through an FFT of the real odd
+//! extension of length 2(N+1) (three quarters zero). The paired algorithms:
+//!
+//! | transform | paired algorithm (`a`, `b`: the two lines) | complex FFT points per line (rustdct's) |
+//! |---|---|---|
+//! | DCT-II, DST-II | Makhoul 1980: even samples in order, then odd samples reversed (negated for DST-II), as `z = v_a + i v_b`; `Z = FFT_N(z)`; separate `V_a[k] = (Z[k] + Z̄[N−k])/2`, `V_b[k] = (Z[k] − Z̄[N−k])/2i`; `X[k] = Re(e^{−iπk/2N} V[k])` (DST-II: X reversed); modes k and N−k from the same two loads | N/2 (N) |
+//! | DCT-III, DST-III | the inverse: `z[k] = ((X_a[k] − X_b[N−k]) + i (X_a[N−k] + X_b[k])) e^{−iπk/2N}/2` is `a`'s Hermitian pre-twiddled input plus i times `b`'s, so `FFT_N(z) = y_a + i y_b` needs no separation; un-permute (DST-III: X read reversed, odd samples negated) | N/2 (N) |
+//! | DCT-IV, DST-IV, N even | one N/2-point FFT per line of `(x[2j] + i x[N−1−2j]) e^{−iπ(4j+1)/4N}`, then `W[k] = e^{−iπk/N} Z[k]`, `X[2k] = Re W[k]`, `X[N−1−2k] = −Im W[k]`; DST-IV(x)_k = (−1)^k DCT-IV(reversed x)_k; no waste, so no pairing | N/2 (N) |
+//! | DCT-IV, DST-IV, N odd | rustdct's single-line transform, twice | (N) |
+//! | DST-I | FFTPACK's sint, M = N+1: `y_j = sin(πj/M)(x_j + x_{M−j}) + (x_j − x_{M−j})/2` (1-based x, x₀ = 0), both lines in one `FFT_M` and separated as for DCT-II; `S_{2k} = −Im Y_k`, `S_{2k+1} = S_{2k−1} + Re Y_k`, `S₁ = Re Y₀/2` (a running sum: error grows like √N ε; worst measured 4e-15 over N ≤ 450) | (N+1)/2 (2(N+1)) |
+//! | Hartley | `Z = FFT_N(a + i b)`, separate as for DCT-II, `H = Re − Im` of each spectrum | N/2 (N) |
+//!
+//! The solver pairs lines (0, 1), (2, 3), … of every pass by their index; an odd last line
+//! takes the single-line path. The result is therefore bitwise identical for any thread
+//! count, though not bitwise equal to an all-single-line solve: a paired line's round-off
+//! scales with the larger line of its pair (measured residuals 1.2–2.6× the single-line
+//! path's: 3.1e-14 vs 1.8e-14 worst over the 114 cases of tests/transforms.rs, 1.3e-13 vs
+//! 5.0e-14 for transform_bench's smooth pressure right-hand side).
+//!
+//! Speed (150×100×100, 2-core AMD EPYC, one session, medians of 7, range over repeats;
+//! `--bench transform_bench` and `benches/peer/fftw_peer.sh`): pressure Poisson solve
+//! 48.4–49.0 ms on 1 thread and 24.5–25.2 ms on 2, against FFTW 3.3.10's r2r
+//! (FFTW_MEASURE) 55.9–56.6 / 29.2–30.1 ms, i.e. ≈ 0.86× / 0.84× FFTW's time (the
+//! single-line rustdct path: 94 / 48 ms). The u-velocity Helmholtz solve takes the same.
 //!
 //! Where the MAC unknowns fit (NUMERICS §2): u at x-faces uses `DirichletNeumannNode` in x
 //! (inflow Dirichlet, outflow ∂u/∂x = 0 on the last face) and `DirichletFace` in y, z; v and
@@ -129,7 +161,8 @@ impl Bc {
     }
 }
 
-/// The planned rustdct/rustfft transform behind one axis.
+/// The planned rustdct/rustfft transform behind one axis: the single-line path
+/// ([`Transform1d::forward`], [`Transform1d::inverse`]).
 #[derive(Clone)]
 enum Plan {
     Dst1(Arc<dyn Dst1<f64>>),
@@ -138,22 +171,61 @@ enum Plan {
     Hartley(Arc<dyn Fft<f64>>),
 }
 
+/// The paired fast path ([`Transform1d::forward_pair`], [`Transform1d::inverse_pair`]):
+/// rustfft complex FFTs with every input entry carrying data (module docs, second table).
+#[derive(Clone)]
+enum PairPlan {
+    /// DCT-II/III and DST-II/III (Makhoul): one N-point FFT per two lines;
+    /// `tw[k] = ½ (cos, sin)(πk/2N)`.
+    Type23 {
+        fft: Arc<dyn Fft<f64>>,
+        tw: Arc<[Complex<f64>]>,
+    },
+    /// DCT-IV/DST-IV of even N: one N/2-point FFT per line (already waste-free);
+    /// `pre[j] = e^{−iπ(4j+1)/4N}`, `post[k] = e^{−iπk/N}`.
+    Type4 {
+        fft: Arc<dyn Fft<f64>>,
+        pre: Arc<[Complex<f64>]>,
+        post: Arc<[Complex<f64>]>,
+    },
+    /// DST-I (FFTPACK's sint): one (N+1)-point FFT per two lines; `sin[j] = sin(πj/(N+1))`.
+    Dst1 {
+        fft: Arc<dyn Fft<f64>>,
+        sin: Arc<[f64]>,
+    },
+    /// Hartley: one N-point FFT per two lines.
+    Hartley(Arc<dyn Fft<f64>>),
+    /// No paired algorithm (DCT-IV/DST-IV of odd N): two single-line rustdct calls.
+    Single,
+}
+
 /// Reusable scratch for [`Transform1d`] (one per thread; never shared).
 pub struct LineScratch {
     real: Vec<f64>,
     cplx: Vec<Complex<f64>>,
     fft: Vec<Complex<f64>>,
+    /// Paired path: FFT input, FFT output, FFT scratch.
+    zi: Vec<Complex<f64>>,
+    zo: Vec<Complex<f64>>,
+    zs: Vec<Complex<f64>>,
 }
 
 /// The 1-D transform pair that diagonalises the second difference for one [`Bc`].
 ///
 /// `forward` maps values to modal coefficients indexed like [`Bc::eigenvalues`];
 /// `inverse(forward(x)) = norm() · x` (both are unnormalised, as rustdct's are).
+/// `forward_pair`/`inverse_pair` compute the same transforms of two lines at once
+/// (equal to the single-line ones to round-off, ≈ 1e-15 relative).
 #[derive(Clone)]
 pub struct Transform1d {
     bc: Bc,
     n: usize,
     plan: Plan,
+    pair: PairPlan,
+}
+
+fn unit(angle: f64) -> Complex<f64> {
+    Complex::new(angle.cos(), angle.sin())
 }
 
 impl Transform1d {
@@ -172,15 +244,53 @@ impl Transform1d {
         if n == 0 {
             return Err(FluidError::InvalidGrid("a transform needs n ≥ 1".into()));
         }
-        let plan = match bc {
-            Bc::DirichletNode => Plan::Dst1(dct.plan_dst1(n)),
-            Bc::DirichletFace | Bc::NeumannFace | Bc::DirichletNeumannNode => {
-                Plan::Type23(dct.plan_dct2(n))
+        let pi = std::f64::consts::PI;
+        let nf = n as f64;
+        let (plan, pair) = match bc {
+            Bc::DirichletNode => {
+                let m = n + 1;
+                let sin = (0..m).map(|j| (pi * j as f64 / m as f64).sin()).collect();
+                (
+                    Plan::Dst1(dct.plan_dst1(n)),
+                    PairPlan::Dst1 {
+                        fft: fft.plan_fft_forward(m),
+                        sin,
+                    },
+                )
             }
-            Bc::DirichletNeumann | Bc::NeumannDirichlet => Plan::Type4(dct.plan_dct4(n)),
-            Bc::Periodic => Plan::Hartley(fft.plan_fft_forward(n)),
+            Bc::DirichletFace | Bc::NeumannFace | Bc::DirichletNeumannNode => {
+                let tw = (0..n)
+                    .map(|k| 0.5 * unit(pi * k as f64 / (2.0 * nf)))
+                    .collect();
+                (
+                    Plan::Type23(dct.plan_dct2(n)),
+                    PairPlan::Type23 {
+                        fft: fft.plan_fft_forward(n),
+                        tw,
+                    },
+                )
+            }
+            Bc::DirichletNeumann | Bc::NeumannDirichlet => {
+                let pair = if n % 2 == 0 {
+                    let m = n / 2;
+                    PairPlan::Type4 {
+                        fft: fft.plan_fft_forward(m),
+                        pre: (0..m)
+                            .map(|j| unit(-pi * (4 * j + 1) as f64 / (4.0 * nf)))
+                            .collect(),
+                        post: (0..m).map(|k| unit(-pi * k as f64 / nf)).collect(),
+                    }
+                } else {
+                    PairPlan::Single
+                };
+                (Plan::Type4(dct.plan_dct4(n)), pair)
+            }
+            Bc::Periodic => {
+                let p = fft.plan_fft_forward(n);
+                (Plan::Hartley(Arc::clone(&p)), PairPlan::Hartley(p))
+            }
         };
-        Ok(Self { bc, n, plan })
+        Ok(Self { bc, n, plan, pair })
     }
 
     /// Number of unknowns along the line.
@@ -208,7 +318,7 @@ impl Transform1d {
         }
     }
 
-    /// Scratch sized for this transform.
+    /// Scratch sized for this transform (both paths).
     pub fn scratch(&self) -> LineScratch {
         let (real, cplx, fft) = match &self.plan {
             Plan::Dst1(p) => (p.get_scratch_len(), 0, 0),
@@ -216,14 +326,25 @@ impl Transform1d {
             Plan::Type4(p) => (p.get_scratch_len(), 0, 0),
             Plan::Hartley(p) => (0, self.n, p.get_inplace_scratch_len()),
         };
+        let (z, zs) = match &self.pair {
+            PairPlan::Type23 { fft, .. }
+            | PairPlan::Type4 { fft, .. }
+            | PairPlan::Dst1 { fft, .. }
+            | PairPlan::Hartley(fft) => (fft.len(), fft.get_outofplace_scratch_len()),
+            PairPlan::Single => (0, 0),
+        };
+        let zero = Complex::new(0.0, 0.0);
         LineScratch {
             real: vec![0.0; real],
-            cplx: vec![Complex::new(0.0, 0.0); cplx],
-            fft: vec![Complex::new(0.0, 0.0); fft],
+            cplx: vec![zero; cplx],
+            fft: vec![zero; fft],
+            zi: vec![zero; z],
+            zo: vec![zero; z],
+            zs: vec![zero; zs],
         }
     }
 
-    /// Values → modal coefficients, in place (`line.len()` must be `len()`).
+    /// Values → modal coefficients, in place (`line.len()` must be `len()`); rustdct.
     pub fn forward(&self, line: &mut [f64], s: &mut LineScratch) {
         debug_assert_eq!(line.len(), self.n);
         match (&self.plan, self.bc) {
@@ -239,7 +360,7 @@ impl Transform1d {
         }
     }
 
-    /// Modal coefficients → values, in place; `inverse(forward(x)) = norm() · x`.
+    /// Modal coefficients → values, in place; `inverse(forward(x)) = norm() · x`; rustdct.
     pub fn inverse(&self, line: &mut [f64], s: &mut LineScratch) {
         debug_assert_eq!(line.len(), self.n);
         match (&self.plan, self.bc) {
@@ -254,12 +375,84 @@ impl Transform1d {
             (Plan::Hartley(p), _) => hartley(p.as_ref(), line, s),
         }
     }
+
+    /// [`forward`](Self::forward) of two lines at once (each `len()` long), through one
+    /// complex FFT where the algorithm allows (module docs).
+    pub fn forward_pair(&self, a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
+        self.pair(a, b, s, true);
+    }
+
+    /// [`inverse`](Self::inverse) of two lines at once (each `len()` long).
+    pub fn inverse_pair(&self, a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
+        self.pair(a, b, s, false);
+    }
+
+    fn pair(&self, a: &mut [f64], b: &mut [f64], s: &mut LineScratch, forward: bool) {
+        assert!(
+            a.len() == self.n && b.len() == self.n,
+            "Transform1d: a line has the wrong length"
+        );
+        match &self.pair {
+            PairPlan::Type23 { fft, tw } => {
+                let f = fft.as_ref();
+                match (self.bc, forward) {
+                    (Bc::NeumannFace, true) => type2_pair::<false>(f, tw, a, b, s),
+                    (Bc::NeumannFace, false) => type3_pair::<false>(f, tw, a, b, s),
+                    (Bc::DirichletFace, true) => type2_pair::<true>(f, tw, a, b, s),
+                    (Bc::DirichletFace, false) => type3_pair::<true>(f, tw, a, b, s),
+                    // DirichletNeumannNode: DST-III forward, DST-II inverse.
+                    (_, true) => type3_pair::<true>(f, tw, a, b, s),
+                    (_, false) => type2_pair::<true>(f, tw, a, b, s),
+                }
+            }
+            PairPlan::Type4 { fft, pre, post } => {
+                let f = fft.as_ref();
+                if self.bc == Bc::DirichletNeumann {
+                    type4_line::<true>(f, pre, post, a, s);
+                    type4_line::<true>(f, pre, post, b, s);
+                } else {
+                    type4_line::<false>(f, pre, post, a, s);
+                    type4_line::<false>(f, pre, post, b, s);
+                }
+            }
+            PairPlan::Dst1 { fft, sin } => dst1_pair(fft.as_ref(), sin, a, b, s),
+            PairPlan::Hartley(fft) => hartley_pair(fft.as_ref(), a, b, s),
+            PairPlan::Single if forward => {
+                self.forward(a, s);
+                self.forward(b, s);
+            }
+            PairPlan::Single => {
+                self.inverse(a, s);
+                self.inverse(b, s);
+            }
+        }
+    }
+
+    /// Forward (`forward = true`) or inverse transform of every line of `buf` (consecutive
+    /// rows of `len()`): lines (0, 1), (2, 3), … in pairs, an odd last line alone. The
+    /// pairing depends on the line index only, never on the thread.
+    fn lines(&self, buf: &mut [f64], s: &mut LineScratch, forward: bool) {
+        let mut pairs = buf.chunks_exact_mut(2 * self.n);
+        for p in &mut pairs {
+            let (a, b) = p.split_at_mut(self.n);
+            self.pair(a, b, s, forward);
+        }
+        let rest = pairs.into_remainder();
+        if !rest.is_empty() {
+            if forward {
+                self.forward(rest, s);
+            } else {
+                self.inverse(rest, s);
+            }
+        }
+    }
 }
 
 /// DST-I with a zeroed scratch. rustdct 0.7.1's `Dst1ConvertToFft` (used for n ≥ 25)
 /// never writes the two zero entries (0 and n+1) of its odd extension in the scratch, so a
 /// reused scratch leaks the previous call's FFT output into the result (measured: errors
 /// 1e-12 at n = 30, 1e-6 at n = 64). Zeroing costs O(n), small next to the transform.
+/// (Single-line path only; the paired path has its own DST-I.)
 fn dst1(p: &dyn Dst1<f64>, line: &mut [f64], s: &mut LineScratch) {
     s.real.iter_mut().for_each(|v| *v = 0.0);
     p.process_dst1_with_scratch(line, &mut s.real);
@@ -278,12 +471,235 @@ fn hartley(fft: &dyn Fft<f64>, line: &mut [f64], s: &mut LineScratch) {
     }
 }
 
-/// Copies the `rows × cols` row-major block `src` into `dst` as `cols × rows`.
+/// Runs the paired path's FFT `s.zi → s.zo` (the input is clobbered).
+fn run_fft(fft: &dyn Fft<f64>, s: &mut LineScratch) {
+    fft.process_outofplace_with_scratch(&mut s.zi, &mut s.zo, &mut s.zs);
+}
+
+/// DCT-II (`DST = false`) or DST-II (`DST = true`) of lines `a` and `b` (Makhoul 1980):
+/// even samples in order then odd samples reversed (negated for DST-II) form
+/// `z = v_a + i v_b`; `Z = FFT_N(z)`; the spectra separate as `V_a[k] = (Z[k] + Z̄[N−k])/2`,
+/// `V_b[k] = (Z[k] − Z̄[N−k])/2i`, and `X[k] = Re(e^{−iπk/2N} V[k])` (DST-II: `X` reversed).
+/// Modes k and N−k are computed together from `Z[k]`, `Z[N−k]` (twiddle of N−k: the
+/// swapped twiddle of k).
+fn type2_pair<const DST: bool>(
+    fft: &dyn Fft<f64>,
+    tw: &[Complex<f64>],
+    a: &mut [f64],
+    b: &mut [f64],
+    s: &mut LineScratch,
+) {
+    let n = a.len();
+    let h = n.div_ceil(2);
+    let sg = if DST { -1.0 } else { 1.0 };
+    let (even, odd) = s.zi[..n].split_at_mut(h);
+    for (((e, o), pa), pb) in even
+        .iter_mut()
+        .zip(odd.iter_mut().rev())
+        .zip(a.chunks_exact(2))
+        .zip(b.chunks_exact(2))
+    {
+        *e = Complex::new(pa[0], pb[0]);
+        *o = Complex::new(sg * pa[1], sg * pb[1]);
+    }
+    if n % 2 == 1 {
+        even[h - 1] = Complex::new(a[n - 1], b[n - 1]);
+    }
+    run_fft(fft, s);
+    let z = &s.zo[..n];
+    // Output position of mode k.
+    let o = |k: usize| if DST { n - 1 - k } else { k };
+    // k = 0 (twiddle ½): X = Re/Im Z[0].
+    a[o(0)] = z[0].re;
+    b[o(0)] = z[0].im;
+    for k in 1..h {
+        let (zk, zm, t) = (z[k], z[n - k], tw[k]);
+        let (rp, rm) = (zk.re + zm.re, zk.re - zm.re);
+        let (ip, im) = (zk.im + zm.im, zk.im - zm.im);
+        a[o(k)] = t.re * rp + t.im * im;
+        b[o(k)] = t.re * ip - t.im * rm;
+        a[o(n - k)] = t.im * rp - t.re * im;
+        b[o(n - k)] = t.im * ip + t.re * rm;
+    }
+    if n % 2 == 0 && n > 0 {
+        // k = N/2 pairs with itself.
+        let (zk, c) = (z[n / 2], tw[n / 2].re);
+        a[o(n / 2)] = 2.0 * c * zk.re;
+        b[o(n / 2)] = 2.0 * c * zk.im;
+    }
+}
+
+/// DCT-III (`DST = false`) or DST-III (`DST = true`) of lines `a` and `b`, the inverse
+/// of [`type2_pair`] up to N/2: `z[k] = ((X_a[k] − X_b[N−k]) + i (X_a[N−k] + X_b[k]))
+/// e^{−iπk/2N}/2` (with `X[N] = 0`; DST-III reads `X` reversed) is Hermitian-symmetric per
+/// line, so `FFT_N(z)` carries line a in its real and line b in its imaginary part; the
+/// even/odd permutation (odd samples negated for DST-III) puts the samples in place.
+fn type3_pair<const DST: bool>(
+    fft: &dyn Fft<f64>,
+    tw: &[Complex<f64>],
+    a: &mut [f64],
+    b: &mut [f64],
+    s: &mut LineScratch,
+) {
+    let n = a.len();
+    let h = n.div_ceil(2);
+    // Position of spectral entry k.
+    let at = |k: usize| if DST { n - 1 - k } else { k };
+    let zi = &mut s.zi[..n];
+    zi[0] = Complex::new(0.5 * a[at(0)], 0.5 * b[at(0)]);
+    for k in 1..h {
+        let (ak, am, bk, bm, t) = (a[at(k)], a[at(n - k)], b[at(k)], b[at(n - k)], tw[k]);
+        // u_k = (ak − bm) + i (am + bk) times conj(t); u_{N−k} = (am − bk) + i (ak + bm)
+        // times conj(twiddle N−k) = (t.im, −t.re).
+        let (ur, ui) = (ak - bm, am + bk);
+        zi[k] = Complex::new(ur * t.re + ui * t.im, ui * t.re - ur * t.im);
+        let (vr, vi) = (am - bk, ak + bm);
+        zi[n - k] = Complex::new(vr * t.im + vi * t.re, vi * t.im - vr * t.re);
+    }
+    if n % 2 == 0 && n > 0 {
+        let k = n / 2;
+        let (ak, bk, t) = (a[at(k)], b[at(k)], tw[k]);
+        let (ur, ui) = (ak - bk, ak + bk);
+        zi[k] = Complex::new(ur * t.re + ui * t.im, ui * t.re - ur * t.im);
+    }
+    run_fft(fft, s);
+    let sg = if DST { -1.0 } else { 1.0 };
+    let (even, odd) = s.zo[..n].split_at(h);
+    for (((pa, pb), e), o) in a
+        .chunks_exact_mut(2)
+        .zip(b.chunks_exact_mut(2))
+        .zip(even.iter())
+        .zip(odd.iter().rev())
+    {
+        pa[0] = e.re;
+        pb[0] = e.im;
+        pa[1] = sg * o.re;
+        pb[1] = sg * o.im;
+    }
+    if n % 2 == 1 {
+        a[n - 1] = even[h - 1].re;
+        b[n - 1] = even[h - 1].im;
+    }
+}
+
+/// DCT-IV (`DST = false`) or DST-IV (`DST = true`) of one line of even length N through
+/// one N/2-point FFT: `z[j] = (x[2j] + i x[N−1−2j]) e^{−iπ(4j+1)/4N}`,
+/// `W[k] = e^{−iπk/N} FFT(z)[k]`, `X[2k] = Re W[k]`, `X[N−1−2k] = −Im W[k]`.
+/// DST-IV(x)[k] = (−1)^k DCT-IV(reversed x)[k].
+fn type4_line<const DST: bool>(
+    fft: &dyn Fft<f64>,
+    pre: &[Complex<f64>],
+    post: &[Complex<f64>],
+    x: &mut [f64],
+    s: &mut LineScratch,
+) {
+    let m = x.len() / 2;
+    for (((z, p), lo), hi) in s.zi[..m]
+        .iter_mut()
+        .zip(pre.iter())
+        .zip(x.chunks_exact(2))
+        .zip(x.chunks_exact(2).rev())
+    {
+        // lo = (x[2j], x[2j+1]), hi = (x[N−2−2j], x[N−1−2j]).
+        let c = if DST {
+            Complex::new(hi[1], lo[0])
+        } else {
+            Complex::new(lo[0], hi[1])
+        };
+        *z = c * p;
+    }
+    run_fft(fft, s);
+    let w = &mut s.zo[..m];
+    for (v, p) in w.iter_mut().zip(post.iter()) {
+        *v *= p;
+    }
+    let sg = if DST { 1.0 } else { -1.0 };
+    // Chunk k = (x[2k], x[2k+1]); x[2k+1] = x[N−1−2k'] with k' = N/2 − 1 − k.
+    for ((pair, e), o) in x.chunks_exact_mut(2).zip(w.iter()).zip(w.iter().rev()) {
+        pair[0] = e.re;
+        pair[1] = sg * o.im;
+    }
+}
+
+/// DST-I `S[k] = Σ_j x[j] sin(π(j+1)(k+1)/M)`, M = N+1, of lines `a` and `b` through one
+/// M-point FFT (FFTPACK's sint): with `x_j` = line[j−1] (x_0 = 0),
+/// `y_j = sin(πj/M)(x_j + x_{M−j}) + (x_j − x_{M−j})/2` and `Y = FFT_M(y)` (both lines in
+/// one FFT, separated as in [`type2_pair`]), `S_{2k} = −Im Y_k` and
+/// `S_{2k+1} = S_{2k−1} + Re Y_k`, `S_1 = Re Y_0 / 2` (1-based S as in x).
+fn dst1_pair(fft: &dyn Fft<f64>, sin: &[f64], a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
+    let n = a.len();
+    let m = n + 1;
+    let zi = &mut s.zi[..m];
+    zi[0] = Complex::new(0.0, 0.0);
+    // y_j and y_{M−j} share their terms (sin(π(M−j)/M) = sin(πj/M)); j = M/2 (M even)
+    // pairs with itself and gives sin·2x + 0.
+    for j in 1..=m / 2 {
+        // x_j = line[j − 1], x_{M−j} = line[M − j − 1] = line[n − j].
+        let (aj, am, bj, bm) = (a[j - 1], a[n - j], b[j - 1], b[n - j]);
+        let (sa, da) = (sin[j] * (aj + am), 0.5 * (aj - am));
+        let (sb, db) = (sin[j] * (bj + bm), 0.5 * (bj - bm));
+        zi[j] = Complex::new(sa + da, sb + db);
+        zi[m - j] = Complex::new(sa - da, sb - db);
+    }
+    run_fft(fft, s);
+    let z = &s.zo[..m];
+    let (mut sa, mut sb) = (0.5 * z[0].re, 0.5 * z[0].im);
+    a[0] = sa;
+    b[0] = sb;
+    for k in 1..=n / 2 {
+        let (zk, zm) = (z[k], z[m - k]);
+        // S_{2k} (line index 2k − 1); 2k ≤ n always here.
+        a[2 * k - 1] = 0.5 * (zm.im - zk.im);
+        b[2 * k - 1] = 0.5 * (zk.re - zm.re);
+        if 2 * k < n {
+            sa += 0.5 * (zk.re + zm.re);
+            sb += 0.5 * (zk.im + zm.im);
+            a[2 * k] = sa;
+            b[2 * k] = sb;
+        }
+    }
+}
+
+/// Hartley transforms of lines `a` and `b` through one N-point FFT of `a + i b`:
+/// `H_a[k] = (Re Z_k − Im Z_k + Re Z_{N−k} + Im Z_{N−k})/2`,
+/// `H_b[k] = (Re Z_k + Im Z_k − Re Z_{N−k} + Im Z_{N−k})/2`.
+fn hartley_pair(fft: &dyn Fft<f64>, a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
+    let n = a.len();
+    for ((z, &x), &y) in s.zi.iter_mut().zip(a.iter()).zip(b.iter()) {
+        *z = Complex::new(x, y);
+    }
+    run_fft(fft, s);
+    let z = &s.zo[..n];
+    a[0] = z[0].re;
+    b[0] = z[0].im;
+    for k in 1..n.div_ceil(2) {
+        let (zk, zm) = (z[k], z[n - k]);
+        a[k] = 0.5 * ((zk.re - zk.im) + (zm.re + zm.im));
+        b[k] = 0.5 * ((zk.re + zk.im) - (zm.re - zm.im));
+        a[n - k] = 0.5 * ((zm.re - zm.im) + (zk.re + zk.im));
+        b[n - k] = 0.5 * ((zm.re + zm.im) - (zk.re - zk.im));
+    }
+    if n % 2 == 0 && n > 0 {
+        // k = N/2 pairs with itself.
+        a[n / 2] = z[n / 2].re;
+        b[n / 2] = z[n / 2].im;
+    }
+}
+
+/// Copies the `rows × cols` row-major block `src` into `dst` as `cols × rows`, in 8 × 8
+/// tiles (each tile's 8 destination rows stay in L1).
 fn transpose(src: &[f64], dst: &mut [f64], rows: usize, cols: usize) {
-    for r in 0..rows {
-        let row = &src[r * cols..(r + 1) * cols];
-        for (c, &v) in row.iter().enumerate() {
-            dst[c * rows + r] = v;
+    const B: usize = 8;
+    for r0 in (0..rows).step_by(B) {
+        let r1 = (r0 + B).min(rows);
+        for c0 in (0..cols).step_by(B) {
+            let c1 = (c0 + B).min(cols);
+            for r in r0..r1 {
+                let row = &src[r * cols + c0..r * cols + c1];
+                for (c, &v) in (c0..c1).zip(row) {
+                    dst[c * rows + r] = v;
+                }
+            }
         }
     }
 }
@@ -311,9 +727,10 @@ fn check_coefficients(alpha: f64, beta: f64) -> Result<(), FluidError> {
 
 /// Exact fast solver of `(α I − β L_h) φ = f` on a [`Grid`] with one [`Bc`] per axis.
 ///
-/// Plans and the work buffer are built once in [`HelmholtzSolver::new`]; each
+/// Plans are built once in [`HelmholtzSolver::new`]; each
 /// [`solve`](HelmholtzSolver::solve) is three parallel passes (rayon, over independent
-/// x–y slabs or x–z planes), so the result is bitwise identical for any thread count.
+/// x–y slabs or x–z planes), in place in the output, with lines transformed in pairs fixed
+/// by their index (module docs), so the result is bitwise identical for any thread count.
 ///
 /// **Singular case.** With `α = 0` and every axis `NeumannFace` or `Periodic`, the
 /// operator annihilates constants. The solver then sets the constant mode to zero: the
@@ -328,7 +745,6 @@ pub struct HelmholtzSolver {
     lambda: [Vec<f64>; 3],
     inv_norm: f64,
     singular: bool,
-    work: Vec<f64>,
 }
 
 impl HelmholtzSolver {
@@ -353,7 +769,6 @@ impl HelmholtzSolver {
             lambda,
             inv_norm,
             singular,
-            work: vec![0.0; grid.len()],
         })
     }
 
@@ -402,62 +817,74 @@ impl HelmholtzSolver {
 
         // Pass 1: forward x and y within each z-slab (y-lines made contiguous by a local
         // transpose of the slab, which stays in cache).
-        out.copy_from_slice(f);
         out.par_chunks_mut(nx * ny)
-            .for_each_init(slab_scratch, |s, slab| {
-                for line in slab.chunks_exact_mut(nx) {
-                    tx.forward(line, &mut s.x);
-                }
+            .zip(f.par_chunks(nx * ny))
+            .for_each_init(slab_scratch, |s, (slab, src)| {
+                slab.copy_from_slice(src);
+                tx.lines(slab, &mut s.x, true);
                 transpose(slab, &mut s.t, ny, nx);
-                for line in s.t.chunks_exact_mut(ny) {
-                    ty.forward(line, &mut s.y);
-                }
+                ty.lines(&mut s.t, &mut s.y, true);
                 transpose(&s.t, slab, nx, ny);
             });
 
-        // Pass 2: per y-plane, gather z-lines into `work` (layout [j][i][k], z fastest),
-        // forward z, divide by the eigenvalue sum, inverse z: z is last in and first out,
-        // so the modal division needs no extra pass.
-        let src: &[f64] = out;
-        self.work.par_chunks_mut(nx * nz).enumerate().for_each_init(
-            || tz.scratch(),
-            |s, (j, plane)| {
-                for k in 0..nz {
-                    let row = &src[(k * ny + j) * nx..(k * ny + j + 1) * nx];
+        // Pass 2: per y-plane j, gather its z-lines (the rows (k, j) of every slab k, which
+        // no other plane touches) into a plane buffer (layout [i][k], z fastest), forward
+        // z, divide by the eigenvalue sum, inverse z, scatter back to the same rows: z is
+        // last in and first out, so the modal division needs no extra pass. z-lines
+        // (i, i+1) go in pairs.
+        let singular = self.singular;
+        let divide = |line: &mut [f64], i: usize, j: usize| {
+            let base = alpha + beta * (lx[i] + ly[j]);
+            for (v, &l) in line.iter_mut().zip(lz.iter()) {
+                *v *= inv_norm / (base + beta * l);
+            }
+            // The divisor is 0 only for the constant mode (0, 0, 0) of the singular case
+            // (every other eigenvalue sum is > 0): drop that mode (mean projection).
+            if singular && i == 0 && j == 0 {
+                line[0] = 0.0;
+            }
+        };
+        let mut planes: Vec<Vec<&mut [f64]>> = (0..ny).map(|_| Vec::with_capacity(nz)).collect();
+        for (r, row) in out.chunks_exact_mut(nx).enumerate() {
+            planes[r % ny].push(row);
+        }
+        planes.into_par_iter().enumerate().for_each_init(
+            || (tz.scratch(), vec![0.0; nx * nz]),
+            |(s, plane), (j, mut rows)| {
+                for (k, row) in rows.iter().enumerate() {
                     for (i, &v) in row.iter().enumerate() {
                         plane[i * nz + k] = v;
                     }
                 }
-                for (i, line) in plane.chunks_exact_mut(nz).enumerate() {
-                    tz.forward(line, s);
-                    let base = alpha + beta * (lx[i] + ly[j]);
-                    for (v, &l) in line.iter_mut().zip(lz.iter()) {
-                        let d = base + beta * l;
-                        // d = 0 only for the constant mode of the singular case: drop it
-                        // (mean projection); every other d is > 0.
-                        *v = if d == 0.0 { 0.0 } else { *v * inv_norm / d };
+                let mut pairs = plane.chunks_exact_mut(2 * nz);
+                for (p, two) in (&mut pairs).enumerate() {
+                    let (a, b) = two.split_at_mut(nz);
+                    tz.forward_pair(a, b, s);
+                    divide(a, 2 * p, j);
+                    divide(b, 2 * p + 1, j);
+                    tz.inverse_pair(a, b, s);
+                }
+                let last = pairs.into_remainder();
+                if !last.is_empty() {
+                    tz.forward(last, s);
+                    divide(last, nx - 1, j);
+                    tz.inverse(last, s);
+                }
+                for (k, row) in rows.iter_mut().enumerate() {
+                    for (i, v) in row.iter_mut().enumerate() {
+                        *v = plane[i * nz + k];
                     }
-                    tz.inverse(line, s);
                 }
             },
         );
 
-        // Pass 3: scatter back per z-slab, inverse y and x.
-        let work: &[f64] = &self.work;
+        // Pass 3: inverse y and x per z-slab.
         out.par_chunks_mut(nx * ny)
-            .enumerate()
-            .for_each_init(slab_scratch, |s, (k, slab)| {
-                for (p, v) in slab.iter_mut().enumerate() {
-                    *v = work[p * nz + k];
-                }
+            .for_each_init(slab_scratch, |s, slab| {
                 transpose(slab, &mut s.t, ny, nx);
-                for line in s.t.chunks_exact_mut(ny) {
-                    ty.inverse(line, &mut s.y);
-                }
+                ty.lines(&mut s.t, &mut s.y, false);
                 transpose(&s.t, slab, nx, ny);
-                for line in slab.chunks_exact_mut(nx) {
-                    tx.inverse(line, &mut s.x);
-                }
+                tx.lines(slab, &mut s.x, false);
             });
     }
 

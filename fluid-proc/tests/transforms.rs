@@ -271,24 +271,47 @@ fn eigenvalue_formulas() {
     ));
 }
 
-/// A solve is bitwise identical on 1 and 2 threads (each line is transformed on its own).
+/// A solve is bitwise identical on 1, 2 and 3 threads: lines are paired by index, never by
+/// thread. The second box has odd line counts on every axis (an unpaired last line in
+/// every pass) and puts DST-I, the odd-length type-4 fallback and Hartley on it.
 #[test]
 fn deterministic_across_threads() {
-    let grid = boxes()[1];
-    let bc = [Bc::DirichletNeumannNode, Bc::DirichletFace, Bc::Periodic];
-    let f = Rng(5).vec(grid.len());
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut solver = HelmholtzSolver::new(grid, bc, ALPHA, BETA).unwrap();
-        let mut out = vec![0.0; grid.len()];
-        pool.install(|| solver.solve(&f, &mut out));
-        out
-    };
-    let (a, b) = (run(1), run(2));
-    assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+    let cases = [
+        (
+            boxes()[1],
+            [Bc::DirichletNeumannNode, Bc::DirichletFace, Bc::Periodic],
+        ),
+        (
+            Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(),
+            [Bc::DirichletNode, Bc::NeumannDirichlet, Bc::Periodic],
+        ),
+        (
+            Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(),
+            [Bc::DirichletNeumann, Bc::Periodic, Bc::DirichletNode],
+        ),
+    ];
+    for (grid, bc) in cases {
+        let f = Rng(5).vec(grid.len());
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut solver = HelmholtzSolver::new(grid, bc, ALPHA, BETA).unwrap();
+            let mut out = vec![0.0; grid.len()];
+            pool.install(|| solver.solve(&f, &mut out));
+            out
+        };
+        let a = run(1);
+        for threads in [2, 3] {
+            let b = run(threads);
+            assert!(
+                a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "{:?} {bc:?}: 1 vs {threads} threads differ",
+                grid.n
+            );
+        }
+    }
 }
 
 /// Ill-posed coefficients are refused with an error that says why.
@@ -315,4 +338,73 @@ fn rejects_bad_coefficients() {
         HelmholtzSolver::new(bad, [Bc::Periodic; 3], 1.0, 1.0),
         Err(FluidError::InvalidGrid(_))
     ));
+}
+
+/// The paired transforms (two lines per complex FFT) equal the single-line rustdct ones,
+/// forward and inverse, for every BC and lengths covering the edge sizes, odd, even,
+/// prime, rustdct's butterfly/split-radix/FFT regimes and the production sizes. The scratch
+/// is reused across sizes' calls (as in the solver), and each line of a pair is compared
+/// against its own single-line transform, so cross-talk between the two lines would show.
+#[test]
+fn paired_equals_single_line() {
+    let sizes = [
+        1usize, 2, 3, 5, 7, 8, 20, 23, 24, 25, 30, 42, 50, 64, 99, 100, 101, 150, 180, 450,
+    ];
+    let mut rng = Rng(17);
+    let mut worst = 0.0f64;
+    for bc in Bc::ALL {
+        let mut worst_bc = 0.0f64;
+        for n in sizes {
+            let t = Transform1d::new(bc, n).unwrap();
+            let mut s = t.scratch();
+            for trial in 0..3 {
+                let (a0, b0) = (rng.vec(n), rng.vec(n));
+                // Third trial: a line of zeros beside a random one (the odd-count partner).
+                let b0 = if trial == 2 { vec![0.0; n] } else { b0 };
+                for forward in [true, false] {
+                    let (mut a, mut b) = (a0.clone(), b0.clone());
+                    let (mut ra, mut rb) = (a0.clone(), b0.clone());
+                    if forward {
+                        t.forward_pair(&mut a, &mut b, &mut s);
+                        t.forward(&mut ra, &mut s);
+                        t.forward(&mut rb, &mut s);
+                    } else {
+                        t.inverse_pair(&mut a, &mut b, &mut s);
+                        t.inverse(&mut ra, &mut s);
+                        t.inverse(&mut rb, &mut s);
+                    }
+                    // Relative to the pair's largest entry (the zero line has no scale
+                    // of its own; leakage into it is measured against its partner).
+                    let scale = max_abs(&ra).max(max_abs(&rb));
+                    for (x, r) in [(&a, &ra), (&b, &rb)] {
+                        let err = x
+                            .iter()
+                            .zip(r.iter())
+                            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+                            / scale;
+                        assert!(
+                            err <= 1e-13,
+                            "{bc:?} n = {n} forward = {forward}: paired vs single {err:e}"
+                        );
+                        worst_bc = worst_bc.max(err);
+                    }
+                }
+                // Round trip of the pair: inverse_pair(forward_pair(x)) = norm · x.
+                let (mut a, mut b) = (a0.clone(), b0.clone());
+                t.forward_pair(&mut a, &mut b, &mut s);
+                t.inverse_pair(&mut a, &mut b, &mut s);
+                let c = t.norm();
+                let err = a
+                    .iter()
+                    .chain(&b)
+                    .zip(a0.iter().chain(&b0))
+                    .fold(0.0f64, |m, (p, q)| m.max((p - c * q).abs()))
+                    / (c * max_abs(&a0));
+                assert!(err <= 1e-13, "{bc:?} n = {n}: pair round trip {err:e}");
+            }
+        }
+        println!("{bc:?}: worst paired vs single-line relative difference {worst_bc:.2e}");
+        worst = worst.max(worst_bc);
+    }
+    println!("worst over all BCs and sizes: {worst:.2e}");
 }
