@@ -186,6 +186,20 @@ impl MacLayout {
         })
     }
 
+    /// Physical position (m, box corner at the origin) of the unknown `ijk` (array
+    /// indices) of component `c`: its own axis on faces, the others at cell centres.
+    pub fn position(&self, c: usize, ijk: [usize; 3]) -> [f64; 3] {
+        let h = self.cells.h;
+        [0, 1, 2].map(|a| {
+            let idx = (ijk[a] + self.offset(c, a)) as f64;
+            if a == c {
+                idx * h[a]
+            } else {
+                (idx + 0.5) * h[a]
+            }
+        })
+    }
+
     /// A zero velocity field.
     pub fn zero_velocity(&self) -> MacVelocity {
         [0, 1, 2].map(|c| vec![0.0; self.component[c].len()])

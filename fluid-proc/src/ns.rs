@@ -447,16 +447,7 @@ impl NavierStokes {
 
     /// Physical position (m) of unknown `m` of component `c`, the box corner at the origin.
     pub fn position(&self, c: usize, m: usize) -> [f64; 3] {
-        let ijk = self.layout.component[c].ijk(m);
-        let h = self.layout.cells.h;
-        [0, 1, 2].map(|a| {
-            let idx = (ijk[a] + self.layout.offset(c, a)) as f64;
-            if a == c {
-                idx * h[a]
-            } else {
-                (idx + 0.5) * h[a]
-            }
-        })
+        self.layout.position(c, self.layout.component[c].ijk(m))
     }
 
     /// Max |D u| of the current state (1/s).

@@ -13,7 +13,7 @@
 //!   on the wall faces); BCs (`Periodic`, `DirichletNode`, `DirichletFace`);
 //! - w: n_x × n_y × (n_z−1), at z-face k+1; BCs (`Periodic`, `DirichletFace`, `DirichletNode`).
 //!
-//! [`ChannelComponents`] holds the three grids and [`COMPONENT_BC`] their conditions. A
+//! [`ChannelComponents`] holds the three grids and ([`ChannelComponents::bc`]) their conditions. A
 //! velocity is `[Vec<f64>; 3]` (the same shape as `mac::MacVelocity`).
 //!
 //! # Discretisation (standard staggered stress form)
@@ -114,15 +114,9 @@
 
 use rayon::prelude::*;
 
+use crate::mac::{AxisKind, MacLayout};
 use crate::transforms::{Bc, HelmholtzSolver};
 use crate::{FluidError, Grid};
-
-/// Transform boundary conditions of u, v, w (homogeneous no-slip walls, periodic x).
-pub const COMPONENT_BC: [[Bc; 3]; 3] = [
-    [Bc::Periodic, Bc::DirichletFace, Bc::DirichletFace],
-    [Bc::Periodic, Bc::DirichletNode, Bc::DirichletFace],
-    [Bc::Periodic, Bc::DirichletFace, Bc::DirichletNode],
-];
 
 /// Chunk length of the deterministic parallel reductions (fixed, so sums are bitwise
 /// identical for any thread count).
@@ -164,33 +158,28 @@ pub enum ViscousError {
     },
 }
 
-/// The three velocity grids of the periodic channel.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The three velocity grids of the periodic channel: the [`MacLayout`] with kinds
+/// [periodic, walls, walls], whose arrays and conditions this module shares.
+#[derive(Clone, Debug)]
 pub struct ChannelComponents {
     /// The cells (also u's grid).
     pub cells: Grid,
     /// Grids of u, v, w: n, n − e_y, n − e_z cells.
     pub grids: [Grid; 3],
+    layout: MacLayout,
 }
 
 impl ChannelComponents {
     /// The grids for `cells`; needs n_y, n_z ≥ 2.
     pub fn new(cells: Grid) -> Result<Self, FluidError> {
-        let cells = Grid::new(cells.n, cells.h)?;
-        let [nx, ny, nz] = cells.n;
-        if ny < 2 || nz < 2 {
-            return Err(FluidError::InvalidGrid(format!(
-                "a walled channel needs at least 2 cells across y and z, got {ny} × {nz}"
-            )));
-        }
-        Ok(Self {
-            cells,
-            grids: [
-                cells,
-                Grid::new([nx, ny - 1, nz], cells.h)?,
-                Grid::new([nx, ny, nz - 1], cells.h)?,
-            ],
-        })
+        let layout = MacLayout::new(cells, [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls])?;
+        Ok(Self { cells: layout.cells, grids: layout.component, layout })
+    }
+
+    /// Transform boundary conditions of component `c` (homogeneous no-slip walls,
+    /// periodic x).
+    pub fn bc(&self, c: usize) -> [Bc; 3] {
+        self.layout.velocity_bc(c)
     }
 
     /// Lengths of the u, v, w arrays.
@@ -205,13 +194,7 @@ impl ChannelComponents {
 
     /// Physical position of unknown `(i, j, k)` of component `c` (box corner at 0).
     pub fn position(&self, c: usize, i: usize, j: usize, k: usize) -> [f64; 3] {
-        let [hx, hy, hz] = self.cells.h;
-        let at = |m: usize, h: f64, own: bool| if own { (m + 1) as f64 * h } else { (m as f64 + 0.5) * h };
-        [
-            if c == 0 { i as f64 * hx } else { (i as f64 + 0.5) * hx },
-            at(j, hy, c == 1),
-            at(k, hz, c == 2),
-        ]
+        self.layout.position(c, [i, j, k])
     }
 }
 
@@ -761,7 +744,7 @@ fn preconditioners(comps: &ChannelComponents, alpha_rho: f64, mu_ref: f64) -> Re
     if !(mu_ref.is_finite() && mu_ref > 0.0) {
         return Err(ViscousError::InvalidParameters(format!("reference viscosity {mu_ref}: must be finite and > 0")));
     }
-    let make = |c: usize| HelmholtzSolver::new(comps.grids[c], COMPONENT_BC[c], alpha_rho, mu_ref);
+    let make = |c: usize| HelmholtzSolver::new(comps.grids[c], comps.bc(c), alpha_rho, mu_ref);
     Ok([make(0)?, make(1)?, make(2)?])
 }
 

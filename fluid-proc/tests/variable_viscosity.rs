@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use fluid_proc::variable_viscosity::{
     ChannelComponents, EdgeAverage, PcgOptions, ReferenceViscosity, Scaling, StressOperator, VariableViscositySolver,
-    ViscosityField, ViscousError, COMPONENT_BC,
+    ViscosityField, ViscousError,
 };
 use fluid_proc::{apply_operator, Grid};
 
@@ -85,7 +85,7 @@ fn gradient(comps: &ChannelComponents, d: &[f64]) -> Vel {
 fn minus_mu_laplacian(comps: &ChannelComponents, mu: f64, u: &Vel) -> Vel {
     let mut out = comps.zero_velocity();
     for c in 0..3 {
-        apply_operator(&comps.grids[c], COMPONENT_BC[c], 0.0, mu, &u[c], &mut out[c]);
+        apply_operator(&comps.grids[c], comps.bc(c), 0.0, mu, &u[c], &mut out[c]);
     }
     out
 }
@@ -574,7 +574,7 @@ fn lambda_five_sphere_converges_within_the_measured_bound() {
     }
     let t_op = t0.elapsed().as_secs_f64() / reps as f64;
     let mut pre: Vec<_> =
-        (0..3).map(|c| fluid_proc::HelmholtzSolver::new(comps.grids[c], COMPONENT_BC[c], 1e8, MU_O).unwrap()).collect();
+        (0..3).map(|c| fluid_proc::HelmholtzSolver::new(comps.grids[c], comps.bc(c), 1e8, MU_O).unwrap()).collect();
     let t0 = Instant::now();
     for _ in 0..reps {
         for c in 0..3 {
