@@ -1,12 +1,16 @@
 //! # coupler — the coupling protocol and the `rbc` supervisor
 //!
-//! For now it holds the supervisor's side: which participants a scene needs
+//! It holds the supervisor's side: which participants a scene needs
 //! ([`participants`]), how to find and start them ([`supervisor`]) and how their
-//! reports become `summary.json`. The iceoryx2 transport arrives with the coupling issue
-//! and will be the only module of the workspace that links iceoryx2.
+//! reports become `summary.json`; and the coupling channel between participants: the wire
+//! types ([`protocol`]) and the iceoryx2 transport ([`transport`], the only module of the
+//! workspace that links iceoryx2; see `docs/coupling.md`).
 
 pub mod check;
+pub mod probe;
+pub mod protocol;
 pub mod supervisor;
+pub mod transport;
 
 use scene::Scene;
 
