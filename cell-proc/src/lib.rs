@@ -10,8 +10,9 @@
 //! interaction (each adds into a force buffer and reports its energy), [`dpd`] the cytosol
 //! pair forces and their cell list, [`containment`] keeps cytosol inside the membrane,
 //! [`solver`] holds the state, integrates it and detects numerical trouble, [`stretch`]
-//! drives the Mills et al. (2004) optical-tweezers protocol and [`report`] runs a
-//! cell-only scene and writes its outputs.
+//! drives the Mills et al. (2004) optical-tweezers protocol, [`report`] runs a
+//! cell-only scene and writes its outputs, and [`coupled`] is the membrane as the cell
+//! side of an immersed-boundary coupling (SI markers, forces in, velocities out).
 
 pub mod geometry;
 pub mod mesh;
@@ -23,3 +24,4 @@ pub mod model;
 pub mod solver;
 pub mod stretch;
 pub mod report;
+pub mod coupled;

@@ -186,6 +186,12 @@ impl CellSolver {
         Ok(solver)
     }
 
+    /// Switches off the membrane's thermal random force (the dissipative part stays): for
+    /// the coupled membrane, whose plasma has no fluctuating hydrodynamics.
+    pub fn disable_membrane_noise(&mut self) {
+        self.viscosity.kbt = 0.0;
+    }
+
     /// Total force on every particle at positions `x` with velocities `v` for step `step`.
     pub fn forces(&mut self, x: &[Vec3], v: &[Vec3], step: u64) -> Vec<Vec3> {
         let nv = self.state.n_membrane;

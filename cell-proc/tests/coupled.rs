@@ -1,0 +1,114 @@
+//! The coupled membrane (SI markers): forces are −∇E in SI, a rigid translation changes no
+//! force, an overdamped relaxation with velocity ∝ force restores the rest shape with a
+//! falling energy, and a velocity that tears the membrane is refused with the state kept.
+
+mod common;
+
+use cell_proc::coupled::CoupledMembrane;
+use cell_proc::model::CellModel;
+
+fn membrane() -> CoupledMembrane {
+    let mut s = common::scene("stretch/nv500.toml", &["cell.cytosol.enabled=false"]);
+    s.stretch = None;
+    CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), [20e-6, 6e-6, 5e-6], 0.05).unwrap()
+}
+
+/// The rest shape stretched by 4 % along x and squeezed across (volume-preserving).
+fn stretched(m: &CoupledMembrane) -> Vec<[f64; 3]> {
+    let c = m.summary().centroid_m;
+    let s = 1.0 / 1.04f64.sqrt();
+    m.positions_m().iter().map(|p| [c[0] + 1.04 * (p[0] - c[0]), c[1] + s * (p[1] - c[1]), c[2] + s * (p[2] - c[2])]).collect()
+}
+
+#[test]
+fn forces_are_minus_the_energy_gradient_in_si() {
+    let mut m = membrane();
+    let x = stretched(&m);
+    m.set_positions_m(&x);
+    let (f, _) = m.forces_n();
+    let f_max = f.iter().flat_map(|v| v.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+    let eps = 1e-11; // m, about 1e-5 of an edge
+    let mut worst = 0.0f64;
+    for &(i, a) in &[(0usize, 0usize), (17, 1), (123, 2), (321, 0), (499, 1)] {
+        let mut xp = x.clone();
+        xp[i][a] += eps;
+        m.set_positions_m(&xp);
+        let ep = m.forces_n().1;
+        xp[i][a] -= 2.0 * eps;
+        m.set_positions_m(&xp);
+        let em = m.forces_n().1;
+        let fd = -(ep - em) / (2.0 * eps);
+        worst = worst.max((fd - f[i][a]).abs() / f_max);
+    }
+    println!("max |F + dE/dx| / max|F| = {worst:.2e} (max |F| = {f_max:.3e} N)");
+    assert!(f_max > 1e-13 && worst < 1e-5, "SI force vs energy gradient: {worst:e}");
+}
+
+#[test]
+fn a_rigid_translation_moves_the_centroid_and_changes_no_force() {
+    let mut m = membrane();
+    let x = stretched(&m);
+    m.set_positions_m(&x);
+    let (f0, e0) = m.forces_n();
+    let c0 = m.summary().centroid_m;
+    let u = [1e-3, -2e-4, 5e-5];
+    m.advance(&vec![u; m.marker_count()], 1e-4).unwrap();
+    let (f1, e1) = m.forces_n();
+    let c1 = m.summary().centroid_m;
+    for a in 0..3 {
+        assert!((c1[a] - c0[a] - u[a] * 1e-4).abs() < 1e-15, "centroid moved {:e} along {a}", c1[a] - c0[a]);
+    }
+    let scale = f0.iter().flat_map(|v| v.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+    // The membrane viscosity sees zero relative velocity in a translation: only round-off.
+    let diff = f0.iter().zip(&f1).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0, f64::max);
+    assert!(diff < 1e-9 * scale && ((e1 - e0) / e0).abs() < 1e-9, "translation changed forces by {diff:e} N");
+}
+
+#[test]
+fn overdamped_relaxation_restores_the_rest_shape_with_a_falling_energy() {
+    let mut m = membrane();
+    let e_rest = m.forces_n().1; // stress-free springs still store WLC–POW energy at l0
+    m.set_positions_m(&stretched(&m));
+    let (f, e_start) = m.forces_n();
+    let f_max = f.iter().flat_map(|v| v.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+    // Local drag ζ: the first step moves no vertex more than 1 nm (0.2 % of an edge).
+    let dt = 1e-5;
+    let zeta = f_max * dt / 1e-9;
+    let mut e_prev = e_start;
+    for n in 0..3000 {
+        let (f, e) = m.forces_n();
+        assert!(e <= e_prev * (1.0 + 1e-9), "energy rose at step {n}: {e_prev:e} -> {e:e} J");
+        e_prev = e;
+        let v: Vec<[f64; 3]> = f.iter().map(|f| [f[0] / zeta, f[1] / zeta, f[2] / zeta]).collect();
+        m.advance(&v, dt).unwrap();
+    }
+    let s = m.summary();
+    let (excess_start, excess_end) = (e_start - e_rest, e_prev - e_rest);
+    println!("elastic energy above rest {excess_start:.3e} J -> {excess_end:.3e} J; area error {:.2e}, volume error {:.2e}", s.area_rel_err, s.volume_rel_err);
+    assert!(excess_end < 0.05 * excess_start, "the excess energy only fell to {:.3} of the start", excess_end / excess_start);
+    assert!(s.area_rel_err.abs() < 1e-3 && s.volume_rel_err.abs() < 2e-3);
+}
+
+#[test]
+fn a_velocity_that_tears_the_membrane_is_refused_and_the_state_kept() {
+    let mut m = membrane();
+    let before = m.positions_m();
+    // Every other vertex thrown 5 µm along x in 1 µs: edges far beyond l_max.
+    let v: Vec<[f64; 3]> = (0..m.marker_count()).map(|i| if i % 2 == 0 { [5.0, 0.0, 0.0] } else { [0.0; 3] }).collect();
+    let e = m.advance(&v, 1e-6).unwrap_err();
+    println!("{e}");
+    assert_eq!(m.positions_m(), before);
+}
+
+#[test]
+fn the_stable_step_estimate_follows_numerics() {
+    let m = membrane();
+    let s = m.stable_step_s(1.2e-3, 1.0, 0.5);
+    println!("{s:?}");
+    // Nv = 500 on a 7.82 µm cell: Δs ≈ 0.56 µm; the area penalty binds (K ≫ G_s).
+    assert!(s.mean_edge_m > 0.45e-6 && s.mean_edge_m < 0.65e-6, "Δs = {:e}", s.mean_edge_m);
+    assert!(s.area_s < s.shear_s && s.step_s == 0.5 * s.area_s.min(s.bending_s));
+    // The shear limit scales as 2μ(1+λ)Δs/(πG_s) with G_s = 3.0 µN/m (the scene's μ0).
+    let shear = 2.0 * 1.2e-3 * 2.0 * s.mean_edge_m / (std::f64::consts::PI * 3.0e-6);
+    assert!((s.shear_s / shear - 1.0).abs() < 1e-9);
+}
