@@ -11,6 +11,7 @@ pub mod probe;
 pub mod protocol;
 pub mod supervisor;
 pub mod transport;
+pub mod exchange;
 
 use scene::Scene;
 

@@ -73,6 +73,8 @@ pub struct Instability {
     pub detail: String,
 }
 
+impl std::error::Error for Instability {}
+
 impl std::fmt::Display for Instability {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "check `{}` failed: {}", self.check, self.detail)

@@ -1,0 +1,186 @@
+//! The coupled IB step of the two participants, once over the transport (each side in its
+//! own process or thread, [`run_cell_side`], [`run_fluid_side`]) and once by direct calls
+//! ([`run_in_process`], the overhead baseline and the reference the transport runs are
+//! compared with bit for bit). The physics is the same code on both paths:
+//!
+//! step k, t_k = k Δt:
+//! 1. cell: F_k = membrane forces at X_k (N); send (X_k, F_k);
+//! 2. fluid: spread F_k (action = reaction checked), advance the plasma to t_{k+1} with the
+//!    boundary values of t_{k+1}, interpolate U_{k+1} at X_k; send U;
+//! 3. cell: X_{k+1} = X_k + Δt U (massless membrane following the fluid), with the cell
+//!    solver's checks.
+
+use std::time::Duration;
+
+use cell_proc::coupled::CoupledMembrane;
+use cell_proc::solver::Instability as CellInstability;
+use fluid_proc::mac::{BoundaryValues, MacVelocity};
+use fluid_proc::markers::MarkerGrid;
+use fluid_proc::ns::{Instability as FluidInstability, NavierStokes};
+
+use crate::protocol::{Hello, Role};
+use crate::transport::{Endpoint, TransportError};
+
+/// What ended a coupled run early.
+#[derive(Debug, thiserror::Error)]
+pub enum CoupledError {
+    /// The transport failed (handshake, peer death, timeout, mismatch).
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The membrane failed a check at step `step`.
+    #[error("cell side, step {step}: {source}")]
+    Cell {
+        /// The coupled step.
+        step: u64,
+        /// The check.
+        source: CellInstability,
+    },
+    /// The plasma failed a check at step `step`.
+    #[error("fluid side, step {step}: {source}")]
+    Fluid {
+        /// The coupled step.
+        step: u64,
+        /// The check.
+        source: FluidInstability,
+    },
+    /// The fluid solver was built for another Δt than the one agreed in the handshake.
+    #[error("fluid side: the plasma solver is built for dt = {fluid_dt_s:e} s but the handshake agreed dt = {agreed_dt_s:e} s (the cell's stable step is smaller); build the fluid side with the smaller step")]
+    StepMismatch {
+        /// The fluid solver's Δt (s).
+        fluid_dt_s: f64,
+        /// The agreed Δt (s).
+        agreed_dt_s: f64,
+    },
+    /// A marker came closer to a non-periodic end than the kernel support.
+    #[error("fluid side, step {step}: marker {marker} at {position:?} m is closer to a wall or the inflow than the kernel support")]
+    MarkerNearBoundary {
+        /// The coupled step.
+        step: u64,
+        /// The marker.
+        marker: usize,
+        /// Its position (m).
+        position: [f64; 3],
+    },
+}
+
+/// The fluid side of a coupled run: the solver, the IB view and the drive.
+pub struct FluidSide<'a> {
+    /// The plasma solver (its `dt` is the coupled step).
+    pub ns: &'a mut NavierStokes,
+    /// The IB view of its layout.
+    pub markers: &'a MarkerGrid,
+    /// Plasma density (kg/m³): force density → acceleration.
+    pub rho: f64,
+    /// Boundary values and flow-rate constraint at a time.
+    pub drive: &'a dyn Fn(f64) -> (BoundaryValues, Option<f64>),
+}
+
+/// What the fluid side measured over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FluidStats {
+    /// Worst |Σ grid force − Σ marker force| / Σ|F| of the spreads.
+    pub max_force_residual: f64,
+    /// Steps completed.
+    pub steps: u64,
+}
+
+impl FluidSide<'_> {
+    /// One fluid step: spread, advance, interpolate (the velocities into `out`).
+    fn step(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], accel: &mut MacVelocity, out: &mut [[f64; 3]], stats: &mut FluidStats) -> Result<(), CoupledError> {
+        if let Some(marker) = self.markers.first_unsupported(positions) {
+            return Err(CoupledError::MarkerNearBoundary { step: k, marker, position: positions[marker] });
+        }
+        let report = self.markers.spread_forces(positions, forces, self.rho, accel);
+        stats.max_force_residual = stats.max_force_residual.max(report.relative_residual);
+        let t_next = (k + 1) as f64 * self.ns.dt;
+        let (bv, q) = (self.drive)(t_next);
+        self.ns.step(&bv, q, Some(accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
+        self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, out);
+        stats.steps = k + 1;
+        Ok(())
+    }
+}
+
+fn triples(flat: &[f64]) -> Vec<[f64; 3]> {
+    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+fn flatten(v: &[[f64; 3]]) -> Vec<f64> {
+    v.iter().flatten().copied().collect()
+}
+
+/// The cell's hello: marker count, topology, and its largest stable step.
+pub fn cell_hello(membrane: &CoupledMembrane, max_stable_dt_s: f64) -> (Hello, Vec<u32>) {
+    let topology: Vec<u32> = membrane.triangles().iter().flatten().map(|&i| i as u32).collect();
+    (Hello::new(Role::Cell, membrane.marker_count() as u64, membrane.triangles().len() as u64, max_stable_dt_s), topology)
+}
+
+/// Runs the cell side for `steps` steps over `ep` (after the handshake, whose agreed step
+/// is used). Returns the agreed Δt.
+pub fn run_cell_side<S: iceoryx2::service::Service>(
+    ep: &mut Endpoint<S>,
+    membrane: &mut CoupledMembrane,
+    max_stable_dt_s: f64,
+    steps: u64,
+    timeout: Duration,
+) -> Result<f64, CoupledError> {
+    let (hello, topology) = cell_hello(membrane, max_stable_dt_s);
+    let dt = ep.handshake(&hello, &topology)?.dt_s;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let (forces, _) = membrane.forces_n();
+        let positions = membrane.positions_m();
+        ep.send_parts(k, t, &[&flatten(&positions), &flatten(&forces)])?;
+        let velocities = triples(ep.receive(k, t, timeout)?.velocities_m_s());
+        membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, source })?;
+    }
+    Ok(dt)
+}
+
+/// Runs the fluid side for `steps` steps over `ep`. The fluid's own largest stable step is
+/// its solver's `dt`; the agreed step must equal it (the solver is built for one step).
+pub fn run_fluid_side<S: iceoryx2::service::Service>(
+    ep: &mut Endpoint<S>,
+    fluid: &mut FluidSide<'_>,
+    marker_count: usize,
+    steps: u64,
+    timeout: Duration,
+) -> Result<FluidStats, CoupledError> {
+    let hello = Hello::new(Role::Fluid, marker_count as u64, 0, fluid.ns.dt);
+    let agreed = ep.handshake(&hello, &[])?.dt_s;
+    if agreed != fluid.ns.dt {
+        // The viscous solvers are planned for one Δt: the caller builds the fluid side with
+        // the smaller of the two stable steps (rbc check prints both).
+        return Err(CoupledError::StepMismatch { fluid_dt_s: fluid.ns.dt, agreed_dt_s: agreed });
+    }
+    let mut stats = FluidStats::default();
+    let mut accel = fluid.ns.layout.zero_velocity();
+    let mut out = vec![[0.0; 3]; marker_count];
+    for k in 0..steps {
+        let t = k as f64 * agreed;
+        let (positions, forces) = {
+            let got = ep.receive(k, t, timeout)?;
+            (triples(got.positions_m()), triples(got.forces_n()))
+        };
+        fluid.step(k, &positions, &forces, &mut accel, &mut out, &mut stats)?;
+        ep.send(k, t, &flatten(&out))?;
+    }
+    Ok(stats)
+}
+
+/// The same coupled run by direct calls in one process (no transport): the reference
+/// and the overhead baseline. `dt` must be the fluid solver's step.
+pub fn run_in_process(membrane: &mut CoupledMembrane, fluid: &mut FluidSide<'_>, steps: u64) -> Result<FluidStats, CoupledError> {
+    let n = membrane.marker_count();
+    let dt = fluid.ns.dt;
+    let mut stats = FluidStats::default();
+    let mut accel = fluid.ns.layout.zero_velocity();
+    let mut out = vec![[0.0; 3]; n];
+    for k in 0..steps {
+        let (forces, _) = membrane.forces_n();
+        let positions = membrane.positions_m();
+        fluid.step(k, &positions, &forces, &mut accel, &mut out, &mut stats)?;
+        membrane.advance(&out, dt).map_err(|source| CoupledError::Cell { step: k, source })?;
+    }
+    Ok(stats)
+}

@@ -1,0 +1,131 @@
+//! The IB coupling of the two participants on a small case: a red blood cell (Nv = 500,
+//! no cytosol) on the axis of Channel-1's periodic cross-section (24 × 12 × 10 µm,
+//! h = 0.5 µm) in developed flow at 2 mm/s.
+//! - By direct calls ([`coupler::exchange::run_in_process`]): force is conserved to
+//!   round-off, the cell is carried downstream between the mean and the centreline
+//!   velocity, stays on the axis, keeps its area and volume.
+//! - Over the iceoryx2 transport, each side on its own thread with its own endpoint: the
+//!   same run, bit for bit.
+
+use std::time::{Duration, Instant};
+
+use cell_proc::coupled::CoupledMembrane;
+use cell_proc::model::CellModel;
+use coupler::exchange::{run_cell_side, run_fluid_side, run_in_process, FluidSide};
+use coupler::protocol::Role;
+use coupler::transport::{ipc, Endpoint, Options};
+use fluid_proc::ib::Kernel;
+use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout};
+use fluid_proc::markers::MarkerGrid;
+use fluid_proc::ns::{developed_profile, NavierStokes, TimeScheme};
+use fluid_proc::Grid;
+
+const MU: f64 = 1.2e-3;
+const RHO: f64 = 1000.0;
+const EXTENT: [f64; 3] = [24e-6, 12e-6, 10e-6];
+const U_MEAN: f64 = 2e-3;
+const CENTRE: [f64; 3] = [12e-6, 6e-6, 5e-6];
+
+fn membrane() -> CoupledMembrane {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let mut s = scene::load_scene(&path, &["cell.cytosol.enabled=false".to_string()]).unwrap();
+    s.stretch = None;
+    CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), CENTRE, 0.05).unwrap()
+}
+
+/// The plasma at the developed flow, with step `dt`, and its IB view.
+fn plasma(dt: f64) -> (NavierStokes, MarkerGrid) {
+    let h = 0.5e-6;
+    let grid = Grid::new([48, 24, 20], [h, h, h]).unwrap();
+    let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls]).unwrap();
+    let mut ns = NavierStokes::new(layout.clone(), MU / RHO, dt, TimeScheme::Bdf2).unwrap();
+    let profile = developed_profile(&grid).unwrap();
+    let g = layout.component[0];
+    for (m, u) in ns.vel[0].iter_mut().enumerate() {
+        let [_, j, k] = g.ijk(m);
+        *u = U_MEAN * profile[j + 24 * k];
+    }
+    (ns, MarkerGrid::new(layout, Kernel::Peskin4))
+}
+
+fn drive(layout: MacLayout) -> impl Fn(f64) -> (BoundaryValues, Option<f64>) {
+    move |_t| (BoundaryValues::at_rest(&layout), Some(U_MEAN * EXTENT[1] * EXTENT[2]))
+}
+
+fn coupled_step(cell: &CoupledMembrane) -> f64 {
+    cell.stable_step_s(MU, 1.0, 0.5).step_s
+}
+
+#[test]
+fn a_cell_on_the_axis_of_a_periodic_channel_is_carried_downstream_on_the_axis() {
+    let mut cell = membrane();
+    let dt = coupled_step(&cell);
+    let (mut ns, markers) = plasma(dt);
+    let u_centre = ns.vel[0].iter().cloned().fold(0.0, f64::max);
+    let d = drive(ns.layout.clone());
+    let steps = (1e-3 / dt).round() as u64;
+    let stats = run_in_process(&mut cell, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, steps).unwrap();
+    let t = steps as f64 * dt;
+    let sm = cell.summary();
+    let speed = (sm.centroid_m[0] - CENTRE[0]) / t;
+    println!(
+        "dt = {dt:.3e} s, {steps} steps: cell speed {:.4} mm/s (mean {:.1}, centreline {:.3} mm/s), off-axis ({:.1e}, {:.1e}) m, area error {:.2e}, volume error {:.2e}, worst force residual {:.1e}",
+        speed * 1e3,
+        U_MEAN * 1e3,
+        u_centre * 1e3,
+        sm.centroid_m[1] - CENTRE[1],
+        sm.centroid_m[2] - CENTRE[2],
+        sm.area_rel_err,
+        sm.volume_rel_err,
+        stats.max_force_residual
+    );
+    assert_eq!(stats.steps, steps);
+    assert!(stats.max_force_residual < 1e-12, "action = reaction: {:e}", stats.max_force_residual);
+    assert!(speed > U_MEAN && speed < u_centre, "cell speed {speed:e} m/s");
+    assert!((sm.centroid_m[1] - CENTRE[1]).abs() < 2e-8 && (sm.centroid_m[2] - CENTRE[2]).abs() < 2e-8, "the cell left the axis");
+    assert!(sm.area_rel_err.abs() < 0.01 && sm.volume_rel_err.abs() < 0.01);
+}
+
+#[test]
+fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
+    let steps = 40;
+    // By direct calls.
+    let mut reference = membrane();
+    let dt = coupled_step(&reference);
+    let t0 = Instant::now();
+    let (mut ns, markers) = plasma(dt);
+    let d = drive(ns.layout.clone());
+    let reference_stats = run_in_process(&mut reference, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, steps).unwrap();
+    let direct = t0.elapsed();
+
+    // Over iceoryx2: the fluid side on its own thread with its own endpoint.
+    let id = format!("coupled-{}", std::process::id());
+    let options = || Options { connect_timeout: Duration::from_secs(20), ..Options::default() };
+    let t0 = Instant::now();
+    let fid = id.clone();
+    let fluid = std::thread::spawn(move || {
+        let (mut ns, markers) = plasma(dt);
+        let d = drive(ns.layout.clone());
+        let mut ep = Endpoint::<ipc::Service>::open(&fid, Role::Fluid, options()).map_err(|e| e.to_string())?;
+        let n = membrane().marker_count();
+        let stats = run_fluid_side(&mut ep, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, n, steps, Duration::from_secs(20)).map_err(|e| e.to_string())?;
+        Ok::<_, String>((stats, ns.vel.clone()))
+    });
+    let mut cell = membrane();
+    let mut ep = Endpoint::<ipc::Service>::open(&id, Role::Cell, options()).unwrap();
+    // The cell offers a larger stable step than the fluid's, so the fluid's dt is agreed.
+    let agreed = run_cell_side(&mut ep, &mut cell, 2.0 * dt, steps, Duration::from_secs(20)).unwrap();
+    let (stats, vel) = fluid.join().unwrap().unwrap();
+    let leftovers = ep.close();
+    let transported = t0.elapsed();
+    println!(
+        "{steps} coupled steps: direct calls {:.3} s, over iceoryx2 on two threads {:.3} s (incl. set-up and handshake)",
+        direct.as_secs_f64(),
+        transported.as_secs_f64()
+    );
+    assert_eq!(agreed, dt);
+    assert_eq!(stats, reference_stats);
+    assert_eq!(cell.positions_m(), reference.positions_m(), "membrane positions differ");
+    assert_eq!(vel, ns.vel, "plasma velocities differ");
+    assert!(leftovers.is_empty(), "run resources left: {leftovers:?}");
+}
