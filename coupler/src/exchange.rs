@@ -43,8 +43,12 @@ pub enum CoupledError {
         /// The check.
         source: FluidInstability,
     },
-    /// The fluid solver was built for another Δt than the one agreed in the handshake.
-    #[error("fluid side: the plasma solver is built for dt = {fluid_dt_s:e} s but the handshake agreed dt = {agreed_dt_s:e} s (the cell's stable step is smaller); build the fluid side with the smaller step")]
+    /// The participant could not set itself up or write its files.
+    #[error("{0}")]
+    Setup(String),
+    /// The fluid solver was built for another Δt than the one agreed in the handshake
+    /// (NaN: no handshake yet).
+    #[error("fluid side: the plasma solver is built for dt = {fluid_dt_s:e} s but the handshake agreed dt = {agreed_dt_s:e} s; build the solver after the handshake, for the agreed step")]
     StepMismatch {
         /// The fluid solver's Δt (s).
         fluid_dt_s: f64,
@@ -115,17 +119,30 @@ pub fn cell_hello(membrane: &CoupledMembrane, max_stable_dt_s: f64) -> (Hello, V
     (Hello::new(Role::Cell, membrane.marker_count() as u64, membrane.triangles().len() as u64, max_stable_dt_s), topology)
 }
 
-/// Runs the cell side for `steps` steps over `ep` (after the handshake, whose agreed step
-/// is used). Returns the agreed Δt.
+/// The cell side's handshake: announces the markers, the topology and `max_stable_dt_s`;
+/// returns the agreed step.
+pub fn cell_handshake<S: iceoryx2::service::Service>(ep: &mut Endpoint<S>, membrane: &CoupledMembrane, max_stable_dt_s: f64) -> Result<f64, CoupledError> {
+    let (hello, topology) = cell_hello(membrane, max_stable_dt_s);
+    Ok(ep.handshake(&hello, &topology)?.dt_s)
+}
+
+/// The fluid side's handshake: announces `marker_count` (what the scene's cell has) and
+/// `max_stable_dt_s`; returns the agreed step, for which the caller then builds its solver.
+pub fn fluid_handshake<S: iceoryx2::service::Service>(ep: &mut Endpoint<S>, marker_count: usize, max_stable_dt_s: f64) -> Result<f64, CoupledError> {
+    let hello = Hello::new(Role::Fluid, marker_count as u64, 0, max_stable_dt_s);
+    Ok(ep.handshake(&hello, &[])?.dt_s)
+}
+
+/// Runs the cell side for `steps` steps of `dt` over `ep` (after [`cell_handshake`]);
+/// `on_step(k, membrane)` after each completed step.
 pub fn run_cell_side<S: iceoryx2::service::Service>(
     ep: &mut Endpoint<S>,
     membrane: &mut CoupledMembrane,
-    max_stable_dt_s: f64,
+    dt: f64,
     steps: u64,
     timeout: Duration,
-) -> Result<f64, CoupledError> {
-    let (hello, topology) = cell_hello(membrane, max_stable_dt_s);
-    let dt = ep.handshake(&hello, &topology)?.dt_s;
+    mut on_step: impl FnMut(u64, &CoupledMembrane),
+) -> Result<(), CoupledError> {
     for k in 0..steps {
         let t = k as f64 * dt;
         let (forces, _) = membrane.forces_n();
@@ -133,24 +150,24 @@ pub fn run_cell_side<S: iceoryx2::service::Service>(
         ep.send_parts(k, t, &[&flatten(&positions), &flatten(&forces)])?;
         let velocities = triples(ep.receive(k, t, timeout)?.velocities_m_s());
         membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, source })?;
+        on_step(k, membrane);
     }
-    Ok(dt)
+    Ok(())
 }
 
-/// Runs the fluid side for `steps` steps over `ep`. The fluid's own largest stable step is
-/// its solver's `dt`; the agreed step must equal it (the solver is built for one step).
+/// Runs the fluid side for `steps` steps over `ep` (after [`fluid_handshake`], with a
+/// solver built for the agreed step); `on_step(k, solver, stats)` after each step.
 pub fn run_fluid_side<S: iceoryx2::service::Service>(
     ep: &mut Endpoint<S>,
     fluid: &mut FluidSide<'_>,
     marker_count: usize,
     steps: u64,
     timeout: Duration,
+    mut on_step: impl FnMut(u64, &mut NavierStokes, &FluidStats),
 ) -> Result<FluidStats, CoupledError> {
-    let hello = Hello::new(Role::Fluid, marker_count as u64, 0, fluid.ns.dt);
-    let agreed = ep.handshake(&hello, &[])?.dt_s;
+    let agreed = ep.agreement().map(|a| a.dt_s).unwrap_or(f64::NAN);
     if agreed != fluid.ns.dt {
-        // The viscous solvers are planned for one Δt: the caller builds the fluid side with
-        // the smaller of the two stable steps (rbc check prints both).
+        // The viscous solvers are planned for one Δt: build them after the handshake.
         return Err(CoupledError::StepMismatch { fluid_dt_s: fluid.ns.dt, agreed_dt_s: agreed });
     }
     let mut stats = FluidStats::default();
@@ -164,6 +181,7 @@ pub fn run_fluid_side<S: iceoryx2::service::Service>(
         };
         fluid.step(k, &positions, &forces, &mut accel, &mut out, &mut stats)?;
         ep.send(k, t, &flatten(&out))?;
+        on_step(k, fluid.ns, &stats);
     }
     Ok(stats)
 }

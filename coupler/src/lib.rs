@@ -12,6 +12,7 @@ pub mod protocol;
 pub mod supervisor;
 pub mod transport;
 pub mod exchange;
+pub mod coupled_run;
 
 use scene::Scene;
 

@@ -19,6 +19,46 @@ pub fn binary_path(p: Participant) -> PathBuf {
     exe.with_file_name(p.name())
 }
 
+/// Waits for every child; once one has failed (non-zero exit) while others still run,
+/// those get [`GRACE`] to notice through the transport and stop on their own, then are
+/// killed. Records each exit status.
+fn watch(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) {
+    let mut failed_at: Option<Instant> = None;
+    loop {
+        let mut running = 0;
+        for (_, child, exit) in children.iter_mut() {
+            if exit.is_none() {
+                match child.try_wait() {
+                    Ok(Some(status)) => {
+                        *exit = Some(status);
+                        if !status.success() && failed_at.is_none() {
+                            failed_at = Some(Instant::now());
+                        }
+                    }
+                    Ok(None) => running += 1,
+                    Err(_) => running += 1,
+                }
+            }
+        }
+        if running == 0 {
+            return;
+        }
+        if failed_at.is_some_and(|t| t.elapsed() > GRACE) {
+            for (_, child, exit) in children.iter_mut() {
+                if exit.is_none() {
+                    let _ = child.kill();
+                    *exit = child.wait().ok();
+                }
+            }
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// How long the other participants of a run get to stop after one failed.
+pub const GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// A run identifier unique on this machine: time and process id.
 pub fn new_run_id() -> String {
     let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
@@ -42,8 +82,9 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         results: serde_json::Value::Object(Default::default()),
     };
     let mut messages = Vec::new();
-    // One participant per scene so far (cell-only scenes); the coupled loop arrives with
-    // the coupling issue and will start several and watch them together.
+    // Start every participant; a coupled scene's two run side by side and meet through
+    // the transport under `run_id`.
+    let mut children = Vec::new();
     for p in &participants {
         let bin = binary_path(*p);
         let report_path = out.join(format!("{}.json", p.name()));
@@ -53,14 +94,23 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         for o in overrides {
             cmd.arg("--set").arg(o);
         }
-        let exit = match cmd.status() {
-            Ok(s) => s,
+        match cmd.spawn() {
+            Ok(child) => children.push((*p, child, None)),
             Err(e) => {
                 summary.status = Status::Failed;
                 messages.push(format!("{}: could not start {}: {e}", p.name(), bin.display()));
-                continue;
             }
-        };
+        }
+    }
+    if children.len() < participants.len() {
+        // A coupled run cannot go on without all its participants.
+        for (_, child, _) in children.iter_mut() {
+            let _ = child.kill();
+        }
+    }
+    watch(&mut children);
+    for (p, _, exit) in &children {
+        let report_path = out.join(format!("{}.json", p.name()));
         let report: Option<scene::ParticipantReport> =
             std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
         match report {
@@ -76,8 +126,14 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
             }
             None => {
                 summary.status = Status::Failed;
-                messages.push(format!("{} exited with {exit} without a report; results in {} are incomplete", p.name(), out.display()));
+                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
+                messages.push(format!("{} {how} without a report; results in {} are incomplete", p.name(), out.display()));
             }
+        }
+    }
+    if scene.coupling.is_some() {
+        if let Err(e) = crate::coupled_run::join_series(out) {
+            messages.push(format!("series.csv not written: {e}"));
         }
     }
     summary.message = messages.join("; ");

@@ -19,6 +19,9 @@ pub struct Scene {
     pub cell: Option<CellSpec>,
     /// The Mills et al. (2004) stretching protocol (cell only, no fluid).
     pub stretch: Option<StretchSpec>,
+    /// With both [cell] and [fluid]: how they are coupled (immersed boundary).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<CouplingSpec>,
     /// The plasma; present ⇒ the `fluid-proc` participant runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fluid: Option<FluidSpec>,
@@ -207,6 +210,37 @@ pub struct RunSpec {
     /// Simulated time of a scene without a protocol (a free cell relaxing).
     #[serde(default)]
     pub duration: Option<Time>,
+}
+
+/// The immersed-boundary kernel of a coupled run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum IbKernel {
+    /// Peskin's 4-point kernel (support 2 cells each side).
+    #[default]
+    Peskin4,
+    /// Roma's 3-point kernel (support 1.5 cells each side).
+    Roma3,
+}
+
+/// `[coupling]`: a coupled run of the cell in the plasma. The coupled step is the smaller
+/// of `fluid.time_step` and `safety` × the membrane's explicit-coupling estimate
+/// (NUMERICS §3); the run lasts `fluid.duration`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSpec {
+    /// "peskin4" (default) or "roma3".
+    #[serde(default)]
+    pub kernel: IbKernel,
+    /// x of the cell's centroid at t = 0 (the paper's x0).
+    pub initial_x: Length,
+    /// Radial shift r of the centroid from the channel axis along the bisector of the
+    /// y–z plane (the paper's r); default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radial_shift: Option<Length>,
+    /// Factor on the stable-step estimate, in (0, 1]; default 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<f64>,
 }
 
 /// Which fluid domain and solver a `[fluid]` table asks for.

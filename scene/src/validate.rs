@@ -61,14 +61,20 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             message: "the scene has nothing to run: add a [cell] table or a [fluid] table".into(),
         });
     }
-    if scene.cell.is_some() && scene.fluid.is_some() {
+    let coupled = scene.cell.is_some() && scene.fluid.is_some();
+    if coupled != scene.coupling.is_some() {
         return Err(SceneError::Key {
             path: path.into(),
-            key: "fluid".into(),
-            message: "a scene with both [cell] and [fluid] is a coupled run, which arrives with the coupling issue; \
-                      accepted: [cell] alone or [fluid] alone"
-                .into(),
+            key: "coupling".into(),
+            message: if coupled {
+                "missing: a scene with both [cell] and [fluid] is a coupled run and needs [coupling] (initial_x, radial_shift, kernel, safety)".into()
+            } else {
+                "[coupling] needs both a [cell] and a [fluid] table".into()
+            },
         });
+    }
+    if let Some(cp) = &scene.coupling {
+        validate_coupling(&c, scene, cp)?;
     }
     if scene.cell.is_none() && scene.run.is_some() {
         return Err(SceneError::Key {
@@ -94,7 +100,7 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         if let Some(d) = r.duration {
             c.non_negative("run.duration", d.si())?;
         }
-        if scene.cell.is_some() && scene.stretch.is_none() && r.duration.is_none() {
+        if scene.cell.is_some() && scene.stretch.is_none() && r.duration.is_none() && !coupled {
             return Err(SceneError::Key {
                 path: path.into(),
                 key: "run.duration".into(),
@@ -159,6 +165,36 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         c.range("stretch.vertex_fraction", s.vertex_fraction, 1e-3, 0.25, "a fraction in [0.001, 0.25] (2–5 % is usual)")?;
         c.positive("stretch.relax_time", s.relax_time.si())?;
         c.positive("stretch.average_time", s.average_time.si())?;
+    }
+    Ok(())
+}
+
+fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -> Result<(), SceneError> {
+    let path = c.path;
+    let (Some(cell), Some(fluid)) = (&scene.cell, &scene.fluid) else { return Ok(()) };
+    if scene.stretch.is_some() {
+        return Err(SceneError::Key { path: path.into(), key: "stretch".into(), message: "the stretching protocol is a cell-only scene; a coupled scene has none".into() });
+    }
+    if scene.run.as_ref().is_some_and(|r| r.duration.is_some()) {
+        return Err(SceneError::Key { path: path.into(), key: "run.duration".into(), message: "a coupled run lasts fluid.duration; remove run.duration".into() });
+    }
+    if cell.cytosol.as_ref().is_some_and(|cy| cy.enabled) {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "cell.cytosol.enabled".into(),
+            message: "true is not accepted in a coupled scene yet: the DPD cytosol is not part of the coupled membrane; accepted: false".into(),
+        });
+    }
+    let lx = fluid.length.si();
+    let x0 = cp.initial_x.si();
+    if !(x0 > 0.0 && x0 < lx) {
+        return Err(SceneError::invalid(path, "coupling.initial_x", cp.initial_x, &format!("a position inside the channel, 0 < x0 < L_x = {lx:e} m")));
+    }
+    if let Some(r) = cp.radial_shift {
+        c.non_negative("coupling.radial_shift", r.si())?;
+    }
+    if let Some(f) = cp.safety {
+        c.range("coupling.safety", f, f64::MIN_POSITIVE, 1.0, "a factor in (0, 1]")?;
     }
     Ok(())
 }

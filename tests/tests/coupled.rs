@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
-use coupler::exchange::{run_cell_side, run_fluid_side, run_in_process, FluidSide};
+use coupler::exchange::{cell_handshake, fluid_handshake, run_cell_side, run_fluid_side, run_in_process, FluidSide};
 use coupler::protocol::Role;
 use coupler::transport::{ipc, Endpoint, Options};
 use fluid_proc::ib::Kernel;
@@ -104,17 +104,20 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     let t0 = Instant::now();
     let fid = id.clone();
     let fluid = std::thread::spawn(move || {
-        let (mut ns, markers) = plasma(dt);
-        let d = drive(ns.layout.clone());
         let mut ep = Endpoint::<ipc::Service>::open(&fid, Role::Fluid, options()).map_err(|e| e.to_string())?;
         let n = membrane().marker_count();
-        let stats = run_fluid_side(&mut ep, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, n, steps, Duration::from_secs(20)).map_err(|e| e.to_string())?;
+        let agreed = fluid_handshake(&mut ep, n, dt).map_err(|e| e.to_string())?;
+        let (mut ns, markers) = plasma(agreed);
+        let d = drive(ns.layout.clone());
+        let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d };
+        let stats = run_fluid_side(&mut ep, fluid, n, steps, Duration::from_secs(20), |_, _, _| {}).map_err(|e| e.to_string())?;
         Ok::<_, String>((stats, ns.vel.clone()))
     });
     let mut cell = membrane();
     let mut ep = Endpoint::<ipc::Service>::open(&id, Role::Cell, options()).unwrap();
     // The cell offers a larger stable step than the fluid's, so the fluid's dt is agreed.
-    let agreed = run_cell_side(&mut ep, &mut cell, 2.0 * dt, steps, Duration::from_secs(20)).unwrap();
+    let agreed = cell_handshake(&mut ep, &cell, 2.0 * dt).unwrap();
+    run_cell_side(&mut ep, &mut cell, agreed, steps, Duration::from_secs(20), |_, _| {}).unwrap();
     let (stats, vel) = fluid.join().unwrap().unwrap();
     let leftovers = ep.close();
     let transported = t0.elapsed();

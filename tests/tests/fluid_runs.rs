@@ -141,7 +141,7 @@ fn check_prints_the_fluid_numbers_and_bad_fluid_scenes_exit_2_naming_the_key() {
 }
 
 #[test]
-fn a_scene_with_both_cell_and_fluid_is_refused_until_the_coupling_issue() {
+fn a_scene_with_both_cell_and_fluid_but_no_coupling_table_is_refused() {
     let stretch = std::fs::read_to_string(scene("stretch/nv500.toml")).unwrap();
     let fluid = std::fs::read_to_string(scene(I0)).unwrap();
     let fluid = &fluid[fluid.find("[fluid]").unwrap()..];
@@ -155,7 +155,7 @@ fn a_scene_with_both_cell_and_fluid_is_refused_until_the_coupling_issue() {
         let r = rbc(&args);
         assert_eq!(r.status.code(), Some(2), "rbc {}", args[0]);
         let err = String::from_utf8(r.stderr).unwrap();
-        assert!(err.contains("coupled run, which arrives with the coupling issue") && err.contains("coupled.toml"), "{err}");
+        assert!(err.contains("key `coupling`") && err.contains("needs [coupling]") && err.contains("coupled.toml"), "{err}");
     }
     assert!(!dir.join("out").join("summary.json").exists());
     let st = Command::new(bin("fluid-proc")).args(["--scene", &p, "--out", &o]).status().unwrap();

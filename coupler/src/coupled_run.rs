@@ -1,0 +1,234 @@
+//! The two participants of a coupled scene (`[cell]` + `[fluid]` + `[coupling]`), each
+//! in its own process (`cell-proc` / `fluid-proc` with `--run-id`), over the transport:
+//! what each side builds from the scene, the handshake, the loop of
+//! [`exchange`](crate::exchange), the files each writes and its report.
+//!
+//! Files (in the run directory): `cell_series.csv` ([`CELL_SERIES_HEADER`]) and
+//! `membrane_final.csv` (or `membrane_last_good.csv`: `x_m,y_m,z_m` per marker) from the
+//! cell; `fluid_series.csv` ([`FLUID_SERIES_HEADER`]) from the fluid; the supervisor joins
+//! the two series into `series.csv` ([`SERIES_HEADER`]).
+
+use std::io::Write;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use cell_proc::coupled::CoupledMembrane;
+use cell_proc::model::CellModel;
+use fluid_proc::ib::Kernel;
+use fluid_proc::markers::MarkerGrid;
+use fluid_proc::scene_run::preflight;
+use scene::{IbKernel, ParticipantReport, Scene, Status};
+
+use crate::exchange::{cell_handshake, fluid_handshake, run_cell_side, run_fluid_side, CoupledError, FluidSide};
+use crate::protocol::Role;
+use crate::transport::{Endpoint, Options};
+
+/// Header of the cell's `cell_series.csv`.
+pub const CELL_SERIES_HEADER: &str = "t_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,volume_rel_err";
+/// Header of the fluid's `fluid_series.csv`.
+pub const FLUID_SERIES_HEADER: &str = "t_s,inflow_velocity_m_s,flow_rate_m3_s,pressure_drop_pa,max_divergence,force_residual";
+/// Header of the joined `series.csv`.
+pub const SERIES_HEADER: &str =
+    "t_s,inflow_velocity_m_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,volume_rel_err,pressure_drop_pa,force_residual";
+
+/// Deadline of one exchange: a step of the largest grids takes ≈ 0.2 s.
+const STEP_TIMEOUT: Duration = Duration::from_secs(60);
+
+fn parts(scene: &Scene) -> Result<(&scene::CellSpec, &scene::FluidSpec, &scene::CouplingSpec), String> {
+    match (&scene.cell, &scene.fluid, &scene.coupling) {
+        (Some(c), Some(f), Some(cp)) => Ok((c, f, cp)),
+        _ => Err("not a coupled scene: [cell], [fluid] and [coupling] are all needed".into()),
+    }
+}
+
+/// The membrane of a coupled scene, its centroid at (x0, L_y/2 + r/√2, L_z/2 + r/√2).
+pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
+    let (_, f, cp) = parts(scene)?;
+    let r = cp.radial_shift.map_or(0.0, |r| r.si()) / std::f64::consts::SQRT_2;
+    let centre = [cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r];
+    let model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
+    CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())
+}
+
+/// The cell's largest stable coupled step: `coupling.safety` (0.5) × the NUMERICS §3
+/// estimate at the plasma viscosity (λ = 1: no viscosity contrast yet).
+pub fn cell_stable_step(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
+    let (_, f, cp) = parts(scene)?;
+    Ok(membrane.stable_step_s(f.viscosity.si(), 1.0, cp.safety.unwrap_or(0.5)).step_s)
+}
+
+fn kernel(k: IbKernel) -> Kernel {
+    match k {
+        IbKernel::Peskin4 => Kernel::Peskin4,
+        IbKernel::Roma3 => Kernel::Roma3,
+    }
+}
+
+fn steps_for(scene: &Scene, dt: f64) -> u64 {
+    scene.fluid.as_ref().map_or(0, |f| (f.duration.si() / dt).round().max(1.0) as u64)
+}
+
+fn report(role: &str, status: Status, message: String, steps: u64, start: Instant, results: serde_json::Value) -> ParticipantReport {
+    ParticipantReport { participant: role.into(), status, message, steps, wall_time_s: start.elapsed().as_secs_f64(), results }
+}
+
+/// A transport failure is `failed` (the run could not go on), a check `unstable`.
+fn status_of(e: &CoupledError) -> Status {
+    match e {
+        CoupledError::Cell { .. } | CoupledError::Fluid { .. } | CoupledError::MarkerNearBoundary { .. } => Status::Unstable,
+        _ => Status::Failed,
+    }
+}
+
+/// The cell participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
+pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
+    let start = Instant::now();
+    let mut membrane = membrane_of(scene)?;
+    let max_dt = cell_stable_step(scene, &membrane)?;
+    let every = scene.fluid.as_ref().and_then(|f| f.series_every).unwrap_or(1).max(1);
+    let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(out.join("cell_series.csv")).map_err(|e| fail(e, "cell_series.csv"))?);
+    writeln!(csv, "{CELL_SERIES_HEADER}").map_err(|e| fail(e, "cell_series.csv"))?;
+    let write_row = |csv: &mut dyn Write, t: f64, m: &CoupledMembrane| {
+        let s = m.summary();
+        writeln!(csv, "{t:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e}", s.centroid_m[0], s.centroid_m[1], s.centroid_m[2], s.area_rel_err, s.volume_rel_err)
+    };
+    write_row(&mut csv, 0.0, &membrane).map_err(|e| fail(e, "cell_series.csv"))?;
+    let mut ep = Endpoint::<crate::transport::ipc::Service>::open(run_id, Role::Cell, Options::default()).map_err(|e| e.to_string());
+    let outcome: Result<(f64, u64), CoupledError> = (|| {
+        let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
+        let dt = cell_handshake(ep, &membrane, max_dt)?;
+        let steps = steps_for(scene, dt);
+        let mut io_error = None;
+        run_cell_side(ep, &mut membrane, dt, steps, STEP_TIMEOUT, |k, m| {
+            if (k + 1) % every == 0 || k + 1 == steps {
+                if let Err(e) = write_row(&mut csv, (k + 1) as f64 * dt, m) {
+                    io_error.get_or_insert(e);
+                }
+            }
+        })?;
+        if let Some(e) = io_error {
+            return Err(CoupledError::Setup(fail(e, "cell_series.csv")));
+        }
+        Ok((dt, steps))
+    })();
+    let _ = csv.flush();
+    let (status, message, dt) = match &outcome {
+        Ok((dt, _)) => (Status::Ok, "completed".to_string(), *dt),
+        Err(e) => (status_of(e), e.to_string(), f64::NAN),
+    };
+    let name = if status == Status::Ok { "membrane_final.csv" } else { "membrane_last_good.csv" };
+    let mut text = String::from("x_m,y_m,z_m\n");
+    for p in membrane.positions_m() {
+        text.push_str(&format!("{:.12e},{:.12e},{:.12e}\n", p[0], p[1], p[2]));
+    }
+    let (status, message) = match std::fs::write(out.join(name), text) {
+        Ok(()) => (status, message),
+        Err(e) => (Status::Failed, fail(e, name)),
+    };
+    let s = membrane.summary();
+    let steps = membrane.solver().state.step;
+    let stable = membrane.stable_step_s(parts(scene)?.1.viscosity.si(), 1.0, 1.0);
+    let results = serde_json::json!({
+        "run_id": run_id,
+        "dt_s": dt,
+        "cell_max_stable_dt_s": max_dt,
+        "stable_step_estimate_s": { "shear": stable.shear_s, "area": stable.area_s, "bending": stable.bending_s, "mean_edge_m": stable.mean_edge_m },
+        "markers": membrane.marker_count(),
+        "final_centroid_m": s.centroid_m,
+        "final_area_rel_err": s.area_rel_err,
+        "final_volume_rel_err": s.volume_rel_err,
+        "files": ["cell_series.csv", name],
+    });
+    if let Ok(ep) = ep {
+        ep.close();
+    }
+    Ok(report("cell-proc", status, message, steps, start, results))
+}
+
+/// The fluid participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
+pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
+    let start = Instant::now();
+    let (_, f, cp) = parts(scene)?;
+    // The marker count the cell will announce: the scene's membrane (same mesh builder).
+    let markers_n = CellModel::from_scene(scene).map_err(|e| e.to_string())?.mesh.vertices.len();
+    let rho = f.density.si();
+    let every = f.series_every.unwrap_or(1).max(1);
+    let lz = f.height.si();
+    let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
+    let mut ep = Endpoint::<crate::transport::ipc::Service>::open(run_id, Role::Fluid, Options::default()).map_err(|e| e.to_string());
+    let mut stats_out = Default::default();
+    let mut max_div = 0.0f64;
+    let outcome: Result<f64, CoupledError> = (|| {
+        let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
+        let dt = fluid_handshake(ep, markers_n, f.time_step.si())?;
+        // The solver is planned for the agreed step.
+        let mut s2 = scene.clone();
+        if let Some(fl) = s2.fluid.as_mut() {
+            fl.time_step = scene::units::Time::from_si(dt);
+        }
+        let (drive, mut ns) = preflight(&s2, scene_path).map_err(|e| CoupledError::Setup(e.to_string()))?;
+        let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
+        let layout = ns.layout.clone();
+        let boundary = |t: f64| drive.boundary(t, &layout);
+        let steps = steps_for(scene, dt);
+        let mut csv = std::io::BufWriter::new(
+            std::fs::File::create(out.join("fluid_series.csv"))
+                .map_err(|e| CoupledError::Setup(fail(e, "fluid_series.csv")))?,
+        );
+        let _ = writeln!(csv, "{FLUID_SERIES_HEADER}");
+        let _ = writeln!(csv, "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}", 0.0, drive.velocity(0.0, lz), 0.0, 0.0, 0.0, 0.0);
+        let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary };
+        let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
+            let div = ns.max_divergence();
+            max_div = max_div.max(div);
+            if (k + 1) % every == 0 || k + 1 == steps {
+                let t = (k + 1) as f64 * dt;
+                let q = ns.flow_rate_at(0);
+                let _ = writeln!(csv, "{t:.9e},{:.12e},{q:.15e},{:.12e},{div:.6e},{:.3e}", drive.velocity(t, lz), ns.pressure_drop(rho), st.max_force_residual);
+            }
+        })?;
+        let _ = csv.flush();
+        stats_out = stats;
+        Ok(dt)
+    })();
+    let (status, message, dt) = match &outcome {
+        Ok(dt) => (Status::Ok, "completed".to_string(), *dt),
+        Err(e) => (status_of(e), e.to_string(), f64::NAN),
+    };
+    let results = serde_json::json!({
+        "run_id": run_id,
+        "dt_s": dt,
+        "fluid_max_stable_dt_s": f.time_step.si(),
+        "max_force_residual": stats_out.max_force_residual,
+        "max_divergence_1_s": max_div,
+        "files": ["fluid_series.csv"],
+    });
+    if let Ok(ep) = ep {
+        ep.close();
+    }
+    Ok(report("fluid-proc", status, message, stats_out.steps, start, results))
+}
+
+/// Joins `cell_series.csv` and `fluid_series.csv` (same rows: step 0 and every
+/// `series_every` steps) into `series.csv`; returns the number of rows.
+pub fn join_series(out: &Path) -> std::io::Result<usize> {
+    let cell = std::fs::read_to_string(out.join("cell_series.csv"))?;
+    let fluid = std::fs::read_to_string(out.join("fluid_series.csv"))?;
+    let mut text = String::from(SERIES_HEADER);
+    text.push('\n');
+    let mut rows = 0;
+    for (c, f) in cell.lines().skip(1).zip(fluid.lines().skip(1)) {
+        let c: Vec<&str> = c.split(',').collect();
+        let f: Vec<&str> = f.split(',').collect();
+        if c.len() < 6 || f.len() < 6 {
+            break;
+        }
+        // t, U, centroid (3), area, volume, Δp, residual.
+        text.push_str(&[c[0], f[1], c[1], c[2], c[3], c[4], c[5], f[3], f[5]].join(","));
+        text.push('\n');
+        rows += 1;
+    }
+    std::fs::write(out.join("series.csv"), text)?;
+    Ok(rows)
+}

@@ -1,0 +1,96 @@
+//! End-to-end: `rbc run` on a coupled scene starts `cell-proc` and `fluid-proc`, which
+//! meet over iceoryx2 under the run id; the joined series and the summary contract; a
+//! participant killed mid-run stops the other and the run fails naming it, leaving no
+//! shared memory behind; bad coupled scenes exit 2.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use workspace_tests::{bin, out_dir, scene};
+
+const COUPLED: &str = "coupled/rbc-periodic-channel1-U3.toml";
+
+fn rbc() -> Command {
+    let mut c = Command::new(bin("rbc"));
+    c.env("RBC_FLUID_PROC", bin("fluid-proc")).env("RBC_CELL_PROC", bin("cell-proc"));
+    c
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_coupled_scene_runs_both_participants_over_the_transport() {
+    let out = out_dir("coupled-run");
+    let r = rbc().args(["run", &scene(COUPLED), "--out", &out.to_string_lossy(), "--set", "fluid.duration=0.5 ms"]).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    assert_eq!(s["processes"], serde_json::json!(["cell-proc", "fluid-proc"]));
+    let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
+    assert_eq!(cell["dt_s"], fluid["dt_s"], "both sides use the agreed step");
+    assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
+    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), coupler::coupled_run::SERIES_HEADER);
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    // 146 steps of 3.42 µs, a row every 10 steps, the first and the last.
+    assert!(rows.len() >= 15, "{} rows", rows.len());
+    let (first, last) = (&rows[0], rows.last().unwrap());
+    assert!(last[2] > first[2], "the cell must move downstream");
+    assert!((last[3] - 6e-6).abs() < 1e-8 && (last[4] - 5e-6).abs() < 1e-8, "the cell must stay near the axis");
+    assert!(last[5].abs() < 0.01 && last[6].abs() < 0.01);
+    for f in ["cell_series.csv", "fluid_series.csv", "membrane_final.csv", "cell-proc.json", "fluid-proc.json"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_memory() {
+    let out = out_dir("coupled-kill");
+    let o = out.to_string_lossy().into_owned();
+    let mut run = rbc().args(["run", &scene(COUPLED), "--out", &o, "--set", "fluid.duration=50 ms"]).spawn().unwrap();
+    // Wait until the run is under way (the cell's series has rows), then kill the fluid.
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("cell_series.csv")).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the coupled run did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let pattern = format!("fluid-proc.*{o}");
+    let killed = Command::new("pkill").args(["-KILL", "-f", &pattern]).status().unwrap();
+    assert!(killed.success(), "no fluid-proc to kill");
+    let killed_at = Instant::now();
+    let status = run.wait().unwrap();
+    let stopped = killed_at.elapsed();
+    println!("rbc stopped {:.2} s after the kill", stopped.as_secs_f64());
+    assert!(!status.success());
+    assert!(stopped < Duration::from_secs(5), "took {stopped:?}");
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    let msg = s["message"].as_str().unwrap();
+    assert!(msg.contains("fluid-proc") && msg.contains("without a report"), "{msg}");
+    assert!(msg.contains("cell-proc") && msg.contains("fluid side") && msg.contains("last completed step"), "{msg}");
+    // Nothing of the run is left in /dev/shm or the iceoryx2 root (the surviving cell side
+    // cleans the dead peer's resources).
+    let run_id = s["results"]["cell-proc"]["run_id"].as_str().unwrap().to_string();
+    let names = coupler::transport::RunNames::new(&run_id, Path::new(coupler::transport::DEFAULT_ROOT_BASE)).unwrap();
+    let left = names.leftovers();
+    assert!(left.is_empty(), "run {run_id} left {left:?}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
+    let s = scene(COUPLED);
+    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety")] {
+        let out = out_dir("coupled-bad");
+        let r = rbc().args(["run", &s, "--out", &out.to_string_lossy(), "--set", set]).output().unwrap();
+        assert_eq!(r.status.code(), Some(2), "{set}");
+        let err = String::from_utf8(r.stderr).unwrap();
+        assert!(err.contains(key) && err.contains("rbc-periodic-channel1-U3.toml"), "{set}: {err}");
+        assert!(!out.join("summary.json").exists());
+    }
+}
