@@ -57,6 +57,41 @@ pub fn cell_stable_step(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64
     Ok(membrane.stable_step_s(f.viscosity.si(), 1.0, cp.safety.unwrap_or(0.5)).step_s)
 }
 
+/// A plain progress line on stderr every [`PROGRESS_EVERY`] of wall time: simulated time,
+/// share done, steps per second, estimated time left.
+struct Progress {
+    steps: u64,
+    dt: f64,
+    start: Instant,
+    last: Instant,
+}
+
+/// Wall time between two progress lines.
+const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+
+impl Progress {
+    fn new(steps: u64, dt: f64) -> Self {
+        let now = Instant::now();
+        Progress { steps, dt, start: now, last: now }
+    }
+
+    fn tick(&mut self, done: u64) {
+        if self.last.elapsed() < PROGRESS_EVERY || done == 0 {
+            return;
+        }
+        self.last = Instant::now();
+        let rate = done as f64 / self.start.elapsed().as_secs_f64();
+        eprintln!(
+            "cell-proc: t = {:.3} ms of {:.3} ms ({:.0} %), {:.0} steps/s, about {:.0} s left",
+            done as f64 * self.dt * 1e3,
+            self.steps as f64 * self.dt * 1e3,
+            100.0 * done as f64 / self.steps.max(1) as f64,
+            rate,
+            (self.steps - done) as f64 / rate
+        );
+    }
+}
+
 fn kernel(k: IbKernel) -> Kernel {
     match k {
         IbKernel::Peskin4 => Kernel::Peskin4,
@@ -100,7 +135,9 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         let dt = cell_handshake(ep, &membrane, max_dt)?;
         let steps = steps_for(scene, dt);
         let mut io_error = None;
+        let mut progress = Progress::new(steps, dt);
         run_cell_side(ep, &mut membrane, dt, steps, STEP_TIMEOUT, |k, m| {
+            progress.tick(k + 1);
             if (k + 1) % every == 0 || k + 1 == steps {
                 if let Err(e) = write_row(&mut csv, (k + 1) as f64 * dt, m) {
                     io_error.get_or_insert(e);
@@ -157,8 +194,9 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     let lz = f.height.si();
     let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
     let mut ep = Endpoint::<crate::transport::ipc::Service>::open(run_id, Role::Fluid, Options::default()).map_err(|e| e.to_string());
-    let mut stats_out = Default::default();
+    let mut stats_out: crate::exchange::FluidStats = Default::default();
     let mut max_div = 0.0f64;
+    let mut steps_done = 0u64;
     let outcome: Result<f64, CoupledError> = (|| {
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
         let dt = fluid_handshake(ep, markers_n, f.time_step.si())?;
@@ -180,6 +218,7 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         let _ = writeln!(csv, "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}", 0.0, drive.velocity(0.0, lz), 0.0, 0.0, 0.0, 0.0);
         let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary };
         let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
+            steps_done = k + 1;
             let div = ns.max_divergence();
             max_div = max_div.max(div);
             if (k + 1) % every == 0 || k + 1 == steps {
@@ -207,7 +246,7 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     if let Ok(ep) = ep {
         ep.close();
     }
-    Ok(report("fluid-proc", status, message, stats_out.steps, start, results))
+    Ok(report("fluid-proc", status, message, stats_out.steps.max(steps_done), start, results))
 }
 
 /// Joins `cell_series.csv` and `fluid_series.csv` (same rows: step 0 and every

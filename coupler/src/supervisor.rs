@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use scene::{RunSummary, Scene, Status};
@@ -22,9 +23,13 @@ pub fn binary_path(p: Participant) -> PathBuf {
 /// Waits for every child; once one has failed (non-zero exit) while others still run,
 /// those get [`GRACE`] to notice through the transport and stop on their own, then are
 /// killed. Records each exit status.
-fn watch(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) {
+fn watch(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) -> Watched {
     let mut failed_at: Option<Instant> = None;
     loop {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            kill_running(children);
+            return Watched::Interrupted;
+        }
         let mut running = 0;
         for (_, child, exit) in children.iter_mut() {
             if exit.is_none() {
@@ -41,19 +46,46 @@ fn watch(children: &mut [(Participant, std::process::Child, Option<std::process:
             }
         }
         if running == 0 {
-            return;
+            return Watched::Ended;
         }
         if failed_at.is_some_and(|t| t.elapsed() > GRACE) {
-            for (_, child, exit) in children.iter_mut() {
-                if exit.is_none() {
-                    let _ = child.kill();
-                    *exit = child.wait().ok();
-                }
-            }
-            return;
+            kill_running(children);
+            return Watched::Killed;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+}
+
+/// How the watch ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Watched {
+    /// Every participant exited on its own.
+    Ended,
+    /// One failed and the others were killed after the grace period.
+    Killed,
+    /// SIGINT/SIGTERM: every participant was stopped.
+    Interrupted,
+}
+
+fn kill_running(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) {
+    for (_, child, exit) in children.iter_mut() {
+        if exit.is_none() {
+            let _ = child.kill();
+            *exit = child.wait().ok();
+        }
+    }
+}
+
+/// Set by the SIGINT/SIGTERM handler of `rbc run`.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Installs the handler that makes [`run`] stop its participants and still write the
+/// summary on SIGINT (Ctrl-C) or SIGTERM. Once per process (later calls are no-ops).
+pub fn handle_interrupts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    });
 }
 
 /// How long the other participants of a run get to stop after one failed.
@@ -108,7 +140,21 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
             let _ = child.kill();
         }
     }
-    watch(&mut children);
+    let watched = watch(&mut children);
+    if watched != Watched::Ended && scene.coupling.is_some() {
+        // Killed participants cannot clean up: remove what the run left in shared memory.
+        if let Ok(names) = crate::transport::RunNames::new(&run_id, Path::new(crate::transport::DEFAULT_ROOT_BASE)) {
+            names.remove_leftovers();
+        }
+    }
+    if watched == Watched::Interrupted {
+        summary.status = Status::Failed;
+        messages.push(format!(
+            "interrupted (SIGINT/SIGTERM) after {:.1} s: the participants were stopped; the files written so far are kept in {}",
+            start.elapsed().as_secs_f64(),
+            out.display()
+        ));
+    }
     for (p, _, exit) in &children {
         let report_path = out.join(format!("{}.json", p.name()));
         let report: Option<scene::ParticipantReport> =

@@ -401,6 +401,16 @@ impl RunNames {
         }
         out
     }
+
+    /// Removes every [`leftovers`](Self::leftovers) entry: only for a run none of whose
+    /// processes is alive (the supervisor, after it had to kill its participants).
+    /// Returns how many entries were removed.
+    pub fn remove_leftovers(&self) -> usize {
+        self.leftovers()
+            .into_iter()
+            .filter(|p| if p.is_dir() { std::fs::remove_dir_all(p).is_ok() } else { std::fs::remove_file(p).is_ok() })
+            .count()
+    }
 }
 
 /// Sets iceoryx2's log level once per process: `IOX2_LOG_LEVEL` if set, `error` otherwise

@@ -71,6 +71,7 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
     let s = summary(&out);
     assert_eq!(s["status"], "failed");
     let msg = s["message"].as_str().unwrap();
+    assert!(!Command::new("pgrep").args(["-f", &format!("proc.*{o}")]).status().unwrap().success(), "a participant survived");
     assert!(msg.contains("fluid-proc") && msg.contains("without a report"), "{msg}");
     assert!(msg.contains("cell-proc") && msg.contains("fluid side") && msg.contains("last completed step"), "{msg}");
     // Nothing of the run is left in /dev/shm or the iceoryx2 root (the surviving cell side
@@ -93,4 +94,31 @@ fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
         assert!(err.contains(key) && err.contains("rbc-periodic-channel1-U3.toml"), "{set}: {err}");
         assert!(!out.join("summary.json").exists());
     }
+}
+
+#[test]
+fn an_interrupt_stops_both_participants_and_still_writes_the_summary() {
+    let out = out_dir("coupled-interrupt");
+    let o = out.to_string_lossy().into_owned();
+    let mut run = rbc().args(["run", &scene(COUPLED), "--out", &o, "--set", "fluid.duration=50 ms"]).spawn().unwrap();
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("cell_series.csv")).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the coupled run did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // SIGINT to rbc alone (a terminal's Ctrl-C reaches the whole group; this is harder).
+    assert!(Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap().success());
+    let at = Instant::now();
+    let status = run.wait().unwrap();
+    println!("rbc stopped {:.2} s after SIGINT", at.elapsed().as_secs_f64());
+    assert_eq!(status.code(), Some(1));
+    assert!(at.elapsed() < Duration::from_secs(5));
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    assert!(s["message"].as_str().unwrap().contains("interrupted"), "{}", s["message"]);
+    assert!(out.join("series.csv").exists() && out.join("cell_series.csv").exists(), "the files so far are kept");
+    // No participant survives, and nothing of the run is left in shared memory.
+    let pattern = format!("proc.*{o}");
+    assert!(!Command::new("pgrep").args(["-f", &pattern]).status().unwrap().success(), "a participant is still running");
+    let _ = std::fs::remove_dir_all(&out);
 }

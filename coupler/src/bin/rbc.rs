@@ -66,6 +66,7 @@ fn main() {
                 eprintln!("rbc: error: cannot create output directory {}: {e}", out.display());
                 std::process::exit(1);
             }
+            coupler::supervisor::handle_interrupts();
             match coupler::supervisor::run(&scene, scene_path, overrides, out) {
                 Ok(summary) => {
                     println!("rbc: {} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
