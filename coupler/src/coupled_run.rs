@@ -271,3 +271,22 @@ pub fn join_series(out: &Path) -> std::io::Result<usize> {
     std::fs::write(out.join("series.csv"), text)?;
     Ok(rows)
 }
+
+/// The `main` of a participant binary (`cell-proc`, `fluid-proc`): parses the shared
+/// arguments and runs the scene coupled (`[coupling]`: `coupled(scene, path, out, run_id)`,
+/// `--run-id` required) or stand-alone (`alone(scene, path, out)`). Never returns.
+pub fn participant_main(
+    name: &str,
+    args: &scene::participant::ParticipantArgs,
+    coupled: impl FnOnce(&Scene, &Path, &Path, &str) -> Result<ParticipantReport, String>,
+    alone: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>,
+) -> ! {
+    let run_id = args.run_id.clone();
+    scene::participant::run_participant(name, args, |scene, scene_path, out| {
+        if scene.coupling.is_some() {
+            let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
+            return coupled(scene, scene_path, out, id);
+        }
+        alone(scene, scene_path, out)
+    })
+}

@@ -21,6 +21,20 @@ fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// Starts a 50 ms coupled run and returns once it is under way (the cell's series has
+/// rows): the output folder, as a string, and the `rbc` child.
+fn start_long_run(name: &str) -> (std::path::PathBuf, String, std::process::Child) {
+    let out = out_dir(name);
+    let o = out.to_string_lossy().into_owned();
+    let run = rbc().args(["run", &scene(COUPLED), "--out", &o, "--set", "fluid.duration=50 ms"]).spawn().unwrap();
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("cell_series.csv")).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the coupled run did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    (out, o, run)
+}
+
 #[test]
 fn a_coupled_scene_runs_both_participants_over_the_transport() {
     let out = out_dir("coupled-run");
@@ -50,15 +64,8 @@ fn a_coupled_scene_runs_both_participants_over_the_transport() {
 
 #[test]
 fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_memory() {
-    let out = out_dir("coupled-kill");
-    let o = out.to_string_lossy().into_owned();
-    let mut run = rbc().args(["run", &scene(COUPLED), "--out", &o, "--set", "fluid.duration=50 ms"]).spawn().unwrap();
-    // Wait until the run is under way (the cell's series has rows), then kill the fluid.
-    let t0 = Instant::now();
-    while std::fs::read_to_string(out.join("cell_series.csv")).map_or(0, |t| t.lines().count()) < 5 {
-        assert!(t0.elapsed() < Duration::from_secs(60), "the coupled run did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let (out, o, mut run) = start_long_run("coupled-kill");
+    // The run is under way: kill the fluid.
     let pattern = format!("fluid-proc.*{o}");
     let killed = Command::new("pkill").args(["-KILL", "-f", &pattern]).status().unwrap();
     assert!(killed.success(), "no fluid-proc to kill");
@@ -98,14 +105,7 @@ fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
 
 #[test]
 fn an_interrupt_stops_both_participants_and_still_writes_the_summary() {
-    let out = out_dir("coupled-interrupt");
-    let o = out.to_string_lossy().into_owned();
-    let mut run = rbc().args(["run", &scene(COUPLED), "--out", &o, "--set", "fluid.duration=50 ms"]).spawn().unwrap();
-    let t0 = Instant::now();
-    while std::fs::read_to_string(out.join("cell_series.csv")).map_or(0, |t| t.lines().count()) < 5 {
-        assert!(t0.elapsed() < Duration::from_secs(60), "the coupled run did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let (out, o, mut run) = start_long_run("coupled-interrupt");
     // SIGINT to rbc alone (a terminal's Ctrl-C reaches the whole group; this is harder).
     assert!(Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap().success());
     let at = Instant::now();

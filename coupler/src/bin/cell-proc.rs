@@ -5,7 +5,8 @@
 //! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
 use clap::Parser;
-use scene::participant::{run_participant, ParticipantArgs};
+use coupler::coupled_run::{participant_main, run_cell_participant};
+use scene::participant::ParticipantArgs;
 
 #[derive(Parser)]
 #[command(name = "cell-proc", about = "Red-blood-cell DPD membrane and cytosol solver (one participant of an rbc run)")]
@@ -15,13 +16,11 @@ struct Cli {
 }
 
 fn main() {
-    let cli = Cli::parse();
-    let run_id = cli.args.run_id.clone();
-    run_participant("cell-proc", &cli.args, |scene, scene_path, out| {
-        if scene.coupling.is_some() {
-            let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
-            return coupler::coupled_run::run_cell_participant(scene, out, id).map_err(|e| format!("scene {}: {e}", scene_path.display()));
-        }
-        cell_proc::report::run_cell_scene(scene, out).map_err(|e| format!("scene {}: {e}", scene_path.display()))
-    })
+    let named = |path: &std::path::Path, e: String| format!("scene {}: {e}", path.display());
+    participant_main(
+        "cell-proc",
+        &Cli::parse().args,
+        |scene, path, out, id| run_cell_participant(scene, out, id).map_err(|e| named(path, e)),
+        |scene, path, out| cell_proc::report::run_cell_scene(scene, out).map_err(|e| named(path, e.to_string())),
+    )
 }

@@ -6,7 +6,8 @@
 //! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
 use clap::Parser;
-use scene::participant::{run_participant, ParticipantArgs};
+use coupler::coupled_run::{participant_main, run_fluid_participant};
+use scene::participant::ParticipantArgs;
 
 #[derive(Parser)]
 #[command(name = "fluid-proc", about = "Plasma solver: incompressible Navier-Stokes in microchannels (one participant of an rbc run)")]
@@ -16,13 +17,10 @@ struct Cli {
 }
 
 fn main() {
-    let cli = Cli::parse();
-    let run_id = cli.args.run_id.clone();
-    run_participant("fluid-proc", &cli.args, |scene, scene_path, out| {
-        if scene.coupling.is_some() {
-            let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
-            return coupler::coupled_run::run_fluid_participant(scene, scene_path, out, id);
-        }
-        fluid_proc::scene_run::run_fluid_scene(scene, scene_path, out).map_err(|e| e.to_string())
-    })
+    participant_main(
+        "fluid-proc",
+        &Cli::parse().args,
+        run_fluid_participant,
+        |scene, path, out| fluid_proc::scene_run::run_fluid_scene(scene, path, out).map_err(|e| e.to_string()),
+    )
 }
