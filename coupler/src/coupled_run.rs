@@ -219,8 +219,8 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary };
         let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
             steps_done = k + 1;
-            let div = ns.max_divergence();
-            max_div = max_div.max(div);
+            let div = st.last_divergence;
+            max_div = st.max_divergence;
             if (k + 1) % every == 0 || k + 1 == steps {
                 let t = (k + 1) as f64 * dt;
                 let q = ns.flow_rate_at(0);

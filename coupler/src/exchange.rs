@@ -86,6 +86,10 @@ pub struct FluidStats {
     pub max_force_residual: f64,
     /// Steps completed.
     pub steps: u64,
+    /// Max |div u| after the last step (1/s).
+    pub last_divergence: f64,
+    /// Largest max |div u| over the steps (1/s).
+    pub max_divergence: f64,
 }
 
 impl FluidSide<'_> {
@@ -98,7 +102,9 @@ impl FluidSide<'_> {
         stats.max_force_residual = stats.max_force_residual.max(report.relative_residual);
         let t_next = (k + 1) as f64 * self.ns.dt;
         let (bv, q) = (self.drive)(t_next);
-        self.ns.step(&bv, q, Some(accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
+        let info = self.ns.step(&bv, q, Some(accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
+        stats.last_divergence = info.max_divergence;
+        stats.max_divergence = stats.max_divergence.max(info.max_divergence);
         self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, out);
         stats.steps = k + 1;
         Ok(())
