@@ -25,3 +25,4 @@ pub mod solver;
 pub mod stretch;
 pub mod report;
 pub mod coupled;
+pub mod shape;

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
+use cell_proc::shape::{extents, mirror_asymmetry, TankTreading};
 use fluid_proc::ib::Kernel;
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::scene_run::preflight;
@@ -55,6 +56,55 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
 pub fn cell_stable_step(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
     let (_, f, cp) = parts(scene)?;
     Ok(membrane.stable_step_s(f.viscosity.si(), 1.0, cp.safety.unwrap_or(0.5)).step_s)
+}
+
+/// Two marked membrane vertices (0 and Nv/2) followed about the centroid in the plane of
+/// the flow direction x and the radial direction (the radial shift's, or z on the axis):
+/// their tank-treading frequencies.
+struct Marked {
+    vertices: [usize; 2],
+    plane: [cell_proc::geometry::Vec3; 2],
+    tracks: [TankTreading; 2],
+}
+
+impl Marked {
+    fn new(scene: &Scene, m: &CoupledMembrane) -> Result<Self, String> {
+        let (_, _, cp) = parts(scene)?;
+        let r = cp.radial_shift.map_or(0.0, |r| r.si());
+        let radial = if r > 0.0 { cell_proc::geometry::Vec3::new(0.0, 1.0, 1.0).normalize() } else { cell_proc::geometry::Vec3::z() };
+        Ok(Marked { vertices: [0, m.marker_count() / 2], plane: [cell_proc::geometry::Vec3::x(), radial], tracks: Default::default() })
+    }
+
+    fn sample(&mut self, t: f64, m: &CoupledMembrane) {
+        let x = m.positions_m();
+        let c = cell_proc::geometry::Vec3::from(m.summary().centroid_m);
+        for (track, &v) in self.tracks.iter_mut().zip(&self.vertices) {
+            track.add(t, cell_proc::geometry::Vec3::from(x[v]), c, self.plane[0], self.plane[1]);
+        }
+    }
+
+    fn frequencies(&self) -> serde_json::Value {
+        serde_json::json!(self.tracks.iter().map(|t| t.frequency_hz()).collect::<Vec<_>>())
+    }
+
+    fn turned(&self) -> serde_json::Value {
+        serde_json::json!(self.tracks.iter().map(|t| t.turned_rad()).collect::<Vec<_>>())
+    }
+
+    /// Principal lengths, deformation index and the mirror asymmetry about the channel's
+    /// mid-planes y = L_y/2 and z = L_z/2 (0 for a shape symmetric about the axis).
+    fn shape(&self, scene: &Scene, m: &CoupledMembrane) -> serde_json::Value {
+        let x: Vec<cell_proc::geometry::Vec3> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
+        let e = extents(&x);
+        let (ly, lz) = scene.fluid.as_ref().map_or((0.0, 0.0), |f| (f.width.si(), f.height.si()));
+        let mid = cell_proc::geometry::Vec3::new(0.0, 0.5 * ly, 0.5 * lz);
+        serde_json::json!({
+            "lengths_m": e.lengths,
+            "deformation_index": e.deformation_index(),
+            "mirror_asymmetry_y": mirror_asymmetry(&x, mid, cell_proc::geometry::Vec3::y()),
+            "mirror_asymmetry_z": mirror_asymmetry(&x, mid, cell_proc::geometry::Vec3::z()),
+        })
+    }
 }
 
 /// A plain progress line on stderr every [`PROGRESS_EVERY`] of wall time: simulated time,
@@ -129,6 +179,8 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         writeln!(csv, "{t:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e}", s.centroid_m[0], s.centroid_m[1], s.centroid_m[2], s.area_rel_err, s.volume_rel_err)
     };
     write_row(&mut csv, 0.0, &membrane).map_err(|e| fail(e, "cell_series.csv"))?;
+    let mut marked = Marked::new(scene, &membrane)?;
+    marked.sample(0.0, &membrane);
     let mut ep = Endpoint::<crate::transport::ipc::Service>::open(run_id, Role::Cell, Options::default()).map_err(|e| e.to_string());
     let outcome: Result<(f64, u64), CoupledError> = (|| {
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
@@ -139,6 +191,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         run_cell_side(ep, &mut membrane, dt, steps, STEP_TIMEOUT, |k, m| {
             progress.tick(k + 1);
             if (k + 1) % every == 0 || k + 1 == steps {
+                marked.sample((k + 1) as f64 * dt, m);
                 if let Err(e) = write_row(&mut csv, (k + 1) as f64 * dt, m) {
                     io_error.get_or_insert(e);
                 }
@@ -175,6 +228,9 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         "final_centroid_m": s.centroid_m,
         "final_area_rel_err": s.area_rel_err,
         "final_volume_rel_err": s.volume_rel_err,
+        "shape": marked.shape(scene, &membrane),
+        "tank_treading_hz": marked.frequencies(),
+        "tank_treading_turned_rad": marked.turned(),
         "files": ["cell_series.csv", name],
     });
     if let Ok(ep) = ep {

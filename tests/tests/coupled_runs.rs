@@ -46,6 +46,15 @@ fn a_coupled_scene_runs_both_participants_over_the_transport() {
     let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
     assert_eq!(cell["dt_s"], fluid["dt_s"], "both sides use the agreed step");
     assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
+    // Shape descriptors: an RBC on the axis stays nearly mirror-symmetric about both
+    // mid-planes (the Nv = 500 mesh's own floor is ≈ 0.06).
+    let shape = &cell["shape"];
+    for key in ["mirror_asymmetry_y", "mirror_asymmetry_z"] {
+        let a = shape[key].as_f64().unwrap();
+        assert!(a < 0.15, "{key} = {a}");
+    }
+    assert!(shape["deformation_index"].as_f64().unwrap().abs() < 0.1);
+    assert_eq!(cell["tank_treading_hz"].as_array().unwrap().len(), 2);
     let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), coupler::coupled_run::SERIES_HEADER);

@@ -1,0 +1,164 @@
+//! Shape descriptors of a membrane (any units, returned in the units of the input): the
+//! principal lengths of the vertex gyration tensor and the deformation index, the mirror
+//! asymmetry about a plane (a croissant is symmetric about the channel axis, a slipper is
+//! not), and the tank-treading frequency of a marked vertex about the centroid.
+
+use nalgebra::{Matrix3, SymmetricEigen};
+
+use crate::geometry::{centroid, Vec3};
+
+/// Principal extents of a vertex cloud.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Extents {
+    /// Lengths L ≥ B ≥ W of the equivalent ellipsoid, 2√(5 λ_i) from the eigenvalues λ_i of
+    /// the gyration tensor (exact for points spread uniformly over an ellipsoid's volume;
+    /// for a surface the factor differs, the ratios are what the descriptors use).
+    pub lengths: [f64; 3],
+    /// Unit principal axes, in the order of `lengths`.
+    pub axes: [Vec3; 3],
+}
+
+impl Extents {
+    /// The Taylor deformation index D = (L − B)/(L + B).
+    pub fn deformation_index(&self) -> f64 {
+        (self.lengths[0] - self.lengths[1]) / (self.lengths[0] + self.lengths[1])
+    }
+}
+
+/// The principal extents of the points `x`.
+pub fn extents(x: &[Vec3]) -> Extents {
+    let c = centroid(x);
+    let mut g = Matrix3::zeros();
+    for p in x {
+        let d = p - c;
+        g += d * d.transpose();
+    }
+    g /= x.len() as f64;
+    let eig = SymmetricEigen::new(g);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].partial_cmp(&eig.eigenvalues[a]).unwrap_or(std::cmp::Ordering::Equal));
+    Extents {
+        lengths: order.map(|i| 2.0 * (5.0 * eig.eigenvalues[i].max(0.0)).sqrt()),
+        axes: order.map(|i| eig.eigenvectors.column(i).into_owned()),
+    }
+}
+
+/// Mirror asymmetry of `x` about the plane through `point` with unit normal `normal`:
+/// the RMS distance from each mirrored vertex to the nearest vertex, over the RMS radius
+/// of the cloud about its centroid. 0 for a shape symmetric about the plane (up to the
+/// mesh's own asymmetry, which sets the floor); O(N²).
+pub fn mirror_asymmetry(x: &[Vec3], point: Vec3, normal: Vec3) -> f64 {
+    let n = normal.normalize();
+    let c = centroid(x);
+    let radius = (x.iter().map(|p| (p - c).norm_squared()).sum::<f64>() / x.len() as f64).sqrt();
+    let sum: f64 = x
+        .iter()
+        .map(|p| {
+            let m = p - 2.0 * (p - point).dot(&n) * n;
+            x.iter().map(|q| (q - m).norm_squared()).fold(f64::INFINITY, f64::min)
+        })
+        .sum();
+    (sum / x.len() as f64).sqrt() / radius
+}
+
+/// The angle of a marked vertex about the centroid in a plane, unwrapped over time, and
+/// the frequency of its rotation from a least-squares line through (t, angle).
+#[derive(Clone, Debug, Default)]
+pub struct TankTreading {
+    samples: Vec<(f64, f64)>,
+}
+
+impl TankTreading {
+    /// Adds the angle at time `t` of `vertex` − `centre` in the plane spanned by the unit
+    /// vectors `e1`, `e2` (e.g. the flow direction and the shear-gradient direction).
+    pub fn add(&mut self, t: f64, vertex: Vec3, centre: Vec3, e1: Vec3, e2: Vec3) {
+        let d = vertex - centre;
+        let mut a = d.dot(&e2).atan2(d.dot(&e1));
+        if let Some(&(_, prev)) = self.samples.last() {
+            let tau = std::f64::consts::TAU;
+            a += tau * ((prev - a) / tau).round();
+        }
+        self.samples.push((t, a));
+    }
+
+    /// The rotation frequency (Hz, signed: positive from e1 towards e2), `None` with fewer
+    /// than 3 samples or no time span.
+    pub fn frequency_hz(&self) -> Option<f64> {
+        let n = self.samples.len() as f64;
+        if self.samples.len() < 3 {
+            return None;
+        }
+        let (st, sa) = self.samples.iter().fold((0.0, 0.0), |(st, sa), (t, a)| (st + t, sa + a));
+        let (mt, ma) = (st / n, sa / n);
+        let (num, den) = self.samples.iter().fold((0.0, 0.0), |(num, den), (t, a)| (num + (t - mt) * (a - ma), den + (t - mt) * (t - mt)));
+        (den > 0.0).then(|| num / den / std::f64::consts::TAU)
+    }
+
+    /// Total angle turned (rad) between the first and the last sample.
+    pub fn turned_rad(&self) -> f64 {
+        match (self.samples.first(), self.samples.last()) {
+            (Some(a), Some(b)) => b.1 - a.1,
+            _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Fibonacci lattice on the unit sphere (nearly uniform), stretched to semi-axes
+    /// (a, b, c) along x, y, z.
+    fn ellipsoid(a: f64, b: f64, c: f64) -> Vec<Vec3> {
+        let n = 4000;
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        (0..n)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                let r = (1.0 - z * z).sqrt();
+                let ph = golden * i as f64;
+                Vec3::new(a * r * ph.cos(), b * r * ph.sin(), c * z)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn extents_order_the_axes_and_the_deformation_index_follows_the_length_ratio() {
+        let e = extents(&ellipsoid(3.0, 2.0, 1.0));
+        assert!(e.lengths[0] > e.lengths[1] && e.lengths[1] > e.lengths[2]);
+        assert!(e.axes[0].x.abs() > 0.999 && e.axes[2].z.abs() > 0.999);
+        // A stretched uniform sphere: the length ratio is the semi-axis ratio to the
+        // lattice's quadrature error.
+        assert!((e.lengths[0] / e.lengths[1] - 1.5).abs() < 1e-3, "{:?}", e.lengths);
+        assert!((e.deformation_index() - 0.2).abs() < 1e-3);
+        let sphere = extents(&ellipsoid(2.0, 2.0, 2.0));
+        assert!(sphere.deformation_index().abs() < 1e-3);
+    }
+
+    #[test]
+    fn mirror_asymmetry_is_zero_for_a_symmetric_shape_and_grows_with_a_tilt() {
+        let x = ellipsoid(3.0, 2.0, 1.0);
+        // The lattice is symmetric about y = 0 only to its spacing: the floor is small.
+        let sym = mirror_asymmetry(&x, Vec3::zeros(), Vec3::y());
+        assert!(sym < 0.03, "{sym}");
+        // Tilted by 20° about z: no longer symmetric about y = 0.
+        let r = nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), 20f64.to_radians());
+        let tilted: Vec<Vec3> = x.iter().map(|p| r * p).collect();
+        let asym = mirror_asymmetry(&tilted, Vec3::zeros(), Vec3::y());
+        assert!(asym > 0.1 && asym > 4.0 * sym, "{asym} vs {sym}");
+    }
+
+    #[test]
+    fn tank_treading_frequency_of_a_rotating_vertex() {
+        let mut tt = TankTreading::default();
+        let (f, c) = (12.5, Vec3::new(1.0, 2.0, 3.0));
+        for k in 0..400 {
+            let t = k as f64 * 1e-3;
+            let a = std::f64::consts::TAU * f * t;
+            tt.add(t, c + Vec3::new(a.cos(), 0.3, a.sin()), c, Vec3::x(), Vec3::z());
+        }
+        let got = tt.frequency_hz().unwrap();
+        assert!((got - f).abs() < 1e-9, "{got}");
+        assert!((tt.turned_rad() - std::f64::consts::TAU * f * 0.399).abs() < 1e-9);
+    }
+}
