@@ -251,7 +251,11 @@ impl CellModel {
     pub fn from_scene(scene: &Scene) -> Result<Self, ModelError> {
         let cell = scene.cell.as_ref().ok_or(ModelError::NoCell)?;
         let units = UnitSystem::from_scene(scene, cell);
-        let mesh = Mesh::evans_fung(cell.vertices, cell.diameter.si() / units.length_m)?;
+        let d = cell.diameter.si() / units.length_m;
+        let mesh = match cell.shape {
+            scene::CellShape::EvansFung => Mesh::evans_fung(cell.vertices, d)?,
+            scene::CellShape::Sphere => Mesh::sphere(cell.vertices, 0.5 * d)?,
+        };
         let nv = mesh.vertices.len();
         let kbt = BOLTZMANN * cell.temperature.si() / units.energy_j;
         let mu0 = units.modulus(cell.shear_modulus.si());

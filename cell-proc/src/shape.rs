@@ -43,6 +43,24 @@ pub fn extents(x: &[Vec3]) -> Extents {
     }
 }
 
+/// The deformation index D = (L − B)/(L + B) in the plane spanned by the unit vectors
+/// `e1`, `e2` (the shear plane of a capsule): L, B from the 2-D gyration tensor of the
+/// vertices projected on the plane (√ of its eigenvalues; exact ratios for a uniformly
+/// stretched sphere).
+pub fn plane_deformation(x: &[Vec3], e1: Vec3, e2: Vec3) -> f64 {
+    let c = centroid(x);
+    let (mut a, mut b, mut d) = (0.0, 0.0, 0.0);
+    for p in x {
+        let (u, v) = ((p - c).dot(&e1), (p - c).dot(&e2));
+        a += u * u;
+        b += u * v;
+        d += v * v;
+    }
+    let (mean, diff) = (0.5 * (a + d), (0.25 * (a - d) * (a - d) + b * b).sqrt());
+    let (l, s) = ((mean + diff).sqrt(), (mean - diff).max(0.0).sqrt());
+    (l - s) / (l + s)
+}
+
 /// Mirror asymmetry of `x` about the plane through `point` with unit normal `normal`:
 /// the RMS distance from each mirrored vertex to the nearest vertex, over the RMS radius
 /// of the cloud about its centroid. 0 for a shape symmetric about the plane (up to the
@@ -133,6 +151,15 @@ mod tests {
         assert!((e.deformation_index() - 0.2).abs() < 1e-3);
         let sphere = extents(&ellipsoid(2.0, 2.0, 2.0));
         assert!(sphere.deformation_index().abs() < 1e-3);
+    }
+
+    #[test]
+    fn plane_deformation_of_a_tilted_ellipsoid_is_its_axis_ratio() {
+        // Semi-axes 1.2 and 0.8 in the x–z plane, tilted by 45° about y (a capsule in shear).
+        let r = nalgebra::Rotation3::from_axis_angle(&Vec3::y_axis(), 45f64.to_radians());
+        let x: Vec<Vec3> = ellipsoid(1.2, 1.0, 0.8).iter().map(|p| r * p).collect();
+        let d = plane_deformation(&x, Vec3::x(), Vec3::z());
+        assert!((d - 0.2).abs() < 1e-3, "{d}");
     }
 
     #[test]

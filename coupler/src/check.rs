@@ -165,7 +165,11 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
     let _ = writeln!(s, "  length L* = {:.5} um   energy E* = {:.4e} J   time tau = {:.4} s", u.length_m * 1e6, u.energy_j, u.time_s);
     let _ = writeln!(s, "  mass M* = {:.4e} kg   force F* = {:.4} pN (1 pN = {:.3} model)", u.mass_kg, u.force_n * 1e12, 1e-12 / u.force_n);
     let q = model.mesh.quality();
-    let _ = writeln!(s, "\nmesh (Evans-Fung, Nv = {}): {} triangles, {} edges", mb.nv, model.mesh.triangles.len(), model.mesh.edges.len());
+    let shape = match scene.cell.as_ref().map(|c| c.shape) {
+        Some(scene::CellShape::Sphere) => "sphere",
+        _ => "Evans-Fung",
+    };
+    let _ = writeln!(s, "\nmesh ({shape}, Nv = {}): {} triangles, {} edges", mb.nv, model.mesh.triangles.len(), model.mesh.edges.len());
     let _ = writeln!(s, "  {q}");
     let _ = writeln!(s, "  area A0 = {:.3} um^2 ({:.3} model)   volume V0 = {:.3} um^3 ({:.3} model)",
         mb.a0 * u.length_m.powi(2) * 1e12, mb.a0, mb.v0 * u.length_m.powi(3) * 1e18, mb.v0);

@@ -151,6 +151,10 @@ pub struct CellSpec {
     pub contact_distance: Length,
     /// Stress-free springs: every edge rests at its initial length (recommended, PHYSICS §2.1).
     pub stress_free: bool,
+    /// Reference shape: "evans-fung" (the biconcave RBC, default) or "sphere" (a capsule
+    /// of diameter `diameter`, for the small-deformation check in shear).
+    #[serde(default, skip_serializing_if = "CellShape::is_default")]
+    pub shape: CellShape,
     /// DPD cytosol inside the membrane (absent or `enabled = false`: none).
     pub cytosol: Option<CytosolSpec>,
 }
@@ -210,6 +214,24 @@ pub struct RunSpec {
     /// Simulated time of a scene without a protocol (a free cell relaxing).
     #[serde(default)]
     pub duration: Option<Time>,
+}
+
+/// The reference shape of the membrane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CellShape {
+    /// The Evans–Fung biconcave disc of diameter D0, axis along z.
+    #[default]
+    EvansFung,
+    /// A sphere of diameter D0.
+    Sphere,
+}
+
+impl CellShape {
+    /// True for the default (so resolved scenes omit it).
+    pub fn is_default(&self) -> bool {
+        *self == CellShape::EvansFung
+    }
 }
 
 /// The immersed-boundary kernel of a coupled run.

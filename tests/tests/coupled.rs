@@ -132,3 +132,87 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     assert_eq!(vel, ns.vel, "plasma velocities differ");
     assert!(leftovers.is_empty(), "run resources left: {leftovers:?}");
 }
+
+/// A spherical capsule (radius a = 2 µm, Nv = 500, the cell's WLC–POW network with the
+/// area penalties off, so K = 2G_s: Skalak C = 1/2, whose small-deformation theory is
+/// D = (25/12) Ca, Barthès-Biesel & Rallison 1981) in the middle of a 16 µm shear box
+/// at Ca = μγ̇a/G_s = 0.05, λ = 1: the steady Taylor deformation in the shear plane, on two
+/// grids. Returns (D, deformation at the last two quarter-times).
+fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
+    let (a, g) = (2e-6, 3.0e-6);
+    let rate = ca * g / (MU * a);
+    let l = 16e-6;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let mut overrides: Vec<String> = ["cell.cytosol.enabled=false", "cell.shape=sphere", "cell.diameter=4 um", "cell.global_area_modulus=0 N/m", "cell.local_area_modulus=0 N/m"].map(String::from).to_vec();
+    overrides.extend(extra.iter().map(|s| s.to_string()));
+    let mut s = scene::load_scene(&path, &overrides).unwrap();
+    s.stretch = None;
+    let centre = [0.5 * l; 3];
+    let mut cell = CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), centre, 0.05).unwrap();
+    let dt = cell.stable_step_s(MU, 1.0, 0.5).step_s;
+    let h = l / cells as f64;
+    let grid = Grid::new([cells; 3], [h; 3]).unwrap();
+    let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls]).unwrap();
+    let mut ns = NavierStokes::new(layout.clone(), MU / RHO, dt, TimeScheme::Bdf2).unwrap();
+    // Start from the developed linear shear.
+    for (m, u) in ns.vel[0].iter_mut().enumerate() {
+        *u = rate * (ns.layout.position(0, ns.layout.component[0].ijk(m))[2] - 0.5 * l);
+    }
+    let markers = MarkerGrid::new(layout.clone(), Kernel::Peskin4);
+    let wall = 0.5 * rate * l;
+    let d = move |_t: f64| {
+        let mut bv = BoundaryValues::at_rest(&layout);
+        bv.wall[2][0][0] = -wall;
+        bv.wall[2][1][0] = wall;
+        (bv, None)
+    };
+    let relax = MU * a / g; // membrane relaxation time, 0.8 ms
+    let steps = (30.0 * relax / dt).round() as u64;
+    let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d };
+    let deformation = |m: &CoupledMembrane| {
+        let x: Vec<_> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
+        cell_proc::shape::plane_deformation(&x, cell_proc::geometry::Vec3::x(), cell_proc::geometry::Vec3::z())
+    };
+    run_in_process(&mut cell, fluid, 3 * steps / 4).unwrap();
+    let d_before = deformation(&cell);
+    let stats = run_in_process(&mut cell, fluid, steps / 4).unwrap();
+    assert!(stats.max_force_residual < 1e-12);
+    let d_end = deformation(&cell);
+    println!("capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory 25/12 Ca = {:.4})", h * 1e6, 25.0 / 12.0 * ca);
+    (d_end, d_before)
+}
+
+/// Small-deformation theory: D = (25/12) Ca (NUMERICS §4, no bending).
+const TAYLOR: f64 = 25.0 / 12.0;
+
+#[test]
+fn a_capsule_in_shear_reaches_the_small_deformation_taylor_value() {
+    // Bending off (the theory has none) and Ca = 0.025 (linear regime).
+    let ca = 0.025;
+    let (d, before) = capsule_deformation(32, ca, &["cell.bending_modulus=0 J"]);
+    assert!((d - before).abs() < 0.02 * d, "not steady: {before} -> {d}");
+    let error = (d / (TAYLOR * ca) - 1.0).abs();
+    println!("D/Ca = {:.4} against 25/12 = {TAYLOR:.4}: {:.1} % off", d / ca, 100.0 * error);
+    assert!(error < 0.10, "D = {d} against {}", TAYLOR * ca);
+}
+
+#[test]
+#[ignore = "refinement and parameter study of the capsule check (minutes): cargo test --release -p workspace-tests --test coupled -- --ignored --nocapture"]
+fn capsule_refinement_and_parameter_study() {
+    let ca = 0.025;
+    // Membrane and grid refined together (Δs/h about constant).
+    for (nv, cells) in [(500usize, 32usize), (1000, 44), (2000, 64)] {
+        let nv_set = format!("cell.vertices={nv}");
+        let (d, _) = capsule_deformation(cells, ca, &["cell.bending_modulus=0 J", nv_set.as_str()]);
+        println!("Nv = {nv}, {cells}^3: D/Ca = {:.4} ({:+.1} % from 25/12)", d / ca, 100.0 * (d / (TAYLOR * ca) - 1.0));
+    }
+    for (name, ca, extra) in [
+        ("with bending k_b = 3e-19 J, Ca 0.05", 0.05, vec![]),
+        ("Ca 0.05, no bending", 0.05, vec!["cell.bending_modulus=0 J"]),
+        ("K = 3G (k_a = G), no bending", ca, vec!["cell.bending_modulus=0 J", "cell.global_area_modulus=3 uN/m"]),
+        ("K = 22G (k_a = 20 G), no bending", ca, vec!["cell.bending_modulus=0 J", "cell.global_area_modulus=60 uN/m"]),
+    ] {
+        let (d, _) = capsule_deformation(32, ca, &extra);
+        println!("{name}: D/Ca = {:.4} (25/12 = {TAYLOR:.4})", d / ca);
+    }
+}
