@@ -61,6 +61,37 @@ pub fn plane_deformation(x: &[Vec3], e1: Vec3, e2: Vec3) -> f64 {
     (l - s) / (l + s)
 }
 
+/// The deformation index of the cross-section of the surface in the plane spanned by the
+/// unit vectors `e1`, `e2` through the centroid: the vertices within `half_width` of the
+/// plane give radii r(θ), fitted by least squares with r = R0 + R2 cos 2(θ − θ0); then
+/// D = R2/R0 ((L − B)/(L + B) of an ellipse at small deformation). Unlike
+/// [`plane_deformation`], it does not weigh the vertices by where they crowd.
+pub fn section_deformation(x: &[Vec3], e1: Vec3, e2: Vec3, half_width: f64) -> f64 {
+    let c = centroid(x);
+    let n = e1.cross(&e2).normalize();
+    // Least squares for r = p0 + p1 cos 2θ + p2 sin 2θ.
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vec3::zeros();
+    for p in x {
+        let d = p - c;
+        if d.dot(&n).abs() > half_width {
+            continue;
+        }
+        let (u, v) = (d.dot(&e1), d.dot(&e2));
+        let (r, th) = ((u * u + v * v).sqrt(), v.atan2(u));
+        let row = Vec3::new(1.0, (2.0 * th).cos(), (2.0 * th).sin());
+        ata += row * row.transpose();
+        atb += row * r;
+    }
+    match ata.try_inverse() {
+        Some(inv) => {
+            let p = inv * atb;
+            (p[1] * p[1] + p[2] * p[2]).sqrt() / p[0]
+        }
+        None => f64::NAN,
+    }
+}
+
 /// Mirror asymmetry of `x` about the plane through `point` with unit normal `normal`:
 /// the RMS distance from each mirrored vertex to the nearest vertex, over the RMS radius
 /// of the cloud about its centroid. 0 for a shape symmetric about the plane (up to the
@@ -160,6 +191,15 @@ mod tests {
         let x: Vec<Vec3> = ellipsoid(1.2, 1.0, 0.8).iter().map(|p| r * p).collect();
         let d = plane_deformation(&x, Vec3::x(), Vec3::z());
         assert!((d - 0.2).abs() < 1e-3, "{d}");
+    }
+
+    #[test]
+    fn section_deformation_of_a_tilted_ellipsoid_is_its_axis_ratio() {
+        let r = nalgebra::Rotation3::from_axis_angle(&Vec3::y_axis(), 30f64.to_radians());
+        let x: Vec<Vec3> = ellipsoid(1.05, 1.0, 0.95).iter().map(|p| r * p).collect();
+        let d = section_deformation(&x, Vec3::x(), Vec3::z(), 0.05);
+        // (1.05 − 0.95)/(1.05 + 0.95) = 0.05, to the small-deformation fit's O(D²).
+        assert!((d - 0.05).abs() < 2e-3, "{d}");
     }
 
     #[test]
