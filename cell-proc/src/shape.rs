@@ -43,29 +43,13 @@ pub fn extents(x: &[Vec3]) -> Extents {
     }
 }
 
-/// The deformation index D = (L − B)/(L + B) in the plane spanned by the unit vectors
-/// `e1`, `e2` (the shear plane of a capsule): L, B from the 2-D gyration tensor of the
-/// vertices projected on the plane (√ of its eigenvalues; exact ratios for a uniformly
-/// stretched sphere).
-pub fn plane_deformation(x: &[Vec3], e1: Vec3, e2: Vec3) -> f64 {
-    let c = centroid(x);
-    let (mut a, mut b, mut d) = (0.0, 0.0, 0.0);
-    for p in x {
-        let (u, v) = ((p - c).dot(&e1), (p - c).dot(&e2));
-        a += u * u;
-        b += u * v;
-        d += v * v;
-    }
-    let (mean, diff) = (0.5 * (a + d), (0.25 * (a - d) * (a - d) + b * b).sqrt());
-    let (l, s) = ((mean + diff).sqrt(), (mean - diff).max(0.0).sqrt());
-    (l - s) / (l + s)
-}
-
 /// The deformation index of the cross-section of the surface in the plane spanned by the
 /// unit vectors `e1`, `e2` through the centroid: the vertices within `half_width` of the
 /// plane give radii r(θ), fitted by least squares with r = R0 + R2 cos 2(θ − θ0); then
-/// D = R2/R0 ((L − B)/(L + B) of an ellipse at small deformation). Unlike
-/// [`plane_deformation`], it does not weigh the vertices by where they crowd.
+/// D = R2/R0 ((L − B)/(L + B) of an ellipse at small deformation). Unlike a
+/// gyration-tensor estimate it does not weigh the vertices by where they crowd (a
+/// tank-treading capsule's material points crowd unevenly: such an estimate read 20–30 %
+/// low).
 pub fn section_deformation(x: &[Vec3], e1: Vec3, e2: Vec3, half_width: f64) -> f64 {
     let c = centroid(x);
     let n = e1.cross(&e2).normalize();
@@ -182,15 +166,6 @@ mod tests {
         assert!((e.deformation_index() - 0.2).abs() < 1e-3);
         let sphere = extents(&ellipsoid(2.0, 2.0, 2.0));
         assert!(sphere.deformation_index().abs() < 1e-3);
-    }
-
-    #[test]
-    fn plane_deformation_of_a_tilted_ellipsoid_is_its_axis_ratio() {
-        // Semi-axes 1.2 and 0.8 in the x–z plane, tilted by 45° about y (a capsule in shear).
-        let r = nalgebra::Rotation3::from_axis_angle(&Vec3::y_axis(), 45f64.to_radians());
-        let x: Vec<Vec3> = ellipsoid(1.2, 1.0, 0.8).iter().map(|p| r * p).collect();
-        let d = plane_deformation(&x, Vec3::x(), Vec3::z());
-        assert!((d - 0.2).abs() < 1e-3, "{d}");
     }
 
     #[test]

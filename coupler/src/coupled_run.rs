@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
-use cell_proc::shape::{extents, mirror_asymmetry, TankTreading};
+use cell_proc::shape::{extents, mirror_asymmetry, section_deformation, TankTreading};
 use fluid_proc::ib::Kernel;
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::scene_run::preflight;
@@ -91,8 +91,10 @@ impl Marked {
         serde_json::json!(self.tracks.iter().map(|t| t.turned_rad()).collect::<Vec<_>>())
     }
 
-    /// Principal lengths, deformation index and the mirror asymmetry about the channel's
-    /// mid-planes y = L_y/2 and z = L_z/2 (0 for a shape symmetric about the axis).
+    /// Principal lengths and deformation index (gyration tensor), the deformation of the
+    /// section in the plane of x and the radial direction (R0 + R2 cos 2θ fit), and the
+    /// mirror asymmetry about the channel's mid-planes y = L_y/2 and z = L_z/2 (0 for a
+    /// shape symmetric about the axis).
     fn shape(&self, scene: &Scene, m: &CoupledMembrane) -> serde_json::Value {
         let x: Vec<cell_proc::geometry::Vec3> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
         let e = extents(&x);
@@ -101,6 +103,7 @@ impl Marked {
         serde_json::json!({
             "lengths_m": e.lengths,
             "deformation_index": e.deformation_index(),
+            "section_deformation": section_deformation(&x, self.plane[0], self.plane[1], 0.15 * e.lengths[2]),
             "mirror_asymmetry_y": mirror_asymmetry(&x, mid, cell_proc::geometry::Vec3::y()),
             "mirror_asymmetry_z": mirror_asymmetry(&x, mid, cell_proc::geometry::Vec3::z()),
         })
