@@ -464,8 +464,13 @@ impl NavierStokes {
 
     /// Flow rate through the face x = i (m³/s), i = 0..n_x, of the current state.
     pub fn flow_rate_at(&mut self, i: usize) -> f64 {
+        self.flow_rates_at([i])[0]
+    }
+
+    /// Flow rates through several x-faces (m³/s), padding u once.
+    pub fn flow_rates_at<const N: usize>(&mut self, faces: [usize; N]) -> [f64; N] {
         self.layout.pad(Some(0), &self.vel[0], &self.boundary, &mut self.pads[0]);
-        self.layout.flow_rate_at(&self.pads[0], i)
+        faces.map(|i| self.layout.flow_rate_at(&self.pads[0], i))
     }
 
     /// The pressure in Pa for density `rho` (kg/m³), cells.

@@ -336,8 +336,8 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
                     break;
                 }
             };
-            let q_in = solver.flow_rate_at(0);
-            let q_out = if periodic { q_in } else { solver.flow_rate_at(nx) };
+            // Periodic x: face n_x is face 0.
+            let [q_in, q_out] = solver.flow_rates_at([0, if periodic { 0 } else { nx }]);
             max_div = max_div.max(info.max_divergence);
             max_courant = max_courant.max(info.courant);
             let q_err = match q {

@@ -21,6 +21,21 @@ const Q_OUT: usize = 3;
 const DP: usize = 4;
 const DIV: usize = 5;
 
+/// `rbc run` on the shipped scene `rel` with `--set` overrides; asserts exit 0 and returns
+/// the output folder and its summary.
+fn run_ok(tag: &str, rel: &str, sets: &[&str]) -> (std::path::PathBuf, serde_json::Value) {
+    let out = out_dir(tag);
+    let o = out.to_string_lossy().into_owned();
+    let mut args = vec!["run".to_string(), scene(rel), "--out".to_string(), o];
+    for s in sets {
+        args.extend(["--set".to_string(), s.to_string()]);
+    }
+    let r = rbc(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    (out, s)
+}
+
 fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
@@ -50,11 +65,7 @@ fn grid_duct_ratio() -> f64 {
 
 #[test]
 fn constant_inflow_runs_fluid_proc_alone_with_the_imposed_flow_rate_and_the_duct_profile() {
-    let out = out_dir("fluid-i0");
-    let o = out.to_string_lossy().into_owned();
-    let r = rbc(&["run", &scene(I0), "--out", &o]);
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
-    let s = summary(&out);
+    let (out, s) = run_ok("fluid-i0", I0, &[]);
     assert_eq!(s["status"], "ok");
     assert_eq!(s["processes"], serde_json::json!(["fluid-proc"]));
     assert_eq!(s["steps"], 100);
@@ -165,11 +176,7 @@ fn a_scene_with_both_cell_and_fluid_but_no_coupling_table_is_refused() {
 
 #[test]
 fn channel1_with_plug_inflow_conserves_flux_develops_and_has_the_duct_pressure_drop() {
-    let out = out_dir("fluid-channel1");
-    let o = out.to_string_lossy().into_owned();
-    let r = rbc(&["run", &scene(CHANNEL1), "--out", &o]);
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
-    let s = summary(&out);
+    let (out, s) = run_ok("fluid-channel1", CHANNEL1, &[]);
     assert_eq!(s["processes"], serde_json::json!(["fluid-proc"]));
     let res = &s["results"]["fluid-proc"];
     assert_eq!(res["backend"], "channel");
@@ -211,11 +218,8 @@ fn channel1_with_plug_inflow_conserves_flux_develops_and_has_the_duct_pressure_d
 
 #[test]
 fn shear_box_runs_alone_and_its_profile_is_linear() {
-    let out = out_dir("fluid-shear");
-    let o = out.to_string_lossy().into_owned();
-    let r = rbc(&["run", &scene(SHEAR), "--out", &o, "--set", "fluid.duration=5 ms"]);
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
-    assert_eq!(summary(&out)["processes"], serde_json::json!(["fluid-proc"]));
+    let (out, s) = run_ok("fluid-shear", SHEAR, &["fluid.duration=5 ms"]);
+    assert_eq!(s["processes"], serde_json::json!(["fluid-proc"]));
     let (_, profile) = read_csv(&out.join("profile.csv"));
     // γ̇ = 100 1/s, L_z = 10 µm: u = γ̇ (z − L_z/2).
     let worst = profile.iter().map(|r| (r[2] - 100.0 * (r[1] - 5e-6)).abs()).fold(0.0, f64::max);
