@@ -26,7 +26,7 @@ fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn scene_with(nv: usize, cytosol: bool) -> scene::Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
     let o = vec![format!("cell.vertices={nv}"), format!("cell.cytosol.enabled={cytosol}")];
     scene::load_scene(&path, &o).expect("shipped scene loads")
 }

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 /// Path of a scene under `configs/`.
 pub fn config(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel)
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs").join(rel)
 }
 
 /// The shipped scene `rel` with `--set`-style overrides.

@@ -126,7 +126,8 @@ fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
     let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) else { return Ok(()) };
     let membrane = crate::coupled_run::membrane_of(scene)?;
     let safety = cp.safety.unwrap_or(0.5);
-    let est = membrane.stable_step_s(f.viscosity.si(), 1.0, safety);
+    let lambda = crate::coupled_run::viscosity_ratio(scene)?;
+    let est = membrane.stable_step_s(f.viscosity.si(), lambda, safety);
     let dt = est.step_s.min(f.time_step.si());
     let steps = (f.duration.si() / dt).round().max(1.0) as u64;
     let grid = fluid_proc::scene_run::grid_of(f);
@@ -134,18 +135,19 @@ fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
     let c = membrane.summary().centroid_m;
     let _ = writeln!(s, "
 coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):", cp.kernel);
-    let _ = writeln!(s, "  stable-step estimate (NUMERICS 3, mean edge {} um, lambda = 1): shear {} us, area dilation {} us, bending {} us",
-        sig(est.mean_edge_m * 1e6), sig(est.shear_s * 1e6), sig(est.area_s * 1e6), sig(est.bending_s * 1e6));
+    let interior = match cp.interior_viscosity {
+        Some(mu) => format!("interior {} mPa s through the indicator", sig(mu.si() * 1e3)),
+        None => "interior = plasma".to_string(),
+    };
+    let _ = writeln!(s, "  viscosity ratio lambda = {} ({interior})", sig(lambda));
+    let _ = writeln!(s, "  stable-step estimate (NUMERICS 3, mean edge {} um, lambda = {}): shear {} us, area dilation {} us, bending {} us",
+        sig(est.mean_edge_m * 1e6), sig(lambda), sig(est.shear_s * 1e6), sig(est.area_s * 1e6), sig(est.bending_s * 1e6));
     let _ = writeln!(s, "  cell's largest step = {safety} x the smallest = {} us; fluid.time_step = {} us; coupled step = {} us ({} steps for {} ms)",
         sig(est.step_s * 1e6), sig(f.time_step.si() * 1e6), sig(dt * 1e6), steps, sig(f.duration.si() * 1e3));
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
     let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
-    let kernel = match cp.kernel {
-        scene::IbKernel::Peskin4 => fluid_proc::ib::Kernel::Peskin4,
-        scene::IbKernel::Roma3 => fluid_proc::ib::Kernel::Roma3,
-    };
-    match fluid_proc::markers::MarkerGrid::new(layout, kernel).first_unsupported(&membrane.positions_m()) {
+    match fluid_proc::markers::MarkerGrid::new(layout, crate::coupled_run::kernel(cp.kernel)).first_unsupported(&membrane.positions_m()) {
         None => {
             let _ = writeln!(s, "  every marker clears the walls and the inflow by the kernel support");
         }

@@ -16,6 +16,7 @@ use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
 use cell_proc::shape::{extents, mirror_asymmetry, section_deformation, TankTreading};
 use fluid_proc::ib::Kernel;
+use fluid_proc::indicator::ViscosityContrast;
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::scene_run::preflight;
 use scene::{IbKernel, ParticipantReport, Scene, Status};
@@ -55,16 +56,39 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
 /// estimate at the plasma viscosity (λ = 1: no viscosity contrast yet).
 pub fn cell_stable_step(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
     let (_, f, cp) = parts(scene)?;
-    Ok(membrane.stable_step_s(f.viscosity.si(), 1.0, cp.safety.unwrap_or(0.5)).step_s)
+    Ok(membrane.stable_step_s(f.viscosity.si(), viscosity_ratio(scene)?, cp.safety.unwrap_or(0.5)).step_s)
+}
+
+/// λ = μ_i/μ_o of a coupled scene: `coupling.interior_viscosity` over the plasma's, 1
+/// without the key.
+pub fn viscosity_ratio(scene: &Scene) -> Result<f64, String> {
+    let (_, f, cp) = parts(scene)?;
+    Ok(cp.interior_viscosity.map_or(1.0, |mu| mu.si() / f.viscosity.si()))
 }
 
 /// Two marked membrane vertices (0 and Nv/2) followed about the centroid in the plane of
 /// the flow direction x and the radial direction (the radial shift's, or z on the axis):
-/// their tank-treading frequencies.
+/// their tank-treading frequencies, fitted over the terminal window (from the end of a
+/// constant inflow's relaxation and ramp, if the run lasts beyond it; else the whole run).
 struct Marked {
     vertices: [usize; 2],
     plane: [cell_proc::geometry::Vec3; 2],
     tracks: [TankTreading; 2],
+    from_s: f64,
+    initial_shape: serde_json::Value,
+}
+
+/// Start of the window in which a run's terminal behaviour is measured (s): the end of a
+/// constant inflow's relaxation and ramp when the run lasts beyond it, else 0.
+pub fn terminal_window_start_s(scene: &Scene) -> f64 {
+    let Some(f) = &scene.fluid else { return 0.0 };
+    let Some(inflow) = f.inflow.as_ref().filter(|i| i.kind == scene::InflowKind::Constant) else { return 0.0 };
+    let start = inflow.relax_time.map_or(0.0, |t| t.si()) + inflow.ramp_time.map_or(0.0, |t| t.si());
+    if start < f.duration.si() {
+        start
+    } else {
+        0.0
+    }
 }
 
 impl Marked {
@@ -72,10 +96,21 @@ impl Marked {
         let (_, _, cp) = parts(scene)?;
         let r = cp.radial_shift.map_or(0.0, |r| r.si());
         let radial = if r > 0.0 { cell_proc::geometry::Vec3::new(0.0, 1.0, 1.0).normalize() } else { cell_proc::geometry::Vec3::z() };
-        Ok(Marked { vertices: [0, m.marker_count() / 2], plane: [cell_proc::geometry::Vec3::x(), radial], tracks: Default::default() })
+        let mut marked = Marked {
+            vertices: [0, m.marker_count() / 2],
+            plane: [cell_proc::geometry::Vec3::x(), radial],
+            tracks: Default::default(),
+            from_s: terminal_window_start_s(scene),
+            initial_shape: serde_json::Value::Null,
+        };
+        marked.initial_shape = marked.shape(scene, m);
+        Ok(marked)
     }
 
     fn sample(&mut self, t: f64, m: &CoupledMembrane) {
+        if t < self.from_s {
+            return;
+        }
         let x = m.positions_m();
         let c = cell_proc::geometry::Vec3::from(m.summary().centroid_m);
         for (track, &v) in self.tracks.iter_mut().zip(&self.vertices) {
@@ -110,34 +145,54 @@ impl Marked {
     }
 }
 
-/// A plain progress line on stderr every [`PROGRESS_EVERY`] of wall time: simulated time,
-/// share done, steps per second, estimated time left.
+/// Progress of the cell side: on a terminal, a bar (simulated time, steps/s, ETA) redrawn
+/// in place; otherwise (a log, CI) a plain line on stderr every [`PROGRESS_EVERY`] of wall
+/// time with the same figures.
 struct Progress {
     steps: u64,
     dt: f64,
     start: Instant,
     last: Instant,
+    bar: Option<indicatif::ProgressBar>,
 }
 
-/// Wall time between two progress lines.
+/// Wall time between two plain progress lines.
 const PROGRESS_EVERY: Duration = Duration::from_secs(5);
 
 impl Progress {
     fn new(steps: u64, dt: f64) -> Self {
         let now = Instant::now();
-        Progress { steps, dt, start: now, last: now }
+        let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+            let bar = indicatif::ProgressBar::new(steps);
+            let style = indicatif::ProgressStyle::with_template("cell-proc [{bar:30}] {percent:>3}% {msg}, {per_sec}, ETA {eta}")
+                .expect("a valid template")
+                .progress_chars("=> ");
+            bar.set_style(style);
+            bar
+        });
+        Progress { steps, dt, start: now, last: now, bar }
+    }
+
+    fn sim_time(&self, done: u64) -> String {
+        format!("t = {:.3} of {:.3} ms", done as f64 * self.dt * 1e3, self.steps as f64 * self.dt * 1e3)
     }
 
     fn tick(&mut self, done: u64) {
+        if let Some(bar) = &self.bar {
+            if done % 16 == 0 || done == self.steps {
+                bar.set_position(done);
+                bar.set_message(self.sim_time(done));
+            }
+            return;
+        }
         if self.last.elapsed() < PROGRESS_EVERY || done == 0 {
             return;
         }
         self.last = Instant::now();
         let rate = done as f64 / self.start.elapsed().as_secs_f64();
         eprintln!(
-            "cell-proc: t = {:.3} ms of {:.3} ms ({:.0} %), {:.0} steps/s, about {:.0} s left",
-            done as f64 * self.dt * 1e3,
-            self.steps as f64 * self.dt * 1e3,
+            "cell-proc: {} ({:.0} %), {:.0} steps/s, about {:.0} s left",
+            self.sim_time(done),
             100.0 * done as f64 / self.steps.max(1) as f64,
             rate,
             (self.steps - done) as f64 / rate
@@ -145,7 +200,16 @@ impl Progress {
     }
 }
 
-fn kernel(k: IbKernel) -> Kernel {
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.abandon();
+        }
+    }
+}
+
+/// The fluid solver's kernel for the scene's choice.
+pub(crate) fn kernel(k: IbKernel) -> Kernel {
     match k {
         IbKernel::Peskin4 => Kernel::Peskin4,
         IbKernel::Roma3 => Kernel::Roma3,
@@ -206,9 +270,10 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         Ok((dt, steps))
     })();
     let _ = csv.flush();
+    let agreed_dt = ep.as_ref().ok().and_then(|ep| ep.agreement()).map_or(f64::NAN, |a| a.dt_s);
     let (status, message, dt) = match &outcome {
         Ok((dt, _)) => (Status::Ok, "completed".to_string(), *dt),
-        Err(e) => (status_of(e), e.to_string(), f64::NAN),
+        Err(e) => (status_of(e), e.to_string(), agreed_dt),
     };
     let name = if status == Status::Ok { "membrane_final.csv" } else { "membrane_last_good.csv" };
     let mut text = String::from("x_m,y_m,z_m\n");
@@ -221,7 +286,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
     };
     let s = membrane.summary();
     let steps = membrane.solver().state.step;
-    let stable = membrane.stable_step_s(parts(scene)?.1.viscosity.si(), 1.0, 1.0);
+    let stable = membrane.stable_step_s(parts(scene)?.1.viscosity.si(), viscosity_ratio(scene)?, 1.0);
     let results = serde_json::json!({
         "run_id": run_id,
         "dt_s": dt,
@@ -232,6 +297,8 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         "final_area_rel_err": s.area_rel_err,
         "final_volume_rel_err": s.volume_rel_err,
         "shape": marked.shape(scene, &membrane),
+        "initial_shape": marked.initial_shape,
+        "terminal_window_start_s": marked.from_s,
         "tank_treading_hz": marked.frequencies(),
         "tank_treading_turned_rad": marked.turned(),
         "files": ["cell_series.csv", name],
@@ -275,9 +342,21 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         );
         let _ = writeln!(csv, "{FLUID_SERIES_HEADER}");
         let _ = writeln!(csv, "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}", 0.0, drive.velocity(0.0, lz), 0.0, 0.0, 0.0, 0.0);
-        let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary };
+        let contrast = match cp.interior_viscosity {
+            None => None,
+            Some(mu_i) => {
+                let topology = &ep.agreement().expect("the handshake succeeded").topology;
+                let triangles = topology.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+                Some(
+                    ViscosityContrast::new(&ns.layout, triangles, f.viscosity.si() / rho, mu_i.si() / rho)
+                        .map_err(|e| CoupledError::Setup(format!("coupling.interior_viscosity: {e}")))?,
+                )
+            }
+        };
+        let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary, contrast };
         let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
             steps_done = k + 1;
+            stats_out = *st;
             let div = st.last_divergence;
             max_div = st.max_divergence;
             if (k + 1) % every == 0 || k + 1 == steps {
@@ -290,9 +369,10 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         stats_out = stats;
         Ok(dt)
     })();
+    let agreed_dt = ep.as_ref().ok().and_then(|ep| ep.agreement()).map_or(f64::NAN, |a| a.dt_s);
     let (status, message, dt) = match &outcome {
         Ok(dt) => (Status::Ok, "completed".to_string(), *dt),
-        Err(e) => (status_of(e), e.to_string(), f64::NAN),
+        Err(e) => (status_of(e), e.to_string(), agreed_dt),
     };
     let results = serde_json::json!({
         "run_id": run_id,
@@ -300,6 +380,9 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         "fluid_max_stable_dt_s": f.time_step.si(),
         "max_force_residual": stats_out.max_force_residual,
         "max_divergence_1_s": max_div,
+        "viscosity_ratio": viscosity_ratio(scene)?,
+        "max_forcing_m_s2": stats_out.max_forcing,
+        "max_forcing_change_m_s2": stats_out.max_forcing_change,
         "files": ["fluid_series.csv"],
     });
     if let Ok(ep) = ep {

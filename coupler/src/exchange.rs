@@ -15,6 +15,7 @@ use std::time::Duration;
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::solver::Instability as CellInstability;
 use fluid_proc::mac::{BoundaryValues, MacVelocity};
+use fluid_proc::indicator::ViscosityContrast;
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::ns::{Instability as FluidInstability, NavierStokes};
 
@@ -77,6 +78,9 @@ pub struct FluidSide<'a> {
     pub rho: f64,
     /// Boundary values and flow-rate constraint at a time.
     pub drive: &'a dyn Fn(f64) -> (BoundaryValues, Option<f64>),
+    /// The viscosity contrast (interior indicator from the markers, every step), if the
+    /// scene has one; `None`: λ = 1.
+    pub contrast: Option<ViscosityContrast>,
 }
 
 /// What the fluid side measured over a run.
@@ -90,6 +94,12 @@ pub struct FluidStats {
     pub last_divergence: f64,
     /// Largest max |div u| over the steps (1/s).
     pub max_divergence: f64,
+    /// Largest |δc| of the flow-rate constraint (m/s²): the part of the driving
+    /// acceleration that sees the plasma's response where the viscosity is the interior's
+    /// ([`fluid_proc::ns`] module docs); compare with `max_forcing`.
+    pub max_forcing_change: f64,
+    /// Largest |c|, the driving acceleration of the flow-rate constraint (m/s²).
+    pub max_forcing: f64,
 }
 
 impl FluidSide<'_> {
@@ -102,9 +112,16 @@ impl FluidSide<'_> {
         stats.max_force_residual = stats.max_force_residual.max(report.relative_residual);
         let t_next = (k + 1) as f64 * self.ns.dt;
         let (bv, q) = (self.drive)(t_next);
+        if let Some(contrast) = self.contrast.as_mut() {
+            contrast
+                .apply(self.ns, positions)
+                .map_err(|detail| CoupledError::Fluid { step: k, source: FluidInstability { check: "interior indicator", detail } })?;
+        }
         let info = self.ns.step(&bv, q, Some(accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
         stats.last_divergence = info.max_divergence;
         stats.max_divergence = stats.max_divergence.max(info.max_divergence);
+        stats.max_forcing_change = stats.max_forcing_change.max(info.forcing_change.abs());
+        stats.max_forcing = stats.max_forcing.max(self.ns.forcing().abs());
         self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, out);
         stats.steps = k + 1;
         Ok(())

@@ -9,7 +9,7 @@ fn rbc(args: &[&str]) -> std::process::Output {
 }
 
 fn scene(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs").join(rel).to_string_lossy().into_owned()
 }
 
 #[test]

@@ -14,6 +14,9 @@
 //! - [`ib`]: immersed-boundary kernels ([`ib::Kernel`]: Peskin 4-point, Roma 3-point),
 //!   [`ib::spread`] / [`ib::interpolate`] on a MAC component field ([`ib::FieldLayout`]:
 //!   staggering, periodic or bounded ends); force-conserving, linear-exact, adjoint.
+//! - [`indicator`]: the interior of a closed membrane on the cell centres (a ray-cast
+//!   inside test, exact for the triangulated surface) and the viscosity contrast
+//!   ν(x) = ν_o + (ν_i − ν_o) I(x) it gives a coupled run.
 //! - [`mac`]: the staggered MAC layout of a box with a boundary kind per axis
 //!   ([`mac::AxisKind`]: periodic, no-slip walls with a wall velocity, velocity inflow and
 //!   do-nothing outflow), ghost-padded fields ([`mac::Padded`]) whose ghost rules are the
@@ -44,6 +47,7 @@
 pub mod error;
 pub mod grid;
 pub mod ib;
+pub mod indicator;
 pub mod mac;
 pub mod markers;
 pub mod ns;

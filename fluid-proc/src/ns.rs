@@ -9,9 +9,21 @@
 //! 2. L φ = α D ũ; uⁿ⁺¹ = ũ − ∇φ/α (divergence-free to round-off);
 //! 3. pⁿ⁺¹ = pⁿ + φ − ν D ũ.
 //!
-//! A periodic-in-x layout may add the flow-rate constraint Q(tⁿ⁺¹) = Q: the step adds
-//! c × (the one-step response to a unit x-acceleration), which is x-independent, along x,
-//! divergence-free and zero on the walls; ρc is the mean pressure gradient that drives it.
+//! A periodic-in-x layout may add the flow-rate constraint Q(tⁿ⁺¹) = Q: the step drives
+//! with a uniform x-acceleration c (ρc is the mean pressure gradient). The previous step's
+//! c enters the right-hand side of step 1; after the projection the step adds
+//! δc × (the one-step response to a unit x-acceleration at the plasma's viscosity, which is
+//! x-independent, along x, divergence-free and zero on the walls) with δc chosen so that
+//! the flow rate is Q to round-off; c = c_prev + δc.
+//!
+//! **Variable viscosity** ([`NavierStokes::set_viscosity_field`], periodic channel only):
+//! step 1 becomes (α + A_ν) ũ = … with the stress form A_ν = −∇·[ν(x)(∇ + ∇ᵀ)] of
+//! [`crate::variable_viscosity`] (kinematic ν(x) at the cell centres, PCG warm-started
+//! from uⁿ), and the rotational update uses ν(x): pⁿ⁺¹ = pⁿ + φ − ν(x) D ũ. With constant
+//! ν, A_ν ũ = −ν L ũ − ν G D ũ differs from the Laplacian form only by the grad-div term,
+//! which the projection removes. Only δc sees the plasma's response (exact where ν = ν_o;
+//! inside the cell, an error of δc (ν_i/ν_o − 1) in the forcing, and δc ≪ c once the flow
+//! is driven: [`StepInfo::forcing_change`] reports δc).
 //!
 //! Every step ends with three checks on the new state before it replaces the old one (a
 //! failed step leaves the state untouched: the last good state is kept): finite values,
@@ -27,6 +39,8 @@ use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity, Padded};
 use rayon::prelude::*;
 
 use crate::transforms::HelmholtzSolver;
+use crate::transforms::apply_operator;
+use crate::variable_viscosity::{EdgeAverage, StressOperator, ViscosityField};
 use crate::FluidError;
 
 /// Time integration of the viscous term.
@@ -88,6 +102,23 @@ pub struct StepInfo {
     pub max_divergence: f64,
     /// Σ_c max|u_c| Δt / h_c.
     pub courant: f64,
+    /// δc of the flow-rate constraint (m/s²): the change of the driving acceleration c over
+    /// the step (0 without a constraint).
+    pub forcing_change: f64,
+}
+
+/// The variable-viscosity part of a step (periodic channel): the stress operator of ν(x),
+/// the transform solvers at the splitting viscosity ν_ref ≥ max ν, and scratch.
+struct VariableViscous {
+    op: StressOperator,
+    /// The splitting viscosity (m²/s).
+    nu_ref: f64,
+    /// u, v, w solvers at ν_ref for the BE [0] and BDF2 [1] coefficient.
+    solvers: [[HelmholtzSolver; 3]; 2],
+    /// ν at the cell centres (m²/s), for the rotational pressure update.
+    nu_cells: Vec<f64>,
+    extrapolated: MacVelocity,
+    applied: MacVelocity,
 }
 
 /// Names of the velocity components, for messages.
@@ -121,6 +152,7 @@ pub struct NavierStokes {
     /// (periodic x only).
     unit_response: Option<[(Vec<f64>, f64); 2]>,
     forcing: f64,
+    variable: Option<VariableViscous>,
     steps: u64,
     pads: [Padded; 3],
     pressure_pad: Padded,
@@ -223,6 +255,7 @@ impl NavierStokes {
             poisson,
             unit_response,
             forcing: 0.0,
+            variable: None,
             steps: 0,
             pads,
             pressure_pad: layout.padded_pressure(),
@@ -232,6 +265,67 @@ impl NavierStokes {
             dt,
             scheme,
         })
+    }
+
+    /// Sets a variable kinematic viscosity ν(x) (m²/s, one value per cell centre, x
+    /// fastest) for the following steps: the viscosity contrast of a cell. The viscous
+    /// step splits A_ν = A_ref + (A_ν − A_ref) with the constant ν_ref = max ν implicit
+    /// (the transform solvers) and the difference explicit at the extrapolated velocity
+    /// u* = 2uⁿ − uⁿ⁻¹ (BDF2) or uⁿ (BE), as Fai, Griffith, Mori & Peskin (2013) do for
+    /// the IB method: one stress evaluation per step instead of a PCG solve (32 iterations
+    /// per step on a moving λ = 5 indicator, 10× the step's cost), second order in time,
+    /// and exact at steady state. ν_ref ≥ max ν keeps the explicit part dissipative
+    /// (their stability condition is ν_ref ≥ max ν / 2). The splitting viscosity is fixed
+    /// by the first call (later calls, a moving cell every step, swap the field only) and
+    /// must bound every later field. Supported on the periodic channel with walls at rest.
+    pub fn set_viscosity_field(&mut self, nu_cells: &[f64]) -> Result<(), FluidError> {
+        let bad = |e: crate::variable_viscosity::ViscousError| FluidError::InvalidCoefficients(e.to_string());
+        let field = ViscosityField::new(self.layout.cells, nu_cells.to_vec(), EdgeAverage::Arithmetic).map_err(bad)?;
+        let max = field.max();
+        match self.variable.as_mut() {
+            Some(var) => {
+                if max > var.nu_ref {
+                    return Err(FluidError::InvalidCoefficients(format!(
+                        "ν(x) reaches {max:e} m²/s, above the splitting viscosity {:e} m²/s fixed by the first field",
+                        var.nu_ref
+                    )));
+                }
+                var.op.set_viscosity(field).map_err(bad)?;
+                var.nu_cells.copy_from_slice(nu_cells);
+            }
+            None => {
+                if self.layout.kinds != [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls] {
+                    return Err(FluidError::InvalidCoefficients(format!(
+                        "variable viscosity is implemented for the periodic channel (periodic x, walls in y and z), not for axis kinds {:?}",
+                        self.layout.kinds
+                    )));
+                }
+                let layout = &self.layout;
+                let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
+                    Ok([
+                        HelmholtzSolver::new(layout.component[0], layout.velocity_bc(0), alpha, max)?,
+                        HelmholtzSolver::new(layout.component[1], layout.velocity_bc(1), alpha, max)?,
+                        HelmholtzSolver::new(layout.component[2], layout.velocity_bc(2), alpha, max)?,
+                    ])
+                };
+                let solvers = [build(1.0 / self.dt)?, build(1.5 / self.dt)?];
+                let op = StressOperator::new(field).map_err(bad)?;
+                self.variable = Some(VariableViscous {
+                    op,
+                    nu_ref: max,
+                    solvers,
+                    nu_cells: nu_cells.to_vec(),
+                    extrapolated: layout.zero_velocity(),
+                    applied: layout.zero_velocity(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the step uses a variable viscosity.
+    pub fn has_viscosity_field(&self) -> bool {
+        self.variable.is_some()
     }
 
     /// Steps taken.
@@ -291,34 +385,73 @@ impl NavierStokes {
             if let Some(f) = f {
                 r.par_iter_mut().zip(f).for_each(|(r, f)| *r += f);
             }
+            if c == 0 && flow_rate.is_some() && self.forcing != 0.0 {
+                let c_prev = self.forcing;
+                r.par_iter_mut().for_each(|r| *r += c_prev);
+            }
             self.layout.add_boundary_data(c, boundary, self.nu, r);
         }
         self.layout.pad(None, &self.pressure, boundary, &mut self.pressure_pad);
         self.layout.subtract_gradient(&self.pressure_pad, 1.0, &mut w.rhs);
 
-        // Viscous solves.
-        for c in 0..3 {
-            self.solvers[slot][c].solve(&w.rhs[c], &mut w.next[c]);
+        // Viscous solves; with ν(x), the split (α − ν_ref L) ũ = rhs − (A_ν u* + ν_ref L u*).
+        match self.variable.as_mut() {
+            None => {
+                for c in 0..3 {
+                    self.solvers[slot][c].solve(&w.rhs[c], &mut w.next[c]);
+                }
+            }
+            Some(var) => {
+                for c in 0..3 {
+                    let (now, x) = (&self.vel[c], &mut var.extrapolated[c]);
+                    match prev {
+                        Some(p) => x.par_iter_mut().zip(now).zip(&p[c]).for_each(|((x, n), p)| *x = 2.0 * n - p),
+                        None => x.copy_from_slice(now),
+                    }
+                }
+                var.op.apply(0.0, &var.extrapolated, &mut var.applied);
+                for c in 0..3 {
+                    let g = self.layout.component[c];
+                    apply_operator(&g, self.layout.velocity_bc(c), 0.0, -var.nu_ref, &var.extrapolated[c], &mut w.next[c]);
+                    w.rhs[c].par_iter_mut().zip(&var.applied[c]).zip(&w.next[c]).for_each(|((r, a), l)| *r -= a + l);
+                    var.solvers[slot][c].solve(&w.rhs[c], &mut w.next[c]);
+                }
+            }
         }
 
         // Projection and rotational pressure update pⁿ⁺¹ = pⁿ + φ − ν D ũ.
         self.project_into(&mut w, boundary, alpha);
-        let nu = self.nu;
-        w.pressure.par_iter_mut().zip(&self.pressure).zip(&w.phi).zip(&w.div).for_each(|(((q, p), f), d)| *q = p + f - nu * d);
+        match self.variable.as_ref() {
+            None => {
+                let nu = self.nu;
+                w.pressure.par_iter_mut().zip(&self.pressure).zip(&w.phi).zip(&w.div).for_each(|(((q, p), f), d)| *q = p + f - nu * d);
+            }
+            Some(var) => w
+                .pressure
+                .par_iter_mut()
+                .zip(&self.pressure)
+                .zip(&w.phi)
+                .zip(&w.div)
+                .zip(&var.nu_cells)
+                .for_each(|((((q, p), f), d), nu)| *q = p + f - nu * d),
+        }
 
-        // Flow-rate constraint.
+        // Flow-rate constraint: the correction δc on top of the previous step's c.
         let mut forcing = 0.0;
+        let mut forcing_change = 0.0;
         if let Some(q) = flow_rate {
             let response = self.unit_response.as_ref().expect("NavierStokes::step: a flow-rate constraint needs a layout periodic in x");
             let (g, q_unit) = &response[slot];
             let q_now = face0_flow_rate(&self.layout, &w.next[0]);
-            forcing = (q - q_now) / q_unit;
-            w.next[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += forcing * g);
+            let delta = (q - q_now) / q_unit;
+            forcing = self.forcing + delta;
+            forcing_change = delta;
+            w.next[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += delta * g);
         }
 
         // Checks on the new state; a failure leaves the state as it was.
         let info = match self.check(&w.next, &w.pressure, boundary, &mut w.div) {
-            Ok(info) => info,
+            Ok(info) => StepInfo { forcing_change, ..info },
             Err(e) => {
                 self.work = w;
                 return Err(e);
@@ -438,7 +571,7 @@ impl NavierStokes {
                 ),
             });
         }
-        Ok(StepInfo { max_divergence: max_div, courant })
+        Ok(StepInfo { max_divergence: max_div, courant, forcing_change: 0.0 })
     }
 
     /// Physical position of unknown `m` of component `c`, for messages.

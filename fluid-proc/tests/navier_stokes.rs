@@ -409,3 +409,73 @@ fn viscosity_controlled_advection_beyond_courant_one_is_stable_and_the_check_is_
         }
     }
 }
+
+/// Variable viscosity in the step: a periodic channel whose upper half (z > L_z/2) is 5×
+/// as viscous, driven at a flow rate, reaches the steady layered profile — the solution of
+/// the stress-form problem A_ν u = G e_x (a direct PCG solve at α = 0) scaled to the same
+/// flow rate — with the driving gradient G equal to the step's forcing c, and the flow
+/// rate met at every step. Then a viscous sphere: still divergence-free, Q exact, few
+/// PCG iterations per step from the warm start.
+#[test]
+fn periodic_channel_with_a_viscosity_field_reaches_the_layered_steady_profile() {
+    use fluid_proc::variable_viscosity::{EdgeAverage, PcgOptions, VariableViscositySolver, ViscosityField};
+    let (ly, lz) = (12e-6, 10e-6);
+    let mut ns = solver([4, 24, 20], [4e-6, ly, lz], PERIODIC_CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let cells = ns.layout.cells;
+    let nu: Vec<f64> = (0..cells.len()).map(|m| if cells.ijk(m)[2] >= 10 { 5.0 * NU } else { NU }).collect();
+    ns.set_viscosity_field(&nu).unwrap();
+    assert!(ns.has_viscosity_field());
+    let bv = BoundaryValues::at_rest(&ns.layout);
+    let q = 1e-3 * ly * lz;
+    let mut corrections = Vec::new();
+    for _ in 0..400 {
+        let info = ns.step(&bv, Some(q), None).unwrap();
+        corrections.push((info.forcing_change / ns.forcing()).abs());
+        assert!((ns.flow_rate_at(0) - q).abs() < 1e-12 * q, "flow rate {:e} vs {q:e}", ns.flow_rate_at(0));
+    }
+    // The steady reference: A_ν g = e_x (ρ = 1, α = 0), scaled to the flow rate.
+    let field = ViscosityField::new(cells, nu.clone(), EdgeAverage::Arithmetic).unwrap();
+    let mut direct = VariableViscositySolver::new(field, 0.0, 1.0, PcgOptions { tolerance: 1e-13, max_iterations: 500, ..PcgOptions::default() }).unwrap();
+    let f = [vec![1.0; ns.vel[0].len()], vec![0.0; ns.vel[1].len()], vec![0.0; ns.vel[2].len()]];
+    let mut g = [vec![0.0; f[0].len()], vec![0.0; f[1].len()], vec![0.0; f[2].len()]];
+    direct.solve(&f, &mut g).unwrap();
+    let [nx, ny, nz] = cells.n;
+    let q_unit: f64 = (0..ny * nz).map(|l| g[0][l * nx]).sum::<f64>() * cells.h[1] * cells.h[2];
+    let scale = q / q_unit;
+    let err = ns.vel[0].iter().zip(&g[0]).fold(0.0f64, |m, (u, g)| m.max((u - scale * g).abs())) / 1e-3;
+    let transverse = max_abs(&ns.vel[1]).max(max_abs(&ns.vel[2])) / 1e-3;
+    println!("layered channel: max |u − u_ref| / U = {err:.2e}, max |v|, |w| / U = {transverse:.2e}, forcing {:.9e} vs {scale:.9e} m/s², |δc/c| at step 10 {:.1e}, at the end {:.1e}", ns.forcing(), corrections[10], corrections[399]);
+    assert!(err < 1e-8, "profile error {err:e}");
+    assert!(transverse < 1e-10, "transverse velocity {transverse:e}");
+    assert!((ns.forcing() / scale - 1.0).abs() < 1e-8, "forcing {} vs {scale}", ns.forcing());
+    // The profile is asymmetric: the faster half is the less viscous one.
+    let at = |k: usize| ns.vel[0][cells.idx(0, 12, k)];
+    assert!(at(4) > 1.5 * at(15), "{} vs {}", at(4), at(15));
+
+    // A viscous sphere in the same channel: Q exact, divergence-free, no growth.
+    let c = [2e-6, 6e-6, 5e-6];
+    let nu: Vec<f64> = (0..cells.len())
+        .map(|m| {
+            let [i, j, k] = cells.ijk(m);
+            let x = [(i as f64 + 0.5) * cells.h[0] - c[0], (j as f64 + 0.5) * cells.h[1] - c[1], (k as f64 + 0.5) * cells.h[2] - c[2]];
+            if x.iter().map(|v| v * v).sum::<f64>() < 3e-6f64.powi(2) { 5.0 * NU } else { NU }
+        })
+        .collect();
+    ns.set_viscosity_field(&nu).unwrap();
+    for _ in 0..200 {
+        let info = ns.step(&bv, Some(q), None).unwrap();
+        assert!(info.max_divergence < 1e-9 * 1e-3 / cells.h[0], "div {:e}", info.max_divergence);
+        assert!((ns.flow_rate_at(0) - q).abs() < 1e-12 * q);
+    }
+    // The steady state with the sphere is the fixed point of the split: A_ν u = rhs, so the
+    // step's residual (α + A_ν) uⁿ⁺¹ − (α uⁿ + c e_x − ∇p) vanishes; check it against the
+    // exact operator: ‖u change per step‖ → 0.
+    let before = ns.vel.clone();
+    ns.step(&bv, Some(q), None).unwrap();
+    let change = ns.vel.iter().zip(&before).map(|(a, b)| a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))).fold(0.0, f64::max) / 1e-3;
+    println!("viscous sphere: relative change over the last step {change:.2e}");
+    assert!(change < 1e-9, "{change:e}");
+    // Set with a larger viscosity than the splitting one: a clear error.
+    let too_viscous = vec![6.0 * NU; cells.len()];
+    assert!(ns.set_viscosity_field(&too_viscous).unwrap_err().to_string().contains("splitting viscosity"));
+}

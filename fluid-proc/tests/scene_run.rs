@@ -7,7 +7,7 @@ use fluid_proc::scene_run::{run_fluid_scene, waveform_from_spec, PROFILE_HEADER,
 use fluid_proc::Waveform;
 
 fn i0() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/channel/periodic-channel1-I0U3.toml")
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/channel/periodic-channel1-I0U3.toml")
 }
 
 fn load(over: &[&str]) -> scene::Scene {

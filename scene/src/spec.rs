@@ -263,6 +263,11 @@ pub struct CouplingSpec {
     /// Factor on the stable-step estimate, in (0, 1]; default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub safety: Option<f64>,
+    /// Viscosity of the fluid inside the membrane, carried by the plasma grid through the
+    /// interior indicator (μ(x) = μ_o + (μ_i − μ_o) I(x)); absent: the plasma's (λ = 1).
+    /// The cytosol's 6 mPa s gives the paper's λ = 5. Backend `periodic-channel` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interior_viscosity: Option<crate::units::Viscosity>,
 }
 
 /// Which fluid domain and solver a `[fluid]` table asks for.

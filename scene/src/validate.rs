@@ -196,6 +196,17 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     if let Some(f) = cp.safety {
         c.range("coupling.safety", f, f64::MIN_POSITIVE, 1.0, "a factor in (0, 1]")?;
     }
+    if let Some(mu) = cp.interior_viscosity {
+        c.positive_q("coupling.interior_viscosity", mu)?;
+        if fluid.backend != crate::FluidBackend::PeriodicChannel {
+            return Err(SceneError::invalid(
+                path,
+                "coupling.interior_viscosity",
+                mu,
+                &format!("a viscosity contrast with backend = \"periodic-channel\" only (this scene's backend is \"{}\"); remove the key for λ = 1", fluid.backend.name()),
+            ));
+        }
+    }
     Ok(())
 }
 

@@ -12,9 +12,12 @@ pub fn bin(name: &str) -> PathBuf {
     p
 }
 
-/// Path of a shipped scene under `configs/`.
+/// Path of a shipped scene under `configs/`. Found at run time (cargo sets
+/// `CARGO_MANIFEST_DIR` for the test process): a path baked in at compile time would point
+/// into another checkout when two share one target directory, as the work tree and CI's
+/// clone share `~/.cache/rbc-target`.
 pub fn scene(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(rel).to_string_lossy().into_owned()
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs").join(rel).to_string_lossy().into_owned()
 }
 
 /// A fresh (absent) output folder for test `name` of this process.

@@ -27,7 +27,7 @@ const U_MEAN: f64 = 2e-3;
 const CENTRE: [f64; 3] = [12e-6, 6e-6, 5e-6];
 
 fn membrane() -> CoupledMembrane {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
     let mut s = scene::load_scene(&path, &["cell.cytosol.enabled=false".to_string()]).unwrap();
     s.stretch = None;
     CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), CENTRE, 0.05).unwrap()
@@ -64,7 +64,7 @@ fn a_cell_on_the_axis_of_a_periodic_channel_is_carried_downstream_on_the_axis() 
     let u_centre = ns.vel[0].iter().cloned().fold(0.0, f64::max);
     let d = drive(ns.layout.clone());
     let steps = (1e-3 / dt).round() as u64;
-    let stats = run_in_process(&mut cell, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, steps).unwrap();
+    let stats = run_in_process(&mut cell, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None }, steps).unwrap();
     let t = steps as f64 * dt;
     let sm = cell.summary();
     let speed = (sm.centroid_m[0] - CENTRE[0]) / t;
@@ -95,7 +95,7 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     let t0 = Instant::now();
     let (mut ns, markers) = plasma(dt);
     let d = drive(ns.layout.clone());
-    let reference_stats = run_in_process(&mut reference, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d }, steps).unwrap();
+    let reference_stats = run_in_process(&mut reference, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None }, steps).unwrap();
     let direct = t0.elapsed();
 
     // Over iceoryx2: the fluid side on its own thread with its own endpoint.
@@ -109,7 +109,7 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
         let agreed = fluid_handshake(&mut ep, n, dt).map_err(|e| e.to_string())?;
         let (mut ns, markers) = plasma(agreed);
         let d = drive(ns.layout.clone());
-        let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d };
+        let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None };
         let stats = run_fluid_side(&mut ep, fluid, n, steps, Duration::from_secs(20), |_, _, _| {}).map_err(|e| e.to_string())?;
         Ok::<_, String>((stats, ns.vel.clone()))
     });
@@ -142,7 +142,7 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     let (a, g) = (2e-6, 3.0e-6);
     let rate = ca * g / (MU * a);
     let l = 16e-6;
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stretch/nv500.toml");
+    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
     let mut overrides: Vec<String> = ["cell.cytosol.enabled=false", "cell.shape=sphere", "cell.diameter=4 um", "cell.global_area_modulus=0 N/m", "cell.local_area_modulus=0 N/m"].map(String::from).to_vec();
     overrides.extend(extra.iter().map(|s| s.to_string()));
     let mut s = scene::load_scene(&path, &overrides).unwrap();
@@ -168,7 +168,7 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     };
     let relax = MU * a / g; // membrane relaxation time, 0.8 ms
     let steps = (30.0 * relax / dt).round() as u64;
-    let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d };
+    let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None };
     // D of the shear-plane cross-section (radii fitted with R0 + R2 cos 2θ): the
     // gyration-tensor estimate weighs the vertices by where they crowd and reads 20–30 %
     // low on a tank-treading capsule.

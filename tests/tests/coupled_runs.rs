@@ -102,7 +102,7 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
 #[test]
 fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
     let s = scene(COUPLED);
-    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety")] {
+    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity")] {
         let out = out_dir("coupled-bad");
         let r = rbc().args(["run", &s, "--out", &out.to_string_lossy(), "--set", set]).output().unwrap();
         assert_eq!(r.status.code(), Some(2), "{set}");
@@ -129,5 +129,55 @@ fn an_interrupt_stops_both_participants_and_still_writes_the_summary() {
     // No participant survives, and nothing of the run is left in shared memory.
     let pattern = format!("proc.*{o}");
     assert!(!Command::new("pgrep").args(["-f", &pattern]).status().unwrap().success(), "a participant is still running");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The reduced paper croissant (I0 U3 r1 χ1 at Nv = 1000, h = 0.4 µm, λ = 5, 25 ms):
+/// the cell stays on the channel axis and mirror-symmetric about both mid-planes while it
+/// deforms (its thinnest principal length grows as it folds) and travels faster than the
+/// bulk but slower than the centreline; the membrane keeps its area and volume and the
+/// spreading conserves force.
+#[test]
+fn the_reduced_croissant_stays_symmetric_on_the_axis_while_it_deforms() {
+    let out = out_dir("croissant-ci");
+    let r = rbc().args(["run", &scene("paper/croissant-I0U3r1-ci.toml"), "--out", &out.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
+    assert!((fluid["viscosity_ratio"].as_f64().unwrap() - 5.0).abs() < 1e-12);
+    assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
+    let c = cell["final_centroid_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
+    let off_axis = ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt();
+    let (shape, initial) = (&cell["shape"], &cell["initial_shape"]);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    let thickness = |v: &serde_json::Value| v["lengths_m"][2].as_f64().unwrap();
+    println!(
+        "croissant-ci: off axis {:.3} um, mirror asymmetry y {:.4} (initial {:.4}), z {:.4} (initial {:.4}), thinnest length {:.3} um (initial {:.3}), area {:.2e}, volume {:.2e}",
+        off_axis * 1e6,
+        f(shape, "mirror_asymmetry_y"),
+        f(initial, "mirror_asymmetry_y"),
+        f(shape, "mirror_asymmetry_z"),
+        f(initial, "mirror_asymmetry_z"),
+        thickness(shape) * 1e6,
+        thickness(initial) * 1e6,
+        f(cell, "final_area_rel_err"),
+        f(cell, "final_volume_rel_err")
+    );
+    assert!(off_axis < 0.1e-6, "the croissant left the axis by {off_axis:e} m");
+    for key in ["mirror_asymmetry_y", "mirror_asymmetry_z"] {
+        // The mesh's own asymmetry sets the floor (≈ 0.046 at Nv = 1000).
+        assert!(f(shape, key) < 1.5 * f(initial, key), "{key} = {} (initial {})", f(shape, key), f(initial, key));
+    }
+    assert!(thickness(shape) > 1.1 * thickness(initial), "the cell did not fold: {} vs {}", thickness(shape), thickness(initial));
+    assert!(f(cell, "final_area_rel_err").abs() < 5e-3 && f(cell, "final_volume_rel_err").abs() < 5e-3);
+    // Cell speed over the last 2 ms, at U = 2 mm/s (centreline 2.08 U in Channel-1).
+    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let last = rows.last().unwrap();
+    let earlier = rows.iter().rev().find(|r| r[0] < last[0] - 2e-3).unwrap();
+    let speed = (last[2] - earlier[2]) / (last[0] - earlier[0]);
+    println!("croissant-ci: cell speed {:.3} mm/s = {:.3} U", speed * 1e3, speed / 2e-3);
+    assert!(speed > 1.3 * 2e-3 && speed < 2.09 * 2e-3, "cell speed {speed:e} m/s");
     let _ = std::fs::remove_dir_all(&out);
 }

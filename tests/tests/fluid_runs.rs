@@ -297,7 +297,7 @@ fn a_waveform_table_out_of_order_exits_2_naming_the_file() {
 
 #[test]
 fn every_shipped_channel_scene_passes_rbc_check() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/channel");
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/channel");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
