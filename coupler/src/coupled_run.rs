@@ -164,7 +164,7 @@ impl Progress {
         let now = Instant::now();
         let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
             let bar = indicatif::ProgressBar::new(steps);
-            let style = indicatif::ProgressStyle::with_template("cell-proc [{bar:30}] {percent:>3}% {msg}, {per_sec}, ETA {eta}")
+            let style = indicatif::ProgressStyle::with_template("cell-proc [{bar:30}] {percent:>3}% {msg}, ETA {eta}")
                 .expect("a valid template")
                 .progress_chars("=> ");
             bar.set_style(style);
@@ -181,7 +181,8 @@ impl Progress {
         if let Some(bar) = &self.bar {
             if done % 16 == 0 || done == self.steps {
                 bar.set_position(done);
-                bar.set_message(self.sim_time(done));
+                let rate = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!("{}, {rate:.0} steps/s", self.sim_time(done)));
             }
             return;
         }
