@@ -1,21 +1,35 @@
 //! The membrane as the cell side of an immersed-boundary coupling (transport-agnostic):
 //! massless markers that carry the membrane forces to the fluid and move with the
-//! velocity the fluid interpolates back, x ← x + Δt U(x). Everything that crosses this
+//! velocity the fluid interpolates back, x ← x + Δt V. Everything that crosses this
 //! interface is SI (m, N, m/s, s); the conversion to the model units of [`CellModel`] is
 //! made here, once.
 //!
 //! What the membrane force contains: every conservative term of the cell solver (WLC–POW,
-//! bending, global and local area, volume, bilayer contact). Not (yet) the membrane
-//! viscosity: its dissipative pair force evaluated explicitly with the markers' lagged
-//! velocities is unstable in an IB coupling — with the paper's η_m = 2.2e-8 Pa s m the
-//! pair coefficient γ ≈ 5e-8 N s/m times a marker's IB mobility 1/(6πμh) ≈ 2e8 m/(N s)
-//! (h = 0.25 µm) is ≈ 9 ≫ 1 — so it has to enter implicitly, with the coupling issue. Nor
-//! the thermal random force: without fluctuating hydrodynamics in the plasma it would heat
-//! the membrane with no matching dissipation. The DPD cytosol is not part of this
-//! participant yet.
+//! bending, global and local area, volume, bilayer contact) and, once
+//! [`CoupledMembrane::enable_membrane_viscosity`] is called, the membrane viscosity's
+//! dissipative pair force F^D(V) = −K V (PHYSICS §3, K symmetric positive semi-definite
+//! over the edges). Not the thermal random force: without fluctuating hydrodynamics in the
+//! plasma it would heat the membrane with no matching dissipation. The DPD cytosol is not
+//! part of this participant yet.
+//!
+//! # Membrane viscosity, semi-implicit
+//! Explicitly (the force of the last velocities, spread with the elastic force) the term is
+//! unstable: the pair coefficient times a marker's IB mobility, γ m ≈ 1.3 per edge and ≈ 9
+//! over a vertex's edges at h = 0.4 µm, is ≫ 1. The exact implicit step, V = M (F_el −
+//! K V) with M the spread–solve–interpolate mobility, would need one fluid solve per
+//! iteration. Instead the mobility is split, M = m I + (M − m I), with the local part m
+//! implicit and the rest lagged: the fluid spreads F_el − K Vⁿ⁻¹ and returns U; the
+//! markers then move with V solving (I + m K) V = U + m K Vⁿ⁻¹ (a small SPD system on the
+//! mesh, by conjugate gradients). At a steady state V = U, the velocity of the fluid that
+//! felt the whole viscous force; in between, the local part relaxes the fastest relative
+//! modes at the rate m K, which is what the membrane viscosity does at the mesh scale (its
+//! Boussinesq number there is η_m/(μ Δs) ≈ 46). m is the Stokes mobility of a sphere of
+//! the grid spacing, 1/(6πμh), above a kernel's self-mobility: the split's analogue of
+//! taking ν_ref ≥ max ν (over-damping the local part is the stable side).
 
 use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
+use crate::forces::viscosity::MembraneViscosity;
 use crate::solver::{CellSolver, Instability};
 
 /// The coupled membrane: a [`CellSolver`] whose vertices are IB markers.
@@ -23,6 +37,83 @@ pub struct CoupledMembrane {
     solver: CellSolver,
     /// Where the model frame's origin sits in the fluid box (m).
     origin_m: Vec3,
+    viscous: Option<ViscousCoupling>,
+}
+
+/// The semi-implicit membrane viscosity (module docs), in model units.
+struct ViscousCoupling {
+    /// The dissipative pair term (noise off).
+    term: MembraneViscosity,
+    /// The local mobility m (model units).
+    mobility: f64,
+    /// Vⁿ⁻¹, the markers' last velocity (model units).
+    velocity: Vec<Vec3>,
+    /// Scratch of the CG solve.
+    scratch: [Vec<Vec3>; 4],
+    /// Largest CG iteration count so far.
+    max_iterations: usize,
+}
+
+/// Relative residual of the membrane-viscosity velocity solve.
+const VISCOUS_TOLERANCE: f64 = 1e-12;
+/// Iteration limit of that solve (its condition number is about 1 + 2 m K_max ≈ 20).
+const VISCOUS_MAX_ITERATIONS: usize = 500;
+
+impl ViscousCoupling {
+    /// out = K v (K v = −F^D(v)).
+    fn apply_k(&self, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+        out.iter_mut().for_each(|o| *o = Vec3::zeros());
+        self.term.add_forces(x, v, out, 0, 0, 0.0);
+        out.iter_mut().for_each(|o| *o = -*o);
+    }
+
+    /// Solves (I + m K) V = U + m K Vⁿ⁻¹ for V (into `self.scratch[0]`) by CG from Vⁿ⁻¹;
+    /// returns the iterations.
+    fn solve(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<usize, Instability> {
+        let n = u.len();
+        let m = self.mobility;
+        let [mut v, mut r, mut p, mut q] = std::mem::take(&mut self.scratch);
+        for w in [&mut v, &mut r, &mut p, &mut q] {
+            w.resize(n, Vec3::zeros());
+        }
+        let dot = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(a, b)| a.dot(b)).sum::<f64>();
+        // b = U + m K Vⁿ⁻¹ (in q), initial guess Vⁿ⁻¹, r = b − (I + m K) v = U − v.
+        v.copy_from_slice(&self.velocity);
+        self.apply_k(x, &self.velocity, &mut q);
+        let b_norm = u.iter().zip(&q).map(|(u, k)| (u + m * k).norm_squared()).sum::<f64>().sqrt();
+        for ((r, u), v) in r.iter_mut().zip(u).zip(&v) {
+            *r = u - v;
+        }
+        p.copy_from_slice(&r);
+        let mut rr = dot(&r, &r);
+        let mut iterations = 0;
+        let scale = b_norm.max(f64::MIN_POSITIVE);
+        while rr.sqrt() > VISCOUS_TOLERANCE * scale {
+            if iterations == VISCOUS_MAX_ITERATIONS || !rr.is_finite() {
+                self.scratch = [v, r, p, q];
+                return Err(Instability::ViscousSolve { residual: rr.sqrt() / scale, iterations, step });
+            }
+            self.apply_k(x, &p, &mut q);
+            for (q, p) in q.iter_mut().zip(&p) {
+                *q = p + m * *q;
+            }
+            let alpha = rr / dot(&p, &q);
+            for i in 0..n {
+                v[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+            }
+            let rr_new = dot(&r, &r);
+            let beta = rr_new / rr;
+            rr = rr_new;
+            for (p, r) in p.iter_mut().zip(&r) {
+                *p = r + beta * *p;
+            }
+            iterations += 1;
+        }
+        self.scratch = [v, r, p, q];
+        self.max_iterations = self.max_iterations.max(iterations);
+        Ok(iterations)
+    }
 }
 
 /// Shape measures of the membrane, SI.
@@ -51,7 +142,42 @@ impl CoupledMembrane {
         let mut solver = CellSolver::new(model, 1, max_volume_drift)?;
         solver.disable_membrane_noise();
         let origin_m = Vec3::from(centre_m) - c * length;
-        Ok(CoupledMembrane { solver, origin_m })
+        Ok(CoupledMembrane { solver, origin_m, viscous: None })
+    }
+
+    /// Adds the membrane viscosity (the model's γ^T, γ^C) to the coupled force, treated
+    /// semi-implicitly with the local mobility `mobility_m_per_n_s` (m/(N s); the module
+    /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ).
+    pub fn enable_membrane_viscosity(&mut self, mobility_m_per_n_s: f64) {
+        let m = &self.solver.model;
+        let units = m.units;
+        let term = MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: m.membrane.gamma_t, gamma_c: m.membrane.gamma_c, kbt: 0.0 };
+        // m (m/(N s)) to model units: velocity/force.
+        let mobility = mobility_m_per_n_s * units.force_n * units.time_s / units.length_m;
+        let nv = self.marker_count();
+        self.viscous = Some(ViscousCoupling { term, mobility, velocity: vec![Vec3::zeros(); nv], scratch: Default::default(), max_iterations: 0 });
+    }
+
+    /// Whether the membrane viscosity is part of the coupled force.
+    pub fn has_membrane_viscosity(&self) -> bool {
+        self.viscous.is_some()
+    }
+
+    /// Largest CG iteration count of the viscous velocity solves so far (0 without).
+    pub fn max_viscous_iterations(&self) -> usize {
+        self.viscous.as_ref().map_or(0, |v| v.max_iterations)
+    }
+
+    /// m K_max, the local mobility times the largest diagonal block of K (the stiffness
+    /// of the implicit part; 0 without membrane viscosity).
+    pub fn viscous_stiffness(&self) -> f64 {
+        let Some(vc) = &self.viscous else { return 0.0 };
+        let mut diag = vec![0.0; self.marker_count()];
+        for e in &vc.term.edges {
+            diag[e[0]] += vc.term.gamma_t + vc.term.gamma_c;
+            diag[e[1]] += vc.term.gamma_t + vc.term.gamma_c;
+        }
+        vc.mobility * diag.iter().cloned().fold(0.0, f64::max)
     }
 
     /// The solver behind the membrane (model units).
@@ -84,22 +210,28 @@ impl CoupledMembrane {
         }
     }
 
-    /// The conservative membrane force on every marker at the current positions (N), and
-    /// the membrane energy (J).
+    /// The membrane force on every marker at the current positions (N): the conservative
+    /// terms, plus the viscous force of the last velocities when enabled; and the
+    /// membrane energy (J).
     pub fn forces_n(&mut self) -> (Vec<[f64; 3]>, f64) {
         let nv = self.marker_count();
         let x = self.solver.state.x[..nv].to_vec();
         let step = self.solver.state.step;
-        // Zero velocities: the membrane viscosity's pair force vanishes (module docs).
-        let f = self.solver.forces(&x, &vec![Vec3::zeros(); nv], step);
+        // Zero velocities: the conservative terms only; the viscous force is added from Vⁿ⁻¹.
+        let mut f = self.solver.forces(&x, &vec![Vec3::zeros(); nv], step);
+        if let Some(vc) = &self.viscous {
+            vc.term.add_forces(&x, &vc.velocity, &mut f, 0, 0, 0.0);
+        }
         let units = self.solver.model.units;
         let energy = self.solver.energies.membrane.iter().map(|(_, e)| e).sum::<f64>() * units.energy_j;
         (f.iter().map(|f| (f * units.force_n).into()).collect(), energy)
     }
 
-    /// Moves every marker with its velocity (m/s) over `dt_s` (s), then runs the cell
-    /// solver's checks (non-finite values, edge extension near l_max, inverted triangles,
-    /// volume drift). On a failed check the state is left as it was before the move.
+    /// Moves every marker over `dt_s` (s) with the fluid's velocity U (m/s) — or, with
+    /// the membrane viscosity, with V of (I + m K) V = U + m K Vⁿ⁻¹ (module docs) — then
+    /// runs the cell solver's checks (non-finite values, edge extension near l_max,
+    /// inverted triangles, volume drift). On a failed check the state is left as it was
+    /// before the move.
     pub fn advance(&mut self, velocities_m_s: &[[f64; 3]], dt_s: f64) -> Result<(), Instability> {
         let nv = self.marker_count();
         assert_eq!(velocities_m_s.len(), nv, "one velocity per marker");
@@ -107,8 +239,18 @@ impl CoupledMembrane {
         let to_model = units.time_s / units.length_m;
         let dt = dt_s / units.time_s;
         let saved = self.solver.state.clone();
-        for ((x, v), u) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(velocities_m_s) {
-            *v = Vec3::from(*u) * to_model;
+        let u: Vec<Vec3> = velocities_m_s.iter().map(|u| Vec3::from(*u) * to_model).collect();
+        let step = self.solver.state.step;
+        let moved = match self.viscous.as_mut() {
+            None => u,
+            Some(vc) => {
+                let x = &self.solver.state.x[..nv];
+                vc.solve(x, &u, step)?;
+                vc.scratch[0].clone()
+            }
+        };
+        for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
+            *v = *m;
             *x += *v * dt;
         }
         self.solver.state.step += 1;
@@ -116,6 +258,9 @@ impl CoupledMembrane {
         if let Err(e) = self.solver.check() {
             self.solver.state = saved;
             return Err(e);
+        }
+        if let Some(vc) = self.viscous.as_mut() {
+            vc.velocity = moved;
         }
         Ok(())
     }

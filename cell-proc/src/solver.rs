@@ -62,6 +62,9 @@ pub enum Instability {
     /// The enclosed volume drifted beyond the accepted tolerance.
     #[error("volume drift |V-V0|/V0 = {drift:.4} > {limit} (step {step})")]
     VolumeDrift { drift: f64, limit: f64, step: u64 },
+    /// The coupled membrane's viscous velocity solve did not converge.
+    #[error("membrane-viscosity velocity solve: relative residual {residual:.2e} after {iterations} CG iterations (step {step})")]
+    ViscousSolve { residual: f64, iterations: usize, step: u64 },
 }
 
 /// Extension ratio l/l_max at which a run is stopped: the WLC force diverges at 1.

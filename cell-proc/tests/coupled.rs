@@ -112,3 +112,59 @@ fn the_stable_step_estimate_follows_numerics() {
     let shear = 2.0 * 1.2e-3 * 2.0 * s.mean_edge_m / (std::f64::consts::PI * 3.0e-6);
     assert!((s.shear_s / shear - 1.0).abs() < 1e-9);
 }
+
+/// The semi-implicit membrane viscosity: a uniform velocity passes unchanged (no relative
+/// motion); a random velocity field U is smoothed (V ≠ U, the relative motion damped) but,
+/// held fixed at fixed positions (Δt = 0), the lagged iteration converges to V = U — the
+/// split is consistent, the fluid's velocity is recovered at a steady state — while the
+/// force the fluid sees, F(V) − F(0), is the dissipative −K V of the cell solver: it does no
+/// work against V (−Vᵀ K V ≤ 0) and sums to zero (internal pair forces).
+#[test]
+fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point() {
+    let mut m = membrane();
+    let h = 0.4e-6;
+    let mobility = 1.0 / (6.0 * std::f64::consts::PI * 1.2e-3 * h);
+    m.enable_membrane_viscosity(mobility);
+    assert!(m.has_membrane_viscosity());
+    let stiffness = m.viscous_stiffness();
+    println!("m K_max = {stiffness:.2}");
+    assert!(stiffness > 1.0 && stiffness < 100.0, "{stiffness}");
+    let n = m.marker_count();
+    // A uniform velocity: unchanged, and no viscous force.
+    let (f0, _) = m.forces_n();
+    let x0 = m.positions_m();
+    let u = [1e-3, -2e-4, 5e-5];
+    m.advance(&vec![u; n], 1e-6).unwrap();
+    let moved = m.positions_m();
+    let worst = moved.iter().zip(&x0).map(|(a, b)| (0..3).map(|k| (a[k] - b[k] - u[k] * 1e-6).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    assert!(worst < 1e-18, "a uniform velocity was altered: {worst:e} m");
+    // A random field at fixed positions (Δt = 0): V relaxes to U.
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e-3
+    };
+    let field: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
+    let mut differences = Vec::new();
+    for _ in 0..400 {
+        m.advance(&field, 0.0).unwrap();
+        let v = &m.solver().state.v;
+        let to_si = m.solver().model.units.length_m / m.solver().model.units.time_s;
+        let d = v[..n].iter().zip(&field).map(|(v, u)| (0..3).map(|k| (v[k] * to_si - u[k]).powi(2)).sum::<f64>()).sum::<f64>().sqrt();
+        differences.push(d);
+    }
+    let norm_u = field.iter().map(|u| u.iter().map(|x| x * x).sum::<f64>()).sum::<f64>().sqrt();
+    println!("|V − U|/|U| after 1, 10, 100, 400 lagged steps: {:.2e} {:.2e} {:.2e} {:.2e}", differences[0] / norm_u, differences[9] / norm_u, differences[99] / norm_u, differences[399] / norm_u);
+    assert!(differences[0] > 0.1 * norm_u, "the first step should damp the relative motion");
+    assert!(differences[399] < 1e-6 * norm_u, "the split does not converge to U: {:e}", differences[399] / norm_u);
+    assert!(differences.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "monotone convergence");
+    // The viscous force of V: internal (sums to zero) and dissipative.
+    let (f1, _) = m.forces_n();
+    let fv: Vec<[f64; 3]> = f1.iter().zip(&f0).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+    let net: [f64; 3] = [0, 1, 2].map(|k| fv.iter().map(|f| f[k]).sum::<f64>());
+    let scale = fv.iter().map(|f| f.iter().map(|x| x.abs()).sum::<f64>()).sum::<f64>();
+    assert!(scale > 0.0 && net.iter().all(|x| x.abs() < 1e-12 * scale), "net viscous force {net:?}");
+    let power: f64 = fv.iter().zip(&field).map(|(f, u)| f[0] * u[0] + f[1] * u[1] + f[2] * u[2]).sum();
+    assert!(power < 0.0, "the viscous force must dissipate: power {power:e} W");
+    assert!(m.max_viscous_iterations() > 0 && m.max_viscous_iterations() < 100, "{}", m.max_viscous_iterations());
+}

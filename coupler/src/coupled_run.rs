@@ -49,7 +49,35 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
     let r = cp.radial_shift.map_or(0.0, |r| r.si()) / std::f64::consts::SQRT_2;
     let centre = [cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r];
     let model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
-    CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())
+    let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())?;
+    if cp.membrane_viscosity.unwrap_or(true) {
+        let m = local_mobility(scene, &membrane)? * cp.viscous_mobility_factor.unwrap_or(1.0);
+        membrane.enable_membrane_viscosity(m);
+    }
+    Ok(membrane)
+}
+
+/// The local mobility m (m/(N s)) of the semi-implicit membrane viscosity
+/// (cell_proc::coupled module docs): the larger of a grid sphere's Stokes mobility
+/// 1/(6πμh) and half the split's stability estimate. With M the IB mobility, the lagged
+/// part (M − m)K is stable for the modes where (M_k − 2m) K_k < 1; on a membrane between
+/// fluids μ and λμ a mode of wavenumber k has M_k ≈ 1/((1 + λ)μ k Δs²) per marker and
+/// K_k ≈ η_m k² Δs², so the worst mode asks for m ≥ η_m / (8 (1 + λ)² μ² Δs²). Too large
+/// an m lags the markers behind the fluid and fails too, so the window was measured
+/// (docs/coupling.md): at Nv = 500, h = 0.5 µm, λ = 1 the grid sphere's mobility blows up
+/// within 14 steps while 8.7× (half the estimate, the default), 17× and 35× it run; at
+/// Nv = 1000, h = 0.4 µm, λ = 5 (estimate 3×) 1× and 1.5× (the default) run, 3× blows up
+/// (volume) after 30 ms and 6× after 8 ms. `coupling.viscous_mobility_factor` scales the
+/// result.
+fn local_mobility(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
+    let (cell, f, _) = parts(scene)?;
+    let mu = f.viscosity.si();
+    let h = fluid_proc::scene_run::grid_of(f).h.iter().cloned().fold(f64::INFINITY, f64::min);
+    let ds = membrane.stable_step_s(mu, 1.0, 1.0).mean_edge_m;
+    let lambda = viscosity_ratio(scene)?;
+    let grid_sphere = 1.0 / (6.0 * std::f64::consts::PI * mu * h);
+    let bound = 0.5 * cell.membrane_viscosity.si() / (8.0 * (1.0 + lambda).powi(2) * mu * mu * ds * ds);
+    Ok(grid_sphere.max(bound))
 }
 
 /// The cell's largest stable coupled step: `coupling.safety` (0.5) × the NUMERICS §3
@@ -294,6 +322,9 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         "cell_max_stable_dt_s": max_dt,
         "stable_step_estimate_s": { "shear": stable.shear_s, "area": stable.area_s, "bending": stable.bending_s, "mean_edge_m": stable.mean_edge_m },
         "markers": membrane.marker_count(),
+        "membrane_viscosity": membrane.has_membrane_viscosity(),
+        "membrane_viscosity_stiffness": membrane.viscous_stiffness(),
+        "max_viscous_iterations": membrane.max_viscous_iterations(),
         "final_centroid_m": s.centroid_m,
         "final_area_rel_err": s.area_rel_err,
         "final_volume_rel_err": s.volume_rel_err,
@@ -308,6 +339,57 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         ep.close();
     }
     Ok(report("cell-proc", status, message, steps, start, results))
+}
+
+/// The viscosity contrast of a coupled scene on the solver's layout for the membrane
+/// `triangles` (`None` without `coupling.interior_viscosity`).
+fn contrast_of(scene: &Scene, ns: &fluid_proc::ns::NavierStokes, triangles: Vec<[u32; 3]>) -> Result<Option<ViscosityContrast>, String> {
+    let (_, f, cp) = parts(scene)?;
+    let Some(mu_i) = cp.interior_viscosity else { return Ok(None) };
+    let rho = f.density.si();
+    ViscosityContrast::new(&ns.layout, triangles, f.viscosity.si() / rho, mu_i.si() / rho)
+        .map(Some)
+        .map_err(|e| format!("coupling.interior_viscosity: {e}"))
+}
+
+/// What [`run_scene_in_process`] returns.
+pub struct InProcessRun {
+    /// The membrane at the end (or at the last good step).
+    pub membrane: CoupledMembrane,
+    /// The fluid side's figures.
+    pub stats: crate::exchange::FluidStats,
+    /// The coupled step (s): the smaller of the cell's estimate and `fluid.time_step`.
+    pub dt_s: f64,
+    /// Steps asked for.
+    pub steps: u64,
+    /// How it ended: `Ok`, or the check that stopped it.
+    pub outcome: Result<(), String>,
+}
+
+/// A coupled scene by direct calls in one process, with no transport and no files: the
+/// same physics as `rbc run` (the same step on both sides, the same Δt the handshake would
+/// agree), as the overhead baseline of the transport and the runner of benchmarks.
+pub fn run_scene_in_process(scene: &Scene, scene_path: &Path) -> Result<InProcessRun, String> {
+    let (_, f, cp) = parts(scene)?;
+    let mut membrane = membrane_of(scene)?;
+    let dt = cell_stable_step(scene, &membrane)?.min(f.time_step.si());
+    let mut s2 = scene.clone();
+    if let Some(fl) = s2.fluid.as_mut() {
+        fl.time_step = scene::units::Time::from_si(dt);
+    }
+    let (drive, mut ns) = preflight(&s2, scene_path).map_err(|e| e.to_string())?;
+    let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
+    let triangles: Vec<[u32; 3]> = membrane.triangles().iter().map(|t| t.map(|i| i as u32)).collect();
+    let contrast = contrast_of(scene, &ns, triangles)?;
+    let layout = ns.layout.clone();
+    let boundary = |t: f64| drive.boundary(t, &layout);
+    let steps = steps_for(scene, dt);
+    let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho: f.density.si(), drive: &boundary, contrast };
+    let (stats, outcome) = match crate::exchange::run_in_process(&mut membrane, fluid, steps) {
+        Ok(stats) => (stats, Ok(())),
+        Err(e) => (Default::default(), Err(e.to_string())),
+    };
+    Ok(InProcessRun { membrane, stats, dt_s: dt, steps, outcome })
 }
 
 /// The fluid participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
@@ -334,6 +416,9 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         }
         let (drive, mut ns) = preflight(&s2, scene_path).map_err(|e| CoupledError::Setup(e.to_string()))?;
         let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
+        let topology = &ep.agreement().expect("the handshake succeeded").topology;
+        let triangles: Vec<[u32; 3]> = topology.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let contrast = contrast_of(scene, &ns, triangles).map_err(CoupledError::Setup)?;
         let layout = ns.layout.clone();
         let boundary = |t: f64| drive.boundary(t, &layout);
         let steps = steps_for(scene, dt);
@@ -343,17 +428,6 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         );
         let _ = writeln!(csv, "{FLUID_SERIES_HEADER}");
         let _ = writeln!(csv, "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}", 0.0, drive.velocity(0.0, lz), 0.0, 0.0, 0.0, 0.0);
-        let contrast = match cp.interior_viscosity {
-            None => None,
-            Some(mu_i) => {
-                let topology = &ep.agreement().expect("the handshake succeeded").topology;
-                let triangles = topology.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
-                Some(
-                    ViscosityContrast::new(&ns.layout, triangles, f.viscosity.si() / rho, mu_i.si() / rho)
-                        .map_err(|e| CoupledError::Setup(format!("coupling.interior_viscosity: {e}")))?,
-                )
-            }
-        };
         let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary, contrast };
         let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
             steps_done = k + 1;

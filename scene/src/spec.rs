@@ -268,6 +268,14 @@ pub struct CouplingSpec {
     /// The cytosol's 6 mPa s gives the paper's λ = 5. Backend `periodic-channel` only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interior_viscosity: Option<crate::units::Viscosity>,
+    /// Whether the membrane viscosity (`cell.membrane_viscosity`) is part of the coupled
+    /// force, semi-implicit with the local mobility 1/(6πμh); default true.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub membrane_viscosity: Option<bool>,
+    /// Factor on the semi-implicit membrane viscosity's local mobility (docs/coupling.md);
+    /// default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscous_mobility_factor: Option<f64>,
 }
 
 /// Which fluid domain and solver a `[fluid]` table asks for.

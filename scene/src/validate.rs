@@ -196,6 +196,9 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     if let Some(f) = cp.safety {
         c.range("coupling.safety", f, f64::MIN_POSITIVE, 1.0, "a factor in (0, 1]")?;
     }
+    if let Some(f) = cp.viscous_mobility_factor {
+        c.range("coupling.viscous_mobility_factor", f, 1e-3, 1e3, "a factor in [0.001, 1000]")?;
+    }
     if let Some(mu) = cp.interior_viscosity {
         c.positive_q("coupling.interior_viscosity", mu)?;
         if fluid.backend != crate::FluidBackend::PeriodicChannel {
