@@ -11,7 +11,6 @@ use fluid_proc::scene_run::Drive;
 /// waveform) so that a scene that cannot run is refused with exit code 2 before any
 /// process starts. The error names the scene file.
 pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
-    // A scene with both [cell] and [fluid] is refused by the scene validation itself.
     if scene.cell.is_some() {
         let named = |e: cell_proc::model::ModelError| format!("scene {}: {e}", path.display());
         let model = CellModel::from_scene(scene).map_err(named)?;
@@ -20,6 +19,29 @@ pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
     }
     if scene.fluid.is_some() {
         fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    }
+    if let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) {
+        // The cell must clear the walls by the kernel support before any process starts.
+        let membrane = crate::coupled_run::membrane_of(scene).map_err(|e| format!("scene {}: {e}", path.display()))?;
+        let grid = fluid_proc::scene_run::grid_of(f);
+        let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
+        let markers = fluid_proc::markers::MarkerGrid::new(layout, crate::coupled_run::kernel(cp.kernel));
+        let positions = membrane.positions_m();
+        if let Some(m) = markers.first_unsupported(&positions) {
+            let p = positions[m];
+            return Err(format!(
+                "scene {}: keys `coupling.initial_x` = {:e} m, `coupling.radial_shift` = {:e} m: the cell's marker {m} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {:?} kernel's support; accepted: a position where every marker clears the walls of the {} x {} um section by the kernel support (a smaller radial shift, or a finer grid)",
+                path.display(),
+                cp.initial_x.si(),
+                cp.radial_shift.map_or(0.0, |r| r.si()),
+                p[0] * 1e6,
+                p[1] * 1e6,
+                p[2] * 1e6,
+                cp.kernel,
+                f.width.si() * 1e6,
+                f.height.si() * 1e6,
+            ));
+        }
     }
     Ok(())
 }

@@ -102,7 +102,7 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
 #[test]
 fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
     let s = scene(COUPLED);
-    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity")] {
+    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"), ("coupling.radial_shift=3 um", "coupling.radial_shift")] {
         let out = out_dir("coupled-bad");
         let r = rbc().args(["run", &s, "--out", &out.to_string_lossy(), "--set", set]).output().unwrap();
         assert_eq!(r.status.code(), Some(2), "{set}");
