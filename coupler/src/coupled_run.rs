@@ -352,6 +352,21 @@ fn contrast_of(scene: &Scene, ns: &fluid_proc::ns::NavierStokes, triangles: Vec<
         .map_err(|e| format!("coupling.interior_viscosity: {e}"))
 }
 
+/// The fluid side of a coupled scene for the coupled step `dt` (s): the drive, the
+/// solver planned for `dt`, its IB view and the viscosity contrast of the membrane
+/// `triangles`.
+fn plasma_of(scene: &Scene, scene_path: &Path, dt: f64, triangles: Vec<[u32; 3]>) -> Result<(fluid_proc::scene_run::Drive, fluid_proc::ns::NavierStokes, MarkerGrid, Option<ViscosityContrast>), String> {
+    let (_, _, cp) = parts(scene)?;
+    let mut planned = scene.clone();
+    if let Some(fl) = planned.fluid.as_mut() {
+        fl.time_step = scene::units::Time::from_si(dt);
+    }
+    let (drive, ns) = preflight(&planned, scene_path).map_err(|e| e.to_string())?;
+    let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
+    let contrast = contrast_of(scene, &ns, triangles)?;
+    Ok((drive, ns, grid, contrast))
+}
+
 /// What [`run_scene_in_process`] returns.
 pub struct InProcessRun {
     /// The membrane at the end (or at the last good step).
@@ -370,17 +385,11 @@ pub struct InProcessRun {
 /// same physics as `rbc run` (the same step on both sides, the same Δt the handshake would
 /// agree), as the overhead baseline of the transport and the runner of benchmarks.
 pub fn run_scene_in_process(scene: &Scene, scene_path: &Path) -> Result<InProcessRun, String> {
-    let (_, f, cp) = parts(scene)?;
+    let (_, f, _) = parts(scene)?;
     let mut membrane = membrane_of(scene)?;
     let dt = cell_stable_step(scene, &membrane)?.min(f.time_step.si());
-    let mut s2 = scene.clone();
-    if let Some(fl) = s2.fluid.as_mut() {
-        fl.time_step = scene::units::Time::from_si(dt);
-    }
-    let (drive, mut ns) = preflight(&s2, scene_path).map_err(|e| e.to_string())?;
-    let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
     let triangles: Vec<[u32; 3]> = membrane.triangles().iter().map(|t| t.map(|i| i as u32)).collect();
-    let contrast = contrast_of(scene, &ns, triangles)?;
+    let (drive, mut ns, grid, contrast) = plasma_of(scene, scene_path, dt, triangles)?;
     let layout = ns.layout.clone();
     let boundary = |t: f64| drive.boundary(t, &layout);
     let steps = steps_for(scene, dt);
@@ -395,7 +404,7 @@ pub fn run_scene_in_process(scene: &Scene, scene_path: &Path) -> Result<InProces
 /// The fluid participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
 pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
     let start = Instant::now();
-    let (_, f, cp) = parts(scene)?;
+    let (_, f, _) = parts(scene)?;
     // The marker count the cell will announce: the scene's membrane (same mesh builder).
     let markers_n = CellModel::from_scene(scene).map_err(|e| e.to_string())?.mesh.vertices.len();
     let rho = f.density.si();
@@ -410,15 +419,9 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
         let dt = fluid_handshake(ep, markers_n, f.time_step.si())?;
         // The solver is planned for the agreed step.
-        let mut s2 = scene.clone();
-        if let Some(fl) = s2.fluid.as_mut() {
-            fl.time_step = scene::units::Time::from_si(dt);
-        }
-        let (drive, mut ns) = preflight(&s2, scene_path).map_err(|e| CoupledError::Setup(e.to_string()))?;
-        let grid = MarkerGrid::new(ns.layout.clone(), kernel(cp.kernel));
         let topology = &ep.agreement().expect("the handshake succeeded").topology;
         let triangles: Vec<[u32; 3]> = topology.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
-        let contrast = contrast_of(scene, &ns, triangles).map_err(CoupledError::Setup)?;
+        let (drive, mut ns, grid, contrast) = plasma_of(scene, scene_path, dt, triangles).map_err(CoupledError::Setup)?;
         let layout = ns.layout.clone();
         let boundary = |t: f64| drive.boundary(t, &layout);
         let steps = steps_for(scene, dt);
