@@ -8,7 +8,13 @@
 //! bending, global and local area, volume, bilayer contact) and, once
 //! [`CoupledMembrane::enable_membrane_viscosity`] is called, the membrane viscosity's
 //! dissipative pair force F^D(V) = −K V (PHYSICS §3, K symmetric positive semi-definite
-//! over the edges). Not the thermal random force: without fluctuating hydrodynamics in the
+//! over the edges) in its **central** form, F^D_ij = −γ^C (v_ij·ê)ê with γ^C = 4η_m/√3
+//! (the same η_m = √3γ^T + √3γ^C/4 with γ^T = 0). The stand-alone solver's γ^T part (the
+//! paper's γ^C = γ^T/3) pairs with the thermal noise, which the coupled membrane does not
+//! have, and it resists a rigid rotation (v_ij = ω × x_ij), which in an IB coupling puts a
+//! spurious torque into the plasma and brakes tank-treading; the central form is
+//! invariant under rigid motions. Measured: the slipper's rim fold came at 22.9 ms with
+//! γ^T, 26.4 ms without (docs/coupling.md). Not the thermal random force: without fluctuating hydrodynamics in the
 //! plasma it would heat the membrane with no matching dissipation. The DPD cytosol is not
 //! part of this participant yet.
 //!
@@ -145,13 +151,14 @@ impl CoupledMembrane {
         Ok(CoupledMembrane { solver, origin_m, viscous: None })
     }
 
-    /// Adds the membrane viscosity (the model's γ^T, γ^C) to the coupled force, treated
+    /// Adds the membrane viscosity (the model's η_m, central form) to the coupled force, treated
     /// semi-implicitly with the local mobility `mobility_m_per_n_s` (m/(N s); the module
     /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ).
     pub fn enable_membrane_viscosity(&mut self, mobility_m_per_n_s: f64) {
         let m = &self.solver.model;
         let units = m.units;
-        let term = MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: m.membrane.gamma_t, gamma_c: m.membrane.gamma_c, kbt: 0.0 };
+        // Central friction only, at the same η_m = √3 γ^C/4 (module docs).
+        let term = MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: 0.0, gamma_c: 4.0 * m.membrane.eta_m / 3f64.sqrt(), kbt: 0.0 };
         // m (m/(N s)) to model units: velocity/force.
         let mobility = mobility_m_per_n_s * units.force_n * units.time_s / units.length_m;
         let nv = self.marker_count();

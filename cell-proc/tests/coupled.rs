@@ -113,8 +113,8 @@ fn the_stable_step_estimate_follows_numerics() {
     assert!((s.shear_s / shear - 1.0).abs() < 1e-9);
 }
 
-/// The semi-implicit membrane viscosity: a uniform velocity passes unchanged (no relative
-/// motion); a random velocity field U is smoothed (V ≠ U, the relative motion damped) but,
+/// The semi-implicit membrane viscosity (central form): a uniform velocity passes unchanged
+/// (no relative motion), and so does a rigid rotation; a random velocity field U is smoothed (V ≠ U, the relative motion damped) but,
 /// held fixed at fixed positions (Δt = 0), the lagged iteration converges to V = U — the
 /// split is consistent, the fluid's velocity is recovered at a steady state — while the
 /// force the fluid sees, F(V) − F(0), is the dissipative −K V of the cell solver: it does no
@@ -138,6 +138,22 @@ fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point
     let moved = m.positions_m();
     let worst = moved.iter().zip(&x0).map(|(a, b)| (0..3).map(|k| (a[k] - b[k] - u[k] * 1e-6).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
     assert!(worst < 1e-18, "a uniform velocity was altered: {worst:e} m");
+    // A rigid rotation about the centroid: unchanged too (the central form's invariance).
+    let c = m.summary().centroid_m;
+    let w = [300.0, -150.0, 80.0]; // rad/s
+    let rotation: Vec<[f64; 3]> = m
+        .positions_m()
+        .iter()
+        .map(|p| {
+            let r = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+            [w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]]
+        })
+        .collect();
+    m.advance(&rotation, 0.0).unwrap();
+    let to_si = m.solver().model.units.length_m / m.solver().model.units.time_s;
+    let off = m.solver().state.v[..n].iter().zip(&rotation).map(|(v, u)| (0..3).map(|k| (v[k] * to_si - u[k]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let scale = rotation.iter().flat_map(|u| u.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(off < 1e-10 * scale, "a rigid rotation was damped: {off:e} of {scale:e} m/s");
     // A random field at fixed positions (Δt = 0): V relaxes to U.
     let mut seed = 12345u64;
     let mut rnd = || {
@@ -146,7 +162,7 @@ fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point
     };
     let field: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
     let mut differences = Vec::new();
-    for _ in 0..400 {
+    for _ in 0..800 {
         m.advance(&field, 0.0).unwrap();
         let v = &m.solver().state.v;
         let to_si = m.solver().model.units.length_m / m.solver().model.units.time_s;
@@ -154,9 +170,9 @@ fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point
         differences.push(d);
     }
     let norm_u = field.iter().map(|u| u.iter().map(|x| x * x).sum::<f64>()).sum::<f64>().sqrt();
-    println!("|V − U|/|U| after 1, 10, 100, 400 lagged steps: {:.2e} {:.2e} {:.2e} {:.2e}", differences[0] / norm_u, differences[9] / norm_u, differences[99] / norm_u, differences[399] / norm_u);
+    println!("|V − U|/|U| after 1, 10, 100, 800 lagged steps: {:.2e} {:.2e} {:.2e} {:.2e}", differences[0] / norm_u, differences[9] / norm_u, differences[99] / norm_u, differences[799] / norm_u);
     assert!(differences[0] > 0.1 * norm_u, "the first step should damp the relative motion");
-    assert!(differences[399] < 1e-6 * norm_u, "the split does not converge to U: {:e}", differences[399] / norm_u);
+    assert!(differences[799] < 1e-9 * norm_u, "the split does not converge to U: {:e}", differences[799] / norm_u);
     assert!(differences.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "monotone convergence");
     // The viscous force of V: internal (sums to zero) and dissipative.
     let (f1, _) = m.forces_n();

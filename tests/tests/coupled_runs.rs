@@ -134,7 +134,7 @@ fn an_interrupt_stops_both_participants_and_still_writes_the_summary() {
 
 /// The reduced paper croissant (I0 U3 r1 χ1 at Nv = 1000, h = 0.4 µm, λ = 5, membrane
 /// viscosity, 25 ms): the cell stays on the channel axis and mirror-symmetric about both
-/// mid-planes while it deforms (its thinnest principal length grows as it folds: +4.9 %
+/// mid-planes while it deforms (its thinnest principal length grows as it folds: +11 %
 /// by 25 ms with the membrane viscosity, +17 % without) and travels faster than the bulk
 /// but slower than the centreline; the membrane keeps its area and volume, and the
 /// spreading conserves force.
@@ -170,7 +170,7 @@ fn the_reduced_croissant_stays_symmetric_on_the_axis_while_it_deforms() {
         // The mesh's own asymmetry sets the floor (≈ 0.046 at Nv = 1000).
         assert!(f(shape, key) < 1.5 * f(initial, key), "{key} = {} (initial {})", f(shape, key), f(initial, key));
     }
-    assert!(thickness(shape) > 1.03 * thickness(initial), "the cell did not fold: {} vs {}", thickness(shape), thickness(initial));
+    assert!(thickness(shape) > 1.06 * thickness(initial), "the cell did not fold: {} vs {}", thickness(shape), thickness(initial));
     assert!(cell["membrane_viscosity"].as_bool().unwrap());
     assert!(f(cell, "final_area_rel_err").abs() < 5e-3 && f(cell, "final_volume_rel_err").abs() < 5e-3);
     // Cell speed over the last 2 ms, at U = 2 mm/s (centreline 2.08 U in Channel-1).
