@@ -253,7 +253,7 @@ impl CoupledMembrane {
             Some(vc) => {
                 let x = &self.solver.state.x[..nv];
                 vc.solve(x, &u, step)?;
-                vc.scratch[0].clone()
+                std::mem::take(&mut vc.scratch[0])
             }
         };
         for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {

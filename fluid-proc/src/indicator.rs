@@ -8,7 +8,7 @@
 //! the (y, z) plane, is intersected with the lines whose centre falls inside it; a crossing
 //! records its x and the sign of the triangle's normal x-component. A cell centre is
 //! inside when the winding number (the signed crossings below it) is not zero. The cost
-//! is O(triangles + cells), about a millisecond for Nv = 1000 on 10⁵ cells.
+//! is O(triangles + cells): 0.20 ms for Nv = 1000 (1 996 triangles) on 45 000 cells.
 //!
 //! Lines that pass exactly through an edge or a vertex of the projection are assigned to
 //! exactly one of the triangles sharing it by a tie-break rule (an edge is "owned" on one

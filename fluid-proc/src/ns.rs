@@ -115,8 +115,6 @@ struct VariableViscous {
     nu_ref: f64,
     /// u, v, w solvers at ν_ref for the BE [0] and BDF2 [1] coefficient.
     solvers: [[HelmholtzSolver; 3]; 2],
-    /// ν at the cell centres (m²/s), for the rotational pressure update.
-    nu_cells: Vec<f64>,
     extrapolated: MacVelocity,
     applied: MacVelocity,
 }
@@ -225,14 +223,7 @@ impl NavierStokes {
         if !(nu > 0.0 && nu.is_finite() && dt > 0.0 && dt.is_finite()) {
             return Err(FluidError::InvalidCoefficients(format!("ν = {nu} m²/s and dt = {dt} s must be positive and finite")));
         }
-        let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
-            Ok([
-                HelmholtzSolver::new(layout.component[0], layout.velocity_bc(0), alpha, nu)?,
-                HelmholtzSolver::new(layout.component[1], layout.velocity_bc(1), alpha, nu)?,
-                HelmholtzSolver::new(layout.component[2], layout.velocity_bc(2), alpha, nu)?,
-            ])
-        };
-        let mut solvers = [build(1.0 / dt)?, build(1.5 / dt)?];
+        let mut solvers = velocity_solvers(&layout, dt, nu)?;
         let poisson = HelmholtzSolver::new(layout.cells, layout.pressure_bc(), 0.0, 1.0)?;
         let pads = [0, 1, 2].map(|c| layout.padded_component(c));
         let unit_response = (layout.kinds[0] == AxisKind::Periodic).then(|| {
@@ -291,7 +282,6 @@ impl NavierStokes {
                     )));
                 }
                 var.op.set_viscosity(field).map_err(bad)?;
-                var.nu_cells.copy_from_slice(nu_cells);
             }
             None => {
                 if self.layout.kinds != [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls] {
@@ -301,20 +291,12 @@ impl NavierStokes {
                     )));
                 }
                 let layout = &self.layout;
-                let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
-                    Ok([
-                        HelmholtzSolver::new(layout.component[0], layout.velocity_bc(0), alpha, max)?,
-                        HelmholtzSolver::new(layout.component[1], layout.velocity_bc(1), alpha, max)?,
-                        HelmholtzSolver::new(layout.component[2], layout.velocity_bc(2), alpha, max)?,
-                    ])
-                };
-                let solvers = [build(1.0 / self.dt)?, build(1.5 / self.dt)?];
+                let solvers = velocity_solvers(layout, self.dt, max)?;
                 let op = StressOperator::new(field).map_err(bad)?;
                 self.variable = Some(VariableViscous {
                     op,
                     nu_ref: max,
                     solvers,
-                    nu_cells: nu_cells.to_vec(),
                     extrapolated: layout.zero_velocity(),
                     applied: layout.zero_velocity(),
                 });
@@ -432,7 +414,7 @@ impl NavierStokes {
                 .zip(&self.pressure)
                 .zip(&w.phi)
                 .zip(&w.div)
-                .zip(&var.nu_cells)
+                .zip(var.op.viscosity().cell())
                 .for_each(|((((q, p), f), d), nu)| *q = p + f - nu * d),
         }
 
@@ -627,6 +609,16 @@ impl NavierStokes {
             _ => rho * self.forcing * g.extent()[0],
         }
     }
+}
+
+/// The u, v, w transform solvers of `layout` at viscosity `nu` for the BE [0] and BDF2 [1]
+/// coefficients of step `dt`.
+fn velocity_solvers(layout: &MacLayout, dt: f64, nu: f64) -> Result<[[HelmholtzSolver; 3]; 2], FluidError> {
+    let build = |alpha: f64| -> Result<[HelmholtzSolver; 3], FluidError> {
+        let solver = |c: usize| HelmholtzSolver::new(layout.component[c], layout.velocity_bc(c), alpha, nu);
+        Ok([solver(0)?, solver(1)?, solver(2)?])
+    };
+    Ok([build(1.0 / dt)?, build(1.5 / dt)?])
 }
 
 /// Largest boundary speed (m/s), so that a divergence check of a field at rest between
