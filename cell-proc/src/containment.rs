@@ -77,6 +77,11 @@ pub fn count_outside(points: &[Vec3], x: &[Vec3], triangles: &[[usize; 3]]) -> u
     points.par_iter().filter(|p| !is_inside(p, x, triangles)).count()
 }
 
+/// Indices of the `points` not inside the mesh, in order (parallel over points).
+pub fn outside_indices(points: &[Vec3], x: &[Vec3], triangles: &[[usize; 3]]) -> Vec<usize> {
+    points.par_iter().enumerate().filter(|(_, p)| !is_inside(p, x, triangles)).map(|(i, _)| i).collect()
+}
+
 /// Statistics of one [`bounce_back`] call.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BounceStats {
@@ -317,6 +322,25 @@ struct Hit {
 /// Tolerance on barycentric weights so that hits on shared edges are not lost.
 const EDGE_TOL: f64 = 1e-9;
 
+/// How the membrane answers a bounce-back.
+pub enum Wall<'a> {
+    /// Vertices of mass `vertex_mass` that recoil: a two-body collision.
+    Recoiling {
+        /// The vertices' velocities, changed by the recoil.
+        velocities: &'a mut [Vec3],
+        /// Mass of a vertex.
+        vertex_mass: f64,
+    },
+    /// Vertices whose motion is prescribed (infinitely heavy: the particle's velocity
+    /// relative to the wall point is reversed, u_new = 2 u_wall − u_old); the momentum
+    /// the wall takes, −Δp w_k on vertex k, is added to `impulses` (the coupled membrane
+    /// passes it on to the plasma as a force).
+    Prescribed {
+        /// Momentum received by each vertex, accumulated.
+        impulses: &'a mut [Vec3],
+    },
+}
+
 /// Continuous collision and bounce-back of particles on a moving triangle mesh.
 ///
 /// Particles move linearly from `p_old` to `p_new` during the step; triangle vertices move
@@ -328,8 +352,9 @@ const EDGE_TOL: f64 = 1e-9;
 /// velocity is reversed, momentum and energy are conserved (an infinitely heavy wall,
 /// u_new = 2 u_wall − u_old, is the limit M → ∞). The particle is placed on its original side
 /// of the triangle's end position, a small fraction (1 %) of the relative displacement off
-/// the hit point, and the vertices' velocities `v_mem` receive the opposite momentum change
-/// weighted by w (masses `particle_mass`, `vertex_mass`), so total momentum is conserved.
+/// the hit point, and the vertices of a [`Wall::Recoiling`] receive the opposite momentum
+/// change weighted by w in their velocities (masses `particle_mass`, `vertex_mass`), so total
+/// momentum is conserved; a [`Wall::Prescribed`] one (the limit M → ∞) records it as impulses.
 /// A uniform grid over the swept triangle boxes keeps the cost ~linear. The result does not
 /// depend on the thread count (impulses are applied in particle order).
 #[allow(clippy::too_many_arguments)]
@@ -340,8 +365,7 @@ pub fn bounce_back(
     particle_mass: f64,
     x_old: &[Vec3],
     x_new: &[Vec3],
-    v_mem: &mut [Vec3],
-    vertex_mass: f64,
+    mut wall: Wall<'_>,
     triangles: &[[usize; 3]],
     dt: f64,
 ) -> BounceStats {
@@ -426,12 +450,18 @@ pub fn bounce_back(
         // J = −2μ(u − u_wall) with the reduced mass μ conserves momentum and kinetic energy;
         // treating the wall as infinitely heavy (u_new = 2u_wall − u) would not, and heated
         // the cytosol of the stretching test until a particle ran away.
-        let inv_wall_mass: f64 = w.iter().map(|wk| wk * wk).sum::<f64>() / vertex_mass;
+        let inv_wall_mass: f64 = match &wall {
+            Wall::Recoiling { vertex_mass, .. } => w.iter().map(|wk| wk * wk).sum::<f64>() / vertex_mass,
+            Wall::Prescribed { .. } => 0.0,
+        };
         let mu = 1.0 / (1.0 / particle_mass + inv_wall_mass);
         let dp = -2.0 * mu * (u_old - u_wall);
         vel[i] = u_old + dp / particle_mass;
         for (&k, &wk) in tri.iter().zip(&w) {
-            v_mem[k] -= dp * (wk / vertex_mass);
+            match &mut wall {
+                Wall::Recoiling { velocities, vertex_mass } => velocities[k] -= dp * (wk / *vertex_mass),
+                Wall::Prescribed { impulses } => impulses[k] -= dp * wk,
+            }
         }
         stats.impulse_on_membrane -= dp;
         stats.collisions += 1;
@@ -589,7 +619,7 @@ mod tests {
         // Vertices at rest, consistent with the static positions (u_wall = 0).
         let mut vm = vec![Vec3::zeros(); 8];
         let before = momentum(&vel, mp, &vm, mv);
-        let s = bounce_back(&p_old, &mut p_new, &mut vel, mp, &x, &x, &mut vm, mv, &t, dt);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, mp, &x, &x, Wall::Recoiling { velocities: &mut vm, vertex_mass: mv }, &t, dt);
         assert_eq!(s.collisions, 1);
         assert!(is_inside(&p_new[0], &x, &t), "ended at {}", p_new[0]);
         assert!(p_new[0].z < 1.0 && p_new[0].z > 0.99);
@@ -631,7 +661,7 @@ mod tests {
             let mut vel = vec![(p_new[0] - p_old[0]) / 0.1];
             let v0 = vel[0];
             let mut vm = vec![Vec3::zeros(); x.len()];
-            let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, x, x, &mut vm, 1.0, t, 0.1);
+            let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, x, x, Wall::Recoiling { velocities: &mut vm, vertex_mass: 1.0 }, t, 0.1);
             assert_eq!(s.collisions, 0, "{a:?} -> {b:?}");
             if solved {
                 assert!(s.candidates > 0, "prefilter must have offered the face");
@@ -653,7 +683,7 @@ mod tests {
         let mut p_new = p_old.clone();
         let mut vel = vec![Vec3::zeros()];
         let mut vm = vec![Vec3::zeros(); 3];
-        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, &mut vm, 2.0, &t, dt);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, Wall::Recoiling { velocities: &mut vm, vertex_mass: 2.0 }, &t, dt);
         assert_eq!(s.collisions, 1);
         // Wall point of effective mass 1/Σ(w²/M) = 2/0.375 hit at u_wall = 5 ẑ: the particle
         // leaves with 2μ u_wall, μ = 1/(1 + 0.375/2) (→ 2 u_wall for an infinitely heavy wall).
@@ -673,7 +703,7 @@ mod tests {
         let mut p_new = p_old.clone();
         let mut vel = vec![Vec3::zeros(); 3];
         let mut vm = vec![Vec3::zeros(); 8];
-        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &c0, &c1, &mut vm, 1.0, &tc, dt);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &c0, &c1, Wall::Recoiling { velocities: &mut vm, vertex_mass: 1.0 }, &tc, dt);
         assert_eq!(s.collisions, 2);
         assert!(!is_inside(&p_new[0], &c1, &tc) && !is_inside(&p_new[1], &c1, &tc));
         assert!(p_new[0].z > 1.15 && p_new[1].x < -0.15);
@@ -692,7 +722,7 @@ mod tests {
         let mut vm = vec![Vec3::zeros(); 3];
         let c = coplanarity_cubic(&p_old[0], &p_new[0], [&x0[0], &x0[1], &x0[2]], [&x1[0], &x1[1], &x1[2]]);
         assert!(c[2] != 0.0 && c[0] * horner(&c, 1.0) < 0.0);
-        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, &mut vm, 1.0, &[[0, 1, 2]], dt);
+        let s = bounce_back(&p_old, &mut p_new, &mut vel, 1.0, &x0, &x1, Wall::Recoiling { velocities: &mut vm, vertex_mass: 1.0 }, &[[0, 1, 2]], dt);
         assert_eq!(s.collisions, 1);
         let n1 = (x1[1] - x1[0]).cross(&(x1[2] - x1[0]));
         assert!((p_new[0] - x1[0]).dot(&n1) > 0.0, "stays on its original (+) side");
@@ -729,7 +759,7 @@ mod tests {
         for s in 0..steps {
             let xm_new = shape((s + 1) as f64 * dt);
             let mut p_new: Vec<Vec3> = p.iter().zip(&vel).map(|(q, v)| q + v * dt).collect();
-            let st = bounce_back(&p, &mut p_new, &mut vel, mp, &xm, &xm_new, &mut vm, mv, &t, dt);
+            let st = bounce_back(&p, &mut p_new, &mut vel, mp, &xm, &xm_new, Wall::Recoiling { velocities: &mut vm, vertex_mass: mv }, &t, dt);
             collisions += st.collisions;
             p = p_new;
             xm = xm_new;

@@ -177,6 +177,41 @@ pub struct CytosolParams {
     pub bulk_neighbours: f64,
     /// Expected membrane vertices within r_c of a particle at the wall, Nv/A0·π r_c².
     pub wall_neighbours: f64,
+    /// The target viscosity μ_c the friction γ was chosen for.
+    pub target_viscosity: f64,
+}
+
+impl CytosolParams {
+    /// The same cytosol with particle mass `mass` (model units): γ re-chosen for the same
+    /// target viscosity (the kinetic part of the viscosity grows with the mass), the wall's
+    /// γ and repulsion keeping their ratio to the bulk's. `None` if no γ reaches the
+    /// target at this mass.
+    pub fn with_particle_mass(&self, mass: f64) -> Option<Self> {
+        let d = &self.dpd;
+        let gamma = DpdParams::gamma_for_viscosity(self.target_viscosity, self.number_density, d.kbt, d.rc, d.k, mass)?;
+        let wall_scale = self.membrane_dpd.gamma / d.gamma;
+        let dpd = DpdParams { gamma, mass, ..d.clone() };
+        let membrane_dpd = DpdParams { gamma: gamma * wall_scale, mass, ..self.membrane_dpd.clone() };
+        Some(CytosolParams { predicted_viscosity: dpd.viscosity(self.number_density), dpd, membrane_dpd, ..self.clone() })
+    }
+
+    /// Particle mass (model units) that gives this cytosol, enclosed in volume `v0`, the
+    /// viscous relaxation time t_ν = ρ_eff R_v²/μ_c (`t` in model units; ρ_eff = N m/V0,
+    /// R_v = (3V0/4π)^(1/3) the equal-volume radius, μ_c the target viscosity):
+    /// m = t μ_c V0/(N R_v²).
+    pub fn mass_for_relaxation_time(&self, t: f64, v0: f64) -> f64 {
+        let r = (3.0 * v0 / (4.0 * std::f64::consts::PI)).cbrt();
+        t * self.target_viscosity * v0 / (self.particles as f64 * r * r)
+    }
+
+    /// Friction limit of the explicit integrator, 2m/γ_eff (model units): γ_eff sums a
+    /// particle's bulk neighbours and wall vertices, each weighted by the mean dissipative
+    /// weight over the cut-off sphere.
+    pub fn friction_step_limit(&self) -> f64 {
+        let w = self.dpd.mean_dissipative_weight();
+        let friction = w * (self.dpd.gamma * self.bulk_neighbours + self.membrane_dpd.gamma * self.wall_neighbours);
+        2.0 * self.dpd.mass / friction
+    }
 }
 
 /// Everything the cell solver needs, derived once from the scene.
@@ -346,12 +381,19 @@ impl CellModel {
                 // gives the wall the bulk's friction and repulsion at every Nv (without it the
                 // wall repels twice as hard at Nv = 1000 as at 500 and no particle reaches the
                 // membrane), and keeps the friction limit γ_total dt/m independent of Nv.
+                // The friction is scaled to the missing half of the cut-off sphere only: a
+                // particle at the wall lacks half its bulk neighbours, and the membrane
+                // vertices stand in for those. With the whole sphere's friction the wall
+                // layer dissipates like extra fluid: a straining coupled membrane then sees
+                // 9.3 mPa s for a 6 mPa s cytosol, with the half 5.9 mPa s
+                // (`tests/coupled_cytosol.rs`); without wall friction the cytosol slips
+                // (0.4 mPa s).
                 let wall_neighbours = nv as f64 / a0 * std::f64::consts::PI * rc * rc;
                 let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
                 let wall_scale = bulk_neighbours / wall_neighbours;
                 let membrane_dpd = DpdParams {
                     a: force(cy.membrane_repulsion.si()) * wall_scale,
-                    gamma: gamma * wall_scale,
+                    gamma: gamma * 0.5 * wall_scale,
                     ..dpd.clone()
                 };
                 let predicted_viscosity = dpd.viscosity(n);
@@ -363,6 +405,7 @@ impl CellModel {
                     predicted_viscosity,
                     bulk_neighbours,
                     wall_neighbours,
+                    target_viscosity: mu,
                 })
             }
             _ => None,
@@ -451,11 +494,7 @@ impl CellModel {
         // with the mode vector normalised).
         dt = dt.min(2.0 / (global / mb.vertex_mass).sqrt());
         if let Some(cy) = &self.cytosol {
-            // DPD friction on a particle at the wall: bulk neighbours and wall vertices, each
-            // weighted by the mean dissipative weight over the cut-off sphere.
-            let w = cy.dpd.mean_dissipative_weight();
-            let friction = w * (cy.dpd.gamma * cy.bulk_neighbours + cy.membrane_dpd.gamma * cy.wall_neighbours);
-            dt = dt.min(2.0 * cy.dpd.mass / friction);
+            dt = dt.min(cy.friction_step_limit());
         }
         dt
     }

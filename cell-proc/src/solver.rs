@@ -10,7 +10,7 @@ use crate::forces::{
     BilayerContact, ForceTerm, GlobalArea, KantorBending, LocalArea, MembraneViscosity, Volume, WlcPow,
 };
 use crate::geometry::{area_and_volume, Vec3};
-use crate::model::{CellModel, ModelError};
+use crate::model::{CellModel, CytosolParams, ModelError};
 use crate::noise;
 
 /// Positions and velocities of every particle: membrane vertices first, then cytosol.
@@ -147,27 +147,7 @@ impl CellSolver {
         let mut x = mesh.vertices.clone();
         let mut v = vec![Vec3::zeros(); nv];
         if let Some(cy) = &model.cytosol {
-            let clearance = 0.25 * cy.dpd.rc;
-            let placed = place_inside(&mesh.vertices, &mesh.triangles, cy.particles, clearance, model.seed);
-            if placed.len() < cy.particles {
-                return Err(ModelError::Invalid {
-                    key: "cell.cytosol.particles",
-                    message: format!(
-                        "only {} of {} particles fit inside the membrane {clearance:.3} model units away from every vertex",
-                        placed.len(),
-                        cy.particles
-                    ),
-                });
-            }
-            let sd = (cy.dpd.kbt / cy.dpd.mass).sqrt();
-            let mut vel: Vec<Vec3> = (0..placed.len())
-                .map(|i| {
-                    let k = noise::key(model.seed, 0, i, i, INIT_STREAM);
-                    Vec3::new(noise::gaussian(k, 0), noise::gaussian(k, 1), noise::gaussian(k, 2)) * sd
-                })
-                .collect();
-            let mean = vel.iter().sum::<Vec3>() / vel.len() as f64;
-            vel.iter_mut().for_each(|u| *u -= mean);
+            let (placed, vel) = initial_cytosol(&model, cy)?;
             x.extend(placed);
             v.extend(vel);
         }
@@ -293,8 +273,7 @@ impl CellSolver {
                 mc,
                 &old_x[..nv],
                 xm_new,
-                vm,
-                m,
+                containment::Wall::Recoiling { velocities: vm, vertex_mass: m },
                 &self.model.mesh.triangles,
                 dt,
             );
@@ -349,12 +328,7 @@ impl CellSolver {
         if self.model.cytosol.is_some() {
             // The winding-number test is O(particles × triangles): the costliest check, in parallel.
             let triangles = &self.model.mesh.triangles;
-            let outside: Vec<usize> = s.x[nv..]
-                .par_iter()
-                .enumerate()
-                .filter(|(_, p)| !containment::is_inside(p, xm, triangles))
-                .map(|(i, _)| i)
-                .collect();
+            let outside = containment::outside_indices(&s.x[nv..], xm, triangles);
             self.counters.inside_tests += (s.x.len() - nv) as u64;
             if let Some(&first) = outside.first() {
                 self.counters.escaped += outside.len() as u64;
@@ -401,7 +375,7 @@ fn first_non_finite(quantity: &'static str, values: &[Vec3], step: u64) -> Resul
 
 pub use crate::dpd::kinetic_temperature;
 
-fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
+pub(crate) fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
     for p in x {
@@ -409,6 +383,35 @@ fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
         hi = hi.sup(p);
     }
     (lo - Vec3::repeat(margin), hi + Vec3::repeat(margin))
+}
+
+/// The cytosol's initial state in the rest mesh of `model`: `cy.particles` positions drawn
+/// uniformly inside it, a quarter cut-off away from every vertex, and Maxwell velocities at
+/// k_BT for the particle mass with no net momentum (deterministic for the model's seed).
+pub fn initial_cytosol(model: &CellModel, cy: &CytosolParams) -> Result<(Vec<Vec3>, Vec<Vec3>), ModelError> {
+    let mesh = &model.mesh;
+    let clearance = 0.25 * cy.dpd.rc;
+    let placed = place_inside(&mesh.vertices, &mesh.triangles, cy.particles, clearance, model.seed);
+    if placed.len() < cy.particles {
+        return Err(ModelError::Invalid {
+            key: "cell.cytosol.particles",
+            message: format!(
+                "only {} of {} particles fit inside the membrane {clearance:.3} model units away from every vertex",
+                placed.len(),
+                cy.particles
+            ),
+        });
+    }
+    let sd = (cy.dpd.kbt / cy.dpd.mass).sqrt();
+    let mut vel: Vec<Vec3> = (0..placed.len())
+        .map(|i| {
+            let k = noise::key(model.seed, 0, i, i, INIT_STREAM);
+            Vec3::new(noise::gaussian(k, 0), noise::gaussian(k, 1), noise::gaussian(k, 2)) * sd
+        })
+        .collect();
+    let mean = vel.iter().sum::<Vec3>() / vel.len() as f64;
+    vel.iter_mut().for_each(|u| *u -= mean);
+    Ok((placed, vel))
 }
 
 /// `count` points drawn uniformly inside the closed mesh, each at least `clearance` from

@@ -149,7 +149,8 @@ fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
     let membrane = crate::coupled_run::membrane_of(scene)?;
     let safety = cp.safety.unwrap_or(0.5);
     let lambda = crate::coupled_run::viscosity_ratio(scene)?;
-    let est = membrane.stable_step_s(f.viscosity.si(), lambda, safety);
+    let grid_lambda = crate::coupled_run::grid_viscosity_ratio(scene)?;
+    let est = membrane.stable_step_s(f.viscosity.si(), grid_lambda, safety);
     let dt = est.step_s.min(f.time_step.si());
     let steps = (f.duration.si() / dt).round().max(1.0) as u64;
     let grid = fluid_proc::scene_run::grid_of(f);
@@ -157,16 +158,28 @@ fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
     let c = membrane.summary().centroid_m;
     let _ = writeln!(s, "
 coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):", cp.kernel);
-    let interior = match cp.interior_viscosity {
+    let mut interior = match cp.interior_viscosity {
         Some(mu) => format!("interior {} mPa s through the indicator", sig(mu.si() * 1e3)),
         None => "interior = plasma".to_string(),
     };
+    if let Some(cy) = membrane.cytosol() {
+        let u = membrane.solver().model.units;
+        let mu = cy.params.target_viscosity * u.energy_j * u.time_s / u.length_m.powi(3);
+        interior.push_str(&format!(" + DPD cytosol {} mPa s", sig(mu * 1e3)));
+    }
     let _ = writeln!(s, "  viscosity ratio lambda = {} ({interior})", sig(lambda));
-    let _ = writeln!(s, "  stable-step estimate (NUMERICS 3, mean edge {} um, lambda = {}): shear {} us, area dilation {} us, bending {} us",
-        sig(est.mean_edge_m * 1e6), sig(lambda), sig(est.shear_s * 1e6), sig(est.area_s * 1e6), sig(est.bending_s * 1e6));
+    let _ = writeln!(s, "  stable-step estimate (NUMERICS 3, mean edge {} um, the grid's lambda = {}): shear {} us, area dilation {} us, bending {} us",
+        sig(est.mean_edge_m * 1e6), sig(grid_lambda), sig(est.shear_s * 1e6), sig(est.area_s * 1e6), sig(est.bending_s * 1e6));
     let _ = writeln!(s, "  cell's largest step = {safety} x the smallest = {} us; fluid.time_step = {} us; coupled step = {} us ({} steps for {} ms)",
         sig(est.step_s * 1e6), sig(f.time_step.si() * 1e6), sig(dt * 1e6), steps, sig(f.duration.si() * 1e3));
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
+    if let Some(cy) = membrane.cytosol() {
+        let u = membrane.solver().model.units;
+        let t = cp.cytosol_relaxation_time.map_or(crate::coupled_run::DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si());
+        let n = cy.substeps_for(dt / u.time_s);
+        let _ = writeln!(s, "  DPD cytosol: {} particles of {} kg (relaxation time {} ms), {n} sub-steps of {} ns per coupled step",
+            cy.positions().len(), sig(cy.params.dpd.mass * u.mass_kg), sig(t * 1e3), sig(dt / n as f64 * 1e9));
+    }
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
     let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
     match fluid_proc::markers::MarkerGrid::new(layout, crate::coupled_run::kernel(cp.kernel)).first_unsupported(&membrane.positions_m()) {

@@ -48,12 +48,19 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
     let (_, f, cp) = parts(scene)?;
     let r = cp.radial_shift.map_or(0.0, |r| r.si()) / std::f64::consts::SQRT_2;
     let centre = [cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r];
-    let model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
-    let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())?;
-    if cp.membrane_viscosity.unwrap_or(true) {
-        let m = local_mobility(scene, &membrane)? * cp.viscous_mobility_factor.unwrap_or(1.0);
-        membrane.enable_membrane_viscosity(m);
+    let mut model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
+    if let Some(cy) = model.cytosol.take() {
+        // The coupled particle mass from the relaxation time (cell_proc::coupled::cytosol docs).
+        let t = cp.cytosol_relaxation_time.map_or(DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si());
+        let mass = cy.mass_for_relaxation_time(t / model.units.time_s, model.membrane.v0);
+        model.cytosol = Some(cy.with_particle_mass(mass).ok_or_else(|| {
+            format!("cell.cytosol.viscosity: no DPD friction reaches {} Pa s with the particle mass of coupling.cytosol_relaxation_time = {t:e} s; lengthen it", cy.target_viscosity * model.units.energy_j * model.units.time_s / model.units.length_m.powi(3))
+        })?);
     }
+    let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())?;
+    // The membrane viscosity and the cytosol's friction, semi-implicit (either may be absent).
+    let m = local_mobility(scene, &membrane)? * cp.viscous_mobility_factor.unwrap_or(1.0);
+    membrane.enable_local_implicit(m, cp.membrane_viscosity.unwrap_or(true));
     Ok(membrane)
 }
 
@@ -74,7 +81,7 @@ fn local_mobility(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, Stri
     let mu = f.viscosity.si();
     let h = fluid_proc::scene_run::grid_of(f).h.iter().cloned().fold(f64::INFINITY, f64::min);
     let ds = membrane.stable_step_s(mu, 1.0, 1.0).mean_edge_m;
-    let lambda = viscosity_ratio(scene)?;
+    let lambda = grid_viscosity_ratio(scene)?;
     let grid_sphere = 1.0 / (6.0 * std::f64::consts::PI * mu * h);
     let bound = 0.5 * cell.membrane_viscosity.si() / (8.0 * (1.0 + lambda).powi(2) * mu * mu * ds * ds);
     Ok(grid_sphere.max(bound))
@@ -84,15 +91,32 @@ fn local_mobility(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, Stri
 /// estimate at the plasma viscosity (λ = 1: no viscosity contrast yet).
 pub fn cell_stable_step(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
     let (_, f, cp) = parts(scene)?;
-    Ok(membrane.stable_step_s(f.viscosity.si(), viscosity_ratio(scene)?, cp.safety.unwrap_or(0.5)).step_s)
+    Ok(membrane.stable_step_s(f.viscosity.si(), grid_viscosity_ratio(scene)?, cp.safety.unwrap_or(0.5)).step_s)
 }
 
-/// λ = μ_i/μ_o of a coupled scene: `coupling.interior_viscosity` over the plasma's, 1
-/// without the key.
+/// λ = μ_i/μ_o of a coupled scene, as the membrane sees it: what the grid carries inside
+/// the membrane (`coupling.interior_viscosity`, else the plasma's) plus the DPD cytosol's
+/// (`cell.cytosol.viscosity` when enabled). Both fluids fill the interior and follow the
+/// same membrane; in Stokes flow two fluids driven by the same boundary velocity have the
+/// same field, so their stresses add (docs/coupling.md).
 pub fn viscosity_ratio(scene: &Scene) -> Result<f64, String> {
+    let (c, f, _) = parts(scene)?;
+    let dpd = c.cytosol.as_ref().filter(|cy| cy.enabled).map_or(0.0, |cy| cy.viscosity.si());
+    Ok(grid_viscosity_ratio(scene)? + dpd / f.viscosity.si())
+}
+
+/// λ of the grid alone (`coupling.interior_viscosity` over the plasma's, 1 without): the
+/// one the step estimate and the local mobility use. The DPD cytosol's share does not damp
+/// the membrane's modes within a step (its reaction is ≈ 1e-12 N against the grid's), so
+/// it is not credited: with it the Nv = 500 scene's step tripled and blew up in 5 steps.
+pub fn grid_viscosity_ratio(scene: &Scene) -> Result<f64, String> {
     let (_, f, cp) = parts(scene)?;
     Ok(cp.interior_viscosity.map_or(1.0, |mu| mu.si() / f.viscosity.si()))
 }
+
+/// Default `coupling.cytosol_relaxation_time` (s): the DPD cytosol follows its membrane
+/// within 0.2 ms, its interior Reynolds number ρ_eff U R/μ_c ≲ 0.05 at 1 mm/s.
+pub const DEFAULT_CYTOSOL_RELAXATION_S: f64 = 2e-4;
 
 /// Two marked membrane vertices (0 and Nv/2) followed about the centroid in the plane of
 /// the flow direction x and the radial direction (the radial shift's, or z on the axis):
@@ -315,7 +339,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
     };
     let s = membrane.summary();
     let steps = membrane.solver().state.step;
-    let stable = membrane.stable_step_s(parts(scene)?.1.viscosity.si(), viscosity_ratio(scene)?, 1.0);
+    let stable = membrane.stable_step_s(parts(scene)?.1.viscosity.si(), grid_viscosity_ratio(scene)?, 1.0);
     let results = serde_json::json!({
         "run_id": run_id,
         "dt_s": dt,
@@ -325,6 +349,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         "membrane_viscosity": membrane.has_membrane_viscosity(),
         "membrane_viscosity_stiffness": membrane.viscous_stiffness(),
         "max_viscous_iterations": membrane.max_viscous_iterations(),
+        "cytosol": cytosol_report(&membrane, dt),
         "final_centroid_m": s.centroid_m,
         "final_area_rel_err": s.area_rel_err,
         "final_volume_rel_err": s.volume_rel_err,
@@ -339,6 +364,25 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         ep.close();
     }
     Ok(report("cell-proc", status, message, steps, start, results))
+}
+
+/// What the cell's summary says about its DPD cytosol (null without one): particles, the
+/// coupled particle mass, the sub-steps per coupled step, bounce-backs, inside tests and the
+/// kinetic temperature against the scene's.
+fn cytosol_report(m: &CoupledMembrane, dt_s: f64) -> serde_json::Value {
+    let Some(cy) = m.cytosol() else { return serde_json::Value::Null };
+    let u = m.solver().model.units;
+    serde_json::json!({
+        "particles": cy.positions().len(),
+        "particle_mass_kg": cy.params.dpd.mass * u.mass_kg,
+        "viscosity_pa_s": cy.params.target_viscosity * u.energy_j * u.time_s / u.length_m.powi(3),
+        "substep_s": if dt_s.is_finite() { dt_s / cy.substeps_for(dt_s / u.time_s) as f64 } else { f64::NAN },
+        "substeps_per_step": cy.counters.substeps_per_step,
+        "substeps": cy.counters.substeps,
+        "collisions": cy.counters.collisions,
+        "inside_tests": cy.counters.inside_tests,
+        "temperature_ratio": cy.temperature() / cy.params.dpd.kbt,
+    })
 }
 
 /// The viscosity contrast of a coupled scene on the solver's layout for the membrane

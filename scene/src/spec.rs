@@ -276,6 +276,11 @@ pub struct CouplingSpec {
     /// default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscous_mobility_factor: Option<f64>,
+    /// Viscous relaxation time t_ν = ρ_eff R_v²/μ_c of the DPD cytosol (`[cell.cytosol]`)
+    /// in a coupled run, which sets its particle mass (the physical cytosol's is ≈ 1 µs,
+    /// unaffordable; docs/coupling.md); default 0.2 ms. Only with an enabled cytosol.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cytosol_relaxation_time: Option<crate::units::Time>,
 }
 
 /// Which fluid domain and solver a `[fluid]` table asks for.

@@ -178,12 +178,15 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     if scene.run.as_ref().is_some_and(|r| r.duration.is_some()) {
         return Err(SceneError::Key { path: path.into(), key: "run.duration".into(), message: "a coupled run lasts fluid.duration; remove run.duration".into() });
     }
-    if cell.cytosol.as_ref().is_some_and(|cy| cy.enabled) {
-        return Err(SceneError::Key {
-            path: path.into(),
-            key: "cell.cytosol.enabled".into(),
-            message: "true is not accepted in a coupled scene yet: the DPD cytosol is not part of the coupled membrane; accepted: false".into(),
-        });
+    if let Some(t) = cp.cytosol_relaxation_time {
+        if !cell.cytosol.as_ref().is_some_and(|cy| cy.enabled) {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: "coupling.cytosol_relaxation_time".into(),
+                message: "the scene has no enabled [cell.cytosol]; remove the key or enable the cytosol".into(),
+            });
+        }
+        c.positive("coupling.cytosol_relaxation_time", t.si())?;
     }
     let lx = fluid.length.si();
     let x0 = cp.initial_x.si();

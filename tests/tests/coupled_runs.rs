@@ -100,9 +100,9 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
 }
 
 #[test]
-fn coupled_scenes_with_a_cytosol_or_without_a_position_exit_2_naming_the_key() {
+fn bad_coupled_scenes_exit_2_naming_the_key() {
     let s = scene(COUPLED);
-    for (set, key) in [("cell.cytosol.enabled=true", "cell.cytosol.enabled"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"), ("coupling.radial_shift=3 um", "coupling.radial_shift")] {
+    for (set, key) in [("coupling.cytosol_relaxation_time=1 ms", "coupling.cytosol_relaxation_time"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"), ("coupling.radial_shift=3 um", "coupling.radial_shift")] {
         let out = out_dir("coupled-bad");
         let r = rbc().args(["run", &s, "--out", &out.to_string_lossy(), "--set", set]).output().unwrap();
         assert_eq!(r.status.code(), Some(2), "{set}");
@@ -181,5 +181,64 @@ fn the_reduced_croissant_stays_symmetric_on_the_axis_while_it_deforms() {
     let speed = (last[2] - earlier[2]) / (last[0] - earlier[0]);
     println!("croissant-ci: cell speed {:.3} mm/s = {:.3} U", speed * 1e3, speed / 2e-3);
     assert!(speed > 1.3 * 2e-3 && speed < 2.09 * 2e-3, "cell speed {speed:e} m/s");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The reduced paper slipper (I0 U4 r3 χ1 at Nv = 1000, h = 1/3 µm, k_d = k_a, λ = 5,
+/// 6 mm/s after a 2 + 8 ms ramp, 22 ms): unlike the croissant (0.009 µm) the cell stays
+/// off the axis, and its membrane tank-treads: the two marked vertices turn the same way
+/// about the centroid in the plane of the flow and the radial shift over the window after
+/// the ramp (measured 1.66 and 0.21 rad, 25.9 and 2.6 Hz: the second sits near the
+/// rotation axis); area and volume are kept within 2 %.
+#[test]
+fn the_reduced_slipper_leaves_the_axis_and_tank_treads() {
+    let out = out_dir("slipper-ci");
+    let r = rbc().args(["run", &scene("paper/slipper-I0U4r3-ci.toml"), "--out", &out.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["status"], "ok");
+    let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
+    let c = cell["final_centroid_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
+    let off_axis = ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt();
+    let turned: Vec<f64> = cell["tank_treading_turned_rad"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let hz: Vec<f64> = cell["tank_treading_hz"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let f = |k: &str| cell[k].as_f64().unwrap();
+    println!(
+        "slipper-ci: off axis {:.3} um, turned {:.3} / {:.3} rad, {:.2} / {:.2} Hz, area {:.2e}, volume {:.2e}, lengths {}",
+        off_axis * 1e6, turned[0], turned[1], hz[0], hz[1], f("final_area_rel_err"), f("final_volume_rel_err"), cell["shape"]["lengths_m"]
+    );
+    assert!(off_axis > 0.2e-6, "the slipper went to the axis: {off_axis:e} m");
+    assert!(turned[0].abs() > 1.0 && turned[1].abs() > 0.1 && turned[0] * turned[1] > 0.0, "no tank-treading: turned {turned:?} rad");
+    assert!(hz.iter().all(|h| h.abs() > 1.0), "frequencies {hz:?}");
+    assert!(f("final_area_rel_err").abs() < 2e-2 && f("final_volume_rel_err").abs() < 2e-2);
+    assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A coupled run with the DPD cytosol (`cell.cytosol.enabled = true`, 4.8 mPa s on top of
+/// the plasma's 1.2 inside: λ = 5): both processes run it through, the step is the one of
+/// the grid's λ = 1 (the cytosol's share is not credited to the step), the cytosol is
+/// sub-stepped, stays inside the membrane, keeps its temperature under its thermostat,
+/// and the spreading still conserves force.
+#[test]
+fn a_coupled_run_with_the_dpd_cytosol_runs_it_inside_the_membrane() {
+    let out = out_dir("coupled-cytosol");
+    let r = rbc()
+        .args(["run", &scene(COUPLED), "--out", &out.to_string_lossy(), "--set", "cell.cytosol.enabled=true", "--set", "cell.cytosol.viscosity=4.8 mPa s", "--set", "fluid.duration=0.5 ms"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
+    let cy = &cell["cytosol"];
+    println!("cytosol: {cy}");
+    assert!((fluid["viscosity_ratio"].as_f64().unwrap() - 5.0).abs() < 1e-12);
+    // The grid's λ = 1 estimate (3.42 µs at Nv = 500, h = 0.5 µm), not λ = 5's 10.26 µs.
+    assert!((cell["dt_s"].as_f64().unwrap() - 3.42e-6).abs() < 0.01e-6, "dt {}", cell["dt_s"]);
+    assert_eq!(cy["particles"], 300);
+    assert!(cy["substeps_per_step"].as_u64().unwrap() >= 10);
+    assert!(cy["inside_tests"].as_u64().unwrap() > 0);
+    assert!((cy["temperature_ratio"].as_f64().unwrap() - 1.0).abs() < 0.25, "temperature {}", cy["temperature_ratio"]);
+    assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
     let _ = std::fs::remove_dir_all(&out);
 }

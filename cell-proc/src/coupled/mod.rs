@@ -15,8 +15,9 @@
 //! spurious torque into the plasma and brakes tank-treading; the central form is
 //! invariant under rigid motions. Measured: the slipper's rim fold came at 22.9 ms with
 //! γ^T, 26.4 ms without (docs/coupling.md). Not the thermal random force: without fluctuating hydrodynamics in the
-//! plasma it would heat the membrane with no matching dissipation. The DPD cytosol is not
-//! part of this participant yet.
+//! plasma it would heat the membrane with no matching dissipation. A model with a DPD
+//! cytosol gets a [`cytosol::CoupledCytosol`], sub-stepped inside the moving markers; its
+//! reaction on the membrane is part of the force the markers carry.
 //!
 //! # Membrane viscosity, semi-implicit
 //! Explicitly (the force of the last velocities, spread with the elastic force) the term is
@@ -38,18 +39,26 @@ use crate::model::{CellModel, ModelError};
 use crate::forces::viscosity::MembraneViscosity;
 use crate::solver::{CellSolver, Instability};
 
+pub mod cytosol;
+use cytosol::CoupledCytosol;
+
 /// The coupled membrane: a [`CellSolver`] whose vertices are IB markers.
 pub struct CoupledMembrane {
     solver: CellSolver,
     /// Where the model frame's origin sits in the fluid box (m).
     origin_m: Vec3,
     viscous: Option<ViscousCoupling>,
+    cytosol: Option<CoupledCytosol>,
 }
 
-/// The semi-implicit membrane viscosity (module docs), in model units.
+/// The semi-implicit local terms (module docs), in model units: the membrane viscosity
+/// K and the cytosol's friction on the markers Γ, both relaxed with the local mobility.
 struct ViscousCoupling {
-    /// The dissipative pair term (noise off).
-    term: MembraneViscosity,
+    /// The dissipative pair term (noise off); `None` with the cytosol's friction alone.
+    term: Option<MembraneViscosity>,
+    /// Γ_j = Σ_p γ_w ω_D(r_pj) ê êᵀ, the cytosol's friction on each marker at the step's
+    /// start (empty without a cytosol).
+    friction: Vec<nalgebra::Matrix3<f64>>,
     /// The local mobility m (model units).
     mobility: f64,
     /// Vⁿ⁻¹, the markers' last velocity (model units).
@@ -60,17 +69,26 @@ struct ViscousCoupling {
     max_iterations: usize,
 }
 
+/// Coupled steps between two containment checks of the cytosol (every particle against
+/// the membrane, ≈ 1 ms at Nv = 1000 and 300 particles).
+pub const CYTOSOL_CHECK_EVERY: u64 = 20;
+
 /// Relative residual of the membrane-viscosity velocity solve.
 const VISCOUS_TOLERANCE: f64 = 1e-12;
 /// Iteration limit of that solve (its condition number is about 1 + 2 m K_max ≈ 20).
 const VISCOUS_MAX_ITERATIONS: usize = 500;
 
 impl ViscousCoupling {
-    /// out = K v (K v = −F^D(v)).
+    /// out = (K + Γ) v (K v = −F^D(v)).
     fn apply_k(&self, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
         out.iter_mut().for_each(|o| *o = Vec3::zeros());
-        self.term.add_forces(x, v, out, 0, 0, 0.0);
-        out.iter_mut().for_each(|o| *o = -*o);
+        if let Some(term) = &self.term {
+            term.add_forces(x, v, out, 0, 0, 0.0);
+            out.iter_mut().for_each(|o| *o = -*o);
+        }
+        for ((o, g), v) in out.iter_mut().zip(&self.friction).zip(v) {
+            *o += g * v;
+        }
     }
 
     /// Solves (I + m K) V = U + m K Vⁿ⁻¹ for V (into `self.scratch[0]`) by CG from Vⁿ⁻¹;
@@ -134,40 +152,66 @@ pub struct MembraneSummary {
 }
 
 impl CoupledMembrane {
-    /// The membrane of `model`, its centroid placed at `centre_m` in the fluid box.
-    /// Refuses a model with a DPD cytosol (not part of the coupled participant yet).
+    /// The membrane of `model`, its centroid placed at `centre_m` in the fluid box, with
+    /// the model's cytosol (if any) as a [`CoupledCytosol`] of the model's particle mass —
+    /// give it the coupled mass first ([`crate::model::CytosolParams::with_particle_mass`],
+    /// [`cytosol`] module docs: the Fedosov unit of mass is 10⁷ times too heavy). Particle
+    /// containment is checked every [`CYTOSOL_CHECK_EVERY`] steps.
     pub fn new(model: CellModel, centre_m: [f64; 3], max_volume_drift: f64) -> Result<Self, ModelError> {
-        if model.cytosol.is_some() {
-            return Err(ModelError::Invalid {
-                key: "cell.cytosol.enabled",
-                message: "the DPD cytosol is not part of the coupled membrane yet; set it to false".into(),
-            });
-        }
+        let mut model = model;
+        let cy = model.cytosol.take();
         let length = model.units.length_m;
         let c = centroid(&model.mesh.vertices);
+        let cytosol = cy.map(|cy| CoupledCytosol::new(&model, cy)).transpose()?;
         let mut solver = CellSolver::new(model, 1, max_volume_drift)?;
         solver.disable_membrane_noise();
         let origin_m = Vec3::from(centre_m) - c * length;
-        Ok(CoupledMembrane { solver, origin_m, viscous: None })
+        Ok(CoupledMembrane { solver, origin_m, viscous: None, cytosol })
+    }
+
+    /// The DPD cytosol, if the membrane has one.
+    pub fn cytosol(&self) -> Option<&CoupledCytosol> {
+        self.cytosol.as_ref()
+    }
+
+    /// Cytosol positions (m); empty without a cytosol.
+    pub fn cytosol_positions_m(&self) -> Vec<[f64; 3]> {
+        let l = self.solver.model.units.length_m;
+        self.cytosol.iter().flat_map(|c| c.positions().iter().map(|x| (x * l + self.origin_m).into())).collect()
     }
 
     /// Adds the membrane viscosity (the model's η_m, central form) to the coupled force, treated
     /// semi-implicitly with the local mobility `mobility_m_per_n_s` (m/(N s); the module
-    /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ).
+    /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ); the cytosol's
+    /// friction, if the membrane has a cytosol, as well.
     pub fn enable_membrane_viscosity(&mut self, mobility_m_per_n_s: f64) {
+        self.enable_local_implicit(mobility_m_per_n_s, true);
+    }
+
+    /// The semi-implicit local step with mobility `mobility_m_per_n_s` (m/(N s)) for the
+    /// membrane viscosity (if `membrane_viscosity`) and the cytosol's friction on the
+    /// markers (if the membrane has a cytosol: explicitly, its reaction grows ×4–13 per
+    /// step, docs/coupling.md). Without either, nothing changes.
+    pub fn enable_local_implicit(&mut self, mobility_m_per_n_s: f64, membrane_viscosity: bool) {
         let m = &self.solver.model;
         let units = m.units;
         // Central friction only, at the same η_m = √3 γ^C/4 (module docs).
-        let term = MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: 0.0, gamma_c: 4.0 * m.membrane.eta_m / 3f64.sqrt(), kbt: 0.0 };
+        let term = membrane_viscosity
+            .then(|| MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: 0.0, gamma_c: 4.0 * m.membrane.eta_m / 3f64.sqrt(), kbt: 0.0 });
+        if term.is_none() && self.cytosol.is_none() {
+            self.viscous = None;
+            return;
+        }
         // m (m/(N s)) to model units: velocity/force.
         let mobility = mobility_m_per_n_s * units.force_n * units.time_s / units.length_m;
         let nv = self.marker_count();
-        self.viscous = Some(ViscousCoupling { term, mobility, velocity: vec![Vec3::zeros(); nv], scratch: Default::default(), max_iterations: 0 });
+        self.viscous =
+            Some(ViscousCoupling { term, friction: Vec::new(), mobility, velocity: vec![Vec3::zeros(); nv], scratch: Default::default(), max_iterations: 0 });
     }
 
     /// Whether the membrane viscosity is part of the coupled force.
     pub fn has_membrane_viscosity(&self) -> bool {
-        self.viscous.is_some()
+        self.viscous.as_ref().is_some_and(|v| v.term.is_some())
     }
 
     /// Largest CG iteration count of the viscous velocity solves so far (0 without).
@@ -180,9 +224,10 @@ impl CoupledMembrane {
     pub fn viscous_stiffness(&self) -> f64 {
         let Some(vc) = &self.viscous else { return 0.0 };
         let mut diag = vec![0.0; self.marker_count()];
-        for e in &vc.term.edges {
-            diag[e[0]] += vc.term.gamma_t + vc.term.gamma_c;
-            diag[e[1]] += vc.term.gamma_t + vc.term.gamma_c;
+        let Some(term) = &vc.term else { return 0.0 };
+        for e in &term.edges {
+            diag[e[0]] += term.gamma_t + term.gamma_c;
+            diag[e[1]] += term.gamma_t + term.gamma_c;
         }
         vc.mobility * diag.iter().cloned().fold(0.0, f64::max)
     }
@@ -226,8 +271,11 @@ impl CoupledMembrane {
         let step = self.solver.state.step;
         // Zero velocities: the conservative terms only; the viscous force is added from Vⁿ⁻¹.
         let mut f = self.solver.forces(&x, &vec![Vec3::zeros(); nv], step);
-        if let Some(vc) = &self.viscous {
-            vc.term.add_forces(&x, &vc.velocity, &mut f, 0, 0, 0.0);
+        if let Some((vc, term)) = self.viscous.as_ref().and_then(|vc| vc.term.as_ref().map(|t| (vc, t))) {
+            term.add_forces(&x, &vc.velocity, &mut f, 0, 0, 0.0);
+        }
+        if let Some(cy) = &self.cytosol {
+            f.iter_mut().zip(cy.reaction()).for_each(|(f, r)| *f += r);
         }
         let units = self.solver.model.units;
         let energy = self.solver.energies.membrane.iter().map(|(_, e)| e).sum::<f64>() * units.energy_j;
@@ -252,18 +300,35 @@ impl CoupledMembrane {
             None => u,
             Some(vc) => {
                 let x = &self.solver.state.x[..nv];
+                if let Some(cy) = &self.cytosol {
+                    vc.friction = cy.friction_blocks(x);
+                }
                 vc.solve(x, &u, step)?;
                 std::mem::take(&mut vc.scratch[0])
             }
         };
+        let saved_cytosol = self.cytosol.clone();
+        if let Some(cy) = self.cytosol.as_mut() {
+            if let Err(e) = cy.advance(&self.solver.state.x[..nv], &moved, dt, &self.solver.model.mesh.triangles, step + 1) {
+                self.cytosol = saved_cytosol;
+                return Err(e);
+            }
+        }
         for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
             *v = *m;
             *x += *v * dt;
         }
         self.solver.state.step += 1;
         self.solver.state.time += dt;
-        if let Err(e) = self.solver.check() {
+        let mut checked = self.solver.check();
+        if let (Ok(()), Some(cy)) = (&checked, self.cytosol.as_mut()) {
+            if self.solver.state.step.is_multiple_of(CYTOSOL_CHECK_EVERY) {
+                checked = cy.check_contained(&self.solver.state.x[..nv], &self.solver.model.mesh.triangles, self.solver.state.step);
+            }
+        }
+        if let Err(e) = checked {
             self.solver.state = saved;
+            self.cytosol = saved_cytosol;
             return Err(e);
         }
         if let Some(vc) = self.viscous.as_mut() {

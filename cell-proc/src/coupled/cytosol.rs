@@ -1,0 +1,208 @@
+//! The DPD cytosol inside the coupled membrane (`[cell.cytosol]` in a coupled scene).
+//!
+//! The membrane markers move with the velocity the plasma interpolates; within one coupled
+//! step Δt they move on straight lines, x_m(t) = x_mⁿ + V t, and the cytosol particles are
+//! sub-stepped inside that prescribed, moving wall: the Groot–Warren modified
+//! velocity-Verlet step with the cytosol–cytosol and cytosol–membrane DPD pair forces
+//! (the membrane vertices' velocity V enters the dissipative and random parts) and
+//! bounce-back on the moving triangles as on an infinitely heavy wall
+//! ([`containment::Wall::Prescribed`]). What the cytosol does to the membrane — the time
+//! average of the cross forces over the sub-steps (trapezoidal, as the Verlet update
+//! uses them) plus the bounce-back impulses, divided by Δt — is the **reaction**, a force
+//! on each marker that the membrane passes to the plasma with its own forces at the next
+//! step (explicit, one step lagged). Momentum is exchanged exactly: the cytosol's momentum
+//! change over a step is minus the reaction times Δt, to round-off.
+//!
+//! # The particle mass
+//! The Fedosov model unit of mass (E*τ²/L*² ≈ 3 × 10⁻⁹ kg at the paper's scaling) makes
+//! a particle 10⁷ times heavier than the water it stands for: a cytosol that takes
+//! ρR²/μ ≈ 30 s to follow its membrane. The physical one (ρ = 1000 kg/m³) follows in
+//! ≈ 1 µs, and its DPD friction time m/γ_eff ≈ 0.1 ns would need 10⁵ sub-steps per coupled
+//! step. The coupled cytosol therefore gets the mass for a chosen viscous relaxation time
+//! t_ν = ρ_eff R_v²/μ_c ([`CytosolParams::mass_for_relaxation_time`], R_v the
+//! equal-volume radius): a cytosol that follows the membrane within t_ν, faster than the
+//! flow changes (ramps of 10–30 ms, tank-treading periods ≥ 40 ms) when t_ν ≲ 1 ms. The
+//! number of sub-steps per coupled step is Δt / (safety × 2m/γ_eff), independent of
+//! m for a given viscosity: t_ν/(sub-step) ≈ 10⁵ whatever m, so the cost scales as 1/t_ν.
+
+use crate::containment::{self, Wall};
+use crate::dpd::{self, Space};
+use crate::geometry::Vec3;
+use crate::model::{CellModel, CytosolParams, ModelError};
+use crate::solver::{bounding_box, initial_cytosol, Instability};
+
+/// Sub-step as a fraction of the friction limit 2m/γ_eff: the stand-alone stretching
+/// test's 2 ms step sits at 0.33 of it with the box temperature within 0.2 %.
+pub const SUBSTEP_SAFETY: f64 = 0.25;
+
+/// Counters of the coupled cytosol.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CytosolCounters {
+    /// Sub-steps taken.
+    pub substeps: u64,
+    /// Sub-steps of the last coupled step.
+    pub substeps_per_step: usize,
+    /// Bounce-backs on the membrane.
+    pub collisions: u64,
+    /// Inside tests run (particles × checks).
+    pub inside_tests: u64,
+}
+
+/// The cytosol particles of a coupled membrane (model units).
+#[derive(Clone)]
+pub struct CoupledCytosol {
+    /// DPD parameters (the particle mass already the coupled one).
+    pub params: CytosolParams,
+    x: Vec<Vec3>,
+    v: Vec<Vec3>,
+    /// The cytosol's force on every marker over the last coupled step (model units).
+    reaction: Vec<Vec3>,
+    lambda: f64,
+    seed: u64,
+    /// Run counters.
+    pub counters: CytosolCounters,
+}
+
+impl CoupledCytosol {
+    /// The cytosol `cy` placed inside the rest mesh of `model` (Maxwell velocities at k_BT
+    /// for `cy`'s particle mass, no net momentum), the Verlet parameter λ of the model.
+    pub fn new(model: &CellModel, cy: CytosolParams) -> Result<Self, ModelError> {
+        let (x, v) = initial_cytosol(model, &cy)?;
+        let nv = model.mesh.vertices.len();
+        Ok(CoupledCytosol { params: cy, x, v, reaction: vec![Vec3::zeros(); nv], lambda: model.lambda, seed: model.seed, counters: Default::default() })
+    }
+
+    /// Particle positions (model units).
+    pub fn positions(&self) -> &[Vec3] {
+        &self.x
+    }
+
+    /// Particle velocities (model units).
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.v
+    }
+
+    /// The cytosol's force on every membrane vertex over the last coupled step (model units).
+    pub fn reaction(&self) -> &[Vec3] {
+        &self.reaction
+    }
+
+    /// Total momentum Σ m v (model units).
+    pub fn momentum(&self) -> Vec3 {
+        self.v.iter().sum::<Vec3>() * self.params.dpd.mass
+    }
+
+    /// Angular momentum Σ m (x − o) × v about `o` (model units).
+    pub fn angular_momentum(&self, o: &Vec3) -> Vec3 {
+        self.x.iter().zip(&self.v).map(|(x, v)| (x - o).cross(v)).sum::<Vec3>() * self.params.dpd.mass
+    }
+
+    /// The largest sub-step (model units): [`SUBSTEP_SAFETY`] × 2m/γ_eff.
+    pub fn substep_limit(&self) -> f64 {
+        SUBSTEP_SAFETY * self.params.friction_step_limit()
+    }
+
+    /// Sub-steps needed for a coupled step `dt` (model units).
+    pub fn substeps_for(&self, dt: f64) -> usize {
+        (dt / self.substep_limit()).ceil().max(1.0) as usize
+    }
+
+    /// DPD forces on the particles and on the membrane vertices at particle state (x, v)
+    /// and membrane state (xm, vm); random samples of sub-step `key_step`, width `h`.
+    fn forces(&self, x: &[Vec3], v: &[Vec3], xm: &[Vec3], vm: &[Vec3], key_step: u64, h: f64) -> (Vec<Vec3>, Vec<Vec3>) {
+        let rc = self.params.dpd.rc;
+        let (lo_p, hi_p) = bounding_box(x, rc);
+        let (lo_m, hi_m) = bounding_box(xm, rc);
+        let space = Space::new(lo_p.inf(&lo_m), hi_p.sup(&hi_m), [false; 3]);
+        let mut fc = vec![Vec3::zeros(); x.len()];
+        let mut fm = vec![Vec3::zeros(); xm.len()];
+        dpd::add_pair_forces(&self.params.dpd, x, v, &mut fc, &space, self.seed, key_step, h);
+        dpd::add_cross_forces(&self.params.membrane_dpd, x, v, &mut fc, xm, vm, &mut fm, &space, self.seed, key_step, h, x.len());
+        (fc, fm)
+    }
+
+    /// Advances the particles over the coupled step `dt` (model units) while the markers
+    /// move from `xm_old` with the constant velocity `vm`, and sets the reaction
+    /// (module docs). `step` is the coupled step's index (for the messages). On `Err` the
+    /// state is not a valid step; the caller keeps its copy.
+    pub fn advance(&mut self, xm_old: &[Vec3], vm: &[Vec3], dt: f64, triangles: &[[usize; 3]], step: u64) -> Result<(), Instability> {
+        let n_sub = self.substeps_for(dt);
+        let h = dt / n_sub as f64;
+        let m = self.params.dpd.mass;
+        let nv = xm_old.len();
+        let at = |t: f64| -> Vec<Vec3> { xm_old.iter().zip(vm).map(|(x, v)| x + v * t).collect() };
+        let mut impulses = vec![Vec3::zeros(); nv];
+        let mut exchanged = vec![Vec3::zeros(); nv];
+        let mut xm = xm_old.to_vec();
+        let (mut f, mut fm) = self.forces(&self.x, &self.v, &xm, vm, self.counters.substeps, h);
+        for k in 0..n_sub {
+            let xm_next = at((k + 1) as f64 * h);
+            let mut x_new: Vec<Vec3> = self.x.iter().zip(&self.v).zip(&f).map(|((x, v), f)| x + v * h + f * (0.5 * h * h / m)).collect();
+            let stats = containment::bounce_back(&self.x, &mut x_new, &mut self.v, m, &xm, &xm_next, Wall::Prescribed { impulses: &mut impulses }, triangles, h);
+            self.counters.collisions += stats.collisions as u64;
+            let v_pred: Vec<Vec3> = self.v.iter().zip(&f).map(|(v, f)| v + f * (self.lambda * h / m)).collect();
+            self.counters.substeps += 1;
+            let (f_new, fm_new) = self.forces(&x_new, &v_pred, &xm_next, vm, self.counters.substeps, h);
+            for ((v, a), b) in self.v.iter_mut().zip(&f).zip(&f_new) {
+                *v += (a + b) * (0.5 * h / m);
+            }
+            for ((e, a), b) in exchanged.iter_mut().zip(&fm).zip(&fm_new) {
+                *e += (a + b) * (0.5 * h);
+            }
+            self.x = x_new;
+            f = f_new;
+            fm = fm_new;
+            xm = xm_next;
+        }
+        self.counters.substeps_per_step = n_sub;
+        for (r, (e, j)) in self.reaction.iter_mut().zip(exchanged.iter().zip(&impulses)) {
+            *r = (e + j) / dt;
+        }
+        for (quantity, values) in [("cytosol position", &self.x), ("cytosol velocity", &self.v), ("cytosol reaction", &self.reaction)] {
+            if let Some(index) = values.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+                return Err(Instability::NonFinite { quantity, index, step });
+            }
+        }
+        Ok(())
+    }
+
+    /// Γ_j = Σ_p γ_w ω_D(r_pj) ê êᵀ for every membrane vertex at `xm`: the linear
+    /// response of the cytosol's dissipative force on vertex j to the vertex's velocity,
+    /// the stiff part of the reaction that the coupled step treats implicitly.
+    pub fn friction_blocks(&self, xm: &[Vec3]) -> Vec<nalgebra::Matrix3<f64>> {
+        use rayon::prelude::*;
+        let p = &self.params.membrane_dpd;
+        let rc2 = p.rc * p.rc;
+        xm.par_iter()
+            .map(|xj| {
+                let mut g = nalgebra::Matrix3::zeros();
+                for xp in &self.x {
+                    let d = xj - xp;
+                    let r2 = d.norm_squared();
+                    if r2 < rc2 && r2 > 0.0 {
+                        let r = r2.sqrt();
+                        let e = d / r;
+                        g += e * e.transpose() * (p.gamma * (1.0 - r / p.rc).powf(2.0 * p.k));
+                    }
+                }
+                g
+            })
+            .collect()
+    }
+
+    /// Fails with [`Instability::EscapedParticles`] if a particle is outside the membrane
+    /// `xm` (ray-parity test of every particle).
+    pub fn check_contained(&mut self, xm: &[Vec3], triangles: &[[usize; 3]], step: u64) -> Result<(), Instability> {
+        let outside = containment::outside_indices(&self.x, xm, triangles);
+        self.counters.inside_tests += self.x.len() as u64;
+        match outside.first() {
+            Some(&first) => Err(Instability::EscapedParticles { count: outside.len(), first, step }),
+            None => Ok(()),
+        }
+    }
+
+    /// Kinetic temperature of the particles about their mean velocity (model energy units).
+    pub fn temperature(&self) -> f64 {
+        dpd::kinetic_temperature(&self.v, self.params.dpd.mass)
+    }
+}
