@@ -75,6 +75,10 @@ impl UnitSystem {
     pub fn viscosity(&self, si: f64) -> f64 {
         si * self.length_m.powi(3) / (self.energy_j * self.time_s)
     }
+    /// SI (Pa s) of a dynamic viscosity in model units (the inverse of [`Self::viscosity`]).
+    pub fn viscosity_si(&self, model: f64) -> f64 {
+        model * self.energy_j * self.time_s / self.length_m.powi(3)
+    }
     /// Model units of a surface viscosity (Pa s m).
     pub fn surface_viscosity(&self, si: f64) -> f64 {
         si * self.length_m.powi(2) / (self.energy_j * self.time_s)

@@ -164,7 +164,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):", cp
     };
     if let Some(cy) = membrane.cytosol() {
         let u = membrane.solver().model.units;
-        let mu = cy.params.target_viscosity * u.energy_j * u.time_s / u.length_m.powi(3);
+        let mu = u.viscosity_si(cy.params.target_viscosity);
         interior.push_str(&format!(" + DPD cytosol {} mPa s", sig(mu * 1e3)));
     }
     let _ = writeln!(s, "  viscosity ratio lambda = {} ({interior})", sig(lambda));
@@ -238,10 +238,9 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
             let _ = writeln!(s, "\ncytosol (Groot-Warren DPD): {} particles, n = {:.4} per model volume", cy.particles, cy.number_density);
             let _ = writeln!(s, "  a = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}",
                 cy.dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
-            let _ = writeln!(s, "  with membrane vertices: a = {:.4}  gamma = {:.3} (per vertex; bulk repulsion and friction matched at the wall)",
+            let _ = writeln!(s, "  with membrane vertices: a = {:.4}  gamma = {:.3} (per vertex; the bulk's repulsion at the wall, the friction of the missing half-sphere)",
                 cy.membrane_dpd.a, cy.membrane_dpd.gamma);
-            let visc = u.energy_j * u.time_s / u.length_m.powi(3);
-            let _ = writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, cy.predicted_viscosity * visc * 1e3);
+            let _ = writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, u.viscosity_si(cy.predicted_viscosity) * 1e3);
         }
         None => {
             let _ = writeln!(s, "\ncytosol: none");

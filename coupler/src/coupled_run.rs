@@ -54,7 +54,7 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
         let t = cp.cytosol_relaxation_time.map_or(DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si());
         let mass = cy.mass_for_relaxation_time(t / model.units.time_s, model.membrane.v0);
         model.cytosol = Some(cy.with_particle_mass(mass).ok_or_else(|| {
-            format!("cell.cytosol.viscosity: no DPD friction reaches {} Pa s with the particle mass of coupling.cytosol_relaxation_time = {t:e} s; lengthen it", cy.target_viscosity * model.units.energy_j * model.units.time_s / model.units.length_m.powi(3))
+            format!("cell.cytosol.viscosity: no DPD friction reaches {} Pa s with the particle mass of coupling.cytosol_relaxation_time = {t:e} s; lengthen it", model.units.viscosity_si(cy.target_viscosity))
         })?);
     }
     let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())?;
@@ -375,7 +375,7 @@ fn cytosol_report(m: &CoupledMembrane, dt_s: f64) -> serde_json::Value {
     serde_json::json!({
         "particles": cy.positions().len(),
         "particle_mass_kg": cy.params.dpd.mass * u.mass_kg,
-        "viscosity_pa_s": cy.params.target_viscosity * u.energy_j * u.time_s / u.length_m.powi(3),
+        "viscosity_pa_s": u.viscosity_si(cy.params.target_viscosity),
         "substep_s": if dt_s.is_finite() { dt_s / cy.substeps_for(dt_s / u.time_s) as f64 } else { f64::NAN },
         "substeps_per_step": cy.counters.substeps_per_step,
         "substeps": cy.counters.substeps,
