@@ -8,7 +8,8 @@
 //! 2. **Work–precision** (`RBC_BENCH_LADDER=1`): the croissant at constant 2 mm/s after a
 //!    2 ms ramp, 10 ms, on a ladder of (Nv, h) and of Δt (coupling.safety), each run in
 //!    process; the centroid velocity at the end and the thinnest principal length against
-//!    the finest run, with wall times.
+//!    the finest run, with wall times; the velocity errors also go to
+//!    `RBC_BENCH_OUT/work_precision.csv` (default: the working directory) for `rbc plot`.
 //!
 //! Run: `cargo bench -p coupler --bench coupled_bench` (build the binaries first:
 //! `cargo build --release`). Figures: docs/coupling.md.
@@ -119,8 +120,19 @@ fn ladder(path: &Path) {
     let (_, v_ref, t_ref, _) = *rows.last().unwrap();
     println!("| run | wall (s) | centroid velocity error | thinnest-length error |");
     println!("|---|---|---|---|");
+    // The table also as `work_precision.csv` (the finest run, the reference, left out) for
+    // `rbc plot DIR`, in RBC_BENCH_OUT (default: the working directory).
+    let mut csv = String::from("label,wall_time_s,error\n");
     for (name, v, thin, wall) in &rows {
         println!("| {name} | {wall:.1} | {:+.2e} | {:+.2e} |", v / v_ref - 1.0, thin / t_ref - 1.0);
+    }
+    for (name, v, _, wall) in &rows[..rows.len() - 1] {
+        csv.push_str(&format!("{},{wall:.3},{:e}\n", name.replace(',', ""), v / v_ref - 1.0));
+    }
+    let out = PathBuf::from(std::env::var("RBC_BENCH_OUT").unwrap_or_else(|_| ".".into())).join("work_precision.csv");
+    match std::fs::write(&out, csv) {
+        Ok(()) => println!("centroid-velocity errors written to {} (`rbc plot` draws them)", out.display()),
+        Err(e) => eprintln!("cannot write {}: {e}", out.display()),
     }
 }
 

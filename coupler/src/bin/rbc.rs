@@ -1,5 +1,6 @@
 //! `rbc`: validate a scene (`rbc check`) or run it (`rbc run`), starting exactly the
-//! participants it needs and writing `DIR/summary.json`.
+//! participants it needs and writing `DIR/summary.json`; draw a finished run's figures
+//! (`rbc plot DIR`).
 //!
 //! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
@@ -35,12 +36,29 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
     },
+    /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
+    Plot {
+        /// A run's output directory (series.csv, stretch.csv or work_precision.csv).
+        run_dir: PathBuf,
+    },
 }
 
 fn main() {
     let cli = Cli::parse();
     let (scene_path, overrides) = match &cli.command {
         Cmd::Check { scene, overrides } | Cmd::Run { scene, overrides, .. } => (scene, overrides),
+        Cmd::Plot { run_dir } => match plot::plot_run(run_dir) {
+            Ok(files) => {
+                for f in files {
+                    println!("{}", f.display());
+                }
+                return;
+            }
+            Err(e) => {
+                eprintln!("rbc: error: {e}");
+                std::process::exit(2);
+            }
+        },
     };
     let scene = match scene::load_scene(scene_path, overrides) {
         Ok(s) => s,
@@ -79,5 +97,6 @@ fn main() {
                 }
             }
         }
+        Cmd::Plot { .. } => unreachable!("handled before the scene is loaded"),
     }
 }

@@ -1,0 +1,303 @@
+//! # plot — figures of a finished run (`rbc plot RUN_DIR`)
+//!
+//! Reads the CSV files a run left in its directory and draws each figure as PNG and SVG
+//! into `RUN_DIR/plots/`:
+//!
+//! | file read | figure | what |
+//! |---|---|---|
+//! | `series.csv` with centroid columns (coupled runs) | `centroid` | Δx_c, Δy_c, Δz_c in L_s = 8 µm (the paper's length scale) against t/T (T the inflow period) or t (ms) |
+//! | `series.csv` (coupled or fluid runs) | `inflow` | the bulk velocity U(t) (mm/s) |
+//! | `stretch.csv` (stretching runs) | `stretch` | D_A and D_T against force, with the Mills et al. (2004) means ± SD |
+//! | `work_precision.csv` (`label,wall_time_s,error`) | `work_precision` | \|error\| against wall time, log axes |
+//!
+//! The period T comes from the run's `summary.json` (`scene.fluid.inflow.period`, present
+//! for the stepwise and sinusoidal waveforms). Text is drawn with an embedded DejaVu Sans,
+//! so no system font is needed.
+
+use std::path::{Path, PathBuf};
+
+use cell_proc::stretch::MillsPoint;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// The paper's length scale L_s (m), the RBC's equilibrium diameter.
+pub const PAPER_LENGTH_SCALE_M: f64 = 8e-6;
+/// Size of the PNG figures (pixels); the SVG has the same size in user units.
+pub const FIGURE_SIZE: (u32, u32) = (1024, 768);
+const FONT: &str = "sans-serif";
+static FONT_BYTES: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+/// What can go wrong when plotting a run.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A file could not be read or parsed.
+    #[error("{path}: {message}")]
+    Read { path: PathBuf, message: String },
+    /// A required column is missing.
+    #[error("{path}: no column `{column}` (columns: {found})")]
+    Column { path: PathBuf, column: String, found: String },
+    /// A figure could not be drawn or written.
+    #[error("{path}: cannot draw: {message}")]
+    Draw { path: PathBuf, message: String },
+    /// The directory holds none of the files a figure is drawn from.
+    #[error("{0}: nothing to plot (none of series.csv, stretch.csv, work_precision.csv)")]
+    Nothing(PathBuf),
+}
+
+/// A CSV file: its header and numeric rows (a non-numeric first column is kept as labels).
+struct Table {
+    path: PathBuf,
+    header: Vec<String>,
+    labels: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Result<Self, PlotError> {
+        let err = |message: String| PlotError::Read { path: path.to_path_buf(), message };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
+        let header: Vec<String> = lines.next().ok_or_else(|| err("empty file".into()))?.split(',').map(|s| s.trim().to_string()).collect();
+        let mut labels = Vec::new();
+        let mut rows = Vec::new();
+        for (n, line) in lines.enumerate() {
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != header.len() {
+                return Err(err(format!("row {}: {} fields, the header has {}", n + 1, fields.len(), header.len())));
+            }
+            let labelled = header[0] == "label";
+            if labelled {
+                labels.push(fields[0].to_string());
+            }
+            let values = fields[usize::from(labelled)..]
+                .iter()
+                .map(|f| f.parse::<f64>().map_err(|e| err(format!("row {}: `{f}`: {e}", n + 1))))
+                .collect::<Result<Vec<_>, _>>()?;
+            rows.push(values);
+        }
+        if rows.is_empty() {
+            return Err(err("no data rows".into()));
+        }
+        let header = if header[0] == "label" { header[1..].to_vec() } else { header };
+        Ok(Table { path: path.to_path_buf(), header, labels, rows })
+    }
+
+    fn column(&self, name: &str) -> Result<Vec<f64>, PlotError> {
+        let k = self.header.iter().position(|h| h == name).ok_or_else(|| PlotError::Column {
+            path: self.path.clone(),
+            column: name.into(),
+            found: self.header.join(","),
+        })?;
+        Ok(self.rows.iter().map(|r| r[k]).collect())
+    }
+
+    fn has(&self, name: &str) -> bool {
+        self.header.iter().any(|h| h == name)
+    }
+}
+
+/// Draws every figure the files in `dir` allow into `dir/plots/` (created) and returns the
+/// files written (PNG and SVG of each figure).
+pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    // Registering twice is harmless; the bytes are static.
+    let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    let out = dir.join("plots");
+    let mut written = Vec::new();
+    let mut any = false;
+    let series = dir.join("series.csv");
+    if series.exists() {
+        any = true;
+        let t = Table::read(&series)?;
+        let period = inflow_period_s(dir);
+        std::fs::create_dir_all(&out).map_err(|e| PlotError::Draw { path: out.clone(), message: e.to_string() })?;
+        written.extend(figure(&out, "inflow", &Fig::Inflow(&t, period))?);
+        if t.has("centroid_x_m") {
+            written.extend(figure(&out, "centroid", &Fig::Centroid(&t, period))?);
+        }
+    }
+    let stretch = dir.join("stretch.csv");
+    if stretch.exists() {
+        any = true;
+        let t = Table::read(&stretch)?;
+        let mills = cell_proc::stretch::read_mills_csv(cell_proc::report::MILLS_2004_CSV)
+            .map_err(|message| PlotError::Read { path: "mills2004.csv".into(), message })?;
+        std::fs::create_dir_all(&out).map_err(|e| PlotError::Draw { path: out.clone(), message: e.to_string() })?;
+        written.extend(figure(&out, "stretch", &Fig::Stretch(&t, &mills))?);
+    }
+    let wp = dir.join("work_precision.csv");
+    if wp.exists() {
+        any = true;
+        let t = Table::read(&wp)?;
+        std::fs::create_dir_all(&out).map_err(|e| PlotError::Draw { path: out.clone(), message: e.to_string() })?;
+        written.extend(figure(&out, "work_precision", &Fig::WorkPrecision(&t))?);
+    }
+    if !any {
+        return Err(PlotError::Nothing(dir.to_path_buf()));
+    }
+    Ok(written)
+}
+
+/// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
+/// as `"<value> s"`), if there is one.
+fn inflow_period_s(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let s: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let p = &s["scene"]["fluid"]["inflow"]["period"];
+    let v = p.as_f64().or_else(|| p.as_str()?.split_whitespace().next()?.parse().ok())?;
+    (v > 0.0).then_some(v)
+}
+
+/// The figures, each drawn by [`render`] on any backend.
+enum Fig<'a> {
+    /// U(t) from `series.csv`; the inflow period if periodic.
+    Inflow(&'a Table, Option<f64>),
+    /// Centroid displacement from `series.csv`; the inflow period if periodic.
+    Centroid(&'a Table, Option<f64>),
+    /// `stretch.csv` against the Mills data.
+    Stretch(&'a Table, &'a [MillsPoint]),
+    /// `work_precision.csv`.
+    WorkPrecision(&'a Table),
+}
+
+/// Draws `fig` once as PNG and once as SVG: `out/name.{png,svg}`.
+fn figure(out: &Path, name: &str, fig: &Fig) -> Result<Vec<PathBuf>, PlotError> {
+    let png = out.join(format!("{name}.png"));
+    let svg = out.join(format!("{name}.svg"));
+    let fail = |path: &Path, message: String| PlotError::Draw { path: path.to_path_buf(), message };
+    {
+        let area = BitMapBackend::new(&png, FIGURE_SIZE).into_drawing_area();
+        render(&area, fig).map_err(|m| fail(&png, m))?;
+        area.present().map_err(|e| fail(&png, e.to_string()))?;
+    }
+    {
+        let area = SVGBackend::new(&svg, FIGURE_SIZE).into_drawing_area();
+        render(&area, fig).map_err(|m| fail(&svg, m))?;
+        area.present().map_err(|e| fail(&svg, e.to_string()))?;
+    }
+    Ok(vec![png, svg])
+}
+
+/// The time axis: t/T for a periodic inflow, else t in ms.
+fn time_axis(t: &[f64], period: Option<f64>) -> (Vec<f64>, String) {
+    match period {
+        Some(p) => (t.iter().map(|t| t / p).collect(), "t / T".into()),
+        None => (t.iter().map(|t| t * 1e3).collect(), "t (ms)".into()),
+    }
+}
+
+/// [lo, hi] of `values` widened by 5 % (and to a unit span when flat).
+fn range(values: impl Iterator<Item = f64> + Clone) -> std::ops::Range<f64> {
+    let lo = values.clone().fold(f64::INFINITY, f64::min);
+    let hi = values.fold(f64::NEG_INFINITY, f64::max);
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
+    (lo - pad)..(hi + pad)
+}
+
+fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    area.fill(&WHITE).map_err(e)?;
+    match fig {
+        Fig::Inflow(t, period) => {
+            let (x, xlabel) = time_axis(&t.column("t_s").map_err(|e| e.to_string())?, *period);
+            let u: Vec<f64> = t.column("inflow_velocity_m_s").map_err(|e| e.to_string())?.iter().map(|u| u * 1e3).collect();
+            line_chart(area, "Bulk velocity U(t)", &xlabel, "U (mm/s)", &x, &[("U", &u, BLUE)])
+        }
+        Fig::Centroid(t, period) => {
+            let (x, xlabel) = time_axis(&t.column("t_s").map_err(|e| e.to_string())?, *period);
+            let panels = area.split_evenly((3, 1));
+            for (panel, axis) in panels.iter().zip(["x", "y", "z"]) {
+                let c = t.column(&format!("centroid_{axis}_m")).map_err(|e| e.to_string())?;
+                let d: Vec<f64> = c.iter().map(|v| (v - c[0]) / PAPER_LENGTH_SCALE_M).collect();
+                let label = format!("Δ{axis}_c / L_s");
+                line_chart(panel, &format!("Centroid displacement, {axis} (L_s = 8 µm)"), &xlabel, &label, &x, &[(&label, &d, BLUE)])?;
+            }
+            Ok(())
+        }
+        Fig::Stretch(t, mills) => {
+            let f = t.column("force_pN").map_err(|e| e.to_string())?;
+            let a = t.column("axial_um").map_err(|e| e.to_string())?;
+            let tr = t.column("transverse_um").map_err(|e| e.to_string())?;
+            let ys = a.iter().chain(&tr).cloned().chain(mills.iter().flat_map(|m| [m.axial_um + m.axial_sd_um, m.transverse_um - m.transverse_sd_um]));
+            let xs = f.iter().cloned().chain(mills.iter().map(|m| m.force_pn));
+            let mut chart = ChartBuilder::on(area)
+                .caption("Stretching: D_A and D_T against force (Mills et al. 2004 ± SD)", (FONT, 22))
+                .margin(20)
+                .x_label_area_size(50)
+                .y_label_area_size(60)
+                .build_cartesian_2d(range(xs), range(ys))
+                .map_err(e)?;
+            chart.configure_mesh().x_desc("force (pN)").y_desc("diameter (µm)").label_style((FONT, 16)).draw().map_err(e)?;
+            for (name, y, colour) in [("D_A, simulation", &a, BLUE), ("D_T, simulation", &tr, RED)] {
+                chart
+                    .draw_series(LineSeries::new(f.iter().cloned().zip(y.iter().cloned()), colour.stroke_width(2)))
+                    .map_err(e)?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                chart.draw_series(f.iter().zip(y.iter()).map(|(&x, &y)| Circle::new((x, y), 4, colour.filled()))).map_err(e)?;
+            }
+            for (name, colour, pick) in [("D_A, Mills", BLUE, 0usize), ("D_T, Mills", RED, 1usize)] {
+                let point = |m: &MillsPoint| if pick == 0 { (m.axial_um, m.axial_sd_um) } else { (m.transverse_um, m.transverse_sd_um) };
+                chart
+                    .draw_series(mills.iter().map(|m| {
+                        let (y, sd) = point(m);
+                        PathElement::new(vec![(m.force_pn, y - sd), (m.force_pn, y + sd)], colour.mix(0.6).stroke_width(1))
+                    }))
+                    .map_err(e)?;
+                chart
+                    .draw_series(mills.iter().map(|m| TriangleMarker::new((m.force_pn, point(m).0), 6, colour.mix(0.6).filled())))
+                    .map_err(e)?
+                    .label(name)
+                    .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, colour.mix(0.6).filled()));
+            }
+            chart.configure_series_labels().label_font((FONT, 16)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+            Ok(())
+        }
+        Fig::WorkPrecision(t) => {
+            let wall = t.column("wall_time_s").map_err(|e| e.to_string())?;
+            let err: Vec<f64> = t.column("error").map_err(|e| e.to_string())?.iter().map(|v| v.abs()).collect();
+            let pos = |v: &[f64]| {
+                let lo = v.iter().cloned().filter(|x| *x > 0.0).fold(f64::INFINITY, f64::min);
+                let hi = v.iter().cloned().fold(0.0, f64::max);
+                (lo / 1.5)..(hi * 1.5)
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption("Work-precision: |error| against wall time", (FONT, 22))
+                .margin(20)
+                .x_label_area_size(50)
+                .y_label_area_size(70)
+                .build_cartesian_2d(pos(&wall).log_scale(), pos(&err).log_scale())
+                .map_err(e)?;
+            chart.configure_mesh().x_desc("wall time (s)").y_desc("|error|").label_style((FONT, 16)).draw().map_err(e)?;
+            chart.draw_series(LineSeries::new(wall.iter().cloned().zip(err.iter().cloned()), BLUE.stroke_width(2))).map_err(e)?;
+            chart.draw_series(wall.iter().zip(&err).map(|(&x, &y)| Circle::new((x, y), 5, BLUE.filled()))).map_err(e)?;
+            chart
+                .draw_series(wall.iter().zip(&err).zip(&t.labels).map(|((&x, &y), l)| Text::new(l.clone(), (x, y), (FONT, 14))))
+                .map_err(e)?;
+            Ok(())
+        }
+    }
+}
+
+/// One chart of lines `series` (name, y, colour) against `x`, with axis labels and legend.
+fn line_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str, xlabel: &str, ylabel: &str, x: &[f64], series: &[(&str, &Vec<f64>, RGBColor)]) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let ys = series.iter().flat_map(|(_, y, _)| y.iter().cloned()).collect::<Vec<_>>();
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(range(x.iter().cloned()), range(ys.iter().cloned()))
+        .map_err(e)?;
+    chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).label_style((FONT, 14)).draw().map_err(e)?;
+    for (name, y, colour) in series {
+        let colour = *colour;
+        chart
+            .draw_series(LineSeries::new(x.iter().cloned().zip(y.iter().cloned()), colour.stroke_width(2)))
+            .map_err(e)?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    }
+    chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+    Ok(())
+}

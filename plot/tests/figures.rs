@@ -1,0 +1,106 @@
+//! `plot_run` on run directories made here: every figure is written as PNG and SVG, the PNG
+//! has the figure's size and pixels of each data colour, the SVG the axis titles and tick
+//! labels; periodic runs get t/T; bad files are errors naming the file and the column.
+
+use std::path::{Path, PathBuf};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rbc-plot-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Pixels of `rgb` (within 40 per channel) in a PNG.
+fn pixels(png: &Path, rgb: [u8; 3]) -> usize {
+    let img = image::open(png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), plot::FIGURE_SIZE);
+    img.pixels().filter(|p| p.0.iter().zip(rgb).all(|(a, b)| (*a as i32 - b as i32).abs() < 40)).count()
+}
+
+fn svg(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap()
+}
+
+#[test]
+fn a_coupled_run_gets_inflow_and_centroid_figures_against_t_over_t() {
+    let d = dir("coupled");
+    let mut csv = String::from("t_s,inflow_velocity_m_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,volume_rel_err,pressure_drop_pa,force_residual\n");
+    for k in 0..=200 {
+        let t = k as f64 * 5e-4;
+        let u = 1e-3 * (2.0 * std::f64::consts::PI * t / 0.05).sin();
+        csv.push_str(&format!("{t:e},{u:e},{:e},{:e},{:e},0,0,0,0\n", 12e-6 + 2e-4 * t, 6e-6 + 1e-8 * k as f64, 5e-6));
+    }
+    std::fs::write(d.join("series.csv"), csv).unwrap();
+    std::fs::write(d.join("summary.json"), r#"{"scene": {"fluid": {"inflow": {"kind": "sinusoidal", "period": "5e-2 s"}}}}"#).unwrap();
+    let files = plot::plot_run(&d).unwrap();
+    let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, ["inflow.png", "inflow.svg", "centroid.png", "centroid.svg"]);
+    for png in ["inflow.png", "centroid.png"] {
+        let blue = pixels(&d.join("plots").join(png), [0, 0, 255]);
+        println!("{png}: {blue} data pixels");
+        assert!(blue > 1000, "{png}: {blue} pixels of the data line");
+    }
+    let s = svg(&d.join("plots/centroid.svg"));
+    for text in ["t / T", "Δx_c / L_s", "Δy_c / L_s", "Δz_c / L_s", "L_s = 8 µm"] {
+        assert!(s.contains(text), "centroid.svg lacks `{text}`");
+    }
+    assert!(s.matches("<text").count() > 30, "tick labels missing");
+    let s = svg(&d.join("plots/inflow.svg"));
+    assert!(s.contains("U (mm/s)") && s.contains("t / T") && s.contains("<polyline"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_constant_inflow_run_is_plotted_against_milliseconds() {
+    let d = dir("constant");
+    std::fs::write(d.join("series.csv"), "t_s,inflow_velocity_m_s,flow_rate_m3_s\n0,0,0\n1e-3,1e-3,1e-13\n2e-3,2e-3,2e-13\n").unwrap();
+    let files = plot::plot_run(&d).unwrap();
+    assert_eq!(files.len(), 2, "a fluid run has no centroid figure: {files:?}");
+    assert!(svg(&d.join("plots/inflow.svg")).contains("t (ms)"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_stretching_run_is_drawn_against_the_mills_data() {
+    let d = dir("stretch");
+    let mut csv = String::from("force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um\n");
+    for k in 0..16 {
+        let f = k as f64 * 200.0 / 15.0;
+        csv.push_str(&format!("{f},{},{},0.01,0.0\n", 7.8 + 0.04 * f, 7.8 - 0.017 * f));
+    }
+    std::fs::write(d.join("stretch.csv"), csv).unwrap();
+    plot::plot_run(&d).unwrap();
+    let png = d.join("plots/stretch.png");
+    assert!(pixels(&png, [0, 0, 255]) > 500 && pixels(&png, [255, 0, 0]) > 500, "both diameters drawn");
+    let s = svg(&d.join("plots/stretch.svg"));
+    for text in ["force (pN)", "diameter (µm)", "D_A, Mills", "D_T, simulation"] {
+        assert!(s.contains(text), "stretch.svg lacks `{text}`");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_work_precision_table_is_drawn_on_log_axes() {
+    let d = dir("wp");
+    std::fs::write(d.join("work_precision.csv"), "label,wall_time_s,error\nNv 500 / h 0.5,10.8,-1.83e-2\nNv 1000 / h 0.4,26.5,-9.53e-3\n").unwrap();
+    plot::plot_run(&d).unwrap();
+    let s = svg(&d.join("plots/work_precision.svg"));
+    assert!(s.contains("wall time (s)") && s.contains("|error|") && s.contains("Nv 1000 / h 0.4"));
+    assert!(pixels(&d.join("plots/work_precision.png"), [0, 0, 255]) > 200);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_run_directories_are_errors_naming_the_file() {
+    let d = dir("bad");
+    let e = plot::plot_run(&d).unwrap_err().to_string();
+    assert!(e.contains("nothing to plot"), "{e}");
+    std::fs::write(d.join("series.csv"), "t_s,other\n0,1\n").unwrap();
+    let e = plot::plot_run(&d).unwrap_err().to_string();
+    assert!(e.contains("series.csv") && e.contains("inflow_velocity_m_s"), "{e}");
+    std::fs::write(d.join("series.csv"), "t_s,inflow_velocity_m_s\n0,x\n").unwrap();
+    let e = plot::plot_run(&d).unwrap_err().to_string();
+    assert!(e.contains("series.csv") && e.contains("row 1") && e.contains("`x`"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
