@@ -517,19 +517,18 @@ pub fn add_pair_forces(
     stats
 }
 
-/// Gathers onto every particle of set `xa` the forces from set `xb` (cell list of `xb`).
-/// Returns per-a-particle (force, pairs, energy) in the order of `xa`.
-#[allow(clippy::too_many_arguments)]
-fn gather_cross(
-    kernel: &PairKernel,
-    xa: &[Vec3],
-    va: &[Vec3],
-    xb: &[Vec3],
-    vb: &[Vec3],
-    space: &Space,
-    rc: f64,
-    key_of: &(dyn Fn(usize, usize) -> u64 + Sync),
-) -> Vec<(Vec3, usize, f64)> {
+/// What one particle of set a gathers from set b: its force, and every pair's (index in b,
+/// force on a); the pairs' count and energy.
+struct CrossGather {
+    force: Vec3,
+    on_b: Vec<(usize, Vec3)>,
+    energy: f64,
+}
+
+/// Gathers onto every particle of set `xa` the forces from set `xb` (cell list of `xb`),
+/// keeping each pair's force so that set b can receive the opposite one without a second
+/// neighbour search. Per-a-particle results in the order of `xa`.
+fn gather_cross(kernel: &PairKernel, xa: &[Vec3], va: &[Vec3], xb: &[Vec3], vb: &[Vec3], space: &Space, rc: f64, key_of: &(dyn Fn(usize, usize) -> u64 + Sync)) -> Vec<CrossGather> {
     let cl = CellList::new(xb, space, rc);
     let (xs, vs) = sorted_copies(&cl, space, xb, vb);
     let len = space.lengths();
@@ -538,22 +537,21 @@ fn gather_cross(
         .with_min_len(PARALLEL_CHUNK)
         .map(|i| {
             let (xi, vi) = (space.wrap(xa[i]), va[i]);
-            let mut fi = Vec3::zeros();
-            let mut pairs = 0usize;
-            let mut energy = 0.0;
+            let mut g = CrossGather { force: Vec3::zeros(), on_b: Vec::new(), energy: 0.0 };
             cl.for_each_in_stencil(cl.cell_index(&xa[i]), |l, shift, mi| {
                 let dx = separation(&xi, &xs[l], shift, mi, &len);
                 if dx.norm_squared() >= kernel.rc2 {
                     return;
                 }
-                let theta = unit_uniform(key_of(i, cl.order[l]), 0);
+                let j = cl.order[l];
+                let theta = unit_uniform(key_of(i, j), 0);
                 if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
-                    fi += fij;
-                    pairs += 1;
-                    energy += e;
+                    g.force += fij;
+                    g.on_b.push((j, fij));
+                    g.energy += e;
                 }
             });
-            (fi, pairs, energy)
+            g
         })
         .collect()
 }
@@ -586,17 +584,17 @@ pub fn add_cross_forces(
     assert_eq!(xb.len(), fb.len());
     let kernel = PairKernel::new(params, dt);
     let ka = |i: usize, j: usize| key(seed, step, i, offset_b + j, CROSS_STREAM);
-    let kb = |j: usize, i: usize| key(seed, step, i, offset_b + j, CROSS_STREAM);
-    let on_a = gather_cross(&kernel, xa, va, xb, vb, space, params.rc, &ka);
-    let on_b = gather_cross(&kernel, xb, vb, xa, va, space, params.rc, &kb);
+    // One neighbour search from set a; set b takes −F of each pair, in a's order then the
+    // stencil's (deterministic, independent of the thread count).
+    let gathered = gather_cross(&kernel, xa, va, xb, vb, space, params.rc, &ka);
     let mut stats = PairStats::default();
-    for (i, (fi, p, e)) in on_a.into_iter().enumerate() {
-        fa[i] += fi;
-        stats.pairs += p;
-        stats.energy += e;
-    }
-    for (j, (fj, _, _)) in on_b.into_iter().enumerate() {
-        fb[j] += fj;
+    for (i, g) in gathered.into_iter().enumerate() {
+        fa[i] += g.force;
+        stats.pairs += g.on_b.len();
+        stats.energy += g.energy;
+        for (j, f) in g.on_b {
+            fb[j] -= f;
+        }
     }
     stats
 }
