@@ -60,7 +60,8 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
     let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift).map_err(|e| e.to_string())?;
     // The membrane viscosity and the cytosol's friction, semi-implicit (either may be absent).
     let m = local_mobility(scene, &membrane)? * cp.viscous_mobility_factor.unwrap_or(1.0);
-    membrane.enable_local_implicit(m, cp.membrane_viscosity.unwrap_or(true));
+    let m_friction = CYTOSOL_FRICTION_MOBILITY * grid_sphere_mobility(scene)?;
+    membrane.enable_local_implicit(m, m_friction, cp.membrane_viscosity.unwrap_or(true));
     Ok(membrane)
 }
 
@@ -79,12 +80,25 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
 fn local_mobility(scene: &Scene, membrane: &CoupledMembrane) -> Result<f64, String> {
     let (cell, f, _) = parts(scene)?;
     let mu = f.viscosity.si();
-    let h = fluid_proc::scene_run::grid_of(f).h.iter().cloned().fold(f64::INFINITY, f64::min);
     let ds = membrane.stable_step_s(mu, 1.0, 1.0).mean_edge_m;
     let lambda = grid_viscosity_ratio(scene)?;
-    let grid_sphere = 1.0 / (6.0 * std::f64::consts::PI * mu * h);
+    let grid_sphere = grid_sphere_mobility(scene)?;
     let bound = 0.5 * cell.membrane_viscosity.si() / (8.0 * (1.0 + lambda).powi(2) * mu * mu * ds * ds);
     Ok(grid_sphere.max(bound))
+}
+
+/// The local mobility of the DPD cytosol's friction on the markers, in grid-sphere
+/// mobilities 1/(6πμh). Measured window (Nv 500, h 0.5 µm, 3 ms with a 2.5 ms ramp to
+/// 2 mm/s; docs/coupling.md): 0.5, 1 and 2 blow up within 8 steps; 3, 4.35, 6 and 8.7 run,
+/// with a volume error of +0.55 %, −0.06 %, −0.46 % and −1.08 % (the markers lag the plasma
+/// by an amount that changes sign across the window).
+pub const CYTOSOL_FRICTION_MOBILITY: f64 = 4.0;
+
+/// The Stokes mobility 1/(6πμh) of a sphere of the grid spacing h in the plasma (m/(N s)).
+fn grid_sphere_mobility(scene: &Scene) -> Result<f64, String> {
+    let (_, f, _) = parts(scene)?;
+    let h = fluid_proc::scene_run::grid_of(f).h.iter().cloned().fold(f64::INFINITY, f64::min);
+    Ok(1.0 / (6.0 * std::f64::consts::PI * f.viscosity.si() * h))
 }
 
 /// The cell's largest stable coupled step: `coupling.safety` (0.5) × the NUMERICS §3

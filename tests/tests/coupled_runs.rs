@@ -218,8 +218,8 @@ fn the_reduced_slipper_leaves_the_axis_and_tank_treads() {
 /// A coupled run with the DPD cytosol (`cell.cytosol.enabled = true`, 4.8 mPa s on top of
 /// the plasma's 1.2 inside: λ = 5): both processes run it through, the step is the one of
 /// the grid's λ = 1 (the cytosol's share is not credited to the step), the cytosol is
-/// sub-stepped, stays inside the membrane, keeps its temperature under its thermostat,
-/// and the spreading still conserves force.
+/// sub-stepped, stays inside the membrane, keeps its temperature under its thermostat and
+/// the volume within 1 %, and the spreading still conserves force.
 #[test]
 fn a_coupled_run_with_the_dpd_cytosol_runs_it_inside_the_membrane() {
     let out = out_dir("coupled-cytosol");
@@ -239,6 +239,8 @@ fn a_coupled_run_with_the_dpd_cytosol_runs_it_inside_the_membrane() {
     assert!(cy["substeps_per_step"].as_u64().unwrap() >= 10);
     assert!(cy["inside_tests"].as_u64().unwrap() > 0);
     assert!((cy["temperature_ratio"].as_f64().unwrap() - 1.0).abs() < 0.25, "temperature {}", cy["temperature_ratio"]);
+    // Volume kept within 1 % (−0.24 % measured over this 0.5 ms ramp to 2 mm/s).
+    assert!(cell["final_volume_rel_err"].as_f64().unwrap().abs() < 1e-2, "volume {}", cell["final_volume_rel_err"]);
     assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
     let _ = std::fs::remove_dir_all(&out);
 }

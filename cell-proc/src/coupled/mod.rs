@@ -52,15 +52,19 @@ pub struct CoupledMembrane {
 }
 
 /// The semi-implicit local terms (module docs), in model units: the membrane viscosity
-/// K and the cytosol's friction on the markers Γ, both relaxed with the local mobility.
+/// K relaxed with the local mobility m, the cytosol's friction on the markers Γ with its
+/// own m_Γ (smaller: module docs of [`cytosol`]); V solves (I + A) V = U + A Vⁿ⁻¹ with
+/// A = m K + m_Γ Γ.
 struct ViscousCoupling {
     /// The dissipative pair term (noise off); `None` with the cytosol's friction alone.
     term: Option<MembraneViscosity>,
     /// Γ_j = Σ_p γ_w ω_D(r_pj) ê êᵀ, the cytosol's friction on each marker at the step's
     /// start (empty without a cytosol).
     friction: Vec<nalgebra::Matrix3<f64>>,
-    /// The local mobility m (model units).
+    /// The local mobility m of the membrane viscosity (model units).
     mobility: f64,
+    /// The local mobility m_Γ of the cytosol's friction (model units).
+    friction_mobility: f64,
     /// Vⁿ⁻¹, the markers' last velocity (model units).
     velocity: Vec<Vec3>,
     /// Scratch of the CG solve.
@@ -79,32 +83,32 @@ const VISCOUS_TOLERANCE: f64 = 1e-12;
 const VISCOUS_MAX_ITERATIONS: usize = 500;
 
 impl ViscousCoupling {
-    /// out = (K + Γ) v (K v = −F^D(v)).
+    /// out = A v = m K v + m_Γ Γ v (K v = −F^D(v)).
     fn apply_k(&self, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
         out.iter_mut().for_each(|o| *o = Vec3::zeros());
         if let Some(term) = &self.term {
             term.add_forces(x, v, out, 0, 0, 0.0);
-            out.iter_mut().for_each(|o| *o = -*o);
+            let m = self.mobility;
+            out.iter_mut().for_each(|o| *o *= -m);
         }
         for ((o, g), v) in out.iter_mut().zip(&self.friction).zip(v) {
-            *o += g * v;
+            *o += g * v * self.friction_mobility;
         }
     }
 
-    /// Solves (I + m K) V = U + m K Vⁿ⁻¹ for V (into `self.scratch[0]`) by CG from Vⁿ⁻¹;
+    /// Solves (I + A) V = U + A Vⁿ⁻¹ for V (into `self.scratch[0]`) by CG from Vⁿ⁻¹;
     /// returns the iterations.
     fn solve(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<usize, Instability> {
         let n = u.len();
-        let m = self.mobility;
         let [mut v, mut r, mut p, mut q] = std::mem::take(&mut self.scratch);
         for w in [&mut v, &mut r, &mut p, &mut q] {
             w.resize(n, Vec3::zeros());
         }
         let dot = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(a, b)| a.dot(b)).sum::<f64>();
-        // b = U + m K Vⁿ⁻¹ (in q), initial guess Vⁿ⁻¹, r = b − (I + m K) v = U − v.
+        // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in q), initial guess Vⁿ⁻¹, r = b − (I + A) v = U − v.
         v.copy_from_slice(&self.velocity);
         self.apply_k(x, &self.velocity, &mut q);
-        let b_norm = u.iter().zip(&q).map(|(u, k)| (u + m * k).norm_squared()).sum::<f64>().sqrt();
+        let b_norm = u.iter().zip(&q).map(|(u, k)| (u + k).norm_squared()).sum::<f64>().sqrt();
         for ((r, u), v) in r.iter_mut().zip(u).zip(&v) {
             *r = u - v;
         }
@@ -119,7 +123,7 @@ impl ViscousCoupling {
             }
             self.apply_k(x, &p, &mut q);
             for (q, p) in q.iter_mut().zip(&p) {
-                *q = p + m * *q;
+                *q += p;
             }
             let alpha = rr / dot(&p, &q);
             for i in 0..n {
@@ -185,14 +189,16 @@ impl CoupledMembrane {
     /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ); the cytosol's
     /// friction, if the membrane has a cytosol, as well.
     pub fn enable_membrane_viscosity(&mut self, mobility_m_per_n_s: f64) {
-        self.enable_local_implicit(mobility_m_per_n_s, true);
+        self.enable_local_implicit(mobility_m_per_n_s, mobility_m_per_n_s, true);
     }
 
-    /// The semi-implicit local step with mobility `mobility_m_per_n_s` (m/(N s)) for the
-    /// membrane viscosity (if `membrane_viscosity`) and the cytosol's friction on the
-    /// markers (if the membrane has a cytosol: explicitly, its reaction grows ×4–13 per
-    /// step, docs/coupling.md). Without either, nothing changes.
-    pub fn enable_local_implicit(&mut self, mobility_m_per_n_s: f64, membrane_viscosity: bool) {
+    /// The semi-implicit local step: the membrane viscosity (if `membrane_viscosity`) with
+    /// the local mobility `mobility_m_per_n_s` (m/(N s)), and the cytosol's friction on the
+    /// markers (if the membrane has a cytosol) with `friction_mobility_m_per_n_s`. Lagged,
+    /// the friction's reaction grows ×3–13 per step; relaxed with the membrane viscosity's
+    /// m (8.7× a grid sphere's at Nv = 500) it lags the markers behind the plasma, which
+    /// shrinks the cell (docs/coupling.md). Without either term, nothing changes.
+    pub fn enable_local_implicit(&mut self, mobility_m_per_n_s: f64, friction_mobility_m_per_n_s: f64, membrane_viscosity: bool) {
         let m = &self.solver.model;
         let units = m.units;
         // Central friction only, at the same η_m = √3 γ^C/4 (module docs).
@@ -203,10 +209,17 @@ impl CoupledMembrane {
             return;
         }
         // m (m/(N s)) to model units: velocity/force.
-        let mobility = mobility_m_per_n_s * units.force_n * units.time_s / units.length_m;
+        let to_model = units.force_n * units.time_s / units.length_m;
         let nv = self.marker_count();
-        self.viscous =
-            Some(ViscousCoupling { term, friction: Vec::new(), mobility, velocity: vec![Vec3::zeros(); nv], scratch: Default::default(), max_iterations: 0 });
+        self.viscous = Some(ViscousCoupling {
+            term,
+            friction: Vec::new(),
+            mobility: mobility_m_per_n_s * to_model,
+            friction_mobility: friction_mobility_m_per_n_s * to_model,
+            velocity: vec![Vec3::zeros(); nv],
+            scratch: Default::default(),
+            max_iterations: 0,
+        });
     }
 
     /// Whether the membrane viscosity is part of the coupled force.
