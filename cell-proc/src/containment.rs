@@ -447,9 +447,11 @@ pub fn bounce_back(
         let u_old = vel[i];
         // Two-body bounce-back: the relative velocity u − u_wall is reversed in the frame of
         // the particle and the wall point, whose effective mass is 1/Σ(w_k²/M). The impulse
-        // J = −2μ(u − u_wall) with the reduced mass μ conserves momentum and kinetic energy;
-        // treating the wall as infinitely heavy (u_new = 2u_wall − u) would not, and heated
-        // the cytosol of the stretching test until a particle ran away.
+        // J = −2μ(u − u_wall) with the reduced mass μ conserves momentum and kinetic energy.
+        // Treating free vertices as infinitely heavy (u_new = 2u_wall − u) would not, and
+        // heated the cytosol of the stretching test until a particle ran away; a prescribed
+        // wall is that limit by construction (its work is the plasma's, the thermostat
+        // takes the heat).
         let inv_wall_mass: f64 = match &wall {
             Wall::Recoiling { vertex_mass, .. } => w.iter().map(|wk| wk * wk).sum::<f64>() / vertex_mass,
             Wall::Prescribed { .. } => 0.0,

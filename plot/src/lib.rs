@@ -44,7 +44,7 @@ pub enum PlotError {
     Nothing(PathBuf),
 }
 
-/// A CSV file: its header and numeric rows (a non-numeric first column is kept as labels).
+/// A CSV file: its header and numeric rows (a first column named `label` is kept as text).
 struct Table {
     path: PathBuf,
     header: Vec<String>,
@@ -185,12 +185,22 @@ fn time_axis(t: &[f64], period: Option<f64>) -> (Vec<f64>, String) {
     }
 }
 
-/// [lo, hi] of `values` widened by 5 % (and to a unit span when flat).
+/// [lo, hi] of the finite `values` widened by 5 % (to a unit span when flat; 0..1 when
+/// none is finite).
 fn range(values: impl Iterator<Item = f64> + Clone) -> std::ops::Range<f64> {
-    let lo = values.clone().fold(f64::INFINITY, f64::min);
-    let hi = values.fold(f64::NEG_INFINITY, f64::max);
+    let finite = values.filter(|v| v.is_finite());
+    let lo = finite.clone().fold(f64::INFINITY, f64::min);
+    let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+    if lo > hi {
+        return 0.0..1.0;
+    }
     let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
     (lo - pad)..(hi + pad)
+}
+
+/// The points of (x, y) whose coordinates are both finite (NaN or ±∞ rows are left out).
+fn finite_points<'a>(x: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
+    x.iter().cloned().zip(y.iter().cloned()).filter(|(x, y)| x.is_finite() && y.is_finite())
 }
 
 fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Result<(), String> {
@@ -207,7 +217,8 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             let panels = area.split_evenly((3, 1));
             for (panel, axis) in panels.iter().zip(["x", "y", "z"]) {
                 let c = t.column(&format!("centroid_{axis}_m")).map_err(|e| e.to_string())?;
-                let d: Vec<f64> = c.iter().map(|v| (v - c[0]) / PAPER_LENGTH_SCALE_M).collect();
+                let c0 = c.iter().cloned().find(|v| v.is_finite()).unwrap_or(0.0);
+                let d: Vec<f64> = c.iter().map(|v| (v - c0) / PAPER_LENGTH_SCALE_M).collect();
                 let label = format!("Δ{axis}_c / L_s");
                 line_chart(panel, &format!("Centroid displacement, {axis} (L_s = 8 µm)"), &xlabel, &label, &x, &[(&label, &d, BLUE)])?;
             }
@@ -229,11 +240,11 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             chart.configure_mesh().x_desc("force (pN)").y_desc("diameter (µm)").label_style((FONT, 16)).draw().map_err(e)?;
             for (name, y, colour) in [("D_A, simulation", &a, BLUE), ("D_T, simulation", &tr, RED)] {
                 chart
-                    .draw_series(LineSeries::new(f.iter().cloned().zip(y.iter().cloned()), colour.stroke_width(2)))
+                    .draw_series(LineSeries::new(finite_points(&f, y), colour.stroke_width(2)))
                     .map_err(e)?
                     .label(name)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
-                chart.draw_series(f.iter().zip(y.iter()).map(|(&x, &y)| Circle::new((x, y), 4, colour.filled()))).map_err(e)?;
+                chart.draw_series(finite_points(&f, y).map(|p| Circle::new(p, 4, colour.filled()))).map_err(e)?;
             }
             for (name, colour, pick) in [("D_A, Mills", BLUE, 0usize), ("D_T, Mills", RED, 1usize)] {
                 let point = |m: &MillsPoint| if pick == 0 { (m.axial_um, m.axial_sd_um) } else { (m.transverse_um, m.transverse_sd_um) };
@@ -255,8 +266,15 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
         Fig::WorkPrecision(t) => {
             let wall = t.column("wall_time_s").map_err(|e| e.to_string())?;
             let err: Vec<f64> = t.column("error").map_err(|e| e.to_string())?.iter().map(|v| v.abs()).collect();
+            // Log axes: only rows with a finite, positive wall time and error are drawn.
+            let keep: Vec<usize> = (0..wall.len()).filter(|&k| [wall[k], err[k]].iter().all(|v| v.is_finite() && *v > 0.0)).collect();
+            if keep.is_empty() {
+                return Err(format!("{}: no row with a finite, positive wall_time_s and error for the log axes", t.path.display()));
+            }
+            let (wall, err, labels): (Vec<f64>, Vec<f64>, Vec<String>) =
+                (keep.iter().map(|&k| wall[k]).collect(), keep.iter().map(|&k| err[k]).collect(), keep.iter().map(|&k| t.labels.get(k).cloned().unwrap_or_default()).collect());
             let pos = |v: &[f64]| {
-                let lo = v.iter().cloned().filter(|x| *x > 0.0).fold(f64::INFINITY, f64::min);
+                let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
                 let hi = v.iter().cloned().fold(0.0, f64::max);
                 (lo / 1.5)..(hi * 1.5)
             };
@@ -271,7 +289,7 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             chart.draw_series(LineSeries::new(wall.iter().cloned().zip(err.iter().cloned()), BLUE.stroke_width(2))).map_err(e)?;
             chart.draw_series(wall.iter().zip(&err).map(|(&x, &y)| Circle::new((x, y), 5, BLUE.filled()))).map_err(e)?;
             chart
-                .draw_series(wall.iter().zip(&err).zip(&t.labels).map(|((&x, &y), l)| Text::new(l.clone(), (x, y), (FONT, 14))))
+                .draw_series(wall.iter().zip(&err).zip(&labels).map(|((&x, &y), l)| Text::new(l.clone(), (x, y), (FONT, 14))))
                 .map_err(e)?;
             Ok(())
         }
@@ -293,7 +311,7 @@ fn line_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str, 
     for (name, y, colour) in series {
         let colour = *colour;
         chart
-            .draw_series(LineSeries::new(x.iter().cloned().zip(y.iter().cloned()), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(finite_points(x, y), colour.stroke_width(2)))
             .map_err(e)?
             .label(*name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));

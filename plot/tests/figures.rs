@@ -104,3 +104,20 @@ fn bad_run_directories_are_errors_naming_the_file() {
     assert!(e.contains("series.csv") && e.contains("row 1") && e.contains("`x`"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn non_finite_values_are_left_out_and_a_log_axis_without_positive_values_is_an_error() {
+    let d = dir("nonfinite");
+    std::fs::write(
+        d.join("series.csv"),
+        "t_s,inflow_velocity_m_s,centroid_x_m,centroid_y_m,centroid_z_m\n0,NaN,NaN,NaN,NaN\n1e-3,1e-3,1e-6,inf,NaN\n2e-3,2e-3,2e-6,1e-7,NaN\n",
+    )
+    .unwrap();
+    let files = plot::plot_run(&d).unwrap();
+    assert_eq!(files.len(), 4, "{files:?}");
+    std::fs::remove_file(d.join("series.csv")).unwrap();
+    std::fs::write(d.join("work_precision.csv"), "label,wall_time_s,error\na,1,0\nb,NaN,1e-2\n").unwrap();
+    let e = plot::plot_run(&d).unwrap_err().to_string();
+    assert!(e.contains("work_precision.csv") && e.contains("positive"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -22,8 +22,9 @@
 //! t_ν = ρ_eff R_v²/μ_c ([`CytosolParams::mass_for_relaxation_time`], R_v the
 //! equal-volume radius): a cytosol that follows the membrane within t_ν, faster than the
 //! flow changes (ramps of 10–30 ms, tank-treading periods ≥ 40 ms) when t_ν ≲ 1 ms. The
-//! number of sub-steps per coupled step is Δt / (safety × 2m/γ_eff), independent of
-//! m for a given viscosity: t_ν/(sub-step) ≈ 10⁵ whatever m, so the cost scales as 1/t_ν.
+//! number of sub-steps per coupled step is Δt / (safety × 2m/γ_eff): for a given viscosity
+//! t_ν/(sub-step) is about 3 500 whatever m, so the sub-steps and the cost scale as 1/t_ν
+//! (176 per 5 µs at t_ν = 0.1 ms, 18 at 1 ms).
 
 use crate::containment::{self, Wall};
 use crate::dpd::{self, Space};
@@ -31,8 +32,9 @@ use crate::geometry::Vec3;
 use crate::model::{CellModel, CytosolParams, ModelError};
 use crate::solver::{bounding_box, initial_cytosol, Instability};
 
-/// Sub-step as a fraction of the friction limit 2m/γ_eff: the stand-alone stretching
-/// test's 2 ms step sits at 0.33 of it with the box temperature within 0.2 %.
+/// Sub-step as a fraction of the friction limit 2m/γ_eff. The stand-alone stretching
+/// test's 2 ms step is 0.095 of it; at 0.25 the coupled tests keep the particles at
+/// 0.93–0.98 k_BT.
 pub const SUBSTEP_SAFETY: f64 = 0.25;
 
 /// Counters of the coupled cytosol.

@@ -186,9 +186,11 @@ impl CoupledMembrane {
 
     /// Adds the membrane viscosity (the model's η_m, central form) to the coupled force, treated
     /// semi-implicitly with the local mobility `mobility_m_per_n_s` (m/(N s); the module
-    /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ); the cytosol's
-    /// friction, if the membrane has a cytosol, as well.
+    /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ). For a membrane
+    /// without a cytosol; with one, [`Self::enable_local_implicit`] gives the friction its
+    /// own mobility (this mobility would lag the markers and shrink the cell).
     pub fn enable_membrane_viscosity(&mut self, mobility_m_per_n_s: f64) {
+        assert!(self.cytosol.is_none(), "a membrane with a cytosol needs enable_local_implicit (the friction's own mobility)");
         self.enable_local_implicit(mobility_m_per_n_s, mobility_m_per_n_s, true);
     }
 
@@ -197,7 +199,8 @@ impl CoupledMembrane {
     /// markers (if the membrane has a cytosol) with `friction_mobility_m_per_n_s`. Lagged,
     /// the friction's reaction grows ×3–13 per step; relaxed with the membrane viscosity's
     /// m (8.7× a grid sphere's at Nv = 500) it lags the markers behind the plasma, which
-    /// shrinks the cell (docs/coupling.md). Without either term, nothing changes.
+    /// shrinks the cell (docs/coupling.md). Without either term the step has no local
+    /// implicit part (V = U).
     pub fn enable_local_implicit(&mut self, mobility_m_per_n_s: f64, friction_mobility_m_per_n_s: f64, membrane_viscosity: bool) {
         let m = &self.solver.model;
         let units = m.units;
@@ -266,9 +269,11 @@ impl CoupledMembrane {
         self.solver.state.membrane().iter().map(|x| (x * l + self.origin_m).into()).collect()
     }
 
-    /// Sets the marker positions (m), e.g. a deformed initial shape; velocities stay.
+    /// Sets the marker positions (m), e.g. a deformed initial shape; velocities stay. Not
+    /// for a membrane with a cytosol: its particles were placed in the rest mesh.
     pub fn set_positions_m(&mut self, positions: &[[f64; 3]]) {
         assert_eq!(positions.len(), self.marker_count(), "one position per marker");
+        assert!(self.cytosol.is_none(), "the cytosol was placed in the rest mesh");
         let l = self.solver.model.units.length_m;
         for (x, p) in self.solver.state.x.iter_mut().zip(positions) {
             *x = (Vec3::from(*p) - self.origin_m) / l;
@@ -276,8 +281,8 @@ impl CoupledMembrane {
     }
 
     /// The membrane force on every marker at the current positions (N): the conservative
-    /// terms, plus the viscous force of the last velocities when enabled; and the
-    /// membrane energy (J).
+    /// terms, plus the viscous force of the last velocities when enabled and the cytosol's
+    /// reaction over the last step when it has one; and the membrane energy (J).
     pub fn forces_n(&mut self) -> (Vec<[f64; 3]>, f64) {
         let nv = self.marker_count();
         let x = self.solver.state.x[..nv].to_vec();
@@ -296,10 +301,11 @@ impl CoupledMembrane {
     }
 
     /// Moves every marker over `dt_s` (s) with the fluid's velocity U (m/s) — or, with
-    /// the membrane viscosity, with V of (I + m K) V = U + m K Vⁿ⁻¹ (module docs) — then
-    /// runs the cell solver's checks (non-finite values, edge extension near l_max,
-    /// inverted triangles, volume drift). On a failed check the state is left as it was
-    /// before the move.
+    /// the local implicit terms, with V of (I + A) V = U + A Vⁿ⁻¹, A = m K + m_Γ Γ (module
+    /// docs) — sub-stepping the cytosol inside, then runs the cell solver's checks
+    /// (non-finite values, edge extension near l_max, inverted triangles, volume drift;
+    /// the cytosol's containment every [`CYTOSOL_CHECK_EVERY`] steps). On a failed check
+    /// the membrane and the cytosol are left as they were before the move.
     pub fn advance(&mut self, velocities_m_s: &[[f64; 3]], dt_s: f64) -> Result<(), Instability> {
         let nv = self.marker_count();
         assert_eq!(velocities_m_s.len(), nv, "one velocity per marker");

@@ -517,8 +517,8 @@ pub fn add_pair_forces(
     stats
 }
 
-/// What one particle of set a gathers from set b: its force, and every pair's (index in b,
-/// force on a); the pairs' count and energy.
+/// What one particle of set a gathers from set b: its force, every pair's (index in b,
+/// force on a), and the pairs' conservative energy.
 struct CrossGather {
     force: Vec3,
     on_b: Vec<(usize, Vec3)>,
