@@ -53,8 +53,12 @@ fn the_coupled_mass_and_sub_steps_follow_the_relaxation_time() {
     let rho = ca.params.dpd.mass * units.mass_kg * ca.params.particles as f64 / v0;
     println!("t_nu 0.1 ms: rho_eff {rho:.3e} kg/m^3, {} sub-steps per {DT:e} s; 1 ms: {}", ca.substeps_for(DT / units.time_s), cb.substeps_for(DT / units.time_s));
     assert!((rho * r * r / 6e-3 / 1e-4 - 1.0).abs() < 1e-12, "t_nu = rho R^2/mu");
-    // The viscosity is kept: the friction γ barely changes with the mass (dissipative regime).
-    assert!((ca.params.predicted_viscosity - ca.params.target_viscosity).abs() < 1e-9 * ca.params.target_viscosity);
+    // 10× the relaxation time is 10× the mass, and γ barely moves for the same viscosity
+    // (dissipative regime: the kinetic part grows with the mass).
+    assert!((cb.params.dpd.mass / ca.params.dpd.mass - 10.0).abs() < 1e-9, "mass ratio");
+    let dg = cb.params.dpd.gamma / ca.params.dpd.gamma - 1.0;
+    assert!(dg.abs() < 1e-3 && dg != 0.0, "gamma changed by {dg:e}");
+    assert!((cb.params.membrane_dpd.gamma / cb.params.dpd.gamma - ca.params.membrane_dpd.gamma / ca.params.dpd.gamma).abs() < 1e-12, "wall/bulk friction ratio kept");
     let ratio = ca.substeps_for(DT / units.time_s) as f64 / cb.substeps_for(DT / units.time_s) as f64;
     assert!((ratio - 10.0).abs() < 1.0, "sub-steps scale as 1/t_nu: {ratio}");
 }

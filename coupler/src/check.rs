@@ -175,7 +175,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):", cp
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
     if let Some(cy) = membrane.cytosol() {
         let u = membrane.solver().model.units;
-        let t = cp.cytosol_relaxation_time.map_or(crate::coupled_run::DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si());
+        let t = crate::coupled_run::cytosol_relaxation_time_s(cp);
         let n = cy.substeps_for(dt / u.time_s);
         let _ = writeln!(s, "  DPD cytosol: {} particles of {} kg (relaxation time {} ms), {n} sub-steps of {} ns per coupled step",
             cy.positions().len(), sig(cy.params.dpd.mass * u.mass_kg), sig(t * 1e3), sig(dt / n as f64 * 1e9));

@@ -51,7 +51,7 @@ pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
     let mut model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
     if let Some(cy) = model.cytosol.take() {
         // The coupled particle mass from the relaxation time (cell_proc::coupled::cytosol docs).
-        let t = cp.cytosol_relaxation_time.map_or(DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si());
+        let t = cytosol_relaxation_time_s(cp);
         let mass = cy.mass_for_relaxation_time(t / model.units.time_s, model.membrane.v0);
         model.cytosol = Some(cy.with_particle_mass(mass).ok_or_else(|| {
             format!("cell.cytosol.viscosity: no DPD friction reaches {} Pa s with the particle mass of coupling.cytosol_relaxation_time = {t:e} s; lengthen it", model.units.viscosity_si(cy.target_viscosity))
@@ -131,6 +131,11 @@ pub fn grid_viscosity_ratio(scene: &Scene) -> Result<f64, String> {
 /// Default `coupling.cytosol_relaxation_time` (s): the DPD cytosol follows its membrane
 /// within 0.2 ms, its interior Reynolds number ρ_eff U R/μ_c ≲ 0.05 at 1 mm/s.
 pub const DEFAULT_CYTOSOL_RELAXATION_S: f64 = 2e-4;
+
+/// `coupling.cytosol_relaxation_time` (s), or its default.
+pub fn cytosol_relaxation_time_s(cp: &scene::CouplingSpec) -> f64 {
+    cp.cytosol_relaxation_time.map_or(DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si())
+}
 
 /// Two marked membrane vertices (0 and Nv/2) followed about the centroid in the plane of
 /// the flow direction x and the radial direction (the radial shift's, or z on the axis):

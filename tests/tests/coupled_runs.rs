@@ -17,6 +17,12 @@ fn rbc() -> Command {
     c
 }
 
+/// Distance of the cell's final centroid from Channel-1's axis (y = 6 µm, z = 5 µm), m.
+fn off_axis_m(cell: &serde_json::Value) -> f64 {
+    let c: Vec<f64> = cell["final_centroid_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt()
+}
+
 fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
@@ -148,8 +154,7 @@ fn the_reduced_croissant_stays_symmetric_on_the_axis_while_it_deforms() {
     let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
     assert!((fluid["viscosity_ratio"].as_f64().unwrap() - 5.0).abs() < 1e-12);
     assert!(fluid["max_force_residual"].as_f64().unwrap() < 1e-12);
-    let c = cell["final_centroid_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
-    let off_axis = ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt();
+    let off_axis = off_axis_m(cell);
     let (shape, initial) = (&cell["shape"], &cell["initial_shape"]);
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
     let thickness = |v: &serde_json::Value| v["lengths_m"][2].as_f64().unwrap();
@@ -198,8 +203,7 @@ fn the_reduced_slipper_leaves_the_axis_and_tank_treads() {
     let s = summary(&out);
     assert_eq!(s["status"], "ok");
     let (cell, fluid) = (&s["results"]["cell-proc"], &s["results"]["fluid-proc"]);
-    let c = cell["final_centroid_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
-    let off_axis = ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt();
+    let off_axis = off_axis_m(cell);
     let turned: Vec<f64> = cell["tank_treading_turned_rad"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     let hz: Vec<f64> = cell["tank_treading_hz"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     let f = |k: &str| cell[k].as_f64().unwrap();
