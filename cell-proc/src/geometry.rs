@@ -36,3 +36,43 @@ pub fn centroid(x: &[Vec3]) -> Vec3 {
     }
     c / x.len().max(1) as f64
 }
+
+/// Local area strain of each vertex: the area of its ring of triangles over that ring's
+/// area in `rest_areas` (one per triangle), minus 1. Uses one third of each triangle per
+/// corner, so the strains of a uniformly stretched surface are all equal to its strain.
+/// What the recording colours the membrane by.
+pub fn vertex_area_strain(x: &[Vec3], triangles: &[[usize; 3]], rest_areas: &[f64]) -> Vec<f64> {
+    let mut now = vec![0.0; x.len()];
+    let mut rest = vec![0.0; x.len()];
+    for (t, &a0) in triangles.iter().zip(rest_areas) {
+        let a = triangle_area(&x[t[0]], &x[t[1]], &x[t[2]]);
+        for &v in t {
+            now[v] += a;
+            rest[v] += a0;
+        }
+    }
+    now.iter().zip(&rest).map(|(a, a0)| if *a0 > 0.0 { a / a0 - 1.0 } else { 0.0 }).collect()
+}
+
+#[cfg(test)]
+mod strain_tests {
+    use super::*;
+
+    /// A tetrahedron scaled by s has strain s² − 1 at every vertex; moving one vertex
+    /// outward stretches its own ring most.
+    #[test]
+    fn area_strain_is_the_ring_area_ratio() {
+        let x: Vec<Vec3> = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
+        let tri = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let rest: Vec<f64> = tri.iter().map(|t| triangle_area(&x[t[0]], &x[t[1]], &x[t[2]])).collect();
+        let scaled: Vec<Vec3> = x.iter().map(|p| p * 1.1).collect();
+        for s in vertex_area_strain(&scaled, &tri, &rest) {
+            assert!((s - 0.21).abs() < 1e-12, "{s}");
+        }
+        let mut moved = x.clone();
+        moved[3].z = 2.0;
+        let s = vertex_area_strain(&moved, &tri, &rest);
+        assert!(s[3] > s[1] && s[3] > s[2] && s[1] > 0.0, "{s:?}");
+        assert!(s.iter().all(|v| v.is_finite()));
+    }
+}

@@ -26,3 +26,4 @@ pub mod stretch;
 pub mod report;
 pub mod coupled;
 pub mod shape;
+pub mod frame;

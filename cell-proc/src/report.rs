@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::model::{CellModel, ModelError};
 use crate::solver::{CellSolver, Counters};
-use crate::stretch::{self, Comparison, StretchProtocol};
+use crate::stretch::{self, Comparison, StretchProtocol, StretchRow};
 
 /// The report type, defined in `scene` so the supervisor and every participant share it.
 pub use scene::ParticipantReport;
@@ -46,9 +46,33 @@ pub struct CellResults {
 /// `shared/reference/data/mills2004.csv`).
 pub const MILLS_2004_CSV: &str = include_str!("../data/mills2004.csv");
 
+/// What a cell-only run shows an observer as it goes (the recorder feed of `rbc run`
+/// implements it in `coupler`; every method defaults to nothing).
+pub trait CellObserver {
+    /// The initial state, before the first step.
+    fn start(&mut self, _solver: &CellSolver) {}
+    /// A force level of the stretching test finished: `index` of `levels`, its row, the
+    /// solver at the end of the level's averaging window.
+    fn level(&mut self, _index: usize, _levels: usize, _row: &StretchRow, _solver: &CellSolver) {}
+    /// A free cell's step finished.
+    fn step(&mut self, _solver: &CellSolver) {}
+    /// The run ended with `status` and `message`; the solver holds the final or the last
+    /// good state.
+    fn end(&mut self, _solver: &CellSolver, _status: Status, _message: &str) {}
+}
+
+/// The observer that watches nothing.
+pub struct NoObserver;
+impl CellObserver for NoObserver {}
+
 /// Runs a scene whose only participant is the cell and writes its outputs into `out`.
 /// Returns the report; I/O failures become `Status::Failed` reports, never panics.
 pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, ModelError> {
+    run_cell_scene_observed(scene, out, &mut NoObserver)
+}
+
+/// [`run_cell_scene`], telling `observer` about the run as it goes.
+pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn CellObserver) -> Result<ParticipantReport, ModelError> {
     let start = Instant::now();
     let model = CellModel::from_scene(scene)?;
     let stable = model.stable_time_step();
@@ -62,6 +86,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
     let (mut levels_done, mut levels_requested) = (0, 0);
     let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
 
+    observer.start(&solver);
     let io_result: Result<(), String> = (|| {
         if let Some(sp) = &scene.stretch {
             let protocol = StretchProtocol::from_spec(sp, &solver.model);
@@ -73,7 +98,8 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
             let mut write_err = None;
             let total = protocol.levels.len();
             let mut done = 0usize;
-            let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, |r, _| {
+            let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, |r, s| {
+                observer.level(done, total, r, s);
                 done += 1;
                 eprintln!(
                     "cell-proc: level {done:>2}/{total}: F = {:7.2} pN  D_A = {:6.3} um  D_T = {:6.3} um  ({:.1} s)",
@@ -108,7 +134,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
             }
         } else {
             let steps = solver.model.steps_for(scene.run_spec().duration.map(|d| d.si()).unwrap_or(0.0));
-            if let Err(e) = solver.advance(steps, |_| {}) {
+            if let Err(e) = solver.advance(steps, |s| observer.step(s)) {
                 status = Status::Unstable;
                 message = format!("unstable: {e}; last good state in last_good_state.bin");
             }
@@ -123,6 +149,7 @@ pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, Mo
         status = Status::Failed;
         message = e;
     }
+    observer.end(&solver, status, &message);
     let xm = solver.state.membrane();
     let (a, v) = crate::geometry::area_and_volume(xm, &solver.model.mesh.triangles);
     let mb = &solver.model.membrane;

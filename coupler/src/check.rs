@@ -258,3 +258,29 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
     }
     Ok(s)
 }
+
+/// Checks, before any process starts, that the recording file and the VTK directory of
+/// `[output]` can be written (relative paths are in the run directory `out`): the file is
+/// created and removed, the directory created and a probe file written in it. The error
+/// names the key, the path and the reason.
+pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), String> {
+    if let Some(path) = scene.output.record_path(out) {
+        let existed = path.exists();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| format!("output.record: cannot write the recording {}: {e}", path.display()))?;
+        if !existed {
+            let _ = std::fs::remove_file(&path);
+        }
+    }
+    if let Some(dir) = scene.output.vtk_dir(out) {
+        std::fs::create_dir_all(&dir).map_err(|e| format!("output.vtk: cannot create the VTK directory {}: {e}", dir.display()))?;
+        let probe = dir.join(".rbc-write-probe");
+        std::fs::write(&probe, b"").map_err(|e| format!("output.vtk: cannot write in the VTK directory {}: {e}", dir.display()))?;
+        let _ = std::fs::remove_file(&probe);
+    }
+    Ok(())
+}

@@ -22,6 +22,7 @@ use fluid_proc::scene_run::preflight;
 use scene::{IbKernel, ParticipantReport, Scene, Status};
 
 use crate::exchange::{cell_handshake, fluid_handshake, run_cell_side, run_fluid_side, CoupledError, FluidSide};
+use crate::feed::{CoupledCellFeed, CoupledFluidFeed};
 use crate::protocol::Role;
 use crate::transport::{Endpoint, Options};
 
@@ -43,11 +44,17 @@ fn parts(scene: &Scene) -> Result<(&scene::CellSpec, &scene::FluidSpec, &scene::
     }
 }
 
-/// The membrane of a coupled scene, its centroid at (x0, L_y/2 + r/√2, L_z/2 + r/√2).
-pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
+/// Where a coupled scene places the cell's centroid: (x0, L_y/2 + r/√2, L_z/2 + r/√2) (m).
+pub fn initial_centroid_m(scene: &Scene) -> Result<[f64; 3], String> {
     let (_, f, cp) = parts(scene)?;
     let r = cp.radial_shift.map_or(0.0, |r| r.si()) / std::f64::consts::SQRT_2;
-    let centre = [cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r];
+    Ok([cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r])
+}
+
+/// The membrane of a coupled scene, its centroid at [`initial_centroid_m`].
+pub fn membrane_of(scene: &Scene) -> Result<CoupledMembrane, String> {
+    let (_, _, cp) = parts(scene)?;
+    let centre = initial_centroid_m(scene)?;
     let mut model = CellModel::from_scene(scene).map_err(|e| e.to_string())?;
     if let Some(cy) = model.cytosol.take() {
         // The coupled particle mass from the relaxation time (cell_proc::coupled::cytosol docs).
@@ -149,6 +156,11 @@ struct Marked {
     initial_shape: serde_json::Value,
 }
 
+/// The two vertices followed for tank-treading (and drawn by the recording): 0 and Nv/2.
+pub fn marked_vertices(nv: usize) -> [usize; 2] {
+    [0, nv / 2]
+}
+
 /// Start of the window in which a run's terminal behaviour is measured (s): the end of a
 /// constant inflow's relaxation and ramp when the run lasts beyond it, else 0.
 pub fn terminal_window_start_s(scene: &Scene) -> f64 {
@@ -168,7 +180,7 @@ impl Marked {
         let r = cp.radial_shift.map_or(0.0, |r| r.si());
         let radial = if r > 0.0 { cell_proc::geometry::Vec3::new(0.0, 1.0, 1.0).normalize() } else { cell_proc::geometry::Vec3::z() };
         let mut marked = Marked {
-            vertices: [0, m.marker_count() / 2],
+            vertices: marked_vertices(m.marker_count()),
             plane: [cell_proc::geometry::Vec3::x(), radial],
             tracks: Default::default(),
             from_s: terminal_window_start_s(scene),
@@ -304,8 +316,9 @@ fn status_of(e: &CoupledError) -> Status {
     }
 }
 
-/// The cell participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
-pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
+/// The cell participant of a coupled run `run_id`, publishing recording frames when
+/// `frames` ([`crate::feed`]). `Err` only for a scene it cannot run.
+pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, String> {
     let start = Instant::now();
     let mut membrane = membrane_of(scene)?;
     let max_dt = cell_stable_step(scene, &membrane)?;
@@ -321,14 +334,26 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
     let mut marked = Marked::new(scene, &membrane)?;
     marked.sample(0.0, &membrane);
     let mut ep = Endpoint::<crate::transport::ipc::Service>::open(run_id, Role::Cell, Options::default()).map_err(|e| e.to_string());
+    let mut feed: Option<CoupledCellFeed> = None;
+    let mut feed_error: Option<String> = None;
     let outcome: Result<(f64, u64), CoupledError> = (|| {
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
         let dt = cell_handshake(ep, &membrane, max_dt)?;
         let steps = steps_for(scene, dt);
+        if frames {
+            // Recording is optional: a feed that cannot open is reported, the run goes on.
+            match CoupledCellFeed::open(run_id, scene, &membrane, steps, dt) {
+                Ok(f) => feed = Some(f),
+                Err(e) => feed_error = Some(e),
+            }
+        }
         let mut io_error = None;
         let mut progress = Progress::new(steps, dt);
-        run_cell_side(ep, &mut membrane, dt, steps, STEP_TIMEOUT, |k, m| {
+        run_cell_side(ep, &mut membrane, dt, steps, STEP_TIMEOUT, |k, m, exchange| {
             progress.tick(k + 1);
+            if let Some(f) = feed.as_mut() {
+                f.after_step(k, m, exchange);
+            }
             if (k + 1) % every == 0 || k + 1 == steps {
                 marked.sample((k + 1) as f64 * dt, m);
                 if let Err(e) = write_row(&mut csv, (k + 1) as f64 * dt, m) {
@@ -347,6 +372,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         Ok((dt, _)) => (Status::Ok, "completed".to_string(), *dt),
         Err(e) => (status_of(e), e.to_string(), agreed_dt),
     };
+    let frame_stats = feed.map(|f| f.end(&membrane, status, &message));
     let name = if status == Status::Ok { "membrane_final.csv" } else { "membrane_last_good.csv" };
     let mut text = String::from("x_m,y_m,z_m\n");
     for p in membrane.positions_m() {
@@ -377,6 +403,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str) -> Result<P
         "terminal_window_start_s": marked.from_s,
         "tank_treading_hz": marked.frequencies(),
         "tank_treading_turned_rad": marked.turned(),
+        "frames": frames_report(frames, frame_stats, feed_error),
         "files": ["cell_series.csv", name],
     });
     if let Ok(ep) = ep {
@@ -464,8 +491,9 @@ pub fn run_scene_in_process(scene: &Scene, scene_path: &Path) -> Result<InProces
     Ok(InProcessRun { membrane, stats, dt_s: dt, steps, outcome })
 }
 
-/// The fluid participant of a coupled run `run_id`. `Err` only for a scene it cannot run.
-pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
+/// The fluid participant of a coupled run `run_id`, publishing recording frames when
+/// `frames` ([`crate::feed`]). `Err` only for a scene it cannot run.
+pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, String> {
     let start = Instant::now();
     let (_, f, _) = parts(scene)?;
     // The marker count the cell will announce: the scene's membrane (same mesh builder).
@@ -478,6 +506,8 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     let mut stats_out: crate::exchange::FluidStats = Default::default();
     let mut max_div = 0.0f64;
     let mut steps_done = 0u64;
+    let mut frame_stats = None;
+    let mut feed_error: Option<String> = None;
     let outcome: Result<f64, CoupledError> = (|| {
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
         let dt = fluid_handshake(ep, markers_n, f.time_step.si())?;
@@ -494,8 +524,19 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         );
         let _ = writeln!(csv, "{FLUID_SERIES_HEADER}");
         let _ = writeln!(csv, "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}", 0.0, drive.velocity(0.0, lz), 0.0, 0.0, 0.0, 0.0);
+        let mut feed = None;
+        if frames {
+            let centroid = initial_centroid_m(scene).map_err(CoupledError::Setup)?;
+            match CoupledFluidFeed::open(run_id, scene, &ns, steps, dt, centroid, drive.velocity(0.0, lz)) {
+                Ok(f) => feed = Some(f),
+                Err(e) => feed_error = Some(e),
+            }
+        }
         let fluid = &mut FluidSide { ns: &mut ns, markers: &grid, rho, drive: &boundary, contrast };
-        let stats = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st| {
+        let result = run_fluid_side(ep, fluid, markers_n, steps, STEP_TIMEOUT, |k, ns, st, markers| {
+            if let Some(f) = feed.as_mut() {
+                f.after_step(k, ns, markers, drive.velocity((k + 1) as f64 * dt, lz), st.last_divergence);
+            }
             steps_done = k + 1;
             stats_out = *st;
             let div = st.last_divergence;
@@ -505,7 +546,16 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
                 let q = ns.flow_rate_at(0);
                 let _ = writeln!(csv, "{t:.9e},{:.12e},{q:.15e},{:.12e},{div:.6e},{:.3e}", drive.velocity(t, lz), ns.pressure_drop(rho), st.max_force_residual);
             }
-        })?;
+        });
+        if let Some(f) = feed {
+            let (status, message) = match &result {
+                Ok(_) => (Status::Ok, "completed".to_string()),
+                Err(e) => (status_of(e), e.to_string()),
+            };
+            let t = steps_done as f64 * dt;
+            frame_stats = Some(f.end(steps_done, fluid.ns, drive.velocity(t, lz), max_div, status, &message));
+        }
+        let stats = result?;
         let _ = csv.flush();
         stats_out = stats;
         Ok(dt)
@@ -524,12 +574,23 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         "viscosity_ratio": viscosity_ratio(scene)?,
         "max_forcing_m_s2": stats_out.max_forcing,
         "max_forcing_change_m_s2": stats_out.max_forcing_change,
+        "frames": frames_report(frames, frame_stats, feed_error),
         "files": ["fluid_series.csv"],
     });
     if let Ok(ep) = ep {
         ep.close();
     }
     Ok(report("fluid-proc", status, message, stats_out.steps.max(steps_done), start, results))
+}
+
+/// What a participant's report says of its recording frames: null when it published
+/// none (no recorder in the run), else the publisher's counts or why the feed failed.
+fn frames_report(asked: bool, stats: Option<crate::frames::FrameStats>, error: Option<String>) -> serde_json::Value {
+    match (asked, stats, error) {
+        (false, _, _) => serde_json::Value::Null,
+        (true, Some(s), _) => serde_json::to_value(s).unwrap_or_default(),
+        (true, None, e) => serde_json::json!({ "error": e.unwrap_or_else(|| "the run ended before its feed opened".into()) }),
+    }
 }
 
 /// Joins `cell_series.csv` and `fluid_series.csv` (same rows: step 0 and every
@@ -561,15 +622,40 @@ pub fn join_series(out: &Path) -> std::io::Result<usize> {
 pub fn participant_main(
     name: &str,
     args: &scene::participant::ParticipantArgs,
-    coupled: impl FnOnce(&Scene, &Path, &Path, &str) -> Result<ParticipantReport, String>,
-    alone: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>,
+    coupled: impl FnOnce(&Scene, &Path, &Path, &str, bool) -> Result<ParticipantReport, String>,
+    alone: impl FnOnce(&Scene, &Path, &Path, Option<&str>) -> Result<ParticipantReport, String>,
 ) -> ! {
     let run_id = args.run_id.clone();
+    let frames = args.frames;
     scene::participant::run_participant(name, args, |scene, scene_path, out| {
         if scene.coupling.is_some() {
             let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
-            return coupled(scene, scene_path, out, id);
+            return coupled(scene, scene_path, out, id, frames);
         }
-        alone(scene, scene_path, out)
+        if frames && run_id.is_none() {
+            return Err("--frames needs --run-id (the recorder's run)".into());
+        }
+        alone(scene, scene_path, out, run_id.as_deref().filter(|_| frames))
     })
+}
+
+/// A cell-only scene (free cell or stretching test), publishing recording frames into
+/// run `frames_run` when given ([`crate::feed::StandaloneCellFeed`]).
+pub fn run_cell_alone(scene: &Scene, out: &Path, frames_run: Option<&str>) -> Result<ParticipantReport, String> {
+    let Some(run_id) = frames_run else {
+        return cell_proc::report::run_cell_scene(scene, out).map_err(|e| e.to_string());
+    };
+    let (mut feed, feed_error) = match crate::feed::StandaloneCellFeed::open(run_id, scene) {
+        Ok(f) => (Some(f), None),
+        Err(e) => (None, Some(e)),
+    };
+    let mut report = match feed.as_mut() {
+        Some(f) => cell_proc::report::run_cell_scene_observed(scene, out, f),
+        None => cell_proc::report::run_cell_scene(scene, out),
+    }
+    .map_err(|e| e.to_string())?;
+    if let serde_json::Value::Object(map) = &mut report.results {
+        map.insert("frames".into(), frames_report(true, feed.as_ref().map(|f| f.stats()), feed_error));
+    }
+    Ok(report)
 }

@@ -83,6 +83,15 @@ pub struct FluidSide<'a> {
     pub contrast: Option<ViscosityContrast>,
 }
 
+/// The markers as the fluid side saw them in a step: the positions it received and the
+/// velocities it answered (for the recorder feed's co-moving frame).
+pub struct MarkersSeen<'a> {
+    /// Positions received (m).
+    pub positions_m: &'a [[f64; 3]],
+    /// Velocities interpolated and sent back (m/s).
+    pub velocities_m_s: &'a [[f64; 3]],
+}
+
 /// What the fluid side measured over a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FluidStats {
@@ -157,36 +166,39 @@ pub fn fluid_handshake<S: iceoryx2::service::Service>(ep: &mut Endpoint<S>, mark
 }
 
 /// Runs the cell side for `steps` steps of `dt` over `ep` (after [`cell_handshake`]);
-/// `on_step(k, membrane)` after each completed step.
+/// `on_step(k, membrane, exchange)` after each completed step, with the wall time the step
+/// spent exchanging (send, wait for the fluid, receive).
 pub fn run_cell_side<S: iceoryx2::service::Service>(
     ep: &mut Endpoint<S>,
     membrane: &mut CoupledMembrane,
     dt: f64,
     steps: u64,
     timeout: Duration,
-    mut on_step: impl FnMut(u64, &CoupledMembrane),
+    mut on_step: impl FnMut(u64, &CoupledMembrane, Duration),
 ) -> Result<(), CoupledError> {
     for k in 0..steps {
         let t = k as f64 * dt;
         let (forces, _) = membrane.forces_n();
         let positions = membrane.positions_m();
+        let exchange = std::time::Instant::now();
         ep.send_parts(k, t, &[&flatten(&positions), &flatten(&forces)])?;
         let velocities = triples(ep.receive(k, t, timeout)?.velocities_m_s());
+        let exchange = exchange.elapsed();
         membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, source })?;
-        on_step(k, membrane);
+        on_step(k, membrane, exchange);
     }
     Ok(())
 }
 
 /// Runs the fluid side for `steps` steps over `ep` (after [`fluid_handshake`], with a
-/// solver built for the agreed step); `on_step(k, solver, stats)` after each step.
+/// solver built for the agreed step); `on_step(k, solver, stats, markers)` after each step.
 pub fn run_fluid_side<S: iceoryx2::service::Service>(
     ep: &mut Endpoint<S>,
     fluid: &mut FluidSide<'_>,
     marker_count: usize,
     steps: u64,
     timeout: Duration,
-    mut on_step: impl FnMut(u64, &mut NavierStokes, &FluidStats),
+    mut on_step: impl FnMut(u64, &mut NavierStokes, &FluidStats, &MarkersSeen),
 ) -> Result<FluidStats, CoupledError> {
     let agreed = ep.agreement().map(|a| a.dt_s).unwrap_or(f64::NAN);
     if agreed != fluid.ns.dt {
@@ -204,7 +216,7 @@ pub fn run_fluid_side<S: iceoryx2::service::Service>(
         };
         fluid.step(k, &positions, &forces, &mut accel, &mut out, &mut stats)?;
         ep.send(k, t, &flatten(&out))?;
-        on_step(k, fluid.ns, &stats);
+        on_step(k, fluid.ns, &stats, &MarkersSeen { positions_m: &positions, velocities_m_s: &out });
     }
     Ok(stats)
 }

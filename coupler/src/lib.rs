@@ -13,6 +13,8 @@ pub mod supervisor;
 pub mod transport;
 pub mod exchange;
 pub mod coupled_run;
+pub mod frames;
+pub mod feed;
 
 use scene::Scene;
 
@@ -23,6 +25,9 @@ pub enum Participant {
     Cell,
     /// The plasma solver (`fluid-proc`).
     Fluid,
+    /// The recorder (`rbc-recorder`): only when the scene records (`[output] record` or
+    /// `vtk`, or `rbc run --record/--vtk`).
+    Recorder,
 }
 
 impl Participant {
@@ -31,13 +36,14 @@ impl Participant {
         match self {
             Participant::Cell => "cell-proc",
             Participant::Fluid => "fluid-proc",
+            Participant::Recorder => "rbc-recorder",
         }
     }
 }
 
 /// The participants a scene starts: exactly those it needs. A scene with a cell and no
 /// fluid (the stretching test) starts `cell-proc` alone, a fluid-only scene `fluid-proc`
-/// alone. (A scene with both is refused by [`check::preflight`] until the coupling issue.)
+/// alone, a coupled scene both; the recorder joins only a scene that records.
 pub fn participants(scene: &Scene) -> Vec<Participant> {
     let mut p = Vec::new();
     if scene.cell.is_some() {
@@ -45,6 +51,9 @@ pub fn participants(scene: &Scene) -> Vec<Participant> {
     }
     if scene.fluid.is_some() {
         p.push(Participant::Fluid);
+    }
+    if scene.output.records() {
+        p.push(Participant::Recorder);
     }
     p
 }

@@ -88,6 +88,9 @@ pub fn handle_interrupts() {
     });
 }
 
+/// How long the recorder gets, after the solvers ended, to write what it has queued.
+pub const RECORDER_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// How long the other participants of a run get to stop after one failed.
 pub const GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 
@@ -114,34 +117,70 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         results: serde_json::Value::Object(Default::default()),
     };
     let mut messages = Vec::new();
-    // Start every participant; a coupled scene's two run side by side and meet through
-    // the transport under `run_id`.
-    let mut children = Vec::new();
-    for p in &participants {
-        let bin = binary_path(*p);
-        let report_path = out.join(format!("{}.json", p.name()));
-        let _ = std::fs::remove_file(&report_path);
+    let records = participants.contains(&Participant::Recorder);
+    let start_one = |p: Participant, messages: &mut Vec<String>| -> Option<std::process::Child> {
+        let bin = binary_path(p);
+        let _ = std::fs::remove_file(out.join(format!("{}.json", p.name())));
         let mut cmd = Command::new(&bin);
         cmd.arg("--scene").arg(scene_path).arg("--out").arg(out).arg("--participant").arg("--run-id").arg(&run_id);
         for o in overrides {
             cmd.arg("--set").arg(o);
         }
+        if records && p != Participant::Recorder {
+            cmd.arg("--frames");
+        }
         match cmd.spawn() {
-            Ok(child) => children.push((*p, child, None)),
+            Ok(child) => Some(child),
             Err(e) => {
-                summary.status = Status::Failed;
                 messages.push(format!("{}: could not start {}: {e}", p.name(), bin.display()));
+                None
+            }
+        }
+    };
+    // The recorder first, so its subscribers exist when the solvers open their streams.
+    let mut recorder = None;
+    if records {
+        recorder = start_one(Participant::Recorder, &mut messages);
+        if recorder.is_none() {
+            summary.status = Status::Failed;
+        }
+    }
+    // Every solver; a coupled scene's two run side by side and meet through the transport
+    // under `run_id`.
+    let solvers: Vec<Participant> = participants.iter().copied().filter(|p| *p != Participant::Recorder).collect();
+    let mut children = Vec::new();
+    if summary.status == Status::Ok {
+        for p in &solvers {
+            match start_one(*p, &mut messages) {
+                Some(child) => children.push((*p, child, None)),
+                None => summary.status = Status::Failed,
             }
         }
     }
-    if children.len() < participants.len() {
+    if children.len() < solvers.len() {
         // A coupled run cannot go on without all its participants.
         for (_, child, _) in children.iter_mut() {
             let _ = child.kill();
         }
     }
     let watched = watch(&mut children);
-    if watched != Watched::Ended && scene.coupling.is_some() {
+    // The recorder finishes on its own once the solvers' streams have ended (or their
+    // publishers are gone); it gets RECORDER_GRACE to write its backlog.
+    if let Some(mut child) = recorder {
+        let deadline = Instant::now() + RECORDER_GRACE;
+        let exit = loop {
+            match child.try_wait() {
+                Ok(Some(status)) => break Some(status),
+                _ if Instant::now() > deadline => {
+                    let _ = child.kill();
+                    break child.wait().ok();
+                }
+                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+            }
+        };
+        children.push((Participant::Recorder, child, exit));
+    }
+    if watched != Watched::Ended && (scene.coupling.is_some() || records) {
         // Killed participants cannot clean up: remove what the run left in shared memory.
         if let Ok(names) = crate::transport::RunNames::new(&run_id, Path::new(crate::transport::DEFAULT_ROOT_BASE)) {
             names.remove_leftovers();
@@ -162,13 +201,19 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         match report {
             Some(r) => {
                 summary.steps = summary.steps.max(r.steps);
-                if r.status != Status::Ok && summary.status == Status::Ok {
+                // A failed recording is reported in the message and under results; the
+                // solvers' results are whole and keep their status.
+                if r.status != Status::Ok && summary.status == Status::Ok && *p != Participant::Recorder {
                     summary.status = r.status;
                 }
                 messages.push(format!("{}: {}", p.name(), r.message));
                 if let serde_json::Value::Object(map) = &mut summary.results {
                     map.insert(p.name().to_string(), r.results);
                 }
+            }
+            None if *p == Participant::Recorder => {
+                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
+                messages.push(format!("{} {how} without a report: the recording is incomplete", p.name()));
             }
             None => {
                 summary.status = Status::Failed;

@@ -415,7 +415,7 @@ impl RunNames {
 
 /// Sets iceoryx2's log level once per process: `IOX2_LOG_LEVEL` if set, `error` otherwise
 /// (iceoryx2 logs expected conditions, such as a dead peer, as warnings).
-fn init_logging() {
+pub(crate) fn init_logging() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
 }
@@ -1264,7 +1264,7 @@ fn taken_hint(e: &dyn std::fmt::Debug, role: Role) -> String {
 /// Removes the run's remaining resources if no participant of the run is alive: stale
 /// resources of dead nodes, the global management segment, the root directory and any
 /// `/dev/shm` object with the run's prefix. Returns what of the run is still on disk.
-fn cleanup_run<S: iceoryx2::service::Service>(config: &Config, names: &RunNames) -> Vec<PathBuf> {
+pub(crate) fn cleanup_run<S: iceoryx2::service::Service>(config: &Config, names: &RunNames) -> Vec<PathBuf> {
     let mut any_alive = false;
     let _ = Node::<S>::list(config, |state| {
         match state {

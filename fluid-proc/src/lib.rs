@@ -56,6 +56,7 @@ pub mod scene_run;
 pub mod transforms;
 pub mod variable_viscosity;
 pub mod waveform;
+pub mod window;
 
 pub use error::FluidError;
 pub use grid::Grid;

@@ -740,6 +740,51 @@ impl Waveform {
         }
     }
 
+    /// The phase of the waveform at `t` ≥ 0: its period index (0 for the aperiodic
+    /// waveforms) and the phase's name, as in the variant docs — constant: `relaxation`,
+    /// `ramp`, `plateau`; stepwise: `forward ramp`, `forward`, `reversal ramp`, `backward`;
+    /// sinusoidal: `forward`, `rest`, `backward`; table: `segment <i>` (the row interval).
+    /// A recording marks each change as an event.
+    pub fn phase(&self, t: f64) -> (u64, String) {
+        let t = t.max(0.0);
+        match *self {
+            Self::Constant { relax_time, ramp_time, .. } => {
+                let name = if t < relax_time {
+                    "relaxation"
+                } else if t < relax_time + ramp_time {
+                    "ramp"
+                } else {
+                    "plateau"
+                };
+                (0, name.to_string())
+            }
+            Self::Stepwise { period, ramp_time, .. } => {
+                let (k, tau) = split_period(t, period);
+                let t_f = period / 5.0;
+                let name = match (tau < t_f, if tau < t_f { tau } else { tau - t_f } < ramp_time) {
+                    (true, true) => "forward ramp",
+                    (true, false) => "forward",
+                    (false, true) => "reversal ramp",
+                    (false, false) => "backward",
+                };
+                (k as u64, name.to_string())
+            }
+            Self::Sinusoidal { kind, period, .. } => {
+                let [t_f, t_r, _] = kind.phase_durations(period);
+                let (k, tau) = split_period(t, period);
+                let name = if tau < t_f {
+                    "forward"
+                } else if tau < t_f + t_r {
+                    "rest"
+                } else {
+                    "backward"
+                };
+                (k as u64, name.to_string())
+            }
+            Self::Table { ref times, .. } => (0, format!("segment {}", times.partition_point(|&x| x <= t))),
+        }
+    }
+
     /// `[T_f, T_r, T_b]` (s) of the periodic waveforms: stepwise `[T/5, 0, 4T/5]`,
     /// sinusoidal from `tab:physical_time` scaled to the period; `None` otherwise.
     pub fn phase_durations(&self) -> Option<[f64; 3]> {

@@ -852,3 +852,28 @@ fn waveform_constructors_reject_bad_parameters() {
     assert_eq!(name_of(bad.validate().unwrap_err()), "ramp_time");
     assert!(Waveform::velocity(&Waveform::paper_i0_u3_r1(), f64::NAN).is_nan());
 }
+
+/// The phase names follow the velocity's pieces: each phase holds the U the variant's
+/// formula gives there (zero in relaxation and rest, ψ_f in forward, ψ_b in backward).
+#[test]
+fn phases_follow_the_pieces_of_the_waveform() {
+    let c = Waveform::constant(1e-3, 2e-3, 3e-3).unwrap();
+    assert_eq!(c.phase(1e-3), (0, "relaxation".to_string()));
+    assert_eq!(c.phase(3e-3), (0, "ramp".to_string()));
+    assert_eq!(c.phase(6e-3), (0, "plateau".to_string()));
+    let s = Waveform::stepwise(1e-3, 10e-3, 0.5e-3).unwrap();
+    for (t, want, k) in [(0.2e-3, "forward ramp", 0), (1e-3, "forward", 0), (2.2e-3, "reversal ramp", 0), (5e-3, "backward", 0), (11e-3, "forward", 1)] {
+        assert_eq!(s.phase(t), (k, want.to_string()), "stepwise at t = {t}");
+    }
+    assert_eq!(s.velocity(1e-3), 1e-3);
+    assert_eq!(s.velocity(5e-3), -0.25e-3);
+    let i1 = Waveform::sinusoidal_with_period(SinusoidalKind::I1, 1e-3, 50e-3).unwrap();
+    // I1: T_f = 20, T_r = 10, T_b = 20 ms.
+    for (t, want, k) in [(10e-3, "forward", 0), (25e-3, "rest", 0), (40e-3, "backward", 0), (60e-3, "forward", 1)] {
+        assert_eq!(i1.phase(t), (k, want.to_string()), "I1 at t = {t}");
+    }
+    assert_eq!(i1.velocity(25e-3), 0.0);
+    assert!(i1.velocity(40e-3) < 0.0);
+    let table = Waveform::table(vec![0.0, 1.0, 2.0], vec![0.0, 1.0, 0.0]).unwrap();
+    assert_eq!(table.phase(1.5).1, "segment 2");
+}

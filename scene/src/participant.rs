@@ -25,6 +25,10 @@ pub struct ParticipantArgs {
     /// Run id given by the supervisor.
     #[arg(long)]
     pub run_id: Option<String>,
+    /// Publish recording frames for the run's recorder participant (set by `rbc run` when
+    /// the scene records; needs `--run-id`). Without it the solver publishes nothing.
+    #[arg(long)]
+    pub frames: bool,
 }
 
 /// Loads the scene, runs `run(scene, scene_path, out_dir)` and writes its report: as

@@ -29,6 +29,9 @@ pub struct Scene {
     /// `[cell]`; a fluid-only scene sets its step in `[fluid]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run: Option<RunSpec>,
+    /// Optional outputs for later viewing: a rerun recording, VTK files, their cadence.
+    #[serde(default, skip_serializing_if = "OutputSpec::is_empty")]
+    pub output: OutputSpec,
 }
 
 impl Scene {
@@ -40,6 +43,91 @@ impl Scene {
     pub fn run_spec(&self) -> &RunSpec {
         self.run.as_ref().expect("validated scene: a [cell] scene has a [run] table")
     }
+}
+
+/// The `[output]` table: what a run records for later viewing, beyond its CSV series and
+/// summary. Any of `record` or `vtk` starts the recorder participant (`rbc-recorder`);
+/// without both, no recorder runs and the solvers publish no frames.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// rerun 0.36.3 recording (`.rrd`). A relative path is relative to the run directory
+    /// (`rbc run --record FILE` is relative to the working directory and overrides this).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record: Option<String>,
+    /// Directory of the VTK export (`.vtp` membrane, `.vti` flow, `.pvd` collections).
+    /// Relative to the run directory (`rbc run --vtk DIR`: to the working directory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vtk: Option<String>,
+    /// Frame cadence: one frame every this many coupled (or cell) steps. Exclusive with
+    /// `record_interval`; default: [`DEFAULT_RECORD_FRAMES`] frames over the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_every: Option<u64>,
+    /// Frame cadence in simulated time ("0.1 ms"), rounded to a whole number of steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_interval: Option<Time>,
+    /// The field that colours the recorded membrane (default `area_strain`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color_by: Option<ColorField>,
+    /// Lattice spacing of the recorded flow window around the cell (default 0.5 µm; the
+    /// fluid grid's spacing times a whole decimation factor, at least 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_spacing: Option<Length>,
+    /// Half-length along x of the flow window, centred on the cell's centroid (default:
+    /// one cell diameter); the window spans the whole channel cross-section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_half_length: Option<Length>,
+}
+
+/// Frames over a run when `[output]` sets no cadence.
+pub const DEFAULT_RECORD_FRAMES: u64 = 100;
+
+impl OutputSpec {
+    /// True when nothing is set (the table is then left out of resolved scenes).
+    pub fn is_empty(&self) -> bool {
+        *self == OutputSpec::default()
+    }
+
+    /// True when the run needs the recorder participant (a recording or VTK export).
+    pub fn records(&self) -> bool {
+        self.record.is_some() || self.vtk.is_some()
+    }
+
+    /// The recording file of a run writing into `run_dir` (relative paths are relative
+    /// to it), if the scene records.
+    pub fn record_path(&self, run_dir: &std::path::Path) -> Option<std::path::PathBuf> {
+        self.record.as_ref().map(|r| run_dir.join(r))
+    }
+
+    /// The VTK directory of a run writing into `run_dir`, if the scene exports VTK.
+    pub fn vtk_dir(&self, run_dir: &std::path::Path) -> Option<std::path::PathBuf> {
+        self.vtk.as_ref().map(|v| run_dir.join(v))
+    }
+
+    /// Steps between frames for a run of `steps` steps of `dt_s`: `record_every`, else
+    /// `record_interval / dt` rounded (at least 1), else `steps / DEFAULT_RECORD_FRAMES`.
+    pub fn frame_every(&self, steps: u64, dt_s: f64) -> u64 {
+        if let Some(n) = self.record_every {
+            return n.max(1);
+        }
+        if let Some(t) = self.record_interval {
+            return ((t.si() / dt_s).round() as u64).max(1);
+        }
+        (steps / DEFAULT_RECORD_FRAMES).max(1)
+    }
+}
+
+/// What colours the recorded membrane mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorField {
+    /// Local area strain of each vertex's ring, A/A0 − 1 (blue compressed, red stretched).
+    #[default]
+    AreaStrain,
+    /// Each vertex's speed relative to the centroid's velocity (m/s): tank-treading.
+    RelativeSpeed,
+    /// One colour.
+    Uniform,
 }
 
 /// Scene name and description.

@@ -166,6 +166,52 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         c.positive("stretch.relax_time", s.relax_time.si())?;
         c.positive("stretch.average_time", s.average_time.si())?;
     }
+    validate_output(&c, scene)?;
+    Ok(())
+}
+
+/// `[output]`: a recording file ending in `.rrd`, one cadence at most, positive lengths;
+/// frames exist only for scenes with a cell.
+fn validate_output(c: &Checker<'_>, scene: &Scene) -> Result<(), SceneError> {
+    let path = c.path;
+    let o = &scene.output;
+    if let Some(r) = &o.record {
+        if !r.ends_with(".rrd") || r.trim() == ".rrd" {
+            return Err(SceneError::invalid(path, "output.record", format!("\"{r}\""), "a file name ending in .rrd (e.g. \"run.rrd\")"));
+        }
+    }
+    if let Some(v) = &o.vtk {
+        if v.trim().is_empty() {
+            return Err(SceneError::invalid(path, "output.vtk", "\"\"", "a directory name (e.g. \"vtk\")"));
+        }
+    }
+    if o.record_every.is_some() && o.record_interval.is_some() {
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "output.record_every".into(),
+            message: "give one cadence: record_every (steps) or record_interval (simulated time), not both".into(),
+        });
+    }
+    if o.record_every == Some(0) {
+        return Err(SceneError::invalid(path, "output.record_every", 0, "a whole number of steps ≥ 1"));
+    }
+    if let Some(t) = o.record_interval {
+        c.positive_q("output.record_interval", t)?;
+    }
+    if let Some(h) = o.flow_spacing {
+        c.positive_q("output.flow_spacing", h)?;
+    }
+    if let Some(l) = o.flow_half_length {
+        c.positive_q("output.flow_half_length", l)?;
+    }
+    if o.records() && scene.cell.is_none() {
+        let key = if o.record.is_some() { "output.record" } else { "output.vtk" };
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: key.into(),
+            message: "a fluid-only scene has no frames to record; recording is available for coupled, stretching and free-cell scenes".into(),
+        });
+    }
     Ok(())
 }
 

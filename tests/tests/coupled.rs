@@ -110,14 +110,14 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
         let (mut ns, markers) = plasma(agreed);
         let d = drive(ns.layout.clone());
         let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None };
-        let stats = run_fluid_side(&mut ep, fluid, n, steps, Duration::from_secs(20), |_, _, _| {}).map_err(|e| e.to_string())?;
+        let stats = run_fluid_side(&mut ep, fluid, n, steps, Duration::from_secs(20), |_, _, _, _| {}).map_err(|e| e.to_string())?;
         Ok::<_, String>((stats, ns.vel.clone()))
     });
     let mut cell = membrane();
     let mut ep = Endpoint::<ipc::Service>::open(&id, Role::Cell, options()).unwrap();
     // The cell offers a larger stable step than the fluid's, so the fluid's dt is agreed.
     let agreed = cell_handshake(&mut ep, &cell, 2.0 * dt).unwrap();
-    run_cell_side(&mut ep, &mut cell, agreed, steps, Duration::from_secs(20), |_, _| {}).unwrap();
+    run_cell_side(&mut ep, &mut cell, agreed, steps, Duration::from_secs(20), |_, _, _| {}).unwrap();
     let (stats, vel) = fluid.join().unwrap().unwrap();
     let leftovers = ep.close();
     let transported = t0.elapsed();

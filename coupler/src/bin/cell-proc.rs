@@ -5,7 +5,7 @@
 //! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
 use clap::Parser;
-use coupler::coupled_run::{participant_main, run_cell_participant};
+use coupler::coupled_run::{participant_main, run_cell_alone, run_cell_participant};
 use scene::participant::ParticipantArgs;
 
 #[derive(Parser)]
@@ -20,7 +20,7 @@ fn main() {
     participant_main(
         "cell-proc",
         &Cli::parse().args,
-        |scene, path, out, id| run_cell_participant(scene, out, id).map_err(|e| named(path, e)),
-        |scene, path, out| cell_proc::report::run_cell_scene(scene, out).map_err(|e| named(path, e.to_string())),
+        |scene, path, out, id, frames| run_cell_participant(scene, out, id, frames).map_err(|e| named(path, e)),
+        |scene, path, out, frames_run| run_cell_alone(scene, out, frames_run).map_err(|e| named(path, e)),
     )
 }

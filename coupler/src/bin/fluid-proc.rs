@@ -21,6 +21,6 @@ fn main() {
         "fluid-proc",
         &Cli::parse().args,
         run_fluid_participant,
-        |scene, path, out| fluid_proc::scene_run::run_fluid_scene(scene, path, out).map_err(|e| e.to_string()),
+        |scene, path, out, _| fluid_proc::scene_run::run_fluid_scene(scene, path, out).map_err(|e| e.to_string()),
     )
 }

@@ -35,6 +35,14 @@ enum Cmd {
         /// Override a scene key (dotted path, value with unit), repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// Record the run into a rerun 0.36.3 file (starts the recorder; overrides
+        /// `[output] record`; relative to the working directory).
+        #[arg(long, value_name = "FILE.rrd")]
+        record: Option<PathBuf>,
+        /// Write ParaView files (.vtp membrane, .vti flow, .pvd collections) into DIR
+        /// (starts the recorder; overrides `[output] vtk`).
+        #[arg(long, value_name = "DIR")]
+        vtk: Option<PathBuf>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -44,7 +52,18 @@ enum Cmd {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let mut cli = Cli::parse();
+    if let Cmd::Run { overrides, record, vtk, .. } = &mut cli.command {
+        // The flags become scene overrides with absolute paths, so every participant (and
+        // summary.json's scene) sees the same [output].
+        let absolute = |p: &PathBuf| std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.clone());
+        if let Some(r) = record {
+            overrides.push(format!("output.record={}", absolute(r).display()));
+        }
+        if let Some(v) = vtk {
+            overrides.push(format!("output.vtk={}", absolute(v).display()));
+        }
+    }
     let (scene_path, overrides) = match &cli.command {
         Cmd::Check { scene, overrides } | Cmd::Run { scene, overrides, .. } => (scene, overrides),
         Cmd::Plot { run_dir } => match plot::plot_run(run_dir) {
@@ -83,6 +102,10 @@ fn main() {
             if let Err(e) = std::fs::create_dir_all(out) {
                 eprintln!("rbc: error: cannot create output directory {}: {e}", out.display());
                 std::process::exit(1);
+            }
+            if let Err(e) = coupler::check::recording_preflight(&scene, out) {
+                eprintln!("rbc: error: {e}");
+                std::process::exit(2);
             }
             coupler::supervisor::handle_interrupts();
             match coupler::supervisor::run(&scene, scene_path, overrides, out) {

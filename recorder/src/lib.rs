@@ -1,0 +1,35 @@
+//! # recorder — the recorder participant and the readers of what it writes
+//!
+//! `rbc run SCENE --record FILE.rrd` (or `[output] record`) and `--vtk DIR` (or
+//! `[output] vtk`) make the supervisor start `rbc-recorder` beside the solvers. It
+//! subscribes to the run's frame streams (`coupler::frames`, iceoryx2), and writes:
+//!
+//! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in the
+//!   README), with co-moving streamlines computed here from the fluid's flow window
+//!   ([`streamlines`]);
+//! * a ParaView export ([`vtk`]).
+//!
+//! This is the only crate of the workspace that links rerun: the solvers never do, and a
+//! run that records nothing starts no recorder. [`read`] decodes a `.rrd` back (the tests
+//! and `rbc-recorder --inspect`).
+
+pub mod read;
+pub mod record;
+pub mod rrd;
+pub mod streamlines;
+pub mod vtk;
+
+/// Tells a stream's last frame that repeats the step of the frame before it (the
+/// stretching test ends on its last level's state; a run stopped by a check may end on a
+/// state it already published): the sinks log only its end event.
+#[derive(Debug, Default)]
+pub(crate) struct RepeatedStep {
+    last_step: std::collections::HashMap<u32, u64>,
+}
+
+impl RepeatedStep {
+    pub(crate) fn is_repeat(&mut self, h: &coupler::frames::FrameHeader) -> bool {
+        let previous = self.last_step.insert(h.source, h.step);
+        h.last != 0 && previous == Some(h.step)
+    }
+}
