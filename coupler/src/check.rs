@@ -260,21 +260,25 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
 }
 
 /// Checks, before any process starts, that the recording file and the VTK directory of
-/// `[output]` can be written (relative paths are in the run directory `out`): the file is
-/// created and removed, the directory created and a probe file written in it. The error
+/// `[output]` can be written (relative paths are in the run directory `out`): a byte is
+/// written into the file (removed again if it was new), the directory created and a probe
+/// file written in it. The error
 /// names the key, the path and the reason.
 pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), String> {
     if let Some(path) = scene.output.record_path(out) {
+        // One byte written and flushed: a full disk or a read-only place fails here. The
+        // recorder overwrites the file.
         let existed = path.exists();
-        std::fs::OpenOptions::new()
+        let written = std::fs::OpenOptions::new()
             .write(true)
             .create(true)
-            .truncate(false)
+            .truncate(true)
             .open(&path)
-            .map_err(|e| format!("output.record: cannot write the recording {}: {e}", path.display()))?;
+            .and_then(|mut f| std::io::Write::write_all(&mut f, b"\0").and_then(|_| f.sync_all()));
         if !existed {
             let _ = std::fs::remove_file(&path);
         }
+        written.map_err(|e| format!("output.record: cannot write the recording {}: {e}", path.display()))?;
     }
     if let Some(dir) = scene.output.vtk_dir(out) {
         std::fs::create_dir_all(&dir).map_err(|e| format!("output.vtk: cannot create the VTK directory {}: {e}", dir.display()))?;

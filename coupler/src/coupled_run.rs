@@ -372,7 +372,9 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: boo
         Ok((dt, _)) => (Status::Ok, "completed".to_string(), *dt),
         Err(e) => (status_of(e), e.to_string(), agreed_dt),
     };
-    let frame_stats = feed.map(|f| f.end(&membrane, status, &message));
+    // Dropped last (after the files and the report): it waits for the recorder.
+    let ended_feed = feed.map(|f| f.end(&membrane, status, &message));
+    let frame_stats = ended_feed.as_ref().map(|e| e.stats);
     let name = if status == Status::Ok { "membrane_final.csv" } else { "membrane_last_good.csv" };
     let mut text = String::from("x_m,y_m,z_m\n");
     for p in membrane.positions_m() {
@@ -506,7 +508,8 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     let mut stats_out: crate::exchange::FluidStats = Default::default();
     let mut max_div = 0.0f64;
     let mut steps_done = 0u64;
-    let mut frame_stats = None;
+    // Dropped last (after the files and the report): it waits for the recorder.
+    let mut ended_feed = None;
     let mut feed_error: Option<String> = None;
     let outcome: Result<f64, CoupledError> = (|| {
         let ep = ep.as_mut().map_err(|e| CoupledError::Setup(e.clone()))?;
@@ -553,7 +556,7 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
                 Err(e) => (status_of(e), e.to_string()),
             };
             let t = steps_done as f64 * dt;
-            frame_stats = Some(f.end(steps_done, fluid.ns, drive.velocity(t, lz), max_div, status, &message));
+            ended_feed = Some(f.end(steps_done, fluid.ns, drive.velocity(t, lz), max_div, status, &message));
         }
         let stats = result?;
         let _ = csv.flush();
@@ -574,7 +577,7 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         "viscosity_ratio": viscosity_ratio(scene)?,
         "max_forcing_m_s2": stats_out.max_forcing,
         "max_forcing_change_m_s2": stats_out.max_forcing_change,
-        "frames": frames_report(frames, frame_stats, feed_error),
+        "frames": frames_report(frames, ended_feed.as_ref().map(|e: &crate::feed::EndedFeed| e.stats), feed_error),
         "files": ["fluid_series.csv"],
     });
     if let Ok(ep) = ep {

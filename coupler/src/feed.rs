@@ -80,6 +80,15 @@ fn status_code(status: Status) -> u32 {
     status.exit_code() as u32
 }
 
+/// A stream whose last frame is out. Keep it until the participant's files are written:
+/// dropping it waits (bounded) for the recorder to take the last frames
+/// ([`FramePublisher`]'s drop), which must not delay the results.
+pub struct EndedFeed {
+    /// What the publisher did.
+    pub stats: FrameStats,
+    _publisher: FramePublisher,
+}
+
 /// The cell's feed in a coupled run.
 pub struct CoupledCellFeed {
     publisher: FramePublisher,
@@ -128,10 +137,10 @@ impl CoupledCellFeed {
     }
 
     /// The last frame: the membrane as it is now (final or last good), with the end.
-    pub fn end(mut self, m: &CoupledMembrane, status: Status, message: &str) -> FrameStats {
+    pub fn end(mut self, m: &CoupledMembrane, status: Status, message: &str) -> EndedFeed {
         let step = m.solver().state.step;
         self.publish(step, m, Some((status, message)));
-        self.publisher.stats
+        EndedFeed { stats: self.publisher.stats, _publisher: self.publisher }
     }
 }
 
@@ -222,9 +231,9 @@ impl CoupledFluidFeed {
     }
 
     /// The last frame, at `step`, with the end status.
-    pub fn end(mut self, step: u64, ns: &NavierStokes, inflow_m_s: f64, max_div: f64, status: Status, message: &str) -> FrameStats {
+    pub fn end(mut self, step: u64, ns: &NavierStokes, inflow_m_s: f64, max_div: f64, status: Status, message: &str) -> EndedFeed {
         self.publish(step, ns, inflow_m_s, max_div, Some((status, message)));
-        self.publisher.stats
+        EndedFeed { stats: self.publisher.stats, _publisher: self.publisher }
     }
 }
 

@@ -19,14 +19,16 @@
 //! the recorder falls behind, its oldest queued frame is overwritten; a frame that finds
 //! no free sample or no subscriber is dropped. Each side counts what it lost — the
 //! publisher its drops ([`FrameStats`]), the subscriber the gaps in [`FrameHeader::frame`]
-//! — and both counts reach `summary.json`. The only wait is at start-up: the publisher
-//! waits (bounded by [`RECORDER_JOIN_TIMEOUT`]) until the recorder's subscriber exists,
-//! because iceoryx2 drops samples sent before the receiver connected.
+//! — and both counts reach `summary.json`. The solvers wait for the recorder at two
+//! moments only, both bounded and outside the steps: at start-up, until the recorder's
+//! subscriber exists ([`RECORDER_JOIN_TIMEOUT`]; iceoryx2 drops samples sent before the
+//! receiver connected), and after the last frame, until the recorder has taken it
+//! ([`FINAL_DRAIN_TIMEOUT`]; iceoryx2 discards a departed publisher's queued samples).
 
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
-use iceoryx2::node::NodeState;
+use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -48,7 +50,9 @@ pub const TEXT_CAPACITY: usize = 256;
 pub const FRAME_QUEUE: usize = 32;
 
 /// How long a publisher waits at start-up for the recorder to subscribe.
-pub const RECORDER_JOIN_TIMEOUT: Duration = Duration::from_secs(30);
+/// The recorder subscribes before it does anything else (well under a second); a
+/// recorder that failed to start costs each solver this wait once.
+pub const RECORDER_JOIN_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The conservative membrane terms whose energies a cell frame carries, in
 /// [`CellFrame::energy_j`] order (the cell solver's term names).
@@ -396,8 +400,45 @@ impl FramePublisher {
     }
 }
 
+impl FramePublisher {
+    /// Waits, bounded by [`FINAL_DRAIN_TIMEOUT`], until the recorder has let go of its
+    /// subscription (it does once it holds every stream's last frame) or is no longer
+    /// alive. iceoryx2 discards the queued samples of a publisher that goes away, so a
+    /// stream closed at once would lose the frames the recorder had not read yet.
+    fn linger(&self) {
+        let Some(service) = &self.service else { return };
+        let deadline = Instant::now() + FINAL_DRAIN_TIMEOUT;
+        let mut next_liveness = Instant::now();
+        while service.dynamic_config().number_of_subscribers() > 0 && Instant::now() < deadline {
+            if Instant::now() >= next_liveness {
+                next_liveness = Instant::now() + Duration::from_millis(100);
+                let mut recorder_alive = false;
+                let _ = Node::<ipc::Service>::list(&self.config, |state| {
+                    if let NodeState::Alive(view) = &state {
+                        if view.details().as_ref().is_some_and(|d| d.name().to_string() == RECORDER_NODE) {
+                            recorder_alive = true;
+                        }
+                    }
+                    CallbackProgression::Continue
+                });
+                if !recorder_alive {
+                    return;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// Longest wait of a finished solver for the recorder to take its last frames.
+pub const FINAL_DRAIN_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The recorder's iceoryx2 node name.
+const RECORDER_NODE: &str = "rbc-recorder";
+
 impl Drop for FramePublisher {
     fn drop(&mut self) {
+        self.linger();
         self.publisher = None;
         self.service = None;
         self.node = None;
@@ -454,7 +495,7 @@ impl FrameSubscriber {
     pub fn open(run_id: &str, sources: &[FrameSource]) -> Result<FrameSubscriber, String> {
         let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE)).map_err(|e| e.to_string())?;
         let config = names.config()?;
-        let node = frames_node(&names, &config, "rbc-recorder")?;
+        let node = frames_node(&names, &config, RECORDER_NODE)?;
         let mut streams = Vec::new();
         for &source in sources {
             let service = open_service(&node, &names, source)?;

@@ -72,19 +72,35 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
     if sources.is_empty() {
         return Err("the scene has no cell: nothing to record".into());
     }
+    // Subscribe first: the solvers wait (bounded) for these subscribers at start-up.
+    let mut subscriber = FrameSubscriber::open(run_id, &sources)?;
     let model = cell_proc::model::CellModel::from_scene(scene).map_err(|e| e.to_string())?;
     let triangles: Vec<[u32; 3]> = model.mesh.triangles.iter().map(|t| t.map(|i| i as u32)).collect();
     let diameter_m = scene.cell.as_ref().map_or(8e-6, |c| c.diameter.si());
-    // The files first: a path that cannot be written fails before any frame is awaited.
+    let failed = |message: String| ParticipantReport {
+        participant: "rbc-recorder".into(),
+        status: Status::Failed,
+        message: format!("recording not written: {message}"),
+        steps: 0,
+        wall_time_s: start.elapsed().as_secs_f64(),
+        results: serde_json::json!({ "error": message }),
+    };
+    // A file that cannot be created ends the recording (the solvers go on; their frames
+    // then count as dropped).
     let mut rrd = match scene.output.record_path(out) {
-        Some(p) => Some(RrdSink::create(&p, RrdSetup { run_id: run_id.to_string(), triangles: triangles.clone(), color_by: scene.output.color_by.unwrap_or_default(), diameter_m })?),
+        Some(p) => match RrdSink::create(&p, RrdSetup { run_id: run_id.to_string(), triangles: triangles.clone(), color_by: scene.output.color_by.unwrap_or_default(), diameter_m }) {
+            Ok(s) => Some(s),
+            Err(e) => return Ok(failed(e)),
+        },
         None => None,
     };
     let mut vtk = match scene.output.vtk_dir(out) {
-        Some(d) => Some(VtkSink::create(&d, triangles)?),
+        Some(d) => match VtkSink::create(&d, triangles) {
+            Ok(s) => Some(s),
+            Err(e) => return Ok(failed(e)),
+        },
         None => None,
     };
-    let mut subscriber = FrameSubscriber::open(run_id, &sources)?;
     let mut phases = Phases::of(scene, scene_path);
     let volume_limit = scene.run.as_ref().map_or(f64::INFINITY, |r| r.max_volume_drift);
     let (mut volume_warned, mut area_warned) = (false, false);
@@ -138,8 +154,15 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
             }
         }
     };
+    // A slow disk, simulated (the tests use it to show frames are dropped, not waited for).
+    let delay = std::env::var("RBC_RECORDER_FRAME_DELAY_MS").ok().and_then(|v| v.parse::<u64>().ok()).map(Duration::from_millis);
     loop {
-        let n = subscriber.drain(|f| handle(f, &mut rrd, &mut vtk))?;
+        let n = subscriber.drain(|f| {
+            if let Some(d) = delay {
+                std::thread::sleep(d);
+            }
+            handle(f, &mut rrd, &mut vtk)
+        })?;
         if n == 0 {
             if subscriber.finished() || STOP.load(Ordering::SeqCst) {
                 // One last drain: frames that arrived with the end.

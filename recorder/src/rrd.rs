@@ -98,8 +98,10 @@ pub struct RrdSink {
     last_flush: Instant,
     /// The first write error; frames after it are counted as lost.
     pub error: Option<String>,
-    /// Frames logged (and flushed without error so far).
+    /// Frames logged and flushed to the file without error.
     pub frames_written: u64,
+    /// Frames logged since the last flush (written or lost at the next one).
+    frames_pending: u64,
     /// Frames that could not be written (after a write error).
     pub frames_lost: u64,
     repeated: crate::RepeatedStep,
@@ -129,6 +131,7 @@ impl RrdSink {
             last_flush: Instant::now(),
             error: None,
             frames_written: 0,
+            frames_pending: 0,
             frames_lost: 0,
             repeated: Default::default(),
         };
@@ -144,8 +147,17 @@ impl RrdSink {
             return;
         }
         if let Some(rec) = &self.rec {
-            if let Err(e) = rec.flush_blocking() {
-                self.error = Some(format!("writing {}: {e}", self.path.display()));
+            match rec.flush_blocking() {
+                Ok(()) => self.frames_written += std::mem::take(&mut self.frames_pending),
+                Err(e) => {
+                    // rerun's writer thread stops at the first failed write; say what is on disk.
+                    let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+                    self.error = Some(format!(
+                        "writing {}: {e} (the file stopped at {bytes} bytes: is the disk full?); it holds the frames up to the last good flush",
+                        self.path.display()
+                    ));
+                    self.frames_lost += std::mem::take(&mut self.frames_pending);
+                }
             }
         }
         self.last_flush = Instant::now();
@@ -167,7 +179,7 @@ impl RrdSink {
             return;
         }
         if self.repeated.is_repeat(&f.header) {
-            self.frames_written += 1;
+            self.frames_pending += 1;
             return;
         }
         let Some(rec) = self.rec.as_ref() else { return };
@@ -178,7 +190,7 @@ impl RrdSink {
             None => Ok(()),
         };
         match result {
-            Ok(()) => self.frames_written += 1,
+            Ok(()) => self.frames_pending += 1,
             Err(e) => {
                 self.error.get_or_insert(format!("logging to {}: {e}", self.path.display()));
                 self.frames_lost += 1;

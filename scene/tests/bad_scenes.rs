@@ -142,3 +142,35 @@ fn interior_viscosity_is_checked() {
     let e = error_of(&text, &["coupling.interior_viscosity=-1 mPa s"]);
     assert!(e.contains("coupling.interior_viscosity") && e.contains("bad.toml"), "{e}");
 }
+
+#[test]
+fn output_keys_are_checked_and_the_cadence_resolves() {
+    let (_, text) = stretch_scene();
+    for (set, key, what) in [
+        (vec!["output.record=run.txt"], "output.record", ".rrd"),
+        (vec!["output.record_every=0"], "output.record_every", "≥ 1"),
+        (vec!["output.record_every=5", "output.record_interval=1 ms"], "output.record_every", "not both"),
+        (vec!["output.record_interval=-1 ms"], "output.record_interval", "positive"),
+        (vec!["output.flow_spacing=0 um"], "output.flow_spacing", "positive"),
+        (vec!["output.color_by=pressure"], "output.color_by", "area_strain"),
+        (vec!["output.recrod=run.rrd"], "output.recrod", "unknown"),
+    ] {
+        let e = error_of(&text, &set);
+        assert!(e.contains(key) && e.contains(what), "{set:?}: {e}");
+    }
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../configs/channel/periodic-channel1-I1U1.toml");
+    let fluid = std::fs::read_to_string(&path).unwrap();
+    let e = scene::parse_scene(&fluid, &path, &["output.record=run.rrd".into()]).unwrap_err().to_string();
+    assert!(e.contains("output.record") && e.contains("fluid-only"), "{e}");
+    // Cadence: steps, simulated time rounded to steps, or 100 frames over the run.
+    let every = |set: &[&str]| {
+        let o: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        scene::parse_scene(&text, Path::new("x.toml"), &o).unwrap().output.frame_every(1000, 2e-6)
+    };
+    assert_eq!(every(&["output.record_every=7"]), 7);
+    assert_eq!(every(&["output.record_interval=21 us"]), 11);
+    assert_eq!(every(&[]), 10);
+    let s = scene::parse_scene(&text, Path::new("x.toml"), &["output.record=a/b.rrd".into()]).unwrap();
+    assert_eq!(s.output.record_path(Path::new("/runs/r1")).unwrap(), Path::new("/runs/r1/a/b.rrd"));
+    assert!(s.output.records() && s.output.vtk_dir(Path::new("/r")).is_none());
+}
