@@ -19,20 +19,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use coupler::coupled_run::run_scene_in_process;
-
-fn repo() -> PathBuf {
-    PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn target_bin(name: &str) -> PathBuf {
-    // target/release/deps/coupled_bench-xxxx -> target/release/NAME
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().unwrap().parent().unwrap().join(name)
-}
-
-fn env_or<T: std::str::FromStr>(key: &str, default: T) -> T {
-    std::env::var(key).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
-}
+use workspace_tests::{bin as target_bin, env_or, repo_root as repo};
 
 fn load(path: &Path, sets: &[String]) -> scene::Scene {
     scene::load_scene(path, sets).unwrap_or_else(|e| panic!("{e}"))
