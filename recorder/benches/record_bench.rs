@@ -1,7 +1,7 @@
 //! Recording overhead: the reduced croissant (`configs/paper/croissant-I0U3r1-ci.toml`,
-//! shortened to `RBC_BENCH_MS` ms, default 6, with a 1 ms ramp) by `rbc run`, with and
-//! without `--record` (and `--vtk` when `RBC_BENCH_VTK=1`) at the default cadence (100
-//! frames over the run), alternated `RBC_BENCH_REPEATS` times (default 3). Prints each
+//! its whole 25 ms, or `RBC_BENCH_MS` ms with a 1 ms ramp) by `rbc run`, with and without
+//! `--record` (and `--vtk` when `RBC_BENCH_VTK=1`) at the default cadence (100 frames
+//! over the run), alternated `RBC_BENCH_REPEATS` times (default 2). Prints each
 //! wall time, the median ratio recorded / plain (the goal: at most 1.03), the `.rrd` size
 //! per simulated ms, and checks that both runs end on the same membrane, byte for byte.
 //!
@@ -42,11 +42,13 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn main() {
-    let ms: f64 = env_or("RBC_BENCH_MS", 6.0);
-    let repeats: usize = env_or("RBC_BENCH_REPEATS", 3);
+    // The whole reduced croissant (25 ms) unless RBC_BENCH_MS shortens it (with a 1 ms ramp).
+    let ms: f64 = env_or("RBC_BENCH_MS", 0.0);
+    let repeats: usize = env_or("RBC_BENCH_REPEATS", 2);
     let vtk = env_or("RBC_BENCH_VTK", 0) == 1;
     let scene = repo().join("configs/paper/croissant-I0U3r1-ci.toml");
-    let sets = vec![format!("fluid.duration={ms} ms"), "fluid.inflow.relax_time=0 ms".into(), "fluid.inflow.ramp_time=1 ms".into()];
+    let sets = if ms > 0.0 { vec![format!("fluid.duration={ms} ms"), "fluid.inflow.relax_time=0 ms".into(), "fluid.inflow.ramp_time=1 ms".into()] } else { vec![] };
+    let ms = if ms > 0.0 { ms } else { scene::load_scene(&scene, &[]).unwrap().fluid.unwrap().duration.si() * 1e3 };
     let base = std::env::temp_dir().join(format!("rbc-record-bench-{}", std::process::id()));
     let (plain_out, rec_out) = (base.join("plain"), base.join("recorded"));
     let (mut plain, mut recorded, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
@@ -67,7 +69,7 @@ fn main() {
     let rec = &summary["results"]["rbc-recorder"];
     let bytes = rec["rrd"]["bytes"].as_f64().unwrap();
     println!(
-        "recording overhead on {ms} ms of the reduced croissant ({} frames per stream, {} lost): median plain {:.2} s, recorded {:.2} s, median ratio {:.4} (goal <= 1.03)",
+        "recording overhead on {ms:.1} ms of the reduced croissant ({} frames per stream, {} lost): median plain {:.2} s, recorded {:.2} s, median ratio {:.4} (goal <= 1.03)",
         rec["streams"]["cell"]["received"], rec["frames_lost"], median(&mut plain), median(&mut recorded), median(&mut ratios)
     );
     println!(".rrd: {:.2} MB, {:.3} MB per simulated ms; results identical with and without recording", bytes / 1e6, bytes / 1e6 / ms);

@@ -16,7 +16,7 @@ use crate::vtk::VtkSink;
 pub static STOP: AtomicBool = AtomicBool::new(false);
 
 /// Sleep between two polls of an idle subscriber.
-const IDLE_POLL: Duration = Duration::from_millis(2);
+const IDLE_POLL: Duration = Duration::from_millis(20);
 
 /// |V − V0|/V0 above this fraction of `run.max_volume_drift` logs a warning (once).
 pub const VOLUME_WARNING_FRACTION: f64 = 0.5;

@@ -313,15 +313,16 @@ pub fn comoving_streamlines(field: &LatticeField, centroid_m: [f64; 3], cell_vel
             })
             .collect()
     };
+    let scale = field.max_speed(cell_velocity_m_s);
     let plane = |normal: [f64; 3]| Tracing { frame_velocity_m_s: cell_velocity_m_s, plane_normal: Some(normal) };
-    let xy: Vec<_> = across(1).into_iter().map(|s| trace(field, s, plane([0.0, 0.0, 1.0]))).collect();
-    let xz: Vec<_> = across(2).into_iter().map(|s| trace(field, s, plane([0.0, 1.0, 0.0]))).collect();
+    let xy: Vec<_> = across(1).into_iter().map(|s| trace(field, s, plane([0.0, 0.0, 1.0]), scale)).collect();
+    let xz: Vec<_> = across(2).into_iter().map(|s| trace(field, s, plane([0.0, 1.0, 0.0]), scale)).collect();
     let r = 0.3 * diameter_m;
     let around: Vec<_> = (0..SEEDS_AROUND)
         .map(|i| {
             let a = 2.0 * std::f64::consts::PI * i as f64 / SEEDS_AROUND as f64;
             let seed = [centroid_m[0], centroid_m[1] + r * a.cos(), centroid_m[2] + r * a.sin()];
-            trace(field, seed, Tracing { frame_velocity_m_s: cell_velocity_m_s, plane_normal: None })
+            trace(field, seed, Tracing { frame_velocity_m_s: cell_velocity_m_s, plane_normal: None }, scale)
         })
         .collect();
     vec![(paths::STREAMLINES_XY, xy), (paths::STREAMLINES_XZ, xz), (paths::STREAMLINES_3D, around)]

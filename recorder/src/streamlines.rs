@@ -89,12 +89,13 @@ pub struct Tracing {
 }
 
 /// Traces one streamline through `seed` both ways; the points run from the backward end
-/// to the forward end (at least the seed itself when it is inside the lattice).
-pub fn trace(field: &LatticeField, seed: [f64; 3], how: Tracing) -> Vec<[f64; 3]> {
+/// to the forward end (at least the seed itself when it is inside the lattice). `scale`
+/// is the window's largest |u − u_cell| ([`LatticeField::max_speed`], computed once per
+/// frame), against which stagnation is judged.
+pub fn trace(field: &LatticeField, seed: [f64; 3], how: Tracing, scale: f64) -> Vec<[f64; 3]> {
     if field.at(seed).is_none() {
         return Vec::new();
     }
-    let scale = field.max_speed(how.frame_velocity_m_s);
     if scale <= 0.0 {
         return vec![seed];
     }
@@ -172,7 +173,8 @@ mod tests {
         let drift = [0.3, -0.2, 0.0];
         let data = lattice(dims, h, |x| [-(x[1] - c[1]) + drift[0], (x[0] - c[0]) + drift[1], 0.0]);
         let f = LatticeField { origin_m: [0.0; 3], spacing_m: [h; 3], dims, data: &data };
-        let line = trace(&f, [2.0 + 1.2, 2.0, 0.1], Tracing { frame_velocity_m_s: drift, plane_normal: Some([0.0, 0.0, 1.0]) });
+        let how = Tracing { frame_velocity_m_s: drift, plane_normal: Some([0.0, 0.0, 1.0]) };
+        let line = trace(&f, [2.0 + 1.2, 2.0, 0.1], how, f.max_speed(drift));
         assert!(line.len() > 100, "{} points", line.len());
         for p in &line {
             let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt();
@@ -188,11 +190,13 @@ mod tests {
         let dims = [11, 5, 5];
         let data = lattice(dims, 1.0, |_| [2.0, 0.0, 0.0]);
         let f = LatticeField { origin_m: [0.0; 3], spacing_m: [1.0; 3], dims, data: &data };
-        let line = trace(&f, [5.0, 2.0, 2.0], Tracing { frame_velocity_m_s: [0.0; 3], plane_normal: None });
+        let still = Tracing { frame_velocity_m_s: [0.0; 3], plane_normal: None };
+        let line = trace(&f, [5.0, 2.0, 2.0], still, f.max_speed([0.0; 3]));
         assert!((line.first().unwrap()[0] - 0.0).abs() < 0.26 && (line.last().unwrap()[0] - 10.0).abs() < 0.26);
         assert!(line.iter().all(|p| (p[1] - 2.0).abs() < 1e-12 && (p[2] - 2.0).abs() < 1e-12));
-        assert!(trace(&f, [12.0, 2.0, 2.0], Tracing { frame_velocity_m_s: [0.0; 3], plane_normal: None }).is_empty());
+        assert!(trace(&f, [12.0, 2.0, 2.0], still, 2.0).is_empty());
         // In the frame moving with the stream nothing moves: the line is the seed.
-        assert_eq!(trace(&f, [5.0, 2.0, 2.0], Tracing { frame_velocity_m_s: [2.0, 0.0, 0.0], plane_normal: None }).len(), 1);
+        let moving = Tracing { frame_velocity_m_s: [2.0, 0.0, 0.0], plane_normal: None };
+        assert_eq!(trace(&f, [5.0, 2.0, 2.0], moving, f.max_speed([2.0, 0.0, 0.0])).len(), 1);
     }
 }

@@ -37,6 +37,17 @@ fn main() {
         eprintln!("rbc-recorder: error: give --scene and --out (as rbc run does), or --inspect FILE.rrd");
         std::process::exit(2);
     };
+    // The idle scheduling class: the recorder runs only on CPU time the solvers leave, and a
+    // solver waking from its lockstep wait preempts it at once (nice 19 alone still cost the
+    // solvers wake-up latency: +5 % wall on the reduced croissant). If that time is too
+    // little it loses frames (counted); the solvers never slow down. Falls back to nice 19.
+    // SAFETY: sched_setscheduler/setpriority on this process only, with a zeroed param.
+    unsafe {
+        let param: libc::sched_param = std::mem::zeroed();
+        if libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) != 0 {
+            libc::setpriority(libc::PRIO_PROCESS, 0, 19);
+        }
+    }
     let _ = ctrlc::set_handler(|| recorder::record::STOP.store(true, std::sync::atomic::Ordering::SeqCst));
     let run_id = args.run_id.clone();
     scene::participant::run_participant("rbc-recorder", &args, |scene, scene_path, out| {
