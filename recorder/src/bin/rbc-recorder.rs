@@ -19,6 +19,9 @@ struct Cli {
     args: Option<ParticipantArgs>,
 }
 
+/// The recorder's nice value.
+const RECORDER_NICE: i32 = 10;
+
 fn main() {
     let cli = Cli::parse();
     if let Some(path) = cli.inspect {
@@ -37,16 +40,14 @@ fn main() {
         eprintln!("rbc-recorder: error: give --scene and --out (as rbc run does), or --inspect FILE.rrd");
         std::process::exit(2);
     };
-    // The idle scheduling class: the recorder runs only on CPU time the solvers leave, and a
-    // solver waking from its lockstep wait preempts it at once (nice 19 alone still cost the
-    // solvers wake-up latency: +5 % wall on the reduced croissant). If that time is too
-    // little it loses frames (counted); the solvers never slow down. Falls back to nice 19.
-    // SAFETY: sched_setscheduler/setpriority on this process only, with a zeroed param.
+    // A lower CPU priority (nice 10): where the solvers fill the cores the recorder takes a
+    // small share and, if that is too little, loses frames (counted) rather than slowing
+    // them. Not the idle class nor nice 19: starved outright (in parallel tests, on a busy
+    // machine) it missed the solvers' bounded wait for their last frames and lost whole
+    // stream ends; and neither made the solvers measurably faster (docs/recording.md).
+    // SAFETY: setpriority on this process only, with valid constants.
     unsafe {
-        let param: libc::sched_param = std::mem::zeroed();
-        if libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) != 0 {
-            libc::setpriority(libc::PRIO_PROCESS, 0, 19);
-        }
+        libc::setpriority(libc::PRIO_PROCESS, 0, RECORDER_NICE);
     }
     let _ = ctrlc::set_handler(|| recorder::record::STOP.store(true, std::sync::atomic::Ordering::SeqCst));
     let run_id = args.run_id.clone();
