@@ -298,10 +298,7 @@ fn open_service(node: &Node<ipc::Service>, names: &RunNames, source: FrameSource
         match r {
             Ok(s) => return Ok(s),
             // Both sides may race to create it: retry briefly.
-            Err(e) if Instant::now() < deadline => {
-                let _ = e;
-                std::thread::sleep(Duration::from_millis(2));
-            }
+            Err(_) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
             Err(e) => return Err(format!("cannot open the frame service `{name}`: {e:?}")),
         }
     }

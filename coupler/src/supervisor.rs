@@ -88,8 +88,13 @@ pub fn handle_interrupts() {
     });
 }
 
-/// How long the recorder gets, after the solvers ended, to write what it has queued.
+/// How long the recorder gets, after the solvers ended, to write what it has queued
+/// before it is killed.
 pub const RECORDER_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// After the solvers ended, the recorder is asked to stop (SIGTERM: it drains its queue,
+/// closes its files and reports) if it has not finished by itself within this time.
+pub const RECORDER_STOP_AFTER: std::time::Duration = std::time::Duration::from_secs(5);
 
 /// How long the other participants of a run get to stop after one failed.
 pub const GRACE: std::time::Duration = std::time::Duration::from_secs(2);
@@ -167,15 +172,26 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
     // The recorder finishes on its own once the solvers' streams have ended (or their
     // publishers are gone); it gets RECORDER_GRACE to write its backlog.
     if let Some(mut child) = recorder {
-        let deadline = Instant::now() + RECORDER_GRACE;
+        let ended = Instant::now();
+        let mut asked_to_stop = false;
         let exit = loop {
             match child.try_wait() {
                 Ok(Some(status)) => break Some(status),
-                _ if Instant::now() > deadline => {
+                _ if ended.elapsed() > RECORDER_GRACE => {
                     let _ = child.kill();
                     break child.wait().ok();
                 }
-                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+                _ => {
+                    // A stream whose solver never opened it (a failed start) would keep the
+                    // recorder waiting: tell it the solvers are gone; it drains what is
+                    // queued, closes its files and reports.
+                    if !asked_to_stop && ended.elapsed() > RECORDER_STOP_AFTER {
+                        asked_to_stop = true;
+                        // SAFETY: kill(2) with the child's pid, which has not been reaped.
+                        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
             }
         };
         children.push((Participant::Recorder, child, exit));

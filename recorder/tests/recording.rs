@@ -303,3 +303,26 @@ fn a_disk_that_fills_during_the_run_is_a_counted_loss_not_a_crashed_solver() {
     assert!(out.join("membrane_final.csv").exists() && out.join("series.csv").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_run_whose_solver_fails_to_start_still_ends_promptly_with_the_recorders_report() {
+    let out = out_dir("record-failed-start");
+    let o = out.to_string_lossy().into_owned();
+    let t = std::time::Instant::now();
+    let r = rbc()
+        .args(["run", &scene(COUPLED), "--out", &o, "--record", &format!("{o}/r.rrd")])
+        .args(SHORT)
+        .env("RBC_FLUID_PROC", "/bin/false")
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1), "{}", String::from_utf8_lossy(&r.stderr));
+    // The cell is stopped 2 s after the fluid failed; the recorder, whose streams never
+    // opened, is asked to stop 5 s later and reports instead of waiting out its timeout.
+    assert!(t.elapsed().as_secs_f64() < 30.0, "took {:?}", t.elapsed());
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    let rec = &s["results"]["rbc-recorder"];
+    assert_eq!(rec["streams"]["cell"]["ended"], false, "{rec}");
+    assert!(s["message"].as_str().unwrap().contains("rbc-recorder: incomplete"), "{}", s["message"]);
+    let _ = std::fs::remove_dir_all(&out);
+}
