@@ -219,13 +219,17 @@ impl CoupledFluidFeed {
         self.publisher.publish(h, &self.buf);
     }
 
-    /// After coupled step `k`: notes the markers' centroid and mean velocity, publishes
-    /// when the step is due.
+    /// After coupled step `k`: at a frame step (and at the run's last, for the last
+    /// frame) notes the markers' centroid and mean velocity, and publishes when due. A run
+    /// stopped by a check ends on the centroid of its last frame.
     pub fn after_step(&mut self, k: u64, ns: &NavierStokes, markers: &MarkersSeen, inflow_m_s: f64, max_div: f64) {
         self.timing.count(Duration::ZERO);
-        self.centroid_m = mean(markers.positions_m);
-        self.cell_velocity_m_s = mean(markers.velocities_m_s);
-        if due(k + 1, self.steps, self.every) {
+        let frame = due(k + 1, self.steps, self.every);
+        if frame || k + 1 == self.steps {
+            self.centroid_m = mean(markers.positions_m);
+            self.cell_velocity_m_s = mean(markers.velocities_m_s);
+        }
+        if frame {
             self.publish(k + 1, ns, inflow_m_s, max_div, None);
         }
     }
@@ -295,11 +299,8 @@ impl StandaloneCellFeed {
         }
     }
 
-    fn publish(&mut self, mut h: FrameHeader, solver: &CellSolver) {
+    fn publish(&mut self, h: FrameHeader, solver: &CellSolver) {
         self.payload(solver);
-        if self.source == FrameSource::Stretch {
-            h.stretch.vertices = solver.state.n_membrane as u64;
-        }
         self.publisher.publish(h, &self.buf);
     }
 

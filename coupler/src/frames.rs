@@ -35,7 +35,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe as pubsub_factory;
 
-use crate::protocol::{decode_run_id, encode_run_id, RunIdBytes};
+use crate::protocol::{encode_run_id, RunIdBytes};
 use crate::transport::{ipc, RunNames, DEFAULT_ROOT_BASE};
 
 /// Version of the frame layout; a change of [`FrameHeader`] or a payload layout bumps it
@@ -151,18 +151,15 @@ pub struct FluidFrame {
     pub pressure_drop_pa: f64,
     /// Largest |∇·u| of the last step (1/s).
     pub max_divergence_1_s: f64,
-    /// Period index of the waveform's phase ([`FrameHeader::text`] holds its name).
-    pub period: u64,
     /// Mean wall time of a step since the previous frame (s).
     pub step_wall_s: f64,
 }
 
-/// Scalars of a stretching-test frame.
+/// Scalars of a stretching-test frame (its cell scalars, Nv among them, are in
+/// [`FrameHeader::cell`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 pub struct StretchFrame {
-    /// Membrane vertices Nv.
-    pub vertices: u64,
     /// Index of the force level, from 0.
     pub level: u64,
     /// Force levels of the protocol.
@@ -197,14 +194,13 @@ pub struct FrameHeader {
     pub last: u32,
     /// On the last frame: the run's exit code (0 ok, 1 failed, 3 unstable).
     pub status: u32,
-    /// Cell scalars (zero for other sources).
+    /// Cell scalars (the cell and the stretching test; zero for the fluid).
     pub cell: CellFrame,
     /// Fluid scalars (zero for other sources).
     pub fluid: FluidFrame,
     /// Stretch scalars (zero for other sources).
     pub stretch: StretchFrame,
-    /// An event's text: the waveform phase's name (fluid), a warning, or on the last
-    /// frame the run's end message.
+    /// On the last frame, the run's end message (empty otherwise).
     pub text: [u8; TEXT_CAPACITY],
 }
 
@@ -254,10 +250,6 @@ impl FrameHeader {
         String::from_utf8_lossy(&self.text[..end]).into_owned()
     }
 
-    /// The run id.
-    pub fn run_id(&self) -> String {
-        decode_run_id(&self.run_id)
-    }
 }
 
 /// What a publisher did with its frames.
@@ -391,10 +383,6 @@ impl FramePublisher {
         }
     }
 
-    /// Frames offered so far.
-    pub fn frames(&self) -> u64 {
-        self.next_frame
-    }
 }
 
 impl FramePublisher {

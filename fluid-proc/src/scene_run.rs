@@ -162,14 +162,6 @@ impl Drive {
         }
     }
 
-    /// The waveform's phase at `t` ([`Waveform::phase`]); `None` for shear.
-    pub fn phase(&self, t: f64) -> Option<(u64, String)> {
-        match self {
-            Drive::FlowRate(w) | Drive::Inflow(w, _) => Some(w.phase(t)),
-            Drive::Shear { .. } => None,
-        }
-    }
-
     /// The largest |driving velocity| over the run (m/s), a scale for error measures.
     pub fn peak_velocity(&self, lz: f64) -> f64 {
         match self {

@@ -23,20 +23,19 @@ pub const VOLUME_WARNING_FRACTION: f64 = 0.5;
 /// |A − A0|/A0 above this logs a warning (once).
 pub const AREA_WARNING: f64 = 0.05;
 
-/// The waveform's phases, scanned step by step between fluid frames so each change is
-/// logged at the step it happens.
+/// The inflow waveform's phases, scanned step by step between fluid frames so each change
+/// is logged at the step it happens.
 struct Phases {
-    drive: fluid_proc::scene_run::Drive,
+    waveform: fluid_proc::Waveform,
     last: Option<(u64, String)>,
     scanned_to: Option<u64>,
 }
 
 impl Phases {
     fn of(scene: &Scene, scene_path: &Path) -> Option<Phases> {
-        let f = scene.fluid.as_ref()?;
-        let inflow = f.inflow.as_ref()?;
-        let w = fluid_proc::scene_run::waveform_from_spec(inflow, scene_path).ok()?;
-        Some(Phases { drive: fluid_proc::scene_run::Drive::FlowRate(w), last: None, scanned_to: None })
+        let inflow = scene.fluid.as_ref()?.inflow.as_ref()?;
+        let waveform = fluid_proc::scene_run::waveform_from_spec(inflow, scene_path).ok()?;
+        Some(Phases { waveform, last: None, scanned_to: None })
     }
 
     /// Phase changes up to the frame's step: (step, time, text).
@@ -46,7 +45,7 @@ impl Phases {
         let mut out = Vec::new();
         for s in from..=h.step {
             let t = s as f64 * dt;
-            let Some(p) = self.drive.phase(t) else { break };
+            let p = self.waveform.phase(t);
             if self.last.as_ref() != Some(&p) {
                 out.push((s, t, format!("inflow phase: {} (period {}) from t = {:.4} ms", p.1, p.0, t * 1e3)));
                 self.last = Some(p);
@@ -55,13 +54,6 @@ impl Phases {
         self.scanned_to = Some(h.step);
         out
     }
-}
-
-/// What the recorder wrote, for its report.
-#[derive(Debug, Default, serde::Serialize)]
-struct Written {
-    rrd: Option<serde_json::Value>,
-    vtk: Option<serde_json::Value>,
 }
 
 /// Runs the recorder for `scene` in run `run_id` until every stream has ended (or its
@@ -174,7 +166,7 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
     }
     let streams = subscriber.stats();
     drop(subscriber);
-    let mut written = Written::default();
+    let (mut rrd_report, mut vtk_report) = (None, None);
     let mut problems = Vec::new();
     let sim_ms = (sim_time_s * 1e3).max(f64::MIN_POSITIVE);
     if let Some(rrd) = rrd {
@@ -183,7 +175,7 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
         if let Some(e) = &error {
             problems.push(e.clone());
         }
-        written.rrd = Some(serde_json::json!({
+        rrd_report = Some(serde_json::json!({
             "path": path, "bytes": bytes, "frames_written": frames, "frames_lost": lost, "error": error,
             "bytes_per_simulated_ms": if sim_time_s > 0.0 { bytes as f64 / sim_ms } else { f64::NAN },
             "rerun_version": "0.36.3",
@@ -195,7 +187,7 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
         if let Some(e) = &error {
             problems.push(e.clone());
         }
-        written.vtk = Some(serde_json::json!({ "dir": dir, "files": files, "frames_lost": lost, "error": error }));
+        vtk_report = Some(serde_json::json!({ "dir": dir, "files": files, "frames_lost": lost, "error": error }));
     }
     let lost: u64 = streams.iter().map(|(_, s)| s.lost).sum();
     let ended = streams.iter().all(|(_, s)| s.ended);
@@ -214,8 +206,8 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
         "streams": streams.iter().map(|(src, s)| (src.name().to_string(), serde_json::to_value(s).unwrap_or_default())).collect::<serde_json::Map<_, _>>(),
         "frames_lost": lost,
         "end": end_status.iter().map(|(src, code, text)| serde_json::json!({ "source": src.name(), "status": status_name(*code), "message": text })).collect::<Vec<_>>(),
-        "rrd": written.rrd,
-        "vtk": written.vtk,
+        "rrd": rrd_report,
+        "vtk": vtk_report,
         "simulated_s": sim_time_s,
     });
     Ok(ParticipantReport { participant: "rbc-recorder".into(), status, message, steps: 0, wall_time_s: start.elapsed().as_secs_f64(), results })
@@ -225,10 +217,7 @@ fn source_name(h: &FrameHeader) -> &'static str {
     h.source().map_or("unknown", |s| s.name())
 }
 
-fn status_name(code: u32) -> &'static str {
-    match code {
-        0 => "ok",
-        3 => "unstable",
-        _ => "failed",
-    }
+/// The word of a last frame's status code (`ok`, `unstable`, `failed`).
+fn status_name(code: u32) -> String {
+    Status::from_exit_code(code as i32).to_string()
 }

@@ -49,7 +49,8 @@ fn close(a: f64, b: f64, tol: f64, what: &str) {
 #[test]
 fn a_recorded_coupled_run_holds_the_mesh_series_streamlines_and_events() {
     let (rrd_name, vtk_name) = (format!("rbc-e2e-rel-{}.rrd", std::process::id()), format!("rbc-e2e-vtk-{}", std::process::id()));
-    let (code, out, err) = run_coupled("record-coupled", &["--record", &rrd_name, "--vtk", &vtk_name]);
+    // The ramp ends at 0.2 ms, mid-run: a phase change between two frames.
+    let (code, out, err) = run_coupled("record-coupled", &["--record", &rrd_name, "--vtk", &vtk_name, "--set", "fluid.inflow.ramp_time=0.2 ms"]);
     let rrd = std::env::temp_dir().join(&rrd_name);
     let vtk = std::env::temp_dir().join(&vtk_name);
     assert_eq!(code, Some(0), "{err}");
@@ -132,6 +133,11 @@ fn a_recorded_coupled_run_holds_the_mesh_series_streamlines_and_events() {
     let events = r.events(paths::EVENTS);
     let texts: Vec<&str> = events.iter().map(|e| e.2.as_str()).collect();
     assert!(texts.iter().any(|t| t.starts_with("inflow phase: ramp")), "{texts:?}");
+    // The plateau is logged at the first step at or after 0.2 ms, not at a frame step.
+    let plateau = events.iter().find(|e| e.2.starts_with("inflow phase: plateau")).unwrap_or_else(|| panic!("{texts:?}"));
+    assert!(plateau.0 >= 0.2e-3 - 1e-9 && plateau.0 < 0.2e-3 + dt, "plateau event at {} s", plateau.0);
+    let step = (plateau.0 / dt).round() as i64;
+    assert!(step % 10 != 0, "step {step} is a frame step: the scan between frames is not shown");
     assert!(texts.iter().any(|t| t.starts_with("cell ended (ok)")) && texts.iter().any(|t| t.starts_with("fluid ended (ok)")), "{texts:?}");
 
     // VTK: 16 membranes and 16 flow windows in time order, readable by vtkio.

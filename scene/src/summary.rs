@@ -37,6 +37,15 @@ impl Status {
             Status::Failed => 1,
         }
     }
+
+    /// The status of an [`exit_code`](Self::exit_code) (any other code: failed).
+    pub fn from_exit_code(code: i32) -> Status {
+        match code {
+            0 => Status::Ok,
+            3 => Status::Unstable,
+            _ => Status::Failed,
+        }
+    }
 }
 
 /// The content of `summary.json`.
