@@ -26,14 +26,18 @@ fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn scene_with(nv: usize, cytosol: bool) -> scene::Scene {
-    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/stretch/nv500.toml");
     let o = vec![format!("cell.vertices={nv}"), format!("cell.cytosol.enabled={cytosol}")];
     scene::load_scene(&path, &o).expect("shipped scene loads")
 }
 
 fn main() {
     println!("# membrane force evaluation (one thread), ns per vertex per evaluation");
-    println!("{:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "Nv", "wlc_pow", "bending", "glob_area", "loc_area", "volume", "contact", "viscosity", "total");
+    println!(
+        "{:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "Nv", "wlc_pow", "bending", "glob_area", "loc_area", "volume", "contact", "viscosity", "total"
+    );
     for nv in [500, 1000, 3000, 10000] {
         let model = CellModel::from_scene(&scene_with(nv, false)).unwrap();
         let solver = CellSolver::new(model, 20, 0.05).unwrap();
@@ -79,9 +83,11 @@ fn main() {
     let pairs = dpd::add_pair_forces(&params, &x, &v, &mut f, &space, 1, 1, 0.01).pairs;
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let t = pool.install(|| median_time(30, || {
-            dpd::add_pair_forces(&params, &x, &v, &mut f, &space, 1, 1, 0.01);
-        }));
+        let t = pool.install(|| {
+            median_time(30, || {
+                dpd::add_pair_forces(&params, &x, &v, &mut f, &space, 1, 1, 0.01);
+            })
+        });
         println!("threads {threads}: {:.3} ms per evaluation, {pairs} pairs, {:.2e} pair updates/s", t * 1e3, pairs as f64 / t);
     }
 

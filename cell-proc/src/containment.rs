@@ -494,8 +494,7 @@ mod tests {
 
     /// Unit cube [0,1]³, 12 outward-oriented triangles.
     fn cube() -> (Vec<Vec3>, Vec<[usize; 3]>) {
-        let x: Vec<Vec3> =
-            (0..8).map(|i| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
+        let x: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
         // Faces as quads (counter-clockwise seen from outside).
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
         let mut t = Vec::new();
@@ -516,17 +515,43 @@ mod tests {
     fn icosphere(levels: usize) -> (Vec<Vec3>, Vec<[usize; 3]>) {
         let p = (1.0 + 5f64.sqrt()) / 2.0;
         let mut x: Vec<Vec3> = [
-            [-1.0, p, 0.0], [1.0, p, 0.0], [-1.0, -p, 0.0], [1.0, -p, 0.0],
-            [0.0, -1.0, p], [0.0, 1.0, p], [0.0, -1.0, -p], [0.0, 1.0, -p],
-            [p, 0.0, -1.0], [p, 0.0, 1.0], [-p, 0.0, -1.0], [-p, 0.0, 1.0],
+            [-1.0, p, 0.0],
+            [1.0, p, 0.0],
+            [-1.0, -p, 0.0],
+            [1.0, -p, 0.0],
+            [0.0, -1.0, p],
+            [0.0, 1.0, p],
+            [0.0, -1.0, -p],
+            [0.0, 1.0, -p],
+            [p, 0.0, -1.0],
+            [p, 0.0, 1.0],
+            [-p, 0.0, -1.0],
+            [-p, 0.0, 1.0],
         ]
         .iter()
         .map(|v| Vec3::new(v[0], v[1], v[2]).normalize())
         .collect();
         let mut t: Vec<[usize; 3]> = vec![
-            [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-            [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
-            [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
         ];
         for _ in 0..levels {
             let mut mid = std::collections::HashMap::new();
@@ -632,9 +657,8 @@ mod tests {
         let after = momentum(&vel, mp, &vm, mv);
         assert!((after - before).norm() < 1e-12, "momentum {before} -> {after}");
         assert!((s.impulse_on_membrane - (u0 - vel[0]) * mp).norm() < 1e-12);
-        let energy = |v: &[Vec3], vm: &[Vec3]| {
-            0.5 * mp * v.iter().map(|u| u.norm_squared()).sum::<f64>() + 0.5 * mv * vm.iter().map(|u| u.norm_squared()).sum::<f64>()
-        };
+        let energy =
+            |v: &[Vec3], vm: &[Vec3]| 0.5 * mp * v.iter().map(|u| u.norm_squared()).sum::<f64>() + 0.5 * mv * vm.iter().map(|u| u.norm_squared()).sum::<f64>();
         let e0 = energy(&[u0], &[Vec3::zeros(); 8]);
         assert!((energy(&vel, &vm) - e0).abs() < 1e-12 * e0, "kinetic energy not conserved");
         // Only the vertices of the top face received momentum.
@@ -752,8 +776,12 @@ mod tests {
             }
         }
         assert_eq!(count_outside(&p, &xm, &t), 0);
-        let mut vel: Vec<Vec3> =
-            (0..n).map(|i| { let k = key(8, 1, i, i, 3); Vec3::new(gaussian(k, 0), gaussian(k, 1), gaussian(k, 2)) }).collect();
+        let mut vel: Vec<Vec3> = (0..n)
+            .map(|i| {
+                let k = key(8, 1, i, i, 3);
+                Vec3::new(gaussian(k, 0), gaussian(k, 1), gaussian(k, 2))
+            })
+            .collect();
         let mut vm = vec![Vec3::zeros(); xs.len()];
         let p_start = momentum(&vel, mp, &vm, mv);
         let mut collisions = 0;

@@ -14,16 +14,16 @@
 //! cell-only scene and writes its outputs, and [`coupled`] is the membrane as the cell
 //! side of an immersed-boundary coupling (SI markers, forces in, velocities out).
 
+pub mod containment;
+pub mod coupled;
+pub mod dpd;
+pub mod forces;
+pub mod frame;
 pub mod geometry;
 pub mod mesh;
-pub mod noise;
-pub mod forces;
-pub mod dpd;
-pub mod containment;
 pub mod model;
+pub mod noise;
+pub mod report;
+pub mod shape;
 pub mod solver;
 pub mod stretch;
-pub mod report;
-pub mod coupled;
-pub mod shape;
-pub mod frame;

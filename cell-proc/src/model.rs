@@ -7,9 +7,9 @@ use scene::{CellSpec, Scene, SpontaneousAngle};
 use serde::Serialize;
 
 use crate::dpd::DpdParams;
-use crate::forces::wlc_pow::shear_modulus_coefficient;
 use crate::forces::area_volume::{area_gradients, volume_gradients};
 use crate::forces::bending::dihedral_angle;
+use crate::forces::wlc_pow::shear_modulus_coefficient;
 use crate::forces::{MembraneViscosity, SpringParams};
 use crate::geometry::{area_and_volume, triangle_area, Vec3};
 use crate::mesh::{Mesh, MeshError};
@@ -55,13 +55,7 @@ impl UnitSystem {
         let length_m = cell.diameter.si() / u.model_diameter;
         let energy_j = u.young_modulus.si() / u.model_young_modulus * length_m * length_m;
         let time_s = cell.membrane_viscosity.si() * length_m * length_m / (u.model_membrane_viscosity * energy_j);
-        UnitSystem {
-            length_m,
-            energy_j,
-            time_s,
-            mass_kg: energy_j * time_s * time_s / (length_m * length_m),
-            force_n: energy_j / length_m,
-        }
+        UnitSystem { length_m, energy_j, time_s, mass_kg: energy_j * time_s * time_s / (length_m * length_m), force_n: energy_j / length_m }
     }
     /// Model units of a 2-D modulus (N/m).
     pub fn modulus(&self, si: f64) -> f64 {
@@ -258,33 +252,6 @@ pub fn coarse_grain(fine: &SpringParams, nv_fine: usize, nv_coarse: usize, m: f6
     SpringParams { l0: fine.l0 * s, l_max: fine.l_max * s, p: fine.p / s, k_p: fine.k_p * s.powf(m + 1.0) }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn pivkin_coarse_graining_keeps_mu0_and_matches_the_direct_derivation() {
-        let (x0, m, kbt, mu0) = (1.0 / 2.2, 2.0, 0.0910, 130.8);
-        // Fine spectrin-level spring at Nv_f = 27 344 (Fedosov's finest), coarse at 500.
-        let fine = SpringParams::for_shear_modulus(0.0753, x0, m, mu0, kbt);
-        let coarse = coarse_grain(&fine, 27_344, 500, m);
-        let direct = SpringParams::for_shear_modulus(coarse.l0, x0, m, mu0, kbt);
-        for (a, b) in [(coarse.l_max, direct.l_max), (coarse.p, direct.p), (coarse.k_p, direct.k_p)] {
-            assert!((a / b - 1.0).abs() < 1e-12, "{a} vs {b}");
-        }
-        let mu = |s: &SpringParams| shear_modulus_coefficient(x0, m) * kbt / (s.p * s.l0);
-        assert!((mu(&coarse) / mu0 - 1.0).abs() < 1e-12);
-        assert!((coarse.l0 / fine.l0 - (27_342.0f64 / 498.0).sqrt()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn sphere_theta0_matches_the_tabulated_angles() {
-        for (nv, deg) in [(500, 6.96), (1000, 4.90), (3000, 2.82), (9000, 1.63)] {
-            assert!((sphere_theta0(nv).to_degrees() - deg).abs() < 0.01, "Nv {nv}");
-        }
-    }
-}
-
 impl CellModel {
     /// Builds the model of the scene's cell.
     pub fn from_scene(scene: &Scene) -> Result<Self, ModelError> {
@@ -300,11 +267,7 @@ impl CellModel {
         let mu0 = units.modulus(cell.shear_modulus.si());
         let x0 = 1.0 / cell.max_extension_ratio;
         let m = cell.pow_exponent;
-        let lengths: Vec<f64> = mesh
-            .edges
-            .iter()
-            .map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm())
-            .collect();
+        let lengths: Vec<f64> = mesh.edges.iter().map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm()).collect();
         let (a0, v0) = area_and_volume(&mesh.vertices, &mesh.triangles);
         // Stress-free: each edge rests at its own initial length; otherwise every edge rests
         // at the ideal-lattice length for this area, l0 = √(4A0/(√3(2Nv−4))).
@@ -315,10 +278,7 @@ impl CellModel {
             vec![SpringParams::for_shear_modulus(l, x0, m, mu0, kbt); lengths.len()]
         };
         let triangle_areas: Vec<f64> = if cell.stress_free {
-            mesh.triangles
-                .iter()
-                .map(|t| triangle_area(&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]]))
-                .collect()
+            mesh.triangles.iter().map(|t| triangle_area(&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]])).collect()
         } else {
             vec![a0 / mesh.triangles.len() as f64; mesh.triangles.len()]
         };
@@ -369,15 +329,13 @@ impl CellModel {
                 let n = cy.particles as f64 / v0;
                 let rc = cy.cutoff.si() / units.length_m;
                 let mu = units.viscosity(cy.viscosity.si());
-                let gamma = DpdParams::gamma_for_viscosity(mu, n, kbt, rc, cy.weight_exponent, 1.0).ok_or(
-                    ModelError::Invalid {
-                        key: "cell.cytosol.viscosity",
-                        message: format!(
-                            "no DPD friction γ reaches {mu:.4} model units (= {} Pa s) at density {n:.3} and r_c = {rc:.3}; raise particles or cutoff",
-                            cy.viscosity.si()
-                        ),
-                    },
-                )?;
+                let gamma = DpdParams::gamma_for_viscosity(mu, n, kbt, rc, cy.weight_exponent, 1.0).ok_or(ModelError::Invalid {
+                    key: "cell.cytosol.viscosity",
+                    message: format!(
+                        "no DPD friction γ reaches {mu:.4} model units (= {} Pa s) at density {n:.3} and r_c = {rc:.3}; raise particles or cutoff",
+                        cy.viscosity.si()
+                    ),
+                })?;
                 let force = |f: f64| f / units.force_n;
                 let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
                 // A cytosol particle next to the membrane sees ~σ_v π r_c² vertices (σ_v = Nv/A0)
@@ -395,11 +353,7 @@ impl CellModel {
                 let wall_neighbours = nv as f64 / a0 * std::f64::consts::PI * rc * rc;
                 let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
                 let wall_scale = bulk_neighbours / wall_neighbours;
-                let membrane_dpd = DpdParams {
-                    a: force(cy.membrane_repulsion.si()) * wall_scale,
-                    gamma: gamma * 0.5 * wall_scale,
-                    ..dpd.clone()
-                };
+                let membrane_dpd = DpdParams { a: force(cy.membrane_repulsion.si()) * wall_scale, gamma: gamma * 0.5 * wall_scale, ..dpd.clone() };
                 let predicted_viscosity = dpd.viscosity(n);
                 Some(CytosolParams {
                     particles: cy.particles,
@@ -414,12 +368,11 @@ impl CellModel {
             }
             _ => None,
         };
-        let dt = scene.run_spec().time_step.si() / units.time_s;
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(ModelError::Invalid {
-                key: "run.time_step",
-                message: format!("is {dt} in model units (time unit τ = {} s)", units.time_s),
-            });
+        // A coupled scene has no run.time_step: its step is the coupling plan's, set with
+        // `CoupledMembrane::set_step_s` before the first step; NaN until then.
+        let dt = scene.run_spec().time_step.map_or(f64::NAN, |t| t.si()) / units.time_s;
+        if scene.coupling.is_none() && !(dt.is_finite() && dt > 0.0) {
+            return Err(ModelError::Invalid { key: "run.time_step", message: format!("is {dt} in model units (time unit τ = {} s)", units.time_s) });
         }
         Ok(CellModel {
             units,
@@ -486,8 +439,8 @@ impl CellModel {
                 k[v] += mb.kb / h2;
             }
         }
-        let global: f64 = mb.ka / mb.a0 * grad_a.iter().map(|g| g.norm_squared()).sum::<f64>()
-            + mb.kv / mb.v0 * grad_v.iter().map(|g| g.norm_squared()).sum::<f64>();
+        let global: f64 =
+            mb.ka / mb.a0 * grad_a.iter().map(|g| g.norm_squared()).sum::<f64>() + mb.kv / mb.v0 * grad_v.iter().map(|g| g.norm_squared()).sum::<f64>();
         let mut dt = f64::INFINITY;
         for v in 0..nv {
             let omega = (k[v] / mb.vertex_mass).sqrt();
@@ -501,5 +454,32 @@ impl CellModel {
             dt = dt.min(cy.friction_step_limit());
         }
         dt
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pivkin_coarse_graining_keeps_mu0_and_matches_the_direct_derivation() {
+        let (x0, m, kbt, mu0) = (1.0 / 2.2, 2.0, 0.0910, 130.8);
+        // Fine spectrin-level spring at Nv_f = 27 344 (Fedosov's finest), coarse at 500.
+        let fine = SpringParams::for_shear_modulus(0.0753, x0, m, mu0, kbt);
+        let coarse = coarse_grain(&fine, 27_344, 500, m);
+        let direct = SpringParams::for_shear_modulus(coarse.l0, x0, m, mu0, kbt);
+        for (a, b) in [(coarse.l_max, direct.l_max), (coarse.p, direct.p), (coarse.k_p, direct.k_p)] {
+            assert!((a / b - 1.0).abs() < 1e-12, "{a} vs {b}");
+        }
+        let mu = |s: &SpringParams| shear_modulus_coefficient(x0, m) * kbt / (s.p * s.l0);
+        assert!((mu(&coarse) / mu0 - 1.0).abs() < 1e-12);
+        assert!((coarse.l0 / fine.l0 - (27_342.0f64 / 498.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sphere_theta0_matches_the_tabulated_angles() {
+        for (nv, deg) in [(500, 6.96), (1000, 4.90), (3000, 2.82), (9000, 1.63)] {
+            assert!((sphere_theta0(nv).to_degrees() - deg).abs() < 0.01, "Nv {nv}");
+        }
     }
 }

@@ -78,7 +78,7 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
     let stable = model.stable_time_step();
     let dt = model.dt;
     let units = model.units;
-    let mut solver = CellSolver::new(model, scene.run_spec().check_every, scene.run_spec().max_volume_drift)?;
+    let mut solver = CellSolver::new(model, scene.run_spec().check_every.unwrap_or(1), scene.run_spec().max_volume_drift)?;
     let mut files = Vec::new();
     let mut status = Status::Ok;
     let mut message = String::from("completed");
@@ -108,12 +108,8 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
                     r.transverse_um,
                     start.elapsed().as_secs_f64()
                 );
-                if let Err(e) = writeln!(
-                    csv,
-                    "{:.4},{:.6},{:.6},{:.6},{:.6}",
-                    r.force_pn, r.axial_um, r.transverse_um, r.axial_sd_um, r.axial_drift_um
-                )
-                .and_then(|_| csv.flush())
+                if let Err(e) = writeln!(csv, "{:.4},{:.6},{:.6},{:.6},{:.6}", r.force_pn, r.axial_um, r.transverse_um, r.axial_sd_um, r.axial_drift_um)
+                    .and_then(|_| csv.flush())
                 {
                     write_err.get_or_insert(e);
                 }

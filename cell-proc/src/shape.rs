@@ -37,10 +37,7 @@ pub fn extents(x: &[Vec3]) -> Extents {
     let eig = SymmetricEigen::new(g);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].partial_cmp(&eig.eigenvalues[a]).unwrap_or(std::cmp::Ordering::Equal));
-    Extents {
-        lengths: order.map(|i| 2.0 * (5.0 * eig.eigenvalues[i].max(0.0)).sqrt()),
-        axes: order.map(|i| eig.eigenvectors.column(i).into_owned()),
-    }
+    Extents { lengths: order.map(|i| 2.0 * (5.0 * eig.eigenvalues[i].max(0.0)).sqrt()), axes: order.map(|i| eig.eigenvectors.column(i).into_owned()) }
 }
 
 /// The deformation index of the cross-section of the surface in the plane spanned by the
@@ -134,6 +131,12 @@ impl TankTreading {
             _ => 0.0,
         }
     }
+}
+
+/// The two membrane vertices a coupled run follows for tank-treading and the recording
+/// draws: 0 and Nv/2.
+pub fn marked_vertices(nv: usize) -> [usize; 2] {
+    [0, nv / 2]
 }
 
 #[cfg(test)]

@@ -6,9 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::containment;
 use crate::dpd::{self, Space};
-use crate::forces::{
-    BilayerContact, ForceTerm, GlobalArea, KantorBending, LocalArea, MembraneViscosity, Volume, WlcPow,
-};
+use crate::forces::{BilayerContact, ForceTerm, GlobalArea, KantorBending, LocalArea, MembraneViscosity, Volume, WlcPow};
 use crate::geometry::{area_and_volume, Vec3};
 use crate::model::{CellModel, CytosolParams, ModelError};
 use crate::noise;
@@ -141,8 +139,7 @@ impl CellSolver {
             Box::new(Volume { triangles: mesh.triangles.clone(), kv: mb.kv, v0: mb.v0 }),
             Box::new(BilayerContact::new(mesh.triangles.clone(), mb.contact_stiffness, mb.contact_distance)),
         ];
-        let viscosity =
-            MembraneViscosity { edges: mesh.edges.clone(), gamma_t: mb.gamma_t, gamma_c: mb.gamma_c, kbt: mb.kbt };
+        let viscosity = MembraneViscosity { edges: mesh.edges.clone(), gamma_t: mb.gamma_t, gamma_c: mb.gamma_c, kbt: mb.kbt };
         let nv = mesh.vertices.len();
         let mut x = mesh.vertices.clone();
         let mut v = vec![Vec3::zeros(); nv];
@@ -217,20 +214,7 @@ impl CellSolver {
             let space = Space::new(lo, hi, [false; 3]);
             let (fmem, fcyt) = f.split_at_mut(nv);
             let s = dpd::add_pair_forces(&cy.dpd, &x[nv..], &v[nv..], fcyt, &space, seed, step, dt);
-            let c = dpd::add_cross_forces(
-                &cy.membrane_dpd,
-                &x[nv..],
-                &v[nv..],
-                fcyt,
-                &x[..nv],
-                &v[..nv],
-                fmem,
-                &space,
-                seed,
-                step,
-                dt,
-                x.len(),
-            );
+            let c = dpd::add_cross_forces(&cy.membrane_dpd, &x[nv..], &v[nv..], fcyt, &x[..nv], &v[..nv], fmem, &space, seed, step, dt, x.len());
             energies.cytosol = s.energy + c.energy;
         }
         self.energies = energies;
@@ -258,9 +242,7 @@ impl CellSolver {
         let step = self.state.step + 1;
         first_non_finite("position", &x_new, step)?;
         let limit = 0.5 * self.model.membrane.l0.min;
-        if let Some((index, d)) =
-            x_new.iter().zip(&old_x).map(|(a, b)| (a - b).norm()).enumerate().find(|(_, d)| *d > limit)
-        {
+        if let Some((index, d)) = x_new.iter().zip(&old_x).map(|(a, b)| (a - b).norm()).enumerate().find(|(_, d)| *d > limit) {
             return Err(Instability::StepTooLarge { index, distance: d, limit, step });
         }
         if self.model.cytosol.is_some() {
@@ -395,11 +377,7 @@ pub fn initial_cytosol(model: &CellModel, cy: &CytosolParams) -> Result<(Vec<Vec
     if placed.len() < cy.particles {
         return Err(ModelError::Invalid {
             key: "cell.cytosol.particles",
-            message: format!(
-                "only {} of {} particles fit inside the membrane {clearance:.3} model units away from every vertex",
-                placed.len(),
-                cy.particles
-            ),
+            message: format!("only {} of {} particles fit inside the membrane {clearance:.3} model units away from every vertex", placed.len(), cy.particles),
         });
     }
     let sd = (cy.dpd.kbt / cy.dpd.mass).sqrt();
@@ -423,11 +401,8 @@ fn place_inside(x: &[Vec3], triangles: &[[usize; 3]], count: usize, clearance: f
     while out.len() < count && trial < 10_000 * count.max(1) {
         let k = noise::key(seed, u64::MAX, trial, trial, INIT_STREAM);
         trial += 1;
-        let p = Vec3::new(
-            lo.x + (hi.x - lo.x) * noise::uniform(k, 0),
-            lo.y + (hi.y - lo.y) * noise::uniform(k, 1),
-            lo.z + (hi.z - lo.z) * noise::uniform(k, 2),
-        );
+        let p =
+            Vec3::new(lo.x + (hi.x - lo.x) * noise::uniform(k, 0), lo.y + (hi.y - lo.y) * noise::uniform(k, 1), lo.z + (hi.z - lo.z) * noise::uniform(k, 2));
         if containment::is_inside(&p, x, triangles) && x.iter().all(|q| (q - p).norm() >= clearance) {
             out.push(p);
         }

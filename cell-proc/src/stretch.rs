@@ -45,11 +45,7 @@ pub fn read_mills_csv(text: &str) -> Result<Vec<MillsPoint>, String> {
         if line.is_empty() || line.starts_with('#') || line.starts_with("force") {
             continue;
         }
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|s| s.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| format!("line {}: {e}", n + 1))?;
+        let v: Vec<f64> = line.split(',').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("line {}: {e}", n + 1))?;
         if v.len() != 5 {
             return Err(format!("line {}: expected 5 columns, found {}", n + 1, v.len()));
         }
@@ -217,7 +213,7 @@ pub fn run(
         // last step, so even a window shorter than `every` has one.
         let result = solver.advance(protocol.average_steps.max(1), |s| {
             let k = s.state.step - window_start;
-            if k % every == 0 || s.state.step == window_end {
+            if k.is_multiple_of(every) || s.state.step == window_end {
                 samples.push(diameters(&s.state.x[..nv]));
             }
         });

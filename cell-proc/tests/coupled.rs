@@ -170,7 +170,13 @@ fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point
         differences.push(d);
     }
     let norm_u = field.iter().map(|u| u.iter().map(|x| x * x).sum::<f64>()).sum::<f64>().sqrt();
-    println!("|V − U|/|U| after 1, 10, 100, 800 lagged steps: {:.2e} {:.2e} {:.2e} {:.2e}", differences[0] / norm_u, differences[9] / norm_u, differences[99] / norm_u, differences[799] / norm_u);
+    println!(
+        "|V − U|/|U| after 1, 10, 100, 800 lagged steps: {:.2e} {:.2e} {:.2e} {:.2e}",
+        differences[0] / norm_u,
+        differences[9] / norm_u,
+        differences[99] / norm_u,
+        differences[799] / norm_u
+    );
     assert!(differences[0] > 0.1 * norm_u, "the first step should damp the relative motion");
     assert!(differences[799] < 1e-9 * norm_u, "the split does not converge to U: {:e}", differences[799] / norm_u);
     assert!(differences.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "monotone convergence");

@@ -51,14 +51,21 @@ fn the_coupled_mass_and_sub_steps_follow_the_relaxation_time() {
     let v0 = a.solver().model.membrane.v0 * units.length_m.powi(3);
     let r = (3.0 * v0 / (4.0 * std::f64::consts::PI)).cbrt();
     let rho = ca.params.dpd.mass * units.mass_kg * ca.params.particles as f64 / v0;
-    println!("t_nu 0.1 ms: rho_eff {rho:.3e} kg/m^3, {} sub-steps per {DT:e} s; 1 ms: {}", ca.substeps_for(DT / units.time_s), cb.substeps_for(DT / units.time_s));
+    println!(
+        "t_nu 0.1 ms: rho_eff {rho:.3e} kg/m^3, {} sub-steps per {DT:e} s; 1 ms: {}",
+        ca.substeps_for(DT / units.time_s),
+        cb.substeps_for(DT / units.time_s)
+    );
     assert!((rho * r * r / 6e-3 / 1e-4 - 1.0).abs() < 1e-12, "t_nu = rho R^2/mu");
     // 10× the relaxation time is 10× the mass, and γ barely moves for the same viscosity
     // (dissipative regime: the kinetic part grows with the mass).
     assert!((cb.params.dpd.mass / ca.params.dpd.mass - 10.0).abs() < 1e-9, "mass ratio");
     let dg = cb.params.dpd.gamma / ca.params.dpd.gamma - 1.0;
     assert!(dg.abs() < 1e-3 && dg != 0.0, "gamma changed by {dg:e}");
-    assert!((cb.params.membrane_dpd.gamma / cb.params.dpd.gamma - ca.params.membrane_dpd.gamma / ca.params.dpd.gamma).abs() < 1e-12, "wall/bulk friction ratio kept");
+    assert!(
+        (cb.params.membrane_dpd.gamma / cb.params.dpd.gamma - ca.params.membrane_dpd.gamma / ca.params.dpd.gamma).abs() < 1e-12,
+        "wall/bulk friction ratio kept"
+    );
     let ratio = ca.substeps_for(DT / units.time_s) as f64 / cb.substeps_for(DT / units.time_s) as f64;
     assert!((ratio - 10.0).abs() < 1.0, "sub-steps scale as 1/t_nu: {ratio}");
 }
@@ -71,13 +78,18 @@ fn momentum_exchange_is_exact_and_the_cytosol_follows_a_translating_membrane() {
     let mut p_prev = c.cytosol().unwrap().momentum() * p_si;
     let mut worst = 0.0f64;
     let mut scale = 0.0f64;
-    drive(&mut c, (6.0 * T_NU / DT) as usize, |_| u, |c, r| {
-        let p = c.cytosol().unwrap().momentum() * p_si;
-        let given = -r.iter().sum::<Vec3>() * DT;
-        worst = worst.max((p - p_prev - given).norm());
-        scale = scale.max(r.iter().map(|r| r.norm()).sum::<f64>() * DT);
-        p_prev = p;
-    });
+    drive(
+        &mut c,
+        (6.0 * T_NU / DT) as usize,
+        |_| u,
+        |c, r| {
+            let p = c.cytosol().unwrap().momentum() * p_si;
+            let given = -r.iter().sum::<Vec3>() * DT;
+            worst = worst.max((p - p_prev - given).norm());
+            scale = scale.max(r.iter().map(|r| r.norm()).sum::<f64>() * DT);
+            p_prev = p;
+        },
+    );
     let cy = c.cytosol().unwrap();
     let mean = cy.velocities().iter().sum::<Vec3>() / cy.velocities().len() as f64 * v_si;
     println!("momentum balance {:.2e} of the exchanged; mean velocity after 6 t_nu {:.4e} m/s; collisions {}", worst / scale, mean.x, cy.counters.collisions);
@@ -103,7 +115,8 @@ fn the_cytosol_spins_up_with_a_rotating_membrane() {
             // The rotation axis through the centroid, in the model frame (a rigid rotation keeps it).
             let om = cell_proc::geometry::centroid(c.solver().state.membrane());
             let lz = cy.angular_momentum(&om).z * p_si * l;
-            let inertia: f64 = cy.positions().iter().map(|x| (x - om).xy().norm_squared()).sum::<f64>() * cy.params.dpd.mass * c.solver().model.units.mass_kg * l * l;
+            let inertia: f64 =
+                cy.positions().iter().map(|x| (x - om).xy().norm_squared()).sum::<f64>() * cy.params.dpd.mass * c.solver().model.units.mass_kg * l * l;
             sum += lz / (inertia * omega);
         }
     });

@@ -29,8 +29,7 @@ fn assert_physical(r: &ParticipantReport) {
 }
 
 /// The names of the solver's checks as they appear in messages.
-const CHECKS: [&str; 6] =
-    ["time step too large", "reached l/l_max", "inverted triangle", "non-finite", "volume drift", "escaped the membrane"];
+const CHECKS: [&str; 6] = ["time step too large", "reached l/l_max", "inverted triangle", "non-finite", "volume drift", "escaped the membrane"];
 
 /// An unstable run names the check (`check`, or any known one for `"any"`) with its step,
 /// and keeps the last good state.
@@ -47,10 +46,7 @@ fn assert_diagnosed(r: &ParticipantReport, out: &std::path::Path, check: &str) {
 #[test]
 fn forces_up_to_400_pn_complete_physically() {
     // The paper's 16 levels, now up to 400 pN (26.7 pN per level), with short relaxation.
-    let s = common::scene(
-        "stretch/nv500.toml",
-        &["stretch.max_force=400 pN", "stretch.relax_time=0.5 s", "stretch.average_time=0.25 s"],
-    );
+    let s = common::scene("stretch/nv500.toml", &["stretch.max_force=400 pN", "stretch.relax_time=0.5 s", "stretch.average_time=0.25 s"]);
     let out = common::out_dir("f400");
     let r = run_cell_scene(&s, &out).unwrap();
     assert_eq!(r.status, Status::Ok, "{}", r.message);
@@ -72,10 +68,7 @@ fn an_abrupt_200_pn_load_is_stable_or_diagnosed() {
 
 #[test]
 fn constraint_stiffness_times_100_is_stable_or_diagnosed() {
-    let (r, out) = run(
-        "k100",
-        &["cell.global_area_modulus=2.36e-2 N/m", "cell.local_area_modulus=4.8e-4 N/m", "cell.volume_modulus=24850 Pa"],
-    );
+    let (r, out) = run("k100", &["cell.global_area_modulus=2.36e-2 N/m", "cell.local_area_modulus=4.8e-4 N/m", "cell.volume_modulus=24850 Pa"]);
     match r.status {
         Status::Ok => assert_physical(&r),
         _ => assert_diagnosed(&r, &out, "any"),

@@ -82,7 +82,9 @@ fn main() {
     }
     for (name, rows) in [("ns (3-D Navier-Stokes, 100 BDF2 steps to steady)", &ns_rows), ("2-D (one steady transform solve)", &direct_rows)] {
         println!("\n{name}");
-        println!("| h (um) | unknowns | max error of u over u_max | order in h | error of the pressure drop | order in h | wall time (s) | slope of error vs time |");
+        println!(
+            "| h (um) | unknowns | max error of u over u_max | order in h | error of the pressure drop | order in h | wall time (s) | slope of error vs time |"
+        );
         println!("|---|---|---|---|---|---|---|---|");
         for (i, r) in rows.iter().enumerate() {
             let (oh, odp, ot) = if i == 0 {

@@ -48,7 +48,9 @@ fn main() {
                 );
                 // The transform solves of a step alone (3 Helmholtz + 1 Poisson).
                 let mut solvers: Vec<(HelmholtzSolver, Vec<f64>)> = (0..3)
-                    .map(|c| (HelmholtzSolver::new(layout.component[c], layout.velocity_bc(c), 1.5 / 2e-6, 1.2e-6).unwrap(), vec![1.0; layout.component[c].len()]))
+                    .map(|c| {
+                        (HelmholtzSolver::new(layout.component[c], layout.velocity_bc(c), 1.5 / 2e-6, 1.2e-6).unwrap(), vec![1.0; layout.component[c].len()])
+                    })
                     .collect();
                 solvers.push((HelmholtzSolver::new(layout.cells, layout.pressure_bc(), 0.0, 1.0).unwrap(), vec![1.0; layout.cells.len()]));
                 let solve_ms = median(

@@ -29,33 +29,13 @@ fn main() {
     let mean = f.iter().sum::<f64>() / n as f64;
     let f: Vec<f64> = f.iter().map(|v| v - mean).collect();
     let cases = [
-        (
-            "pressure Poisson (NeumannFace ×3, α = 0)",
-            [Bc::NeumannFace; 3],
-            0.0,
-            1.0,
-        ),
-        (
-            "u Helmholtz (DirichletNeumannNode, DirichletFace ×2)",
-            [
-                Bc::DirichletNeumannNode,
-                Bc::DirichletFace,
-                Bc::DirichletFace,
-            ],
-            1000.0 / 1e-6,
-            1.2e-3,
-        ),
+        ("pressure Poisson (NeumannFace ×3, α = 0)", [Bc::NeumannFace; 3], 0.0, 1.0),
+        ("u Helmholtz (DirichletNeumannNode, DirichletFace ×2)", [Bc::DirichletNeumannNode, Bc::DirichletFace, Bc::DirichletFace], 1000.0 / 1e-6, 1.2e-3),
     ];
     let repeats = 7;
-    println!(
-        "transform_bench: {}×{}×{} = {n} unknowns, median of {repeats}",
-        150, 100, 100
-    );
+    println!("transform_bench: {}×{}×{} = {n} unknowns, median of {repeats}", 150, 100, 100);
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
         for (name, bc, alpha, beta) in cases {
             let mut solver = HelmholtzSolver::new(grid, bc, alpha, beta).expect("solver");
             let mut out = vec![0.0; n];
@@ -72,15 +52,8 @@ fn main() {
             let mut r = vec![0.0; n];
             solver.apply(&out, &mut r);
             let fmax = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let res = r
-                .iter()
-                .zip(&f)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
-                / fmax;
-            println!(
-                "  {threads} thread(s)  {name:<54} {ms:8.1} ms/solve  {:6.1} ns/unknown  residual {res:.1e}",
-                ms * 1e6 / n as f64
-            );
+            let res = r.iter().zip(&f).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / fmax;
+            println!("  {threads} thread(s)  {name:<54} {ms:8.1} ms/solve  {:6.1} ns/unknown  residual {res:.1e}", ms * 1e6 / n as f64);
         }
     }
 
@@ -92,9 +65,7 @@ fn main() {
         for len in [99usize, 100, 150] {
             let t = Transform1d::new(bc, len).expect("plan");
             let mut s = t.scratch();
-            let mut buf: Vec<f64> = (0..lines * len)
-                .map(|p| ((p % 97) as f64 * 0.1).sin())
-                .collect();
+            let mut buf: Vec<f64> = (0..lines * len).map(|p| ((p % 97) as f64 * 0.1).sin()).collect();
             let mut time = |paired: bool| {
                 median_ms(
                     (0..5)
@@ -120,11 +91,7 @@ fn main() {
                 )
             };
             let (single, paired) = (time(false), time(true));
-            println!(
-                "    {:<22} n = {len:3}: single {single:6.2} ms  paired {paired:6.2} ms  ({:.2}×)",
-                format!("{bc:?}"),
-                single / paired
-            );
+            println!("    {:<22} n = {len:3}: single {single:6.2} ms  paired {paired:6.2} ms  ({:.2}×)", format!("{bc:?}"), single / paired);
         }
     }
 }

@@ -24,10 +24,7 @@ impl Grid {
                 return Err(FluidError::InvalidGrid(format!("axis {a} has zero cells")));
             }
             if !(h[a].is_finite() && h[a] > 0.0) {
-                return Err(FluidError::InvalidGrid(format!(
-                    "axis {a} has spacing {} (must be finite and > 0)",
-                    h[a]
-                )));
+                return Err(FluidError::InvalidGrid(format!("axis {a} has spacing {} (must be finite and > 0)", h[a])));
             }
         }
         Ok(Self { n, h })
@@ -61,20 +58,12 @@ impl Grid {
     /// Centre of cell `(i, j, k)`, `((i + ½) h_x, (j + ½) h_y, (k + ½) h_z)`, with the box
     /// corner at the origin.
     pub fn cell_centre(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
-        [
-            (i as f64 + 0.5) * self.h[0],
-            (j as f64 + 0.5) * self.h[1],
-            (k as f64 + 0.5) * self.h[2],
-        ]
+        [(i as f64 + 0.5) * self.h[0], (j as f64 + 0.5) * self.h[1], (k as f64 + 0.5) * self.h[2]]
     }
 
     /// Box side lengths `n h` per axis.
     pub fn extent(&self) -> [f64; 3] {
-        [
-            self.n[0] as f64 * self.h[0],
-            self.n[1] as f64 * self.h[1],
-            self.n[2] as f64 * self.h[2],
-        ]
+        [self.n[0] as f64 * self.h[0], self.n[1] as f64 * self.h[1], self.n[2] as f64 * self.h[2]]
     }
 }
 

@@ -141,8 +141,7 @@ pub enum Staggering {
 
 impl Staggering {
     /// All staggerings, for tests and tables.
-    pub const ALL: [Staggering; 4] =
-        [Staggering::XFace, Staggering::YFace, Staggering::ZFace, Staggering::Centre];
+    pub const ALL: [Staggering; 4] = [Staggering::XFace, Staggering::YFace, Staggering::ZFace, Staggering::Centre];
 
     /// The face staggering of velocity component `axis` (0 → u, 1 → v, 2 → w).
     ///
@@ -257,11 +256,7 @@ impl FieldLayout {
     pub fn node_position(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
         let off = self.node_offset();
         let h = self.grid.h;
-        [
-            (i as f64 + off[0]) * h[0],
-            (j as f64 + off[1]) * h[1],
-            (k as f64 + off[2]) * h[2],
-        ]
+        [(i as f64 + off[0]) * h[0], (j as f64 + off[1]) * h[1], (k as f64 + off[2]) * h[2]]
     }
 
     /// Volume per node, `h_x h_y h_z` (the same for every node, boundary faces included).
@@ -352,10 +347,7 @@ fn stencil(kernel: Kernel, layout: &FieldLayout, dims: &[usize; 3], x: [f64; 3])
 
 fn check_positions(positions: &[[f64; 3]]) {
     for (k, x) in positions.iter().enumerate() {
-        assert!(
-            x.iter().all(|c| c.is_finite()),
-            "marker {k} has a non-finite position {x:?}"
-        );
+        assert!(x.iter().all(|c| c.is_finite()), "marker {k} has a non-finite position {x:?}");
     }
 }
 
@@ -370,13 +362,7 @@ fn check_positions(positions: &[[f64; 3]]) {
 /// # Panics
 /// If `positions.len() != values.len()`, `field.len() != layout.len()`, or a position
 /// is not finite.
-pub fn spread(
-    kernel: Kernel,
-    layout: &FieldLayout,
-    positions: &[[f64; 3]],
-    values: &[f64],
-    field: &mut [f64],
-) {
+pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], values: &[f64], field: &mut [f64]) {
     assert_eq!(positions.len(), values.len(), "one value per marker");
     assert_eq!(field.len(), layout.len(), "field length must match the layout");
     check_positions(positions);
@@ -417,13 +403,7 @@ pub fn spread(
 /// # Panics
 /// If `positions.len() != out.len()`, `field.len() != layout.len()`, or a position is
 /// not finite.
-pub fn interpolate(
-    kernel: Kernel,
-    layout: &FieldLayout,
-    field: &[f64],
-    positions: &[[f64; 3]],
-    out: &mut [f64],
-) {
+pub fn interpolate(kernel: Kernel, layout: &FieldLayout, field: &[f64], positions: &[[f64; 3]], out: &mut [f64]) {
     assert_eq!(positions.len(), out.len(), "one output per marker");
     assert_eq!(field.len(), layout.len(), "field length must match the layout");
     check_positions(positions);
@@ -462,14 +442,7 @@ pub fn interpolate(
 ///
 /// # Panics
 /// As [`spread`], per component.
-pub fn spread_vector(
-    kernel: Kernel,
-    grid: &Grid,
-    boundary: [Boundary; 3],
-    positions: &[[f64; 3]],
-    forces: &[[f64; 3]],
-    fields: [&mut [f64]; 3],
-) {
+pub fn spread_vector(kernel: Kernel, grid: &Grid, boundary: [Boundary; 3], positions: &[[f64; 3]], forces: &[[f64; 3]], fields: [&mut [f64]; 3]) {
     assert_eq!(positions.len(), forces.len(), "one force per marker");
     let mut comp = vec![0.0; forces.len()];
     for (a, field) in fields.into_iter().enumerate() {
@@ -486,14 +459,7 @@ pub fn spread_vector(
 ///
 /// # Panics
 /// As [`interpolate`], per component.
-pub fn interpolate_vector(
-    kernel: Kernel,
-    grid: &Grid,
-    boundary: [Boundary; 3],
-    fields: [&[f64]; 3],
-    positions: &[[f64; 3]],
-    out: &mut [[f64; 3]],
-) {
+pub fn interpolate_vector(kernel: Kernel, grid: &Grid, boundary: [Boundary; 3], fields: [&[f64]; 3], positions: &[[f64; 3]], out: &mut [[f64; 3]]) {
     assert_eq!(positions.len(), out.len(), "one output per marker");
     let mut comp = vec![0.0; positions.len()];
     for (a, field) in fields.into_iter().enumerate() {

@@ -231,7 +231,13 @@ impl MacLayout {
                 let g = bv.wall[a][usize::from(hi)][c];
                 Ghost { from: if hi { last } else { first }, coef: -1.0, data: 2.0 * g }
             }
-            (AxisKind::InflowOutflow, None) => if hi { copy(last, -1.0) } else { copy(first, 1.0) },
+            (AxisKind::InflowOutflow, None) => {
+                if hi {
+                    copy(last, -1.0)
+                } else {
+                    copy(first, 1.0)
+                }
+            }
             (AxisKind::InflowOutflow, Some(0)) => {
                 if hi {
                     // Mirror about the outflow face n: u_{n+1} = u_{n−1} (one cell: the inflow face).
@@ -244,7 +250,13 @@ impl MacLayout {
                     Ghost { from: first, coef: 0.0, data: self.inflow_at(other, bv) }
                 }
             }
-            (AxisKind::InflowOutflow, Some(_)) => if hi { copy(last, 1.0) } else { copy(first, -1.0) },
+            (AxisKind::InflowOutflow, Some(_)) => {
+                if hi {
+                    copy(last, 1.0)
+                } else {
+                    copy(first, -1.0)
+                }
+            }
         }
     }
 
@@ -266,18 +278,14 @@ impl MacLayout {
         let [nx, ny, _] = n;
         let dims = out.dims;
         // Interior rows (x fastest): one memcpy per (j, k) row.
-        out.data
-            .par_chunks_mut(dims[0] * dims[1])
-            .enumerate()
-            .filter(|(kp, _)| *kp >= 1 && *kp <= n[2])
-            .for_each(|(kp, slab)| {
-                let k = kp - 1;
-                for j in 0..ny {
-                    let src = &data[(j + ny * k) * nx..(j + ny * k + 1) * nx];
-                    let row = (j + 1) * dims[0] + 1;
-                    slab[row..row + nx].copy_from_slice(src);
-                }
-            });
+        out.data.par_chunks_mut(dims[0] * dims[1]).enumerate().filter(|(kp, _)| *kp >= 1 && *kp <= n[2]).for_each(|(kp, slab)| {
+            let k = kp - 1;
+            for j in 0..ny {
+                let src = &data[(j + ny * k) * nx..(j + ny * k + 1) * nx];
+                let row = (j + 1) * dims[0] + 1;
+                slab[row..row + nx].copy_from_slice(src);
+            }
+        });
         for a in 0..3 {
             let (b, d) = ((a + 1) % 3, (a + 2) % 3);
             let range = |ax: usize| -> std::ops::Range<isize> {

@@ -38,8 +38,8 @@
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity, Padded};
 use rayon::prelude::*;
 
-use crate::transforms::HelmholtzSolver;
 use crate::transforms::apply_operator;
+use crate::transforms::HelmholtzSolver;
 use crate::variable_viscosity::{EdgeAverage, StressOperator, ViscosityField};
 use crate::FluidError;
 
@@ -126,12 +126,12 @@ const COMPONENT: [&str; 3] = ["u", "v", "w"];
 pub struct NavierStokes {
     /// The layout.
     pub layout: MacLayout,
-    /// Kinematic viscosity ν (m²/s).
-    pub nu: f64,
-    /// Time step (s).
-    pub dt: f64,
+    /// Kinematic viscosity ν (m²/s); the viscous solvers are planned for it.
+    nu: f64,
+    /// Time step (s); the viscous solvers are planned for it.
+    dt: f64,
     /// Scheme of the viscous term.
-    pub scheme: TimeScheme,
+    scheme: TimeScheme,
     /// Velocity at the current time.
     pub vel: MacVelocity,
     /// Kinematic pressure p/ρ at the current time (m²/s², cells).
@@ -207,10 +207,7 @@ fn arg_max_abs(v: &[f64]) -> (usize, f64) {
 /// Index of the first non-finite value of `v`, if any.
 fn first_non_finite(v: &[f64]) -> Option<usize> {
     const CHUNK: usize = 1 << 15;
-    v.par_chunks(CHUNK)
-        .enumerate()
-        .filter_map(|(n, chunk)| chunk.iter().position(|x| !x.is_finite()).map(|m| n * CHUNK + m))
-        .min()
+    v.par_chunks(CHUNK).enumerate().filter_map(|(n, chunk)| chunk.iter().position(|x| !x.is_finite()).map(|m| n * CHUNK + m)).min()
 }
 
 fn max_abs(v: &[f64]) -> f64 {
@@ -293,13 +290,7 @@ impl NavierStokes {
                 let layout = &self.layout;
                 let solvers = velocity_solvers(layout, self.dt, max)?;
                 let op = StressOperator::new(field).map_err(bad)?;
-                self.variable = Some(VariableViscous {
-                    op,
-                    nu_ref: max,
-                    solvers,
-                    extrapolated: layout.zero_velocity(),
-                    applied: layout.zero_velocity(),
-                });
+                self.variable = Some(VariableViscous { op, nu_ref: max, solvers, extrapolated: layout.zero_velocity(), applied: layout.zero_velocity() });
             }
         }
         Ok(())
@@ -308,6 +299,22 @@ impl NavierStokes {
     /// Whether the step uses a variable viscosity.
     pub fn has_viscosity_field(&self) -> bool {
         self.variable.is_some()
+    }
+
+    /// The time step (s) the solver was planned for.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The kinematic viscosity ν (m²/s) the solver was planned for (outside a viscosity
+    /// field).
+    pub fn nu(&self) -> f64 {
+        self.nu
+    }
+
+    /// The scheme of the viscous term.
+    pub fn scheme(&self) -> TimeScheme {
+        self.scheme
     }
 
     /// Steps taken.
@@ -523,7 +530,8 @@ impl NavierStokes {
         if self.check_advective_limit && courant > MAX_COURANT && !viscous_control {
             let (term, c, m) = worst;
             let [i, j, k] = lay.component[c].ijk(m);
-            let dt_ok = (self.dt * MAX_COURANT / courant).max(if cell_reynolds <= MAX_CELL_REYNOLDS { self.dt * MAX_ADVECTIVE_DIFFUSIVE / damping } else { 0.0 });
+            let dt_ok =
+                (self.dt * MAX_COURANT / courant).max(if cell_reynolds <= MAX_CELL_REYNOLDS { self.dt * MAX_ADVECTIVE_DIFFUSIVE / damping } else { 0.0 });
             return Err(Instability {
                 check: "CFL",
                 detail: format!(
@@ -602,7 +610,8 @@ impl NavierStokes {
         let [nx, ny, nz] = g.n;
         match self.layout.kinds[0] {
             AxisKind::InflowOutflow if nx >= 2 => {
-                let layer = |i: usize| (0..nz).flat_map(|k| (0..ny).map(move |j| (j, k))).map(|(j, k)| self.pressure[g.idx(i, j, k)]).sum::<f64>() / (ny * nz) as f64;
+                let layer =
+                    |i: usize| (0..nz).flat_map(|k| (0..ny).map(move |j| (j, k))).map(|(j, k)| self.pressure[g.idx(i, j, k)]).sum::<f64>() / (ny * nz) as f64;
                 rho * (layer(0) - layer(nx - 1)) * nx as f64 / (nx as f64 - 1.0)
             }
             AxisKind::InflowOutflow => 0.0,

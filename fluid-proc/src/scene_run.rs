@@ -33,8 +33,7 @@ use crate::waveform::{SinusoidalKind, Waveform};
 use crate::Grid;
 
 /// Header of `series.csv`.
-pub const SERIES_HEADER: &str =
-    "t_s,inflow_velocity_m_s,flow_rate_m3_s,outflow_rate_m3_s,pressure_drop_pa,max_divergence,courant,shear_rate_1_s";
+pub const SERIES_HEADER: &str = "t_s,inflow_velocity_m_s,flow_rate_m3_s,outflow_rate_m3_s,pressure_drop_pa,max_divergence,courant,shear_rate_1_s";
 /// Header of `profile.csv` / `last_good_profile.csv`.
 pub const PROFILE_HEADER: &str = "y_m,z_m,u_m_s";
 /// Header of `centreline.csv` / `last_good_centreline.csv`.
@@ -65,11 +64,7 @@ pub struct FluidState {
 
 /// The `[fluid]` table of a scene, or an error naming the key.
 pub fn fluid_spec<'a>(scene: &'a Scene, path: &Path) -> Result<&'a FluidSpec, SceneError> {
-    scene.fluid.as_ref().ok_or_else(|| SceneError::Key {
-        path: path.into(),
-        key: "fluid".into(),
-        message: "missing: fluid-proc needs a [fluid] table".into(),
-    })
+    scene.fluid.as_ref().ok_or_else(|| SceneError::Key { path: path.into(), key: "fluid".into(), message: "missing: fluid-proc needs a [fluid] table".into() })
 }
 
 /// Builds the inflow waveform of `[fluid.inflow]` with the validating constructors of
@@ -114,9 +109,9 @@ pub fn grid_of(f: &FluidSpec) -> Grid {
     Grid { n: f.cells, h: [ext[0] / nx as f64, ext[1] / ny as f64, ext[2] / nz as f64] }
 }
 
-/// Number of time steps of a `[fluid]` table: duration / time_step rounded to nearest.
+/// Number of time steps of a `[fluid]` table ([`scene::steps_for`] of its duration and step).
 pub fn steps_of(f: &FluidSpec) -> u64 {
-    (f.duration.si() / f.time_step.si()).round().max(1.0) as u64
+    scene::steps_for(f.duration.si(), f.time_step.si())
 }
 
 /// The axis kinds of a backend.
@@ -217,6 +212,13 @@ fn drive_of(f: &FluidSpec, grid: &Grid, scene_path: &Path) -> Result<Drive, Scen
 /// Builds everything a run needs (drive, solver) so that a scene that cannot run is
 /// refused (exit 2) before anything is written.
 pub fn preflight(scene: &Scene, scene_path: &Path) -> Result<(Drive, NavierStokes), SceneError> {
+    let dt = fluid_spec(scene, scene_path)?.time_step.si();
+    solver_for(scene, scene_path, dt)
+}
+
+/// The drive and the solver of the scene's `[fluid]` table planned for the step `dt_s`
+/// (s): [`preflight`] with `fluid.time_step`, a coupled run with its plan's step.
+pub fn solver_for(scene: &Scene, scene_path: &Path, dt_s: f64) -> Result<(Drive, NavierStokes), SceneError> {
     let f = fluid_spec(scene, scene_path)?;
     let grid = grid_of(f);
     let drive = drive_of(f, &grid, scene_path)?;
@@ -227,7 +229,7 @@ pub fn preflight(scene: &Scene, scene_path: &Path) -> Result<(Drive, NavierStoke
     let nu = f.viscosity.si() / f.density.si();
     let err = |e: crate::FluidError| SceneError::Key { path: scene_path.into(), key: "fluid".into(), message: e.to_string() };
     let layout = MacLayout::new(grid, axis_kinds(f.backend)).map_err(err)?;
-    let solver = NavierStokes::new(layout, nu, f.time_step.si(), scheme).map_err(err)?;
+    let solver = NavierStokes::new(layout, nu, dt_s, scheme).map_err(err)?;
     Ok((drive, solver))
 }
 
@@ -385,7 +387,7 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
         "backend": f.backend.name(),
         "cells": grid.n,
         "spacing_m": grid.h,
-        "kinematic_viscosity_m2_s": solver.nu,
+        "kinematic_viscosity_m2_s": solver.nu(),
         "time_step_s": dt,
         "steps": steps_done,
         "final_time_s": last.0,
@@ -398,12 +400,5 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
         "length_m": lx,
         "files": files,
     });
-    Ok(ParticipantReport {
-        participant: "fluid-proc".into(),
-        status,
-        message,
-        steps: steps_done,
-        wall_time_s: start.elapsed().as_secs_f64(),
-        results,
-    })
+    Ok(ParticipantReport { participant: "fluid-proc".into(), status, message, steps: steps_done, wall_time_s: start.elapsed().as_secs_f64(), results })
 }

@@ -104,15 +104,8 @@ pub enum Bc {
 
 impl Bc {
     /// All variants, for tests and tables.
-    pub const ALL: [Bc; 7] = [
-        Bc::DirichletNode,
-        Bc::DirichletFace,
-        Bc::NeumannFace,
-        Bc::DirichletNeumann,
-        Bc::NeumannDirichlet,
-        Bc::DirichletNeumannNode,
-        Bc::Periodic,
-    ];
+    pub const ALL: [Bc; 7] =
+        [Bc::DirichletNode, Bc::DirichletFace, Bc::NeumannFace, Bc::DirichletNeumann, Bc::NeumannDirichlet, Bc::DirichletNeumannNode, Bc::Periodic];
 
     /// The 1-D eigenvalues of `−d²/dx²_h` (so ≥ 0) with `n` unknowns and spacing `h`,
     /// indexed like the spectral output of [`Transform1d::forward`].
@@ -126,9 +119,7 @@ impl Bc {
                     Bc::DirichletNode => pi * (kf + 1.0) / (nf + 1.0),
                     Bc::DirichletFace => pi * (kf + 1.0) / nf,
                     Bc::NeumannFace => pi * kf / nf,
-                    Bc::DirichletNeumann | Bc::NeumannDirichlet | Bc::DirichletNeumannNode => {
-                        pi * (2.0 * kf + 1.0) / (2.0 * nf)
-                    }
+                    Bc::DirichletNeumann | Bc::NeumannDirichlet | Bc::DirichletNeumannNode => pi * (2.0 * kf + 1.0) / (2.0 * nf),
                     Bc::Periodic => 2.0 * pi * kf / nf,
                 };
                 // 2 − 2cos θ = 4 sin²(θ/2), exact zero at θ = 0 and no cancellation near it.
@@ -177,22 +168,12 @@ enum Plan {
 enum PairPlan {
     /// DCT-II/III and DST-II/III (Makhoul): one N-point FFT per two lines;
     /// `tw[k] = ½ (cos, sin)(πk/2N)`.
-    Type23 {
-        fft: Arc<dyn Fft<f64>>,
-        tw: Arc<[Complex<f64>]>,
-    },
+    Type23 { fft: Arc<dyn Fft<f64>>, tw: Arc<[Complex<f64>]> },
     /// DCT-IV/DST-IV of even N: one N/2-point FFT per line (already waste-free);
     /// `pre[j] = e^{−iπ(4j+1)/4N}`, `post[k] = e^{−iπk/N}`.
-    Type4 {
-        fft: Arc<dyn Fft<f64>>,
-        pre: Arc<[Complex<f64>]>,
-        post: Arc<[Complex<f64>]>,
-    },
+    Type4 { fft: Arc<dyn Fft<f64>>, pre: Arc<[Complex<f64>]>, post: Arc<[Complex<f64>]> },
     /// DST-I (FFTPACK's sint): one (N+1)-point FFT per two lines; `sin[j] = sin(πj/(N+1))`.
-    Dst1 {
-        fft: Arc<dyn Fft<f64>>,
-        sin: Arc<[f64]>,
-    },
+    Dst1 { fft: Arc<dyn Fft<f64>>, sin: Arc<[f64]> },
     /// Hartley: one N-point FFT per two lines.
     Hartley(Arc<dyn Fft<f64>>),
     /// No paired algorithm (DCT-IV/DST-IV of odd N): two single-line rustdct calls.
@@ -235,12 +216,7 @@ impl Transform1d {
         Self::with_planners(bc, n, &mut dct, &mut FftPlanner::new())
     }
 
-    fn with_planners(
-        bc: Bc,
-        n: usize,
-        dct: &mut DctPlanner<f64>,
-        fft: &mut FftPlanner<f64>,
-    ) -> Result<Self, FluidError> {
+    fn with_planners(bc: Bc, n: usize, dct: &mut DctPlanner<f64>, fft: &mut FftPlanner<f64>) -> Result<Self, FluidError> {
         if n == 0 {
             return Err(FluidError::InvalidGrid("a transform needs n ≥ 1".into()));
         }
@@ -250,34 +226,18 @@ impl Transform1d {
             Bc::DirichletNode => {
                 let m = n + 1;
                 let sin = (0..m).map(|j| (pi * j as f64 / m as f64).sin()).collect();
-                (
-                    Plan::Dst1(dct.plan_dst1(n)),
-                    PairPlan::Dst1 {
-                        fft: fft.plan_fft_forward(m),
-                        sin,
-                    },
-                )
+                (Plan::Dst1(dct.plan_dst1(n)), PairPlan::Dst1 { fft: fft.plan_fft_forward(m), sin })
             }
             Bc::DirichletFace | Bc::NeumannFace | Bc::DirichletNeumannNode => {
-                let tw = (0..n)
-                    .map(|k| 0.5 * unit(pi * k as f64 / (2.0 * nf)))
-                    .collect();
-                (
-                    Plan::Type23(dct.plan_dct2(n)),
-                    PairPlan::Type23 {
-                        fft: fft.plan_fft_forward(n),
-                        tw,
-                    },
-                )
+                let tw = (0..n).map(|k| 0.5 * unit(pi * k as f64 / (2.0 * nf))).collect();
+                (Plan::Type23(dct.plan_dct2(n)), PairPlan::Type23 { fft: fft.plan_fft_forward(n), tw })
             }
             Bc::DirichletNeumann | Bc::NeumannDirichlet => {
                 let pair = if n % 2 == 0 {
                     let m = n / 2;
                     PairPlan::Type4 {
                         fft: fft.plan_fft_forward(m),
-                        pre: (0..m)
-                            .map(|j| unit(-pi * (4 * j + 1) as f64 / (4.0 * nf)))
-                            .collect(),
+                        pre: (0..m).map(|j| unit(-pi * (4 * j + 1) as f64 / (4.0 * nf))).collect(),
                         post: (0..m).map(|k| unit(-pi * k as f64 / nf)).collect(),
                     }
                 } else {
@@ -327,21 +287,13 @@ impl Transform1d {
             Plan::Hartley(p) => (0, self.n, p.get_inplace_scratch_len()),
         };
         let (z, zs) = match &self.pair {
-            PairPlan::Type23 { fft, .. }
-            | PairPlan::Type4 { fft, .. }
-            | PairPlan::Dst1 { fft, .. }
-            | PairPlan::Hartley(fft) => (fft.len(), fft.get_outofplace_scratch_len()),
+            PairPlan::Type23 { fft, .. } | PairPlan::Type4 { fft, .. } | PairPlan::Dst1 { fft, .. } | PairPlan::Hartley(fft) => {
+                (fft.len(), fft.get_outofplace_scratch_len())
+            }
             PairPlan::Single => (0, 0),
         };
         let zero = Complex::new(0.0, 0.0);
-        LineScratch {
-            real: vec![0.0; real],
-            cplx: vec![zero; cplx],
-            fft: vec![zero; fft],
-            zi: vec![zero; z],
-            zo: vec![zero; z],
-            zs: vec![zero; zs],
-        }
+        LineScratch { real: vec![0.0; real], cplx: vec![zero; cplx], fft: vec![zero; fft], zi: vec![zero; z], zo: vec![zero; z], zs: vec![zero; zs] }
     }
 
     /// Values → modal coefficients, in place (`line.len()` must be `len()`); rustdct.
@@ -352,9 +304,7 @@ impl Transform1d {
             (Plan::Type23(p), Bc::DirichletFace) => p.process_dst2_with_scratch(line, &mut s.real),
             (Plan::Type23(p), Bc::NeumannFace) => p.process_dct2_with_scratch(line, &mut s.real),
             (Plan::Type23(p), _) => p.process_dst3_with_scratch(line, &mut s.real),
-            (Plan::Type4(p), Bc::DirichletNeumann) => {
-                p.process_dst4_with_scratch(line, &mut s.real)
-            }
+            (Plan::Type4(p), Bc::DirichletNeumann) => p.process_dst4_with_scratch(line, &mut s.real),
             (Plan::Type4(p), _) => p.process_dct4_with_scratch(line, &mut s.real),
             (Plan::Hartley(p), _) => hartley(p.as_ref(), line, s),
         }
@@ -368,9 +318,7 @@ impl Transform1d {
             (Plan::Type23(p), Bc::DirichletFace) => p.process_dst3_with_scratch(line, &mut s.real),
             (Plan::Type23(p), Bc::NeumannFace) => p.process_dct3_with_scratch(line, &mut s.real),
             (Plan::Type23(p), _) => p.process_dst2_with_scratch(line, &mut s.real),
-            (Plan::Type4(p), Bc::DirichletNeumann) => {
-                p.process_dst4_with_scratch(line, &mut s.real)
-            }
+            (Plan::Type4(p), Bc::DirichletNeumann) => p.process_dst4_with_scratch(line, &mut s.real),
             (Plan::Type4(p), _) => p.process_dct4_with_scratch(line, &mut s.real),
             (Plan::Hartley(p), _) => hartley(p.as_ref(), line, s),
         }
@@ -388,10 +336,7 @@ impl Transform1d {
     }
 
     fn pair(&self, a: &mut [f64], b: &mut [f64], s: &mut LineScratch, forward: bool) {
-        assert!(
-            a.len() == self.n && b.len() == self.n,
-            "Transform1d: a line has the wrong length"
-        );
+        assert!(a.len() == self.n && b.len() == self.n, "Transform1d: a line has the wrong length");
         match &self.pair {
             PairPlan::Type23 { fft, tw } => {
                 let f = fft.as_ref();
@@ -482,23 +427,12 @@ fn run_fft(fft: &dyn Fft<f64>, s: &mut LineScratch) {
 /// `V_b[k] = (Z[k] − Z̄[N−k])/2i`, and `X[k] = Re(e^{−iπk/2N} V[k])` (DST-II: `X` reversed).
 /// Modes k and N−k are computed together from `Z[k]`, `Z[N−k]` (twiddle of N−k: the
 /// swapped twiddle of k).
-fn type2_pair<const DST: bool>(
-    fft: &dyn Fft<f64>,
-    tw: &[Complex<f64>],
-    a: &mut [f64],
-    b: &mut [f64],
-    s: &mut LineScratch,
-) {
+fn type2_pair<const DST: bool>(fft: &dyn Fft<f64>, tw: &[Complex<f64>], a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
     let n = a.len();
     let h = n.div_ceil(2);
     let sg = if DST { -1.0 } else { 1.0 };
     let (even, odd) = s.zi[..n].split_at_mut(h);
-    for (((e, o), pa), pb) in even
-        .iter_mut()
-        .zip(odd.iter_mut().rev())
-        .zip(a.chunks_exact(2))
-        .zip(b.chunks_exact(2))
-    {
+    for (((e, o), pa), pb) in even.iter_mut().zip(odd.iter_mut().rev()).zip(a.chunks_exact(2)).zip(b.chunks_exact(2)) {
         *e = Complex::new(pa[0], pb[0]);
         *o = Complex::new(sg * pa[1], sg * pb[1]);
     }
@@ -534,13 +468,7 @@ fn type2_pair<const DST: bool>(
 /// e^{−iπk/2N}/2` (with `X[N] = 0`; DST-III reads `X` reversed) is Hermitian-symmetric per
 /// line, so `FFT_N(z)` carries line a in its real and line b in its imaginary part; the
 /// even/odd permutation (odd samples negated for DST-III) puts the samples in place.
-fn type3_pair<const DST: bool>(
-    fft: &dyn Fft<f64>,
-    tw: &[Complex<f64>],
-    a: &mut [f64],
-    b: &mut [f64],
-    s: &mut LineScratch,
-) {
+fn type3_pair<const DST: bool>(fft: &dyn Fft<f64>, tw: &[Complex<f64>], a: &mut [f64], b: &mut [f64], s: &mut LineScratch) {
     let n = a.len();
     let h = n.div_ceil(2);
     // Position of spectral entry k.
@@ -565,12 +493,7 @@ fn type3_pair<const DST: bool>(
     run_fft(fft, s);
     let sg = if DST { -1.0 } else { 1.0 };
     let (even, odd) = s.zo[..n].split_at(h);
-    for (((pa, pb), e), o) in a
-        .chunks_exact_mut(2)
-        .zip(b.chunks_exact_mut(2))
-        .zip(even.iter())
-        .zip(odd.iter().rev())
-    {
+    for (((pa, pb), e), o) in a.chunks_exact_mut(2).zip(b.chunks_exact_mut(2)).zip(even.iter()).zip(odd.iter().rev()) {
         pa[0] = e.re;
         pb[0] = e.im;
         pa[1] = sg * o.re;
@@ -586,26 +509,11 @@ fn type3_pair<const DST: bool>(
 /// one N/2-point FFT: `z[j] = (x[2j] + i x[N−1−2j]) e^{−iπ(4j+1)/4N}`,
 /// `W[k] = e^{−iπk/N} FFT(z)[k]`, `X[2k] = Re W[k]`, `X[N−1−2k] = −Im W[k]`.
 /// DST-IV(x)[k] = (−1)^k DCT-IV(reversed x)[k].
-fn type4_line<const DST: bool>(
-    fft: &dyn Fft<f64>,
-    pre: &[Complex<f64>],
-    post: &[Complex<f64>],
-    x: &mut [f64],
-    s: &mut LineScratch,
-) {
+fn type4_line<const DST: bool>(fft: &dyn Fft<f64>, pre: &[Complex<f64>], post: &[Complex<f64>], x: &mut [f64], s: &mut LineScratch) {
     let m = x.len() / 2;
-    for (((z, p), lo), hi) in s.zi[..m]
-        .iter_mut()
-        .zip(pre.iter())
-        .zip(x.chunks_exact(2))
-        .zip(x.chunks_exact(2).rev())
-    {
+    for (((z, p), lo), hi) in s.zi[..m].iter_mut().zip(pre.iter()).zip(x.chunks_exact(2)).zip(x.chunks_exact(2).rev()) {
         // lo = (x[2j], x[2j+1]), hi = (x[N−2−2j], x[N−1−2j]).
-        let c = if DST {
-            Complex::new(hi[1], lo[0])
-        } else {
-            Complex::new(lo[0], hi[1])
-        };
+        let c = if DST { Complex::new(hi[1], lo[0]) } else { Complex::new(lo[0], hi[1]) };
         *z = c * p;
     }
     run_fft(fft, s);
@@ -713,14 +621,10 @@ struct SlabScratch {
 
 fn check_coefficients(alpha: f64, beta: f64) -> Result<(), FluidError> {
     if !(alpha.is_finite() && beta.is_finite() && alpha >= 0.0 && beta >= 0.0) {
-        return Err(FluidError::InvalidCoefficients(format!(
-            "α = {alpha}, β = {beta}: both must be finite and ≥ 0"
-        )));
+        return Err(FluidError::InvalidCoefficients(format!("α = {alpha}, β = {beta}: both must be finite and ≥ 0")));
     }
     if alpha == 0.0 && beta == 0.0 {
-        return Err(FluidError::InvalidCoefficients(
-            "α = β = 0: the operator is zero".into(),
-        ));
+        return Err(FluidError::InvalidCoefficients("α = β = 0: the operator is zero".into()));
     }
     Ok(())
 }
@@ -760,16 +664,7 @@ impl HelmholtzSolver {
         let lambda = [0, 1, 2].map(|a| bc[a].eigenvalues(grid.n[a], grid.h[a]));
         let inv_norm = 1.0 / (tr[0].norm() * tr[1].norm() * tr[2].norm());
         let singular = alpha == 0.0 && bc.iter().all(|b| b.has_null_mode());
-        Ok(Self {
-            grid,
-            bc,
-            alpha,
-            beta,
-            tr,
-            lambda,
-            inv_norm,
-            singular,
-        })
+        Ok(Self { grid, bc, alpha, beta, tr, lambda, inv_norm, singular })
     }
 
     /// The grid.
@@ -800,32 +695,22 @@ impl HelmholtzSolver {
     pub fn solve(&mut self, f: &[f64], out: &mut [f64]) {
         let n = self.grid.len();
         assert_eq!(f.len(), n, "HelmholtzSolver::solve: f has the wrong length");
-        assert_eq!(
-            out.len(),
-            n,
-            "HelmholtzSolver::solve: out has the wrong length"
-        );
+        assert_eq!(out.len(), n, "HelmholtzSolver::solve: out has the wrong length");
         let [nx, ny, nz] = self.grid.n;
         let [tx, ty, tz] = &self.tr;
         let [lx, ly, lz] = &self.lambda;
         let (alpha, beta, inv_norm) = (self.alpha, self.beta, self.inv_norm);
-        let slab_scratch = || SlabScratch {
-            x: tx.scratch(),
-            y: ty.scratch(),
-            t: vec![0.0; nx * ny],
-        };
+        let slab_scratch = || SlabScratch { x: tx.scratch(), y: ty.scratch(), t: vec![0.0; nx * ny] };
 
         // Pass 1: forward x and y within each z-slab (y-lines made contiguous by a local
         // transpose of the slab, which stays in cache).
-        out.par_chunks_mut(nx * ny)
-            .zip(f.par_chunks(nx * ny))
-            .for_each_init(slab_scratch, |s, (slab, src)| {
-                slab.copy_from_slice(src);
-                tx.lines(slab, &mut s.x, true);
-                transpose(slab, &mut s.t, ny, nx);
-                ty.lines(&mut s.t, &mut s.y, true);
-                transpose(&s.t, slab, nx, ny);
-            });
+        out.par_chunks_mut(nx * ny).zip(f.par_chunks(nx * ny)).for_each_init(slab_scratch, |s, (slab, src)| {
+            slab.copy_from_slice(src);
+            tx.lines(slab, &mut s.x, true);
+            transpose(slab, &mut s.t, ny, nx);
+            ty.lines(&mut s.t, &mut s.y, true);
+            transpose(&s.t, slab, nx, ny);
+        });
 
         // Pass 2: per y-plane j, gather its z-lines (the rows (k, j) of every slab k, which
         // no other plane touches) into a plane buffer (layout [i][k], z fastest), forward
@@ -879,13 +764,12 @@ impl HelmholtzSolver {
         );
 
         // Pass 3: inverse y and x per z-slab.
-        out.par_chunks_mut(nx * ny)
-            .for_each_init(slab_scratch, |s, slab| {
-                transpose(slab, &mut s.t, ny, nx);
-                ty.lines(&mut s.t, &mut s.y, false);
-                transpose(&s.t, slab, nx, ny);
-                tx.lines(slab, &mut s.x, false);
-            });
+        out.par_chunks_mut(nx * ny).for_each_init(slab_scratch, |s, slab| {
+            transpose(slab, &mut s.t, ny, nx);
+            ty.lines(&mut s.t, &mut s.y, false);
+            transpose(&s.t, slab, nx, ny);
+            tx.lines(slab, &mut s.x, false);
+        });
     }
 
     /// Applies this solver's operator: `out = (α I − β L_h) u` (see [`apply_operator`]).
@@ -918,24 +802,19 @@ pub fn apply_operator(grid: &Grid, bc: [Bc; 3], alpha: f64, beta: f64, u: &[f64]
     };
     let (tx, ty, tz) = (table(0), table(1), table(2));
     let ih2 = grid.h.map(|h| 1.0 / (h * h));
-    out.par_chunks_mut(nx * ny)
-        .enumerate()
-        .for_each(|(k, slab)| {
-            let [zl, zh] = tz[k];
-            for j in 0..ny {
-                let [yl, yh] = ty[j];
-                for i in 0..nx {
-                    let [xl, xh] = tx[i];
-                    let c = u[grid.idx(i, j, k)];
-                    let d2x =
-                        xl.1 * u[grid.idx(xl.0, j, k)] + xh.1 * u[grid.idx(xh.0, j, k)] - 2.0 * c;
-                    let d2y =
-                        yl.1 * u[grid.idx(i, yl.0, k)] + yh.1 * u[grid.idx(i, yh.0, k)] - 2.0 * c;
-                    let d2z =
-                        zl.1 * u[grid.idx(i, j, zl.0)] + zh.1 * u[grid.idx(i, j, zh.0)] - 2.0 * c;
-                    let lap = d2x * ih2[0] + d2y * ih2[1] + d2z * ih2[2];
-                    slab[j * nx + i] = alpha * c - beta * lap;
-                }
+    out.par_chunks_mut(nx * ny).enumerate().for_each(|(k, slab)| {
+        let [zl, zh] = tz[k];
+        for j in 0..ny {
+            let [yl, yh] = ty[j];
+            for i in 0..nx {
+                let [xl, xh] = tx[i];
+                let c = u[grid.idx(i, j, k)];
+                let d2x = xl.1 * u[grid.idx(xl.0, j, k)] + xh.1 * u[grid.idx(xh.0, j, k)] - 2.0 * c;
+                let d2y = yl.1 * u[grid.idx(i, yl.0, k)] + yh.1 * u[grid.idx(i, yh.0, k)] - 2.0 * c;
+                let d2z = zl.1 * u[grid.idx(i, j, zl.0)] + zh.1 * u[grid.idx(i, j, zh.0)] - 2.0 * c;
+                let lap = d2x * ih2[0] + d2y * ih2[1] + d2z * ih2[2];
+                slab[j * nx + i] = alpha * c - beta * lap;
             }
-        });
+        }
+    });
 }

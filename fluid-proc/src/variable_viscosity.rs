@@ -241,18 +241,10 @@ impl ViscosityField {
     pub fn new(cells: Grid, mu: Vec<f64>, average: EdgeAverage) -> Result<Self, ViscousError> {
         let cells = Grid::new(cells.n, cells.h)?;
         if mu.len() != cells.len() {
-            return Err(ViscousError::InvalidViscosity(format!(
-                "{} cell values for a grid of {} cells",
-                mu.len(),
-                cells.len()
-            )));
+            return Err(ViscousError::InvalidViscosity(format!("{} cell values for a grid of {} cells", mu.len(), cells.len())));
         }
         if let Some(p) = mu.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
-            return Err(ViscousError::InvalidViscosity(format!(
-                "μ = {} at cell {:?}: must be finite and > 0",
-                mu[p],
-                cells.ijk(p)
-            )));
+            return Err(ViscousError::InvalidViscosity(format!("μ = {} at cell {:?}: must be finite and > 0", mu[p], cells.ijk(p))));
         }
         let [nx, ny, nz] = cells.n;
         let c = |i: usize, j: usize, k: usize| mu[cells.idx(i, j, k)];
@@ -266,8 +258,7 @@ impl ViscosityField {
             for j in 0..=ny {
                 for i in 0..nx {
                     let (jl, jh) = (lo(j), hi(j, ny));
-                    xy[i + nx * (j + (ny + 1) * k)] =
-                        average.mean4(c(im(i), jl, k), c(i, jl, k), c(im(i), jh, k), c(i, jh, k));
+                    xy[i + nx * (j + (ny + 1) * k)] = average.mean4(c(im(i), jl, k), c(i, jl, k), c(im(i), jh, k), c(i, jh, k));
                 }
             }
         }
@@ -276,8 +267,7 @@ impl ViscosityField {
             for j in 0..ny {
                 for i in 0..nx {
                     let (kl, kh) = (lo(k), hi(k, nz));
-                    xz[i + nx * (j + ny * k)] =
-                        average.mean4(c(im(i), j, kl), c(i, j, kl), c(im(i), j, kh), c(i, j, kh));
+                    xz[i + nx * (j + ny * k)] = average.mean4(c(im(i), j, kl), c(i, j, kl), c(im(i), j, kh), c(i, j, kh));
                 }
             }
         }
@@ -286,8 +276,7 @@ impl ViscosityField {
             for j in 0..=ny {
                 for i in 0..nx {
                     let (jl, jh, kl, kh) = (lo(j), hi(j, ny), lo(k), hi(k, nz));
-                    yz[i + nx * (j + (ny + 1) * k)] =
-                        average.mean4(c(i, jl, kl), c(i, jh, kl), c(i, jl, kh), c(i, jh, kh));
+                    yz[i + nx * (j + (ny + 1) * k)] = average.mean4(c(i, jl, kl), c(i, jh, kl), c(i, jl, kh), c(i, jh, kh));
                 }
             }
         }
@@ -306,13 +295,7 @@ impl ViscosityField {
     /// μ = μ_o + (μ_i − μ_o) I from a cell-centred indicator I (1 inside the cell, 0 in the
     /// plasma). Values are clamped to [0, 1] (a spread or smoothed indicator over- and
     /// undershoots slightly); NaN is an error.
-    pub fn from_indicator(
-        cells: Grid,
-        indicator: &[f64],
-        mu_outer: f64,
-        mu_inner: f64,
-        average: EdgeAverage,
-    ) -> Result<Self, ViscousError> {
+    pub fn from_indicator(cells: Grid, indicator: &[f64], mu_outer: f64, mu_inner: f64, average: EdgeAverage) -> Result<Self, ViscousError> {
         for (name, m) in [("μ_o", mu_outer), ("μ_i", mu_inner)] {
             if !(m.is_finite() && m > 0.0) {
                 return Err(ViscousError::InvalidViscosity(format!("{name} = {m}: must be finite and > 0")));
@@ -405,10 +388,7 @@ impl StressOperator {
     /// Replaces the viscosity (same cell grid).
     pub fn set_viscosity(&mut self, mu: ViscosityField) -> Result<(), ViscousError> {
         if mu.cells != self.comps.cells {
-            return Err(ViscousError::InvalidViscosity(format!(
-                "viscosity grid {:?} differs from the operator's {:?}",
-                mu.cells, self.comps.cells
-            )));
+            return Err(ViscousError::InvalidViscosity(format!("viscosity grid {:?} differs from the operator's {:?}", mu.cells, self.comps.cells)));
         }
         self.mu = mu;
         Ok(())
@@ -477,10 +457,7 @@ impl StressOperator {
                     } else if j == ny {
                         (-2.0 * u[iu(i, ny - 1, k)] / hy, 0.0)
                     } else {
-                        (
-                            (u[iu(i, j, k)] - u[iu(i, j - 1, k)]) / hy,
-                            (v[iv(i, j - 1, k)] - v[iv(im(i), j - 1, k)]) / hx,
-                        )
+                        ((u[iu(i, j, k)] - u[iu(i, j - 1, k)]) / hy, (v[iv(i, j - 1, k)] - v[iv(im(i), j - 1, k)]) / hx)
                     };
                     let e = i + nx * j;
                     s[e] = mu.xy[e + nx * (ny + 1) * k] * (dyu + dxv);
@@ -496,10 +473,7 @@ impl StressOperator {
                     } else if k == nz {
                         (-2.0 * u[iu(i, j, nz - 1)] / hz, 0.0)
                     } else {
-                        (
-                            (u[iu(i, j, k)] - u[iu(i, j, k - 1)]) / hz,
-                            (w[iw(i, j, k - 1)] - w[iw(im(i), j, k - 1)]) / hx,
-                        )
+                        ((u[iu(i, j, k)] - u[iu(i, j, k - 1)]) / hz, (w[iw(i, j, k - 1)] - w[iw(im(i), j, k - 1)]) / hx)
                     };
                     let e = i + nx * j;
                     s[e] = mu.xz[e + nx * ny * k] * (dzu + dxw);
@@ -672,8 +646,7 @@ fn lanczos_extremes(alphas: &[f64], betas: &[f64]) -> [f64; 2] {
     if m == 0 {
         return [1.0, 1.0];
     }
-    let diag: Vec<f64> =
-        (0..m).map(|j| 1.0 / alphas[j] + if j > 0 { betas[j - 1] / alphas[j - 1] } else { 0.0 }).collect();
+    let diag: Vec<f64> = (0..m).map(|j| 1.0 / alphas[j] + if j > 0 { betas[j - 1] / alphas[j - 1] } else { 0.0 }).collect();
     let off2: Vec<f64> = (0..m.saturating_sub(1)).map(|j| betas[j] / (alphas[j] * alphas[j])).collect();
     // Number of eigenvalues below x.
     let below = |x: f64| {
@@ -690,9 +663,7 @@ fn lanczos_extremes(alphas: &[f64], betas: &[f64]) -> [f64; 2] {
         }
         count
     };
-    let radius = |j: usize| {
-        (if j > 0 { off2[j - 1].sqrt() } else { 0.0 }) + if j + 1 < m { off2[j].sqrt() } else { 0.0 }
-    };
+    let radius = |j: usize| (if j > 0 { off2[j - 1].sqrt() } else { 0.0 }) + if j + 1 < m { off2[j].sqrt() } else { 0.0 };
     let lo0 = (0..m).map(|j| diag[j] - radius(j)).fold(f64::INFINITY, f64::min);
     let hi0 = (0..m).map(|j| diag[j] + radius(j)).fold(f64::NEG_INFINITY, f64::max);
     let kth = |k: usize| {
@@ -776,11 +747,8 @@ fn scaling(comps: &ChannelComponents, mu: &ViscosityField, mu_ref: f64, kind: Sc
 fn dot(a: &[Vec<f64>; 3], b: &[Vec<f64>; 3]) -> f64 {
     let mut total = 0.0;
     for c in 0..3 {
-        let parts: Vec<f64> = a[c]
-            .par_chunks(REDUCE_CHUNK)
-            .zip(b[c].par_chunks(REDUCE_CHUNK))
-            .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
-            .collect();
+        let parts: Vec<f64> =
+            a[c].par_chunks(REDUCE_CHUNK).zip(b[c].par_chunks(REDUCE_CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).collect();
         total += parts.iter().sum::<f64>();
     }
     total
@@ -796,19 +764,7 @@ impl VariableViscositySolver {
         let pre = preconditioners(&op.comps, alpha * rho, mu_ref)?;
         let scale = scaling(&op.comps, &op.mu, mu_ref, options.scaling);
         let zero = op.comps.zero_velocity();
-        Ok(Self {
-            op,
-            alpha,
-            rho,
-            options,
-            mu_ref,
-            pre,
-            scale,
-            r: zero.clone(),
-            z: zero.clone(),
-            p: zero.clone(),
-            q: zero,
-        })
+        Ok(Self { op, alpha, rho, options, mu_ref, pre, scale, r: zero.clone(), z: zero.clone(), p: zero.clone(), q: zero })
     }
 
     /// The channel grids.
@@ -895,12 +851,7 @@ impl VariableViscositySolver {
         }
         if fnorm == 0.0 {
             u.iter_mut().for_each(|c| c.iter_mut().for_each(|x| *x = 0.0));
-            return Ok(SolveStats {
-                iterations: 0,
-                relative_residual: 0.0,
-                initial_relative_residual: 0.0,
-                eigenvalue_estimate: [1.0, 1.0],
-            });
+            return Ok(SolveStats { iterations: 0, relative_residual: 0.0, initial_relative_residual: 0.0, eigenvalue_estimate: [1.0, 1.0] });
         }
         let ar = self.alpha * self.rho;
         // r = f − (αρ + A) u.
@@ -913,12 +864,7 @@ impl VariableViscositySolver {
             return Err(ViscousError::Breakdown { iteration: 0, reason: format!("initial residual {initial}") });
         }
         if initial <= tol {
-            return Ok(SolveStats {
-                iterations: 0,
-                relative_residual: initial,
-                initial_relative_residual: initial,
-                eigenvalue_estimate: [1.0, 1.0],
-            });
+            return Ok(SolveStats { iterations: 0, relative_residual: initial, initial_relative_residual: initial, eigenvalue_estimate: [1.0, 1.0] });
         }
         self.precondition();
         for c in 0..3 {

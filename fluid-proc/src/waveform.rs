@@ -53,8 +53,7 @@ pub const PAPER_LENGTH_SCALE: f64 = 8.0e-6;
 /// 3.25, 4.34 mm/s (line 385 and `tab:validation_summary` lines 608–613). ψ6 is 4.35 in
 /// the text and 4.34 in the table (PHYSICS §1.13); the table value is taken, as in the
 /// results text (line 429).
-pub const PAPER_STEPWISE_FORWARD_VELOCITIES: [f64; 6] =
-    [1.05e-3, 1.56e-3, 2.1e-3, 2.17e-3, 3.25e-3, 4.34e-3];
+pub const PAPER_STEPWISE_FORWARD_VELOCITIES: [f64; 6] = [1.05e-3, 1.56e-3, 2.1e-3, 2.17e-3, 3.25e-3, 4.34e-3];
 
 /// The amplitudes `A = U1, U2, U3` of the sinusoidal cases (m/s): 1, 1.5, 2 mm/s
 /// (`tab:summary_factors`, lines 644–646; `U4 = 6 mm/s`, line 647, is used only by `I0`).
@@ -94,9 +93,7 @@ pub enum WaveformError {
         found: String,
     },
     /// A data row does not have exactly two comma-separated fields.
-    #[error(
-        "waveform CSV line {line}: {found} field(s) (accepted exactly 2: time_s,velocity_m_s)"
-    )]
+    #[error("waveform CSV line {line}: {found} field(s) (accepted exactly 2: time_s,velocity_m_s)")]
     FieldCount {
         /// 1-based line number.
         line: usize,
@@ -286,20 +283,11 @@ pub enum Waveform {
 }
 
 /// Checks a scalar parameter with `ok`, or names it in the error.
-fn check(
-    name: &'static str,
-    value: f64,
-    ok: bool,
-    accepted: &'static str,
-) -> Result<(), WaveformError> {
+fn check(name: &'static str, value: f64, ok: bool, accepted: &'static str) -> Result<(), WaveformError> {
     if ok {
         Ok(())
     } else {
-        Err(WaveformError::InvalidParameter {
-            name,
-            value,
-            accepted,
-        })
+        Err(WaveformError::InvalidParameter { name, value, accepted })
     }
 }
 
@@ -329,11 +317,7 @@ fn ramp_hold_integral(start: f64, end: f64, ramp: f64, a: f64) -> f64 {
 impl Waveform {
     /// The validated `I0` waveform (see [`Waveform::Constant`]).
     pub fn constant(velocity: f64, relax_time: f64, ramp_time: f64) -> Result<Self, WaveformError> {
-        let w = Self::Constant {
-            velocity,
-            relax_time,
-            ramp_time,
-        };
+        let w = Self::Constant { velocity, relax_time, ramp_time };
         w.validate()?;
         Ok(w)
     }
@@ -341,35 +325,19 @@ impl Waveform {
     /// The paper's croissant case `I0U3r1χ1`: ψ0 = U3 = 2 mm/s, t_relax = 10 ms,
     /// t_ramp = 30 ms (lines 361–363).
     pub fn paper_i0_u3_r1() -> Self {
-        Self::Constant {
-            velocity: 2.0e-3,
-            relax_time: 10.0e-3,
-            ramp_time: 30.0e-3,
-        }
+        Self::Constant { velocity: 2.0e-3, relax_time: 10.0e-3, ramp_time: 30.0e-3 }
     }
 
     /// The paper's slipper case `I0U4r3χ1`: ψ0 = U4 = 6 mm/s, t_relax = 7 ms,
     /// t_ramp = 20 ms (lines 361–363).
     pub fn paper_i0_u4_r3() -> Self {
-        Self::Constant {
-            velocity: 6.0e-3,
-            relax_time: 7.0e-3,
-            ramp_time: 20.0e-3,
-        }
+        Self::Constant { velocity: 6.0e-3, relax_time: 7.0e-3, ramp_time: 20.0e-3 }
     }
 
     /// The validated `Is` waveform (see [`Waveform::Stepwise`]; PHYSICS §1.11: T is a
     /// scene parameter).
-    pub fn stepwise(
-        forward_velocity: f64,
-        period: f64,
-        ramp_time: f64,
-    ) -> Result<Self, WaveformError> {
-        let w = Self::Stepwise {
-            forward_velocity,
-            period,
-            ramp_time,
-        };
+    pub fn stepwise(forward_velocity: f64, period: f64, ramp_time: f64) -> Result<Self, WaveformError> {
+        let w = Self::Stepwise { forward_velocity, period, ramp_time };
         w.validate()?;
         Ok(w)
     }
@@ -382,16 +350,8 @@ impl Waveform {
 
     /// The validated sinusoidal waveform with period `period` (s); the phases keep the
     /// table's proportions ([`SinusoidalKind::phase_durations`]).
-    pub fn sinusoidal_with_period(
-        kind: SinusoidalKind,
-        amplitude: f64,
-        period: f64,
-    ) -> Result<Self, WaveformError> {
-        let w = Self::Sinusoidal {
-            kind,
-            amplitude,
-            period,
-        };
+    pub fn sinusoidal_with_period(kind: SinusoidalKind, amplitude: f64, period: f64) -> Result<Self, WaveformError> {
+        let w = Self::Sinusoidal { kind, amplitude, period };
         w.validate()?;
         Ok(w)
     }
@@ -421,45 +381,27 @@ impl Waveform {
             let fields: Vec<&str> = trimmed.split(',').map(str::trim).collect();
             if !header_seen {
                 if fields.len() != 2 || fields[0] != "time_s" || fields[1] != "velocity_m_s" {
-                    return Err(WaveformError::BadHeader {
-                        line,
-                        found: trimmed.to_string(),
-                    });
+                    return Err(WaveformError::BadHeader { line, found: trimmed.to_string() });
                 }
                 header_seen = true;
                 continue;
             }
             if fields.len() != 2 {
-                return Err(WaveformError::FieldCount {
-                    line,
-                    found: fields.len(),
-                });
+                return Err(WaveformError::FieldCount { line, found: fields.len() });
             }
             let parse = |column: &'static str, text: &str| -> Result<f64, WaveformError> {
-                let value: f64 = text.parse().map_err(|_| WaveformError::BadNumber {
-                    line,
-                    column,
-                    text: text.to_string(),
-                })?;
+                let value: f64 = text.parse().map_err(|_| WaveformError::BadNumber { line, column, text: text.to_string() })?;
                 if value.is_finite() {
                     Ok(value)
                 } else {
-                    Err(WaveformError::NonFinite {
-                        line,
-                        column,
-                        value,
-                    })
+                    Err(WaveformError::NonFinite { line, column, value })
                 }
             };
             let t = parse("time_s", fields[0])?;
             let u = parse("velocity_m_s", fields[1])?;
             if let Some(&previous) = times.last() {
                 if t <= previous {
-                    return Err(WaveformError::NonIncreasingTime {
-                        line,
-                        time: t,
-                        previous,
-                    });
+                    return Err(WaveformError::NonIncreasingTime { line, time: t, previous });
                 }
             }
             times.push(t);
@@ -482,36 +424,13 @@ impl Waveform {
         const POS: &str = "a finite value > 0 (s)";
         const FINITE_V: &str = "a finite velocity (m/s)";
         match *self {
-            Self::Constant {
-                velocity,
-                relax_time,
-                ramp_time,
-            } => {
+            Self::Constant { velocity, relax_time, ramp_time } => {
                 check("velocity", velocity, velocity.is_finite(), FINITE_V)?;
-                check(
-                    "relax_time",
-                    relax_time,
-                    relax_time.is_finite() && relax_time >= 0.0,
-                    NON_NEG,
-                )?;
-                check(
-                    "ramp_time",
-                    ramp_time,
-                    ramp_time.is_finite() && ramp_time >= 0.0,
-                    NON_NEG,
-                )
+                check("relax_time", relax_time, relax_time.is_finite() && relax_time >= 0.0, NON_NEG)?;
+                check("ramp_time", ramp_time, ramp_time.is_finite() && ramp_time >= 0.0, NON_NEG)
             }
-            Self::Stepwise {
-                forward_velocity,
-                period,
-                ramp_time,
-            } => {
-                check(
-                    "forward_velocity",
-                    forward_velocity,
-                    forward_velocity.is_finite(),
-                    FINITE_V,
-                )?;
+            Self::Stepwise { forward_velocity, period, ramp_time } => {
+                check("forward_velocity", forward_velocity, forward_velocity.is_finite(), FINITE_V)?;
                 check("period", period, period.is_finite() && period > 0.0, POS)?;
                 check(
                     "ramp_time",
@@ -520,21 +439,13 @@ impl Waveform {
                     "0 ≤ ramp_time ≤ T/5 (the forward phase T_f) (s)",
                 )
             }
-            Self::Sinusoidal {
-                amplitude, period, ..
-            } => {
+            Self::Sinusoidal { amplitude, period, .. } => {
                 check("amplitude", amplitude, amplitude.is_finite(), FINITE_V)?;
                 check("period", period, period.is_finite() && period > 0.0, POS)
             }
-            Self::Table {
-                ref times,
-                ref velocities,
-            } => {
+            Self::Table { ref times, ref velocities } => {
                 if times.len() != velocities.len() {
-                    return Err(WaveformError::LengthMismatch {
-                        times: times.len(),
-                        velocities: velocities.len(),
-                    });
+                    return Err(WaveformError::LengthMismatch { times: times.len(), velocities: velocities.len() });
                 }
                 if times.len() < 2 {
                     return Err(WaveformError::TooFewRows { found: times.len() });
@@ -543,11 +454,7 @@ impl Waveform {
                     check("times[i]", t, t.is_finite(), "finite times (s)")?;
                     check("velocities[i]", u, u.is_finite(), FINITE_V)?;
                     if i > 0 && t <= times[i - 1] {
-                        return Err(WaveformError::NonIncreasingTime {
-                            line: i + 1,
-                            time: t,
-                            previous: times[i - 1],
-                        });
+                        return Err(WaveformError::NonIncreasingTime { line: i + 1, time: t, previous: times[i - 1] });
                     }
                 }
                 Ok(())
@@ -562,11 +469,7 @@ impl Waveform {
             return f64::NAN;
         }
         match *self {
-            Self::Constant {
-                velocity,
-                relax_time,
-                ramp_time,
-            } => {
+            Self::Constant { velocity, relax_time, ramp_time } => {
                 if t <= relax_time {
                     0.0
                 } else if t >= relax_time + ramp_time {
@@ -575,11 +478,7 @@ impl Waveform {
                     velocity * (t - relax_time) / ramp_time
                 }
             }
-            Self::Stepwise {
-                forward_velocity: psi_f,
-                period,
-                ramp_time,
-            } => {
+            Self::Stepwise { forward_velocity: psi_f, period, ramp_time } => {
                 if t < 0.0 {
                     return 0.0;
                 }
@@ -602,11 +501,7 @@ impl Waveform {
                     }
                 }
             }
-            Self::Sinusoidal {
-                kind,
-                amplitude,
-                period,
-            } => {
+            Self::Sinusoidal { kind, amplitude, period } => {
                 if t < 0.0 {
                     return 0.0;
                 }
@@ -621,10 +516,7 @@ impl Waveform {
                     -amplitude * (PI * s / t_b).sin()
                 }
             }
-            Self::Table {
-                ref times,
-                ref velocities,
-            } => {
+            Self::Table { ref times, ref velocities } => {
                 let n = times.len();
                 if t <= times[0] {
                     return velocities[0];
@@ -650,22 +542,14 @@ impl Waveform {
             return f64::NAN;
         }
         match *self {
-            Self::Constant {
-                velocity,
-                relax_time,
-                ramp_time,
-            } => {
+            Self::Constant { velocity, relax_time, ramp_time } => {
                 if t <= relax_time {
                     0.0
                 } else {
                     ramp_hold_integral(0.0, velocity, ramp_time, t - relax_time)
                 }
             }
-            Self::Stepwise {
-                forward_velocity: psi_f,
-                period,
-                ramp_time,
-            } => {
+            Self::Stepwise { forward_velocity: psi_f, period, ramp_time } => {
                 if t <= 0.0 {
                     return 0.0;
                 }
@@ -686,11 +570,7 @@ impl Waveform {
                     cycle(0.0, period) + (k - 1.0) * cycle(psi_b, period) + cycle(psi_b, tau)
                 }
             }
-            Self::Sinusoidal {
-                kind,
-                amplitude,
-                period,
-            } => {
+            Self::Sinusoidal { kind, amplitude, period } => {
                 if t <= 0.0 {
                     return 0.0;
                 }
@@ -704,10 +584,7 @@ impl Waveform {
                 }
                 k * self.net_displacement_per_period().unwrap_or(0.0) + sum
             }
-            Self::Table {
-                ref times,
-                ref velocities,
-            } => {
+            Self::Table { ref times, ref velocities } => {
                 // G(t) = ∫_{times[0]}^t U, signed; the answer is G(t) − G(0).
                 let g = |t: f64| -> f64 {
                     let n = times.len();
@@ -804,13 +681,9 @@ impl Waveform {
     pub fn peak_velocity(&self) -> f64 {
         match *self {
             Self::Constant { velocity, .. } => velocity.abs(),
-            Self::Stepwise {
-                forward_velocity, ..
-            } => forward_velocity.abs(),
+            Self::Stepwise { forward_velocity, .. } => forward_velocity.abs(),
             Self::Sinusoidal { amplitude, .. } => amplitude.abs(),
-            Self::Table { ref velocities, .. } => {
-                velocities.iter().fold(0.0_f64, |m, &u| m.max(u.abs()))
-            }
+            Self::Table { ref velocities, .. } => velocities.iter().fold(0.0_f64, |m, &u| m.max(u.abs())),
         }
     }
 
@@ -827,20 +700,12 @@ impl Waveform {
     /// `None` for the constant and table waveforms.
     pub fn net_displacement_per_period(&self) -> Option<f64> {
         match *self {
-            Self::Stepwise {
-                forward_velocity: psi_f,
-                period,
-                ..
-            } => {
+            Self::Stepwise { forward_velocity: psi_f, period, .. } => {
                 let t_f = period / 5.0;
                 // Exact in floating point: ψ_b = −ψ_f/4 and T_b = 4 T_f are power-of-two scalings.
                 Some(psi_f * t_f + (STEPWISE_BACKWARD_RATIO * psi_f) * (4.0 * t_f))
             }
-            Self::Sinusoidal {
-                kind,
-                amplitude,
-                period,
-            } => {
+            Self::Sinusoidal { kind, amplitude, period } => {
                 let [t_f, _, t_b] = kind.phase_durations(period);
                 Some(2.0 * amplitude * (t_f - t_b) / PI)
             }

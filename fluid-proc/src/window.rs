@@ -82,11 +82,8 @@ impl FlowWindow {
         for k in 0..self.dims[2] {
             for j in 0..self.dims[1] {
                 for i in 0..self.dims[0] {
-                    let p = [
-                        (self.first[0] + i * self.stride) as isize,
-                        (self.first[1] + j * self.stride) as isize,
-                        (self.first[2] + k * self.stride) as isize,
-                    ];
+                    let p =
+                        [(self.first[0] + i * self.stride) as isize, (self.first[1] + j * self.stride) as isize, (self.first[2] + k * self.stride) as isize];
                     for (c, pc) in padded.iter().enumerate() {
                         let mut next = p;
                         next[c] += 1;

@@ -36,17 +36,13 @@ fn series_forms_agree() {
         for m in (0..200_000).rev() {
             let n = (2 * m + 1) as f64;
             let q = n * PI / (2.0 * a);
-            let ratio = (q * (z.abs() - b)).exp() * (1.0 + (-2.0 * q * z.abs()).exp())
-                / (1.0 + (-2.0 * q * b).exp());
+            let ratio = (q * (z.abs() - b)).exp() * (1.0 + (-2.0 * q * z.abs()).exp()) / (1.0 + (-2.0 * q * b).exp());
             let sign = if m % 2 == 0 { 1.0 } else { -1.0 };
             s += sign * (1.0 - ratio) * (q * y).cos() / (n * n * n);
         }
         let direct = 16.0 * a * a * G / (MU * PI.powi(3)) * s;
         let fast = u_exact(y, z);
-        assert!(
-            (direct - fast).abs() <= 1e-13 * fast.abs(),
-            "({y}, {z}): {direct} vs {fast}"
-        );
+        assert!((direct - fast).abs() <= 1e-13 * fast.abs(), "({y}, {z}): {direct} vs {fast}");
     }
 }
 
@@ -56,19 +52,9 @@ fn duct_flow_second_order_and_peak_ratio() {
     let u_mean = u_mean_exact();
     let u_max = u_exact(0.0, 0.0);
     let ratio_exact = u_max / u_mean;
-    println!(
-        "series: U_mean = {:.6} mm/s, u_max = {:.6} mm/s, u_max/u_mean = {ratio_exact:.6}",
-        u_mean * 1e3,
-        u_max * 1e3
-    );
-    assert!(
-        (ratio_exact - 2.0886).abs() < 1e-4,
-        "series ratio {ratio_exact}"
-    );
-    assert!(
-        (u_mean - 1e-3).abs() < 0.02e-3,
-        "U_mean at G = 2.89e5 Pa/m: {u_mean}"
-    );
+    println!("series: U_mean = {:.6} mm/s, u_max = {:.6} mm/s, u_max/u_mean = {ratio_exact:.6}", u_mean * 1e3, u_max * 1e3);
+    assert!((ratio_exact - 2.0886).abs() < 1e-4, "series ratio {ratio_exact}");
+    assert!((u_mean - 1e-3).abs() < 0.02e-3, "U_mean at G = 2.89e5 Pa/m: {u_mean}");
 
     let mut errors = Vec::new();
     let mut last_ratio = 0.0;
@@ -104,9 +90,6 @@ fn duct_flow_second_order_and_peak_ratio() {
         println!("observed order {order:.3}");
         assert!(order >= 1.8, "observed order {order}");
     }
-    assert!(
-        (last_ratio - ratio_exact).abs() < 1e-3,
-        "finest u_max/u_mean {last_ratio} vs {ratio_exact}"
-    );
+    assert!((last_ratio - ratio_exact).abs() < 1e-3, "finest u_max/u_mean {last_ratio} vs {ratio_exact}");
     assert!((last_ratio - 2.0886).abs() < 1e-3);
 }

@@ -5,10 +5,7 @@
 mod common;
 
 use common::Rng;
-use fluid_proc::ib::{
-    interpolate, interpolate_vector, spread, spread_vector, wall_clearance, Boundary,
-    FieldLayout, Kernel, Staggering,
-};
+use fluid_proc::ib::{interpolate, interpolate_vector, spread, spread_vector, wall_clearance, Boundary, FieldLayout, Kernel, Staggering};
 use fluid_proc::Grid;
 
 use Boundary::{Bounded, Periodic, Wall};
@@ -19,12 +16,7 @@ fn grid() -> Grid {
 }
 
 /// All-periodic, the periodic MAC channel, inflow/outflow + walls, all bounded faces.
-const CONFIGS: [[Boundary; 3]; 4] = [
-    [Periodic, Periodic, Periodic],
-    [Periodic, Wall, Wall],
-    [Bounded, Wall, Wall],
-    [Bounded, Bounded, Bounded],
-];
+const CONFIGS: [[Boundary; 3]; 4] = [[Periodic, Periodic, Periodic], [Periodic, Wall, Wall], [Bounded, Wall, Wall], [Bounded, Bounded, Bounded]];
 
 /// `m` random markers at least `clear` cells from every non-periodic end; on periodic
 /// axes anywhere in [−L, 2L) (so wrapping is exercised).

@@ -120,7 +120,8 @@ fn periodic_channel_follows_a_pulsatile_flow_rate_to_round_off_and_reaches_the_d
 fn mean_of_unit_duct_solve(cells: &Grid) -> f64 {
     let [_, ny, nz] = cells.n;
     let plane = Grid::new([1, ny, nz], cells.h).unwrap();
-    let mut s = fluid_proc::HelmholtzSolver::new(plane, [fluid_proc::Bc::Periodic, fluid_proc::Bc::DirichletFace, fluid_proc::Bc::DirichletFace], 0.0, 1.0).unwrap();
+    let mut s =
+        fluid_proc::HelmholtzSolver::new(plane, [fluid_proc::Bc::Periodic, fluid_proc::Bc::DirichletFace, fluid_proc::Bc::DirichletFace], 0.0, 1.0).unwrap();
     let mut f = vec![0.0; ny * nz];
     s.solve(&vec![1.0; ny * nz], &mut f);
     f.iter().sum::<f64>() / f.len() as f64
@@ -458,7 +459,11 @@ fn periodic_channel_with_a_viscosity_field_reaches_the_layered_steady_profile() 
         .map(|m| {
             let [i, j, k] = cells.ijk(m);
             let x = [(i as f64 + 0.5) * cells.h[0] - c[0], (j as f64 + 0.5) * cells.h[1] - c[1], (k as f64 + 0.5) * cells.h[2] - c[2]];
-            if x.iter().map(|v| v * v).sum::<f64>() < 3e-6f64.powi(2) { 5.0 * NU } else { NU }
+            if x.iter().map(|v| v * v).sum::<f64>() < 3e-6f64.powi(2) {
+                5.0 * NU
+            } else {
+                NU
+            }
         })
         .collect();
     ns.set_viscosity_field(&nu).unwrap();

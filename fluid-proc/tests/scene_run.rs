@@ -7,7 +7,8 @@ use fluid_proc::scene_run::{run_fluid_scene, waveform_from_spec, PROFILE_HEADER,
 use fluid_proc::Waveform;
 
 fn i0() -> PathBuf {
-    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/channel/periodic-channel1-I0U3.toml")
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/channel/periodic-channel1-I0U3.toml")
 }
 
 fn load(over: &[&str]) -> scene::Scene {
@@ -20,15 +21,11 @@ fn every_inflow_kind_builds_its_waveform() {
     let s = load(&[]);
     let w = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap();
     assert_eq!(w, Waveform::constant(2e-3, 0.0, 0.5e-3).unwrap());
-    let s = load(&[
-        "fluid.inflow={kind = \"stepwise\", forward_velocity = \"2 mm/s\", period = \"100 ms\", ramp_time = \"1 ms\"}",
-    ]);
+    let s = load(&["fluid.inflow={kind = \"stepwise\", forward_velocity = \"2 mm/s\", period = \"100 ms\", ramp_time = \"1 ms\"}"]);
     let w = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap();
     assert_eq!(w, Waveform::stepwise(2e-3, 0.1, 1e-3).unwrap());
     // A ramp longer than T/5 is refused by the constructor, naming the parameter.
-    let s = load(&[
-        "fluid.inflow={kind = \"stepwise\", forward_velocity = \"2.1 mm/s\", period = \"100 ms\", ramp_time = \"30 ms\"}",
-    ]);
+    let s = load(&["fluid.inflow={kind = \"stepwise\", forward_velocity = \"2.1 mm/s\", period = \"100 ms\", ramp_time = \"30 ms\"}"]);
     let e = waveform_from_spec(s.fluid.unwrap().inflow.as_ref().unwrap(), &i0()).unwrap_err().to_string();
     assert!(e.contains("fluid.inflow") && e.contains("ramp"), "{e}");
     // A table file is read relative to the scene file; a missing one names the key.

@@ -47,17 +47,10 @@ fn residual_every_bc_every_axis() {
                 }
                 let (phi, res) = solve_residual(grid, *bc, alpha, BETA, &f);
                 println!("{:?} {bc:?} α = {alpha:.1e}: residual {res:.2e}", grid.n);
-                assert!(
-                    res <= 1e-12,
-                    "{:?} {bc:?} α = {alpha}: residual {res:.3e}",
-                    grid.n
-                );
+                assert!(res <= 1e-12, "{:?} {bc:?} α = {alpha}: residual {res:.3e}", grid.n);
                 if singular {
                     let mean = phi.iter().sum::<f64>() / phi.len() as f64;
-                    assert!(
-                        mean.abs() <= 1e-12 * max_abs(&phi),
-                        "solution mean {mean:e}"
-                    );
+                    assert!(mean.abs() <= 1e-12 * max_abs(&phi), "solution mean {mean:e}");
                 }
                 worst = worst.max(res);
             }
@@ -80,11 +73,7 @@ fn singular_neumann_projects_mean() {
     solver.solve(&f, &mut phi);
     let mut r = vec![0.0; grid.len()];
     solver.apply(&phi, &mut r);
-    let res = r
-        .iter()
-        .zip(&f)
-        .fold(0.0f64, |m, (a, b)| m.max((a - (b - mean)).abs()))
-        / max_abs(&f);
+    let res = r.iter().zip(&f).fold(0.0f64, |m, (a, b)| m.max((a - (b - mean)).abs())) / max_abs(&f);
     let phi_mean = phi.iter().sum::<f64>() / phi.len() as f64;
     println!("singular Neumann: residual vs f − mean {res:.2e}, mean(φ) = {phi_mean:.1e}");
     assert!(res <= 1e-12);
@@ -138,9 +127,7 @@ fn dense_minus_laplacian(bc: Bc, n: usize, h: f64) -> Vec<Vec<f64>> {
 }
 
 fn matvec(a: &[Vec<f64>], x: &[f64]) -> Vec<f64> {
-    a.iter()
-        .map(|row| row.iter().zip(x).map(|(p, q)| p * q).sum())
-        .collect()
+    a.iter().map(|row| row.iter().zip(x).map(|(p, q)| p * q).sum()).collect()
 }
 
 /// Each inverse-transform basis vector is an eigenvector of the dense stencil matrix with
@@ -166,10 +153,7 @@ fn eigenvalues_and_normalisation_1d() {
                 v[k] = 1.0;
                 t.inverse(&mut v, &mut s);
                 let av = matvec(&a, &v);
-                let err = av
-                    .iter()
-                    .zip(&v)
-                    .fold(0.0f64, |m, (p, q)| m.max((p - lam[k] * q).abs()));
+                let err = av.iter().zip(&v).fold(0.0f64, |m, (p, q)| m.max((p - lam[k] * q).abs()));
                 worst_eig = worst_eig.max(err / (lmax * max_abs(&v)));
             }
             // Left eigenvectors: forward(A x) = Λ forward(x).
@@ -178,12 +162,7 @@ fn eigenvalues_and_normalisation_1d() {
             t.forward(&mut fx, &mut s);
             let mut fax = matvec(&a, &x);
             t.forward(&mut fax, &mut s);
-            let left = fax
-                .iter()
-                .zip(&fx)
-                .zip(&lam)
-                .fold(0.0f64, |m, ((p, q), l)| m.max((p - l * q).abs()))
-                / (lmax * max_abs(&fx));
+            let left = fax.iter().zip(&fx).zip(&lam).fold(0.0f64, |m, ((p, q), l)| m.max((p - l * q).abs())) / (lmax * max_abs(&fx));
             // Normalisation both ways.
             let c = t.norm();
             let mut y = x.clone();
@@ -192,50 +171,23 @@ fn eigenvalues_and_normalisation_1d() {
             let mut z = x.clone();
             t.inverse(&mut z, &mut s);
             t.forward(&mut z, &mut s);
-            let norm_err = y
-                .iter()
-                .chain(&z)
-                .zip(x.iter().chain(&x))
-                .fold(0.0f64, |m, (p, q)| m.max((p - c * q).abs()))
-                / (c * max_abs(&x));
+            let norm_err = y.iter().chain(&z).zip(x.iter().chain(&x)).fold(0.0f64, |m, (p, q)| m.max((p - c * q).abs())) / (c * max_abs(&x));
             if n == 9 {
                 println!(
                     "{bc:?} N = 9: eigen {worst_eig:.1e}, left {left:.1e}, norm c = {c} err {norm_err:.1e}, λh² = {:.4?}",
                     lam.iter().map(|l| l * h * h).collect::<Vec<_>>()
                 );
             }
-            assert!(
-                worst_eig <= 1e-13,
-                "{bc:?} n = {n}: eigenvector error {worst_eig:e}"
-            );
-            assert!(
-                left <= 1e-13,
-                "{bc:?} n = {n}: left eigenvector error {left:e}"
-            );
-            assert!(
-                norm_err <= 1e-14,
-                "{bc:?} n = {n}: normalisation error {norm_err:e}"
-            );
+            assert!(worst_eig <= 1e-13, "{bc:?} n = {n}: eigenvector error {worst_eig:e}");
+            assert!(left <= 1e-13, "{bc:?} n = {n}: left eigenvector error {left:e}");
+            assert!(norm_err <= 1e-14, "{bc:?} n = {n}: normalisation error {norm_err:e}");
             // The stencil operator of the library is the same matrix.
             let grid = Grid::new([n, 1, 1], [h, 1.0, 1.0]).unwrap();
             let mut out = vec![0.0; n];
-            apply_operator(
-                &grid,
-                [bc, Bc::Periodic, Bc::Periodic],
-                0.0,
-                1.0,
-                &x,
-                &mut out,
-            );
+            apply_operator(&grid, [bc, Bc::Periodic, Bc::Periodic], 0.0, 1.0, &x, &mut out);
             let ax = matvec(&a, &x);
-            let diff = out
-                .iter()
-                .zip(&ax)
-                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
-            assert!(
-                diff <= 1e-14 * lmax,
-                "{bc:?} n = {n}: stencil vs dense {diff:e}"
-            );
+            let diff = out.iter().zip(&ax).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+            assert!(diff <= 1e-14 * lmax, "{bc:?} n = {n}: stencil vs dense {diff:e}");
         }
     }
 }
@@ -247,28 +199,13 @@ fn eigenvalue_formulas() {
     let pi = std::f64::consts::PI;
     let two = |t: f64| 2.0 - 2.0 * t.cos();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-14;
-    assert!(close(
-        Bc::DirichletNode.eigenvalues(9, 1.0)[0],
-        two(pi / 10.0)
-    ));
+    assert!(close(Bc::DirichletNode.eigenvalues(9, 1.0)[0], two(pi / 10.0)));
     assert!(close(Bc::DirichletFace.eigenvalues(9, 1.0)[8], 4.0));
     assert!(close(Bc::NeumannFace.eigenvalues(9, 1.0)[0], 0.0));
-    assert!(close(
-        Bc::DirichletNeumann.eigenvalues(9, 1.0)[0],
-        two(pi / 18.0)
-    ));
-    assert!(close(
-        Bc::DirichletNeumannNode.eigenvalues(9, 1.0)[4],
-        two(pi * 9.0 / 18.0)
-    ));
-    assert!(close(
-        Bc::Periodic.eigenvalues(9, 1.0)[3],
-        two(2.0 * pi * 3.0 / 9.0)
-    ));
-    assert!(close(
-        Bc::Periodic.eigenvalues(9, 2.0)[3],
-        two(2.0 * pi / 3.0) / 4.0
-    ));
+    assert!(close(Bc::DirichletNeumann.eigenvalues(9, 1.0)[0], two(pi / 18.0)));
+    assert!(close(Bc::DirichletNeumannNode.eigenvalues(9, 1.0)[4], two(pi * 9.0 / 18.0)));
+    assert!(close(Bc::Periodic.eigenvalues(9, 1.0)[3], two(2.0 * pi * 3.0 / 9.0)));
+    assert!(close(Bc::Periodic.eigenvalues(9, 2.0)[3], two(2.0 * pi / 3.0) / 4.0));
 }
 
 /// A solve is bitwise identical on 1, 2 and 3 threads: lines are paired by index, never by
@@ -277,26 +214,14 @@ fn eigenvalue_formulas() {
 #[test]
 fn deterministic_across_threads() {
     let cases = [
-        (
-            boxes()[1],
-            [Bc::DirichletNeumannNode, Bc::DirichletFace, Bc::Periodic],
-        ),
-        (
-            Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(),
-            [Bc::DirichletNode, Bc::NeumannDirichlet, Bc::Periodic],
-        ),
-        (
-            Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(),
-            [Bc::DirichletNeumann, Bc::Periodic, Bc::DirichletNode],
-        ),
+        (boxes()[1], [Bc::DirichletNeumannNode, Bc::DirichletFace, Bc::Periodic]),
+        (Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(), [Bc::DirichletNode, Bc::NeumannDirichlet, Bc::Periodic]),
+        (Grid::new([27, 25, 29], [0.2e-6, 0.21e-6, 0.19e-6]).unwrap(), [Bc::DirichletNeumann, Bc::Periodic, Bc::DirichletNode]),
     ];
     for (grid, bc) in cases {
         let f = Rng(5).vec(grid.len());
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let mut solver = HelmholtzSolver::new(grid, bc, ALPHA, BETA).unwrap();
             let mut out = vec![0.0; grid.len()];
             pool.install(|| solver.solve(&f, &mut out));
@@ -305,11 +230,7 @@ fn deterministic_across_threads() {
         let a = run(1);
         for threads in [2, 3] {
             let b = run(threads);
-            assert!(
-                a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()),
-                "{:?} {bc:?}: 1 vs {threads} threads differ",
-                grid.n
-            );
+            assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()), "{:?} {bc:?}: 1 vs {threads} threads differ", grid.n);
         }
     }
 }
@@ -318,26 +239,12 @@ fn deterministic_across_threads() {
 #[test]
 fn rejects_bad_coefficients() {
     let grid = boxes()[0];
-    for (alpha, beta) in [
-        (0.0, 0.0),
-        (-1.0, 1.0),
-        (1.0, -1.0),
-        (f64::NAN, 1.0),
-        (1.0, f64::INFINITY),
-    ] {
-        let e = HelmholtzSolver::new(grid, [Bc::NeumannFace; 3], alpha, beta)
-            .err()
-            .unwrap();
+    for (alpha, beta) in [(0.0, 0.0), (-1.0, 1.0), (1.0, -1.0), (f64::NAN, 1.0), (1.0, f64::INFINITY)] {
+        let e = HelmholtzSolver::new(grid, [Bc::NeumannFace; 3], alpha, beta).err().unwrap();
         assert!(matches!(e, FluidError::InvalidCoefficients(_)), "{e}");
     }
-    let bad = Grid {
-        n: [0, 1, 1],
-        h: [1.0; 3],
-    };
-    assert!(matches!(
-        HelmholtzSolver::new(bad, [Bc::Periodic; 3], 1.0, 1.0),
-        Err(FluidError::InvalidGrid(_))
-    ));
+    let bad = Grid { n: [0, 1, 1], h: [1.0; 3] };
+    assert!(matches!(HelmholtzSolver::new(bad, [Bc::Periodic; 3], 1.0, 1.0), Err(FluidError::InvalidGrid(_))));
 }
 
 /// The paired transforms (two lines per complex FFT) equal the single-line rustdct ones,
@@ -347,9 +254,7 @@ fn rejects_bad_coefficients() {
 /// against its own single-line transform, so cross-talk between the two lines would show.
 #[test]
 fn paired_equals_single_line() {
-    let sizes = [
-        1usize, 2, 3, 5, 7, 8, 20, 23, 24, 25, 30, 42, 50, 64, 99, 100, 101, 150, 180, 450,
-    ];
+    let sizes = [1usize, 2, 3, 5, 7, 8, 20, 23, 24, 25, 30, 42, 50, 64, 99, 100, 101, 150, 180, 450];
     let mut rng = Rng(17);
     let mut worst = 0.0f64;
     for bc in Bc::ALL {
@@ -377,15 +282,8 @@ fn paired_equals_single_line() {
                     // of its own; leakage into it is measured against its partner).
                     let scale = max_abs(&ra).max(max_abs(&rb));
                     for (x, r) in [(&a, &ra), (&b, &rb)] {
-                        let err = x
-                            .iter()
-                            .zip(r.iter())
-                            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
-                            / scale;
-                        assert!(
-                            err <= 1e-13,
-                            "{bc:?} n = {n} forward = {forward}: paired vs single {err:e}"
-                        );
+                        let err = x.iter().zip(r.iter()).fold(0.0f64, |m, (p, q)| m.max((p - q).abs())) / scale;
+                        assert!(err <= 1e-13, "{bc:?} n = {n} forward = {forward}: paired vs single {err:e}");
                         worst_bc = worst_bc.max(err);
                     }
                 }
@@ -394,12 +292,7 @@ fn paired_equals_single_line() {
                 t.forward_pair(&mut a, &mut b, &mut s);
                 t.inverse_pair(&mut a, &mut b, &mut s);
                 let c = t.norm();
-                let err = a
-                    .iter()
-                    .chain(&b)
-                    .zip(a0.iter().chain(&b0))
-                    .fold(0.0f64, |m, (p, q)| m.max((p - c * q).abs()))
-                    / (c * max_abs(&a0));
+                let err = a.iter().chain(&b).zip(a0.iter().chain(&b0)).fold(0.0f64, |m, (p, q)| m.max((p - c * q).abs())) / (c * max_abs(&a0));
                 assert!(err <= 1e-13, "{bc:?} n = {n}: pair round trip {err:e}");
             }
         }

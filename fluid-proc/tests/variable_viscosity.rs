@@ -7,8 +7,7 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 use fluid_proc::variable_viscosity::{
-    ChannelComponents, EdgeAverage, PcgOptions, ReferenceViscosity, Scaling, StressOperator, VariableViscositySolver,
-    ViscosityField, ViscousError,
+    ChannelComponents, EdgeAverage, PcgOptions, ReferenceViscosity, Scaling, StressOperator, VariableViscositySolver, ViscosityField, ViscousError,
 };
 use fluid_proc::{apply_operator, Grid};
 
@@ -128,15 +127,15 @@ fn divergence_free_field(comps: &ChannelComponents, rng: &mut Rng) -> Vel {
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                vel[0][comps.grids[0].idx(i, j, k)] = (psi_z[exy(i, j + 1, k)] - psi_z[exy(i, j, k)]) / hy
-                    - (psi_y[exz(i, j, k + 1)] - psi_y[exz(i, j, k)]) / hz;
+                vel[0][comps.grids[0].idx(i, j, k)] =
+                    (psi_z[exy(i, j + 1, k)] - psi_z[exy(i, j, k)]) / hy - (psi_y[exz(i, j, k + 1)] - psi_y[exz(i, j, k)]) / hz;
                 if j + 1 < ny {
-                    vel[1][comps.grids[1].idx(i, j, k)] = (psi_x[eyz(i, j + 1, k + 1)] - psi_x[eyz(i, j + 1, k)]) / hz
-                        - (psi_z[exy(ip(i), j + 1, k)] - psi_z[exy(i, j + 1, k)]) / hx;
+                    vel[1][comps.grids[1].idx(i, j, k)] =
+                        (psi_x[eyz(i, j + 1, k + 1)] - psi_x[eyz(i, j + 1, k)]) / hz - (psi_z[exy(ip(i), j + 1, k)] - psi_z[exy(i, j + 1, k)]) / hx;
                 }
                 if k + 1 < nz {
-                    vel[2][comps.grids[2].idx(i, j, k)] = (psi_y[exz(ip(i), j, k + 1)] - psi_y[exz(i, j, k + 1)]) / hx
-                        - (psi_x[eyz(i, j + 1, k + 1)] - psi_x[eyz(i, j, k + 1)]) / hy;
+                    vel[2][comps.grids[2].idx(i, j, k)] =
+                        (psi_y[exz(ip(i), j, k + 1)] - psi_y[exz(i, j, k + 1)]) / hx - (psi_x[eyz(i, j + 1, k + 1)] - psi_x[eyz(i, j, k + 1)]) / hy;
                 }
             }
         }
@@ -288,7 +287,10 @@ fn constant_viscosity_is_the_vector_laplacian_and_pcg_takes_one_iteration() {
         let mut x = comps.zero_velocity();
         let stats = solver.solve(&f, &mut x).unwrap();
         let [lo, hi] = stats.eigenvalue_estimate;
-        println!("constant μ, random f, Δt = {dt:e}: {} iterations to {:.1e}, eigenvalues of P⁻¹A in [{lo:.3}, {hi:.3}]", stats.iterations, stats.relative_residual);
+        println!(
+            "constant μ, random f, Δt = {dt:e}: {} iterations to {:.1e}, eigenvalues of P⁻¹A in [{lo:.3}, {hi:.3}]",
+            stats.iterations, stats.relative_residual
+        );
         assert!(stats.iterations <= bound, "{} iterations > {bound}", stats.iterations);
     }
 }
@@ -573,8 +575,7 @@ fn lambda_five_sphere_converges_within_the_measured_bound() {
         op.apply(1e8, &u, &mut out);
     }
     let t_op = t0.elapsed().as_secs_f64() / reps as f64;
-    let mut pre: Vec<_> =
-        (0..3).map(|c| fluid_proc::HelmholtzSolver::new(comps.grids[c], comps.bc(c), 1e8, MU_O).unwrap()).collect();
+    let mut pre: Vec<_> = (0..3).map(|c| fluid_proc::HelmholtzSolver::new(comps.grids[c], comps.bc(c), 1e8, MU_O).unwrap()).collect();
     let t0 = Instant::now();
     for _ in 0..reps {
         for c in 0..3 {
@@ -642,8 +643,7 @@ fn warm_start_alpha_change_and_moved_indicator() {
     let mut check = comps.zero_velocity();
     let moved_stats = solver.solve(&f, &mut u).unwrap();
     solver.apply(&u, &mut check);
-    let res = (0..3).map(|c| check[c].iter().zip(&f[c]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()).sum::<f64>().sqrt()
-        / dot(&f, &f).sqrt();
+    let res = (0..3).map(|c| check[c].iter().zip(&f[c]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()).sum::<f64>().sqrt() / dot(&f, &f).sqrt();
     println!(
         "cold {} iterations; BDF2 α warm {} (initial residual {:.2e}); moved sphere warm {} (initial {:.2e}), final true residual {res:.2e}",
         cold.iterations, bdf2.iterations, bdf2.initial_relative_residual, moved_stats.iterations, moved_stats.initial_relative_residual
@@ -704,4 +704,3 @@ fn survey_reference_viscosity_and_edge_average() {
         }
     }
 }
-

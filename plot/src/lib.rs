@@ -271,8 +271,11 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             if keep.is_empty() {
                 return Err(format!("{}: no row with a finite, positive wall_time_s and error for the log axes", t.path.display()));
             }
-            let (wall, err, labels): (Vec<f64>, Vec<f64>, Vec<String>) =
-                (keep.iter().map(|&k| wall[k]).collect(), keep.iter().map(|&k| err[k]).collect(), keep.iter().map(|&k| t.labels.get(k).cloned().unwrap_or_default()).collect());
+            let (wall, err, labels): (Vec<f64>, Vec<f64>, Vec<String>) = (
+                keep.iter().map(|&k| wall[k]).collect(),
+                keep.iter().map(|&k| err[k]).collect(),
+                keep.iter().map(|&k| t.labels.get(k).cloned().unwrap_or_default()).collect(),
+            );
             let pos = |v: &[f64]| {
                 let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
                 let hi = v.iter().cloned().fold(0.0, f64::max);
@@ -288,16 +291,21 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             chart.configure_mesh().x_desc("wall time (s)").y_desc("|error|").label_style((FONT, 16)).draw().map_err(e)?;
             chart.draw_series(LineSeries::new(wall.iter().cloned().zip(err.iter().cloned()), BLUE.stroke_width(2))).map_err(e)?;
             chart.draw_series(wall.iter().zip(&err).map(|(&x, &y)| Circle::new((x, y), 5, BLUE.filled()))).map_err(e)?;
-            chart
-                .draw_series(wall.iter().zip(&err).zip(&labels).map(|((&x, &y), l)| Text::new(l.clone(), (x, y), (FONT, 14))))
-                .map_err(e)?;
+            chart.draw_series(wall.iter().zip(&err).zip(&labels).map(|((&x, &y), l)| Text::new(l.clone(), (x, y), (FONT, 14)))).map_err(e)?;
             Ok(())
         }
     }
 }
 
 /// One chart of lines `series` (name, y, colour) against `x`, with axis labels and legend.
-fn line_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str, xlabel: &str, ylabel: &str, x: &[f64], series: &[(&str, &Vec<f64>, RGBColor)]) -> Result<(), String> {
+fn line_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    xlabel: &str,
+    ylabel: &str,
+    x: &[f64],
+    series: &[(&str, &Vec<f64>, RGBColor)],
+) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let ys = series.iter().flat_map(|(_, y, _)| y.iter().cloned()).collect::<Vec<_>>();
     let mut chart = ChartBuilder::on(area)

@@ -47,7 +47,8 @@ fn main() {
     let repeats: usize = env_or("RBC_BENCH_REPEATS", 2);
     let vtk = env_or("RBC_BENCH_VTK", 0) == 1;
     let scene = repo().join("configs/paper/croissant-I0U3r1-ci.toml");
-    let sets = if ms > 0.0 { vec![format!("fluid.duration={ms} ms"), "fluid.inflow.relax_time=0 ms".into(), "fluid.inflow.ramp_time=1 ms".into()] } else { vec![] };
+    let sets =
+        if ms > 0.0 { vec![format!("fluid.duration={ms} ms"), "fluid.inflow.relax_time=0 ms".into(), "fluid.inflow.ramp_time=1 ms".into()] } else { vec![] };
     let ms = if ms > 0.0 { ms } else { scene::load_scene(&scene, &[]).unwrap().fluid.unwrap().duration.si() * 1e3 };
     let base = std::env::temp_dir().join(format!("rbc-record-bench-{}", std::process::id()));
     let (plain_out, rec_out) = (base.join("plain"), base.join("recorded"));

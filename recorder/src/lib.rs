@@ -2,7 +2,7 @@
 //!
 //! `rbc run SCENE --record FILE.rrd` (or `[output] record`) and `--vtk DIR` (or
 //! `[output] vtk`) make the supervisor start `rbc-recorder` beside the solvers. It
-//! subscribes to the run's frame streams (`coupler::frames`, iceoryx2), and writes:
+//! subscribes to the run's frame streams (`ipc::frames`, iceoryx2), and writes:
 //!
 //! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in the
 //!   README), with co-moving streamlines computed here from the fluid's flow window
@@ -28,7 +28,7 @@ pub(crate) struct RepeatedStep {
 }
 
 impl RepeatedStep {
-    pub(crate) fn is_repeat(&mut self, h: &coupler::frames::FrameHeader) -> bool {
+    pub(crate) fn is_repeat(&mut self, h: &ipc::frames::FrameHeader) -> bool {
         let previous = self.last_step.insert(h.source, h.step);
         h.last != 0 && previous == Some(h.step)
     }

@@ -80,8 +80,7 @@ impl Recording {
             let step_t = TimelineName::from_static_str("step");
             let sim_t = TimelineName::from_static_str("sim_time");
             let steps: Vec<Option<i64>> = chunk.iter_component_indices(step_t, id).map(|(t, _)| (!t.is_static()).then(|| t.as_i64())).collect();
-            let times: Vec<Option<f64>> =
-                chunk.iter_component_indices(sim_t, id).map(|(t, _)| (!t.is_static()).then(|| t.as_i64() as f64 * 1e-9)).collect();
+            let times: Vec<Option<f64>> = chunk.iter_component_indices(sim_t, id).map(|(t, _)| (!t.is_static()).then(|| t.as_i64() as f64 * 1e-9)).collect();
             let values: Vec<Values> = if name.ends_with(":scalars") {
                 chunk.iter_slices::<f64>(id).map(|s| Values::F64(s.to_vec())).collect()
             } else if name.ends_with(":vertex_positions") || name.ends_with(":positions") {

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use coupler::frames::{FrameHeader, FrameSource, FrameSubscriber, ReceivedFrame};
+use ipc::frames::{FrameHeader, FrameSource, FrameSubscriber, ReceivedFrame};
 use scene::{ParticipantReport, Scene, Status};
 
 use crate::rrd::{RrdSetup, RrdSink};
@@ -80,7 +80,10 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
     // A file that cannot be created ends the recording (the solvers go on; their frames
     // then count as dropped).
     let mut rrd = match scene.output.record_path(out) {
-        Some(p) => match RrdSink::create(&p, RrdSetup { run_id: run_id.to_string(), triangles: triangles.clone(), color_by: scene.output.color_by.unwrap_or_default(), diameter_m }) {
+        Some(p) => match RrdSink::create(
+            &p,
+            RrdSetup { run_id: run_id.to_string(), triangles: triangles.clone(), color_by: scene.output.color_by.unwrap_or_default(), diameter_m },
+        ) {
             Ok(s) => Some(s),
             Err(e) => return Ok(failed(e)),
         },
@@ -111,11 +114,23 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
         if h.source() == Some(FrameSource::Cell) || h.source() == Some(FrameSource::Stretch) {
             if !volume_warned && h.cell.volume_rel_err.abs() > VOLUME_WARNING_FRACTION * volume_limit {
                 volume_warned = true;
-                events.push(("WARN", format!("volume error {:.3} % passed {:.0} % of run.max_volume_drift = {} at t = {:.4} ms", 100.0 * h.cell.volume_rel_err, 100.0 * VOLUME_WARNING_FRACTION, volume_limit, h.time_s * 1e3)));
+                events.push((
+                    "WARN",
+                    format!(
+                        "volume error {:.3} % passed {:.0} % of run.max_volume_drift = {} at t = {:.4} ms",
+                        100.0 * h.cell.volume_rel_err,
+                        100.0 * VOLUME_WARNING_FRACTION,
+                        volume_limit,
+                        h.time_s * 1e3
+                    ),
+                ));
             }
             if !area_warned && h.cell.area_rel_err.abs() > AREA_WARNING {
                 area_warned = true;
-                events.push(("WARN", format!("area error {:.3} % passed {:.0} % at t = {:.4} ms", 100.0 * h.cell.area_rel_err, 100.0 * AREA_WARNING, h.time_s * 1e3)));
+                events.push((
+                    "WARN",
+                    format!("area error {:.3} % passed {:.0} % at t = {:.4} ms", 100.0 * h.cell.area_rel_err, 100.0 * AREA_WARNING, h.time_s * 1e3),
+                ));
             }
         }
         if let Some(rrd) = rrd.as_mut() {
@@ -192,7 +207,9 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
     let lost: u64 = streams.iter().map(|(_, s)| s.lost).sum();
     let ended = streams.iter().all(|(_, s)| s.ended);
     let status = if problems.is_empty() && ended { Status::Ok } else { Status::Failed };
-    let mut message = if ended { format!("recorded {} frames", streams.iter().map(|(_, s)| s.received).sum::<u64>()) } else {
+    let mut message = if ended {
+        format!("recorded {} frames", streams.iter().map(|(_, s)| s.received).sum::<u64>())
+    } else {
         let missing: Vec<&str> = streams.iter().filter(|(_, s)| !s.ended).map(|(src, _)| src.name()).collect();
         format!("incomplete: the {} stream(s) ended without their last frame", missing.join(", "))
     };

@@ -22,7 +22,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use coupler::frames::{FrameHeader, FrameSource, ReceivedFrame, ENERGY_TERMS};
+use ipc::frames::{FrameHeader, FrameSource, ReceivedFrame, ENERGY_TERMS};
 use scene::ColorField;
 
 use crate::streamlines::{trace, LatticeField, Tracing};
@@ -218,7 +218,7 @@ impl RrdSink {
             ColorField::Uniform => vec![rerun::Color::from_rgb(200, 60, 60); nv],
         };
         rec.log(paths::MEMBRANE, &rerun::Mesh3D::update_fields().with_vertex_positions(vertices.clone()).with_vertex_colors(colors))?;
-        let marked = coupler::coupled_run::marked_vertices(nv);
+        let marked = cell_proc::shape::marked_vertices(nv);
         if nv > 0 {
             rec.log(
                 paths::MARKED,
@@ -301,7 +301,12 @@ fn set_time(rec: &rerun::RecordingStream, h: &FrameHeader) {
 /// The three families of co-moving streamlines of a flow window: in the plane z = z_c,
 /// in the plane y = y_c (seeds on a line across the channel through the centroid), and
 /// in 3-D from a ring of seeds of radius 0.3 D around the centroid in the plane x = x_c.
-pub fn comoving_streamlines(field: &LatticeField, centroid_m: [f64; 3], cell_velocity_m_s: [f64; 3], diameter_m: f64) -> Vec<(&'static str, Vec<Vec<[f64; 3]>>)> {
+pub fn comoving_streamlines(
+    field: &LatticeField,
+    centroid_m: [f64; 3],
+    cell_velocity_m_s: [f64; 3],
+    diameter_m: f64,
+) -> Vec<(&'static str, Vec<Vec<[f64; 3]>>)> {
     let lo = field.origin_m;
     let hi = [0, 1, 2].map(|a| lo[a] + (field.dims[a] as f64 - 1.0) * field.spacing_m[a]);
     let across = |axis: usize| -> Vec<[f64; 3]> {

@@ -56,11 +56,7 @@ impl LatticeField<'_> {
                     if w == 0.0 {
                         continue;
                     }
-                    let p = idx(
-                        (i0[0] + di).min(self.dims[0] - 1),
-                        (i0[1] + dj).min(self.dims[1] - 1),
-                        (i0[2] + dk).min(self.dims[2] - 1),
-                    );
+                    let p = idx((i0[0] + di).min(self.dims[0] - 1), (i0[1] + dj).min(self.dims[1] - 1), (i0[2] + dk).min(self.dims[2] - 1));
                     for c in 0..3 {
                         out[c] += w * self.data[p + c];
                     }
@@ -72,10 +68,7 @@ impl LatticeField<'_> {
 
     /// The largest |u − offset| over the lattice points.
     pub fn max_speed(&self, offset: [f64; 3]) -> f64 {
-        self.data
-            .chunks_exact(3)
-            .map(|u| ((u[0] - offset[0]).powi(2) + (u[1] - offset[1]).powi(2) + (u[2] - offset[2]).powi(2)).sqrt())
-            .fold(0.0, f64::max)
+        self.data.chunks_exact(3).map(|u| ((u[0] - offset[0]).powi(2) + (u[1] - offset[1]).powi(2) + (u[2] - offset[2]).powi(2)).sqrt()).fold(0.0, f64::max)
     }
 }
 

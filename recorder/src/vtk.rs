@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-use coupler::frames::{FrameSource, ReceivedFrame};
+use ipc::frames::{FrameSource, ReceivedFrame};
 use vtkio::model::{Attribute, Attributes, ByteOrder, DataArray, DataSet, Extent, ImageDataPiece, Piece, PolyDataPiece, Version, VertexNumbers, Vtk};
 
 /// One `.pvd` series.
@@ -42,7 +42,17 @@ impl VtkSink {
     /// A sink writing into `dir` (created if missing) for a membrane of `triangles`.
     pub fn create(dir: &Path, triangles: Vec<[u32; 3]>) -> Result<VtkSink, String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the VTK directory {}: {e}", dir.display()))?;
-        Ok(VtkSink { dir: dir.to_path_buf(), triangles, membrane: Series::default(), cytosol: Series::default(), flow: Series::default(), error: None, files_written: 0, frames_lost: 0, repeated: Default::default() })
+        Ok(VtkSink {
+            dir: dir.to_path_buf(),
+            triangles,
+            membrane: Series::default(),
+            cytosol: Series::default(),
+            flow: Series::default(),
+            error: None,
+            files_written: 0,
+            frames_lost: 0,
+            repeated: Default::default(),
+        })
     }
 
     /// Writes one frame's files (none for a last frame that repeats its stream's previous

@@ -225,7 +225,18 @@ fn a_stretching_run_records_the_mesh_at_each_force_level() {
     let out = out_dir("record-stretch");
     let o = out.to_string_lossy().into_owned();
     let r = rbc()
-        .args(["run", &scene("stretch/nv500.toml"), "--out", &o, "--set", "stretch.levels=3", "--set", "stretch.relax_time=0.5 s", "--set", "stretch.average_time=0.2 s"])
+        .args([
+            "run",
+            &scene("stretch/nv500.toml"),
+            "--out",
+            &o,
+            "--set",
+            "stretch.levels=3",
+            "--set",
+            "stretch.relax_time=0.5 s",
+            "--set",
+            "stretch.average_time=0.2 s",
+        ])
         .args(["--record", &format!("{o}/s.rrd"), "--vtk", &format!("{o}/vtk")])
         .output()
         .unwrap();
@@ -315,12 +326,8 @@ fn a_run_whose_solver_fails_to_start_still_ends_promptly_with_the_recorders_repo
     let out = out_dir("record-failed-start");
     let o = out.to_string_lossy().into_owned();
     let t = std::time::Instant::now();
-    let r = rbc()
-        .args(["run", &scene(COUPLED), "--out", &o, "--record", &format!("{o}/r.rrd")])
-        .args(SHORT)
-        .env("RBC_FLUID_PROC", "/bin/false")
-        .output()
-        .unwrap();
+    let r =
+        rbc().args(["run", &scene(COUPLED), "--out", &o, "--record", &format!("{o}/r.rrd")]).args(SHORT).env("RBC_FLUID_PROC", "/bin/false").output().unwrap();
     assert_eq!(r.status.code(), Some(1), "{}", String::from_utf8_lossy(&r.stderr));
     // The cell is stopped 2 s after the fluid failed; the recorder, whose streams never
     // opened, is asked to stop 5 s later and reports instead of waiting out its timeout.

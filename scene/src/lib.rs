@@ -12,5 +12,13 @@ pub mod units;
 pub mod validate;
 
 pub use load::{load_scene, parse_scene, SceneError};
+pub use participant::Participant;
 pub use spec::*;
 pub use summary::{write_json_atomic, ParticipantReport, RunSummary, Status};
+
+/// The number of steps of `dt_s` that a run of `duration_s` takes: the quotient rounded
+/// to the nearest whole number, at least 1. The one rule for every run (fluid, coupled,
+/// cell); the run then lasts `steps × dt_s`, within half a step of `duration_s`.
+pub fn steps_for(duration_s: f64, dt_s: f64) -> u64 {
+    (duration_s / dt_s).round().max(1.0) as u64
+}

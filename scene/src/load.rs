@@ -26,11 +26,7 @@ pub enum SceneError {
 impl SceneError {
     /// The error for a semantically invalid value.
     pub fn invalid(path: &Path, key: &str, value: impl std::fmt::Display, accepted: &str) -> Self {
-        SceneError::Key {
-            path: path.to_path_buf(),
-            key: key.to_string(),
-            message: format!("value {value} is not accepted: {accepted}"),
-        }
+        SceneError::Key { path: path.to_path_buf(), key: key.to_string(), message: format!("value {value} is not accepted: {accepted}") }
     }
 }
 
@@ -44,10 +40,8 @@ fn parse_override(arg: &str) -> Result<(Vec<String>, toml::Value), SceneError> {
         return Err(err("empty key segment"));
     }
     let value = value.trim();
-    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parsed =
+        toml::from_str::<toml::Table>(&format!("v = {value}")).ok().and_then(|mut t| t.remove("v")).unwrap_or_else(|| toml::Value::String(value.to_string()));
     Ok((path, parsed))
 }
 
@@ -58,10 +52,7 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<
         let mut t = &mut *table;
         for seg in &path[..path.len() - 1] {
             let entry = t.entry(seg.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            t = entry.as_table_mut().ok_or_else(|| SceneError::Override {
-                arg: arg.clone(),
-                message: format!("`{seg}` is not a table in the scene"),
-            })?;
+            t = entry.as_table_mut().ok_or_else(|| SceneError::Override { arg: arg.clone(), message: format!("`{seg}` is not a table in the scene") })?;
         }
         t.insert(path[path.len() - 1].clone(), value);
     }
@@ -76,18 +67,11 @@ pub fn load_scene(path: &Path, overrides: &[String]) -> Result<Scene, SceneError
 
 /// As [`load_scene`] on text already read (`path` is only used in messages).
 pub fn parse_scene(text: &str, path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| SceneError::Syntax {
-        path: path.into(),
-        message: e.message().to_string(),
-    })?;
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| SceneError::Syntax { path: path.into(), message: e.message().to_string() })?;
     apply_overrides(&mut table, overrides)?;
     let scene: Scene = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let key = e.path().to_string();
-        SceneError::Key {
-            path: path.into(),
-            key: if key == "." { "(top level)".into() } else { key },
-            message: e.into_inner().message().to_string(),
-        }
+        SceneError::Key { path: path.into(), key: if key == "." { "(top level)".into() } else { key }, message: e.into_inner().message().to_string() }
     })?;
     crate::validate::validate(&scene, path)?;
     Ok(scene)

@@ -6,6 +6,79 @@ use std::path::{Path, PathBuf};
 
 use crate::{ParticipantReport, RunSummary, Scene};
 
+/// A process of a run: the one enum for the participants' roles, used by the supervisor
+/// (which to start), the coupling transport (who sends what) and the reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Participant {
+    /// The cell solver (`cell-proc`); in a coupled run the membrane side: sends marker
+    /// positions and forces, receives velocities.
+    Cell,
+    /// The plasma solver (`fluid-proc`); in a coupled run the plasma side: receives
+    /// positions and forces, answers velocities.
+    Fluid,
+    /// The recorder (`rbc-recorder`): only when the scene records (`[output] record` or
+    /// `vtk`, or `rbc run --record/--vtk`); it subscribes to frames and takes no part in
+    /// the lockstep.
+    Recorder,
+}
+
+impl Participant {
+    /// Lower-case role name used in messages, service and node names (`cell`, `fluid`,
+    /// `recorder`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Participant::Cell => "cell",
+            Participant::Fluid => "fluid",
+            Participant::Recorder => "recorder",
+        }
+    }
+
+    /// The process binary, also the name of its report (`<binary>.json`) and its key in
+    /// `summary.json`.
+    pub fn binary(self) -> &'static str {
+        match self {
+            Participant::Cell => "cell-proc",
+            Participant::Fluid => "fluid-proc",
+            Participant::Recorder => "rbc-recorder",
+        }
+    }
+
+    /// The participants a scene starts: exactly those it needs. A scene with a cell and no
+    /// fluid (the stretching test) starts `cell-proc` alone, a fluid-only scene `fluid-proc`
+    /// alone, a coupled scene both; the recorder joins only a scene that records.
+    pub fn of_scene(scene: &Scene) -> Vec<Participant> {
+        let mut p = Vec::new();
+        if scene.cell.is_some() {
+            p.push(Participant::Cell);
+        }
+        if scene.fluid.is_some() {
+            p.push(Participant::Fluid);
+        }
+        if scene.output.records() {
+            p.push(Participant::Recorder);
+        }
+        p
+    }
+}
+
+impl std::fmt::Display for Participant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Participant {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Participant, String> {
+        match s {
+            "cell" => Ok(Participant::Cell),
+            "fluid" => Ok(Participant::Fluid),
+            "recorder" => Ok(Participant::Recorder),
+            other => Err(format!("unknown participant `{other}`; expected `cell`, `fluid` or `recorder`")),
+        }
+    }
+}
+
 /// Arguments of a participant binary (flatten into the binary's own clap parser).
 #[derive(Debug, Clone, clap::Args)]
 pub struct ParticipantArgs {
@@ -34,11 +107,7 @@ pub struct ParticipantArgs {
 /// Loads the scene, runs `run(scene, scene_path, out_dir)` and writes its report: as
 /// `<name>.json` under the supervisor, as `summary.json` by hand. `run` returns `Err` for
 /// a scene this participant cannot run (exit code 2). Never returns.
-pub fn run_participant(
-    name: &str,
-    args: &ParticipantArgs,
-    run: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>,
-) -> ! {
+pub fn run_participant(name: &str, args: &ParticipantArgs, run: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>) -> ! {
     let scene = match crate::load_scene(&args.scene, &args.overrides) {
         Ok(s) => s,
         Err(e) => {

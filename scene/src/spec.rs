@@ -160,12 +160,7 @@ pub struct ModelUnits {
 
 impl Default for ModelUnits {
     fn default() -> Self {
-        ModelUnits {
-            model_diameter: 8.07,
-            young_modulus: Modulus::from_si(18.9e-6),
-            model_young_modulus: 392.5,
-            model_membrane_viscosity: 1.8,
-        }
+        ModelUnits { model_diameter: 8.07, young_modulus: Modulus::from_si(18.9e-6), model_young_modulus: 392.5, model_membrane_viscosity: 1.8 }
     }
 }
 
@@ -199,9 +194,7 @@ impl<'de> Deserialize<'de> for SpontaneousAngle {
             "initial" => return Ok(SpontaneousAngle::Initial),
             _ => {}
         }
-        Angle::parse(&text)
-            .map(SpontaneousAngle::Fixed)
-            .map_err(|e| serde::de::Error::custom(format!("{}; or \"sphere\" or \"initial\"", e.0)))
+        Angle::parse(&text).map(SpontaneousAngle::Fixed).map_err(|e| serde::de::Error::custom(format!("{}; or \"sphere\" or \"initial\"", e.0)))
     }
 }
 
@@ -289,14 +282,18 @@ pub struct StretchSpec {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
-    /// Time step of the membrane/DPD integrator.
-    pub time_step: Time,
+    /// Time step of the membrane/DPD integrator of a cell-only scene. Required there; a
+    /// coupled scene must not set it (its step is the coupling plan's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<Time>,
     /// λ of the modified velocity-Verlet (0.5 = plain velocity-Verlet; the paper: 0.65).
     pub lambda: f64,
     /// Seed of every random force (same seed ⇒ same result).
     pub seed: u64,
-    /// Steps between stability checks (1 = every step).
-    pub check_every: usize,
+    /// Steps between stability checks of a cell-only scene (1 = every step); required
+    /// there. A coupled scene must not set it: the coupled membrane is checked every step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check_every: Option<usize>,
     /// Largest accepted relative volume drift |V−V0|/V0 before the run stops as unstable.
     pub max_volume_drift: f64,
     /// Simulated time of a scene without a protocol (a free cell relaxing).

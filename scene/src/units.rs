@@ -30,17 +30,7 @@ const BASES: &[(&str, f64, Dimension)] = &[
     ("deg", std::f64::consts::PI / 180.0, [0, 0, 0, 0, 1]),
 ];
 
-const PREFIXES: &[(char, f64)] = &[
-    ('p', 1e-12),
-    ('n', 1e-9),
-    ('u', 1e-6),
-    ('µ', 1e-6),
-    ('m', 1e-3),
-    ('c', 1e-2),
-    ('k', 1e3),
-    ('M', 1e6),
-    ('G', 1e9),
-];
+const PREFIXES: &[(char, f64)] = &[('p', 1e-12), ('n', 1e-9), ('u', 1e-6), ('µ', 1e-6), ('m', 1e-3), ('c', 1e-2), ('k', 1e3), ('M', 1e6), ('G', 1e9)];
 
 fn symbol(sym: &str) -> Option<(f64, Dimension)> {
     if let Some((_, s, d)) = BASES.iter().find(|(b, _, _)| *b == sym) {
@@ -71,17 +61,11 @@ pub fn parse_unit(expr: &str) -> Result<(f64, Dimension), UnitError> {
                 continue;
             }
             let (sym, pow) = match factor.split_once('^') {
-                Some((s, p)) => (
-                    s,
-                    p.parse::<i32>().map_err(|_| UnitError(format!("bad power in unit factor `{factor}`")))?,
-                ),
+                Some((s, p)) => (s, p.parse::<i32>().map_err(|_| UnitError(format!("bad power in unit factor `{factor}`")))?),
                 None => (factor, 1),
             };
-            let (s, d) = symbol(sym).ok_or_else(|| {
-                UnitError(format!(
-                    "unknown unit `{sym}` (known: m g s K N Pa J Hz rad deg, prefixes p n u µ m c k M G)"
-                ))
-            })?;
+            let (s, d) =
+                symbol(sym).ok_or_else(|| UnitError(format!("unknown unit `{sym}` (known: m g s K N Pa J Hz rad deg, prefixes p n u µ m c k M G)")))?;
             if pow.abs() > 8 {
                 return Err(UnitError(format!("power {pow} in unit factor `{factor}` is out of range (|power| ≤ 8)")));
             }
@@ -101,14 +85,15 @@ pub fn split_value(text: &str) -> Result<(f64, &str), UnitError> {
     let end = t
         .char_indices()
         .find(|&(i, c)| {
-            !(c.is_ascii_digit() || c == '.' || c == '+' || c == '-'
+            !(c.is_ascii_digit()
+                || c == '.'
+                || c == '+'
+                || c == '-'
                 || ((c == 'e' || c == 'E') && t[i + c.len_utf8()..].starts_with(|n: char| n.is_ascii_digit() || n == '-' || n == '+')))
         })
         .map(|(i, _)| i)
         .unwrap_or(t.len());
-    let number: f64 = t[..end]
-        .parse()
-        .map_err(|_| UnitError(format!("`{text}` does not start with a number")))?;
+    let number: f64 = t[..end].parse().map_err(|_| UnitError(format!("`{text}` does not start with a number")))?;
     Ok((number, t[end..].trim()))
 }
 
@@ -248,16 +233,10 @@ impl<'de, K: Kind> serde::Deserialize<'de> for Quantity<K> {
         }
         match Raw::deserialize(d) {
             Ok(Raw::Text(text)) => Quantity::parse(&text).map_err(|e| serde::de::Error::custom(e.0)),
-            Ok(Raw::Number(n)) => Err(serde::de::Error::custom(format!(
-                "the number {n} has no unit: write a {} as a string with its unit, such as {}",
-                K::NAME,
-                K::EXAMPLES
-            ))),
-            Err(_) => Err(serde::de::Error::custom(format!(
-                "expected a string with a unit: a {} such as {}",
-                K::NAME,
-                K::EXAMPLES
-            ))),
+            Ok(Raw::Number(n)) => {
+                Err(serde::de::Error::custom(format!("the number {n} has no unit: write a {} as a string with its unit, such as {}", K::NAME, K::EXAMPLES)))
+            }
+            Err(_) => Err(serde::de::Error::custom(format!("expected a string with a unit: a {} such as {}", K::NAME, K::EXAMPLES))),
         }
     }
 }

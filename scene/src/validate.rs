@@ -87,14 +87,55 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         return Err(SceneError::Key {
             path: path.into(),
             key: "run".into(),
-            message: "missing: a scene with a [cell] needs a [run] table (time_step, lambda, seed, check_every, max_volume_drift)".into(),
+            message: "missing: a scene with a [cell] needs a [run] table (lambda, seed, check_every, max_volume_drift; time_step unless it is coupled)".into(),
         });
     }
     if let Some(r) = &scene.run {
-        c.positive("run.time_step", r.time_step.si())?;
+        match (r.time_step, coupled) {
+            (Some(dt), false) => c.positive("run.time_step", dt.si())?,
+            (None, false) => {
+                return Err(SceneError::Key {
+                    path: path.into(),
+                    key: "run.time_step".into(),
+                    message: "missing: the cell solver's time step, e.g. \"0.1 us\"".into(),
+                })
+            }
+            (Some(dt), true) => {
+                return Err(SceneError::Key {
+                    path: path.into(),
+                    key: "run.time_step".into(),
+                    message: format!(
+                        "value {dt} is not used by a coupled run: its step is the coupling plan's, the smaller of coupling.safety x the membrane's stability estimate and fluid.time_step; remove the key"
+                    ),
+                })
+            }
+            (None, true) => {}
+        }
+        if coupled && r.duration.is_some() {
+            return Err(SceneError::Key {
+                path: path.into(),
+                key: "run.duration".into(),
+                message: "is not used by a coupled run, which lasts fluid.duration; remove the key".into(),
+            });
+        }
         c.range("run.lambda", r.lambda, 0.0, 1.0, "a value in [0, 1] (0.5 = velocity-Verlet, 0.65 = Groot–Warren)")?;
-        if r.check_every == 0 {
-            return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
+        match (r.check_every, coupled) {
+            (Some(0), false) => return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1")),
+            (Some(_), false) | (None, true) => {}
+            (None, false) => {
+                return Err(SceneError::Key {
+                    path: path.into(),
+                    key: "run.check_every".into(),
+                    message: "missing: steps between stability checks, e.g. 20".into(),
+                })
+            }
+            (Some(n), true) => {
+                return Err(SceneError::Key {
+                    path: path.into(),
+                    key: "run.check_every".into(),
+                    message: format!("value {n} is not used by a coupled run, whose membrane is checked every step; remove the key"),
+                })
+            }
         }
         c.positive("run.max_volume_drift", r.max_volume_drift)?;
         if let Some(d) = r.duration {
@@ -113,12 +154,7 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     }
     if let Some(cell) = &scene.cell {
         if !(MIN_VERTICES..=MAX_VERTICES).contains(&cell.vertices) {
-            return Err(SceneError::invalid(
-                path,
-                "cell.vertices",
-                cell.vertices,
-                &format!("an integer in {MIN_VERTICES}..={MAX_VERTICES}"),
-            ));
+            return Err(SceneError::invalid(path, "cell.vertices", cell.vertices, &format!("an integer in {MIN_VERTICES}..={MAX_VERTICES}")));
         }
         c.positive("cell.diameter", cell.diameter.si())?;
         c.positive("cell.temperature", cell.temperature.si())?;
@@ -152,11 +188,7 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
     }
     if let Some(s) = &scene.stretch {
         if scene.cell.is_none() {
-            return Err(SceneError::Key {
-                path: path.into(),
-                key: "stretch".into(),
-                message: "a stretching test needs a [cell] table".into(),
-            });
+            return Err(SceneError::Key { path: path.into(), key: "stretch".into(), message: "a stretching test needs a [cell] table".into() });
         }
         c.positive("stretch.max_force", s.max_force.si())?;
         if s.levels < 2 {
@@ -219,10 +251,18 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     let path = c.path;
     let (Some(cell), Some(fluid)) = (&scene.cell, &scene.fluid) else { return Ok(()) };
     if scene.stretch.is_some() {
-        return Err(SceneError::Key { path: path.into(), key: "stretch".into(), message: "the stretching protocol is a cell-only scene; a coupled scene has none".into() });
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "stretch".into(),
+            message: "the stretching protocol is a cell-only scene; a coupled scene has none".into(),
+        });
     }
     if scene.run.as_ref().is_some_and(|r| r.duration.is_some()) {
-        return Err(SceneError::Key { path: path.into(), key: "run.duration".into(), message: "a coupled run lasts fluid.duration; remove run.duration".into() });
+        return Err(SceneError::Key {
+            path: path.into(),
+            key: "run.duration".into(),
+            message: "a coupled run lasts fluid.duration; remove run.duration".into(),
+        });
     }
     if let Some(t) = cp.cytosol_relaxation_time {
         if !cell.cytosol.as_ref().is_some_and(|cy| cy.enabled) {
@@ -255,7 +295,10 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
                 path,
                 "coupling.interior_viscosity",
                 mu,
-                &format!("a viscosity contrast with backend = \"periodic-channel\" only (this scene's backend is \"{}\"); remove the key for λ = 1", fluid.backend.name()),
+                &format!(
+                    "a viscosity contrast with backend = \"periodic-channel\" only (this scene's backend is \"{}\"); remove the key for λ = 1",
+                    fluid.backend.name()
+                ),
             ));
         }
     }
@@ -345,11 +388,7 @@ fn validate_fluid(c: &Checker<'_>, f: &FluidSpec) -> Result<(), SceneError> {
     for (key, is) in present {
         let key_path = format!("fluid.inflow.{key}");
         if needed.contains(&key) && !is {
-            return Err(SceneError::Key {
-                path: path.into(),
-                key: key_path,
-                message: format!("missing: kind = \"{kind}\" needs {}", needed.join(", ")),
-            });
+            return Err(SceneError::Key { path: path.into(), key: key_path, message: format!("missing: kind = \"{kind}\" needs {}", needed.join(", ")) });
         }
         if !needed.contains(&key) && is {
             return Err(SceneError::Key {

@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 fn stretch_scene() -> (PathBuf, String) {
-    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/stretch/nv500.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     (path, text)
 }
@@ -16,7 +17,8 @@ fn error_of(text: &str, overrides: &[&str]) -> String {
 #[test]
 fn shipped_stretch_scenes_load() {
     for nv in [500, 1000, 3000] {
-        let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join(format!("../configs/stretch/nv{nv}.toml"));
+        let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+            .join(format!("../configs/stretch/nv{nv}.toml"));
         let s = scene::load_scene(&path, &[]).unwrap();
         assert_eq!(s.cell.unwrap().vertices, nv);
     }
@@ -91,7 +93,8 @@ fn a_scene_needs_a_cell_or_a_fluid_and_a_cell_needs_run() {
 
 #[test]
 fn fluid_scenes_load_and_bad_fluid_keys_are_named() {
-    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/channel/periodic-channel1-I1U1.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/channel/periodic-channel1-I1U1.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     let s = scene::parse_scene(&text, &path, &[]).unwrap();
     let f = s.fluid.as_ref().unwrap();
@@ -132,7 +135,8 @@ fn fluid_scenes_load_and_bad_fluid_keys_are_named() {
 /// the value and what is accepted on a backend without it or when not positive.
 #[test]
 fn interior_viscosity_is_checked() {
-    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/paper/croissant-I0U3r1.toml");
+    let path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/paper/croissant-I0U3r1.toml");
     let s = scene::load_scene(&path, &[]).unwrap();
     let mu = s.coupling.unwrap().interior_viscosity.unwrap().si();
     assert!((mu - 6e-3).abs() < 1e-15);

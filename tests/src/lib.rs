@@ -17,7 +17,11 @@ pub fn bin(name: &str) -> PathBuf {
 /// into another checkout when two share one target directory, as the work tree and CI's
 /// clone share `~/.cache/rbc-target`.
 pub fn scene(rel: &str) -> String {
-    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs").join(rel).to_string_lossy().into_owned()
+    Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs")
+        .join(rel)
+        .to_string_lossy()
+        .into_owned()
 }
 
 /// A fresh (absent) output folder for test `name` of this process.

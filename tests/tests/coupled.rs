@@ -1,7 +1,7 @@
 //! The IB coupling of the two participants on a small case: a red blood cell (Nv = 500,
 //! no cytosol) on the axis of Channel-1's periodic cross-section (24 × 12 × 10 µm,
 //! h = 0.5 µm) in developed flow at 2 mm/s.
-//! - By direct calls ([`coupler::exchange::run_in_process`]): force is conserved to
+//! - By direct calls ([`coupling::step::InProcess`]): force is conserved to
 //!   round-off, the cell is carried downstream between the mean and the centreline
 //!   velocity, stays on the axis, keeps its area and volume.
 //! - Over the iceoryx2 transport, each side on its own thread with its own endpoint: the
@@ -11,14 +11,15 @@ use std::time::{Duration, Instant};
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
-use coupler::exchange::{cell_handshake, fluid_handshake, run_cell_side, run_fluid_side, run_in_process, FluidSide};
-use coupler::protocol::Role;
-use coupler::transport::{ipc, Endpoint, Options};
+use coupling::step::{run_cell_side, serve, FluidSide, FluidStats, InProcess, SteadyDrive};
 use fluid_proc::ib::Kernel;
 use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout};
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::ns::{developed_profile, NavierStokes, TimeScheme};
 use fluid_proc::Grid;
+use ipc::transport::{shm, Endpoint, Options};
+use participants::link::IpcLink;
+use scene::Participant;
 
 const MU: f64 = 1.2e-3;
 const RHO: f64 = 1000.0;
@@ -27,14 +28,15 @@ const U_MEAN: f64 = 2e-3;
 const CENTRE: [f64; 3] = [12e-6, 6e-6, 5e-6];
 
 fn membrane() -> CoupledMembrane {
-    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
+    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/stretch/nv500.toml");
     let mut s = scene::load_scene(&path, &["cell.cytosol.enabled=false".to_string()]).unwrap();
     s.stretch = None;
     CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), CENTRE, 0.05).unwrap()
 }
 
-/// The plasma at the developed flow, with step `dt`, and its IB view.
-fn plasma(dt: f64) -> (NavierStokes, MarkerGrid) {
+/// The plasma at the developed flow, with step `dt`, its IB view and drive.
+fn plasma(dt: f64) -> FluidSide {
     let h = 0.5e-6;
     let grid = Grid::new([48, 24, 20], [h, h, h]).unwrap();
     let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls]).unwrap();
@@ -45,11 +47,19 @@ fn plasma(dt: f64) -> (NavierStokes, MarkerGrid) {
         let [_, j, k] = g.ijk(m);
         *u = U_MEAN * profile[j + 24 * k];
     }
-    (ns, MarkerGrid::new(layout, Kernel::Peskin4))
+    let drive = SteadyDrive { boundary: BoundaryValues::at_rest(&layout), flow_rate: Some(U_MEAN * EXTENT[1] * EXTENT[2]), bulk_velocity: U_MEAN };
+    FluidSide::new(ns, MarkerGrid::new(layout, Kernel::Peskin4), RHO, Box::new(drive), None)
 }
 
-fn drive(layout: MacLayout) -> impl Fn(f64) -> (BoundaryValues, Option<f64>) {
-    move |_t| (BoundaryValues::at_rest(&layout), Some(U_MEAN * EXTENT[1] * EXTENT[2]))
+/// `steps` coupled steps of `cell` in `fluid` by direct calls.
+fn run_in_process(cell: &mut CoupledMembrane, fluid: &mut FluidSide, steps: u64) -> FluidStats {
+    let dt = fluid.ns.dt();
+    run_cell_side(&mut InProcess { fluid }, cell, dt, steps, |_, _, _| {}).unwrap();
+    fluid.stats
+}
+
+fn triangles(cell: &CoupledMembrane) -> Vec<[u32; 3]> {
+    cell.triangles().iter().map(|t| t.map(|i| i as u32)).collect()
 }
 
 fn coupled_step(cell: &CoupledMembrane) -> f64 {
@@ -60,11 +70,10 @@ fn coupled_step(cell: &CoupledMembrane) -> f64 {
 fn a_cell_on_the_axis_of_a_periodic_channel_is_carried_downstream_on_the_axis() {
     let mut cell = membrane();
     let dt = coupled_step(&cell);
-    let (mut ns, markers) = plasma(dt);
-    let u_centre = ns.vel[0].iter().cloned().fold(0.0, f64::max);
-    let d = drive(ns.layout.clone());
-    let steps = (1e-3 / dt).round() as u64;
-    let stats = run_in_process(&mut cell, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None }, steps).unwrap();
+    let mut fluid = plasma(dt);
+    let u_centre = fluid.ns.vel[0].iter().cloned().fold(0.0, f64::max);
+    let steps = scene::steps_for(1e-3, dt);
+    let stats = run_in_process(&mut cell, &mut fluid, steps);
     let t = steps as f64 * dt;
     let sm = cell.summary();
     let speed = (sm.centroid_m[0] - CENTRE[0]) / t;
@@ -93,9 +102,8 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     let mut reference = membrane();
     let dt = coupled_step(&reference);
     let t0 = Instant::now();
-    let (mut ns, markers) = plasma(dt);
-    let d = drive(ns.layout.clone());
-    let reference_stats = run_in_process(&mut reference, &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None }, steps).unwrap();
+    let mut reference_fluid = plasma(dt);
+    let reference_stats = run_in_process(&mut reference, &mut reference_fluid, steps);
     let direct = t0.elapsed();
 
     // Over iceoryx2: the fluid side on its own thread with its own endpoint.
@@ -104,20 +112,18 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     let t0 = Instant::now();
     let fid = id.clone();
     let fluid = std::thread::spawn(move || {
-        let mut ep = Endpoint::<ipc::Service>::open(&fid, Role::Fluid, options()).map_err(|e| e.to_string())?;
-        let n = membrane().marker_count();
-        let agreed = fluid_handshake(&mut ep, n, dt).map_err(|e| e.to_string())?;
-        let (mut ns, markers) = plasma(agreed);
-        let d = drive(ns.layout.clone());
-        let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None };
-        let stats = run_fluid_side(&mut ep, fluid, n, steps, Duration::from_secs(20), |_, _, _, _| {}).map_err(|e| e.to_string())?;
-        Ok::<_, String>((stats, ns.vel.clone()))
+        let mut ep = Endpoint::<shm::Service>::open(&fid, Participant::Fluid, options()).map_err(|e| e.to_string())?;
+        let cell = membrane();
+        let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).map_err(|e| e.to_string())?;
+        let mut fluid = plasma(dt);
+        let stats = serve(&mut link, &mut fluid, cell.marker_count(), steps, |_, _, _| {}).map_err(|e| e.to_string())?;
+        Ok::<_, String>((stats, fluid.ns.vel.clone()))
     });
     let mut cell = membrane();
-    let mut ep = Endpoint::<ipc::Service>::open(&id, Role::Cell, options()).unwrap();
-    // The cell offers a larger stable step than the fluid's, so the fluid's dt is agreed.
-    let agreed = cell_handshake(&mut ep, &cell, 2.0 * dt).unwrap();
-    run_cell_side(&mut ep, &mut cell, agreed, steps, Duration::from_secs(20), |_, _, _| {}).unwrap();
+    let mut ep = Endpoint::<shm::Service>::open(&id, Participant::Cell, options()).unwrap();
+    let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).unwrap();
+    let agreed = link.endpoint.agreement().unwrap().dt_s;
+    run_cell_side(&mut link, &mut cell, agreed, steps, |_, _, _| {}).unwrap();
     let (stats, vel) = fluid.join().unwrap().unwrap();
     let leftovers = ep.close();
     let transported = t0.elapsed();
@@ -129,7 +135,7 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     assert_eq!(agreed, dt);
     assert_eq!(stats, reference_stats);
     assert_eq!(cell.positions_m(), reference.positions_m(), "membrane positions differ");
-    assert_eq!(vel, ns.vel, "plasma velocities differ");
+    assert_eq!(vel, reference_fluid.ns.vel, "plasma velocities differ");
     assert!(leftovers.is_empty(), "run resources left: {leftovers:?}");
 }
 
@@ -142,8 +148,12 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     let (a, g) = (2e-6, 3.0e-6);
     let rate = ca * g / (MU * a);
     let l = 16e-6;
-    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs/stretch/nv500.toml");
-    let mut overrides: Vec<String> = ["cell.cytosol.enabled=false", "cell.shape=sphere", "cell.diameter=4 um", "cell.global_area_modulus=0 N/m", "cell.local_area_modulus=0 N/m"].map(String::from).to_vec();
+    let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
+        .join("../configs/stretch/nv500.toml");
+    let mut overrides: Vec<String> =
+        ["cell.cytosol.enabled=false", "cell.shape=sphere", "cell.diameter=4 um", "cell.global_area_modulus=0 N/m", "cell.local_area_modulus=0 N/m"]
+            .map(String::from)
+            .to_vec();
     overrides.extend(extra.iter().map(|s| s.to_string()));
     let mut s = scene::load_scene(&path, &overrides).unwrap();
     s.stretch = None;
@@ -155,20 +165,19 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls]).unwrap();
     let mut ns = NavierStokes::new(layout.clone(), MU / RHO, dt, TimeScheme::Bdf2).unwrap();
     // Start from the developed linear shear.
+    let (ux, pos) = (ns.layout.component[0], ns.layout.clone());
     for (m, u) in ns.vel[0].iter_mut().enumerate() {
-        *u = rate * (ns.layout.position(0, ns.layout.component[0].ijk(m))[2] - 0.5 * l);
+        *u = rate * (pos.position(0, ux.ijk(m))[2] - 0.5 * l);
     }
     let markers = MarkerGrid::new(layout.clone(), Kernel::Peskin4);
     let wall = 0.5 * rate * l;
-    let d = move |_t: f64| {
-        let mut bv = BoundaryValues::at_rest(&layout);
-        bv.wall[2][0][0] = -wall;
-        bv.wall[2][1][0] = wall;
-        (bv, None)
-    };
+    let mut boundary = BoundaryValues::at_rest(&layout);
+    boundary.wall[2][0][0] = -wall;
+    boundary.wall[2][1][0] = wall;
+    let drive = SteadyDrive { boundary, flow_rate: None, bulk_velocity: wall };
     let relax = MU * a / g; // membrane relaxation time, 0.8 ms
-    let steps = (30.0 * relax / dt).round() as u64;
-    let fluid = &mut FluidSide { ns: &mut ns, markers: &markers, rho: RHO, drive: &d, contrast: None };
+    let steps = scene::steps_for(30.0 * relax, dt);
+    let fluid = &mut FluidSide::new(ns, markers, RHO, Box::new(drive), None);
     // D of the shear-plane cross-section (radii fitted with R0 + R2 cos 2θ): the
     // gyration-tensor estimate weighs the vertices by where they crowd and reads 20–30 %
     // low on a tank-treading capsule.
@@ -176,12 +185,16 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
         let x: Vec<_> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
         cell_proc::shape::section_deformation(&x, cell_proc::geometry::Vec3::x(), cell_proc::geometry::Vec3::z(), 0.15 * a)
     };
-    run_in_process(&mut cell, fluid, 3 * steps / 4).unwrap();
+    run_in_process(&mut cell, fluid, 3 * steps / 4);
     let d_before = deformation(&cell);
-    let stats = run_in_process(&mut cell, fluid, steps / 4).unwrap();
+    let stats = run_in_process(&mut cell, fluid, steps / 4);
     assert!(stats.max_force_residual < 1e-12);
     let d_end = deformation(&cell);
-    println!("capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory 25/12 Ca = {:.4})", h * 1e6, 25.0 / 12.0 * ca);
+    println!(
+        "capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory 25/12 Ca = {:.4})",
+        h * 1e6,
+        25.0 / 12.0 * ca
+    );
     (d_end, d_before)
 }
 
@@ -224,4 +237,3 @@ fn capsule_refinement_and_parameter_study() {
         println!("{name}: D/Ca = {:.4} (25/12 = {TAYLOR:.4})", d / ca);
     }
 }
-

@@ -63,7 +63,7 @@ fn a_coupled_scene_runs_both_participants_over_the_transport() {
     assert_eq!(cell["tank_treading_hz"].as_array().unwrap().len(), 2);
     let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), coupler::coupled_run::SERIES_HEADER);
+    assert_eq!(lines.next().unwrap(), coupling::series::SERIES_HEADER);
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     // 146 steps of 3.42 µs, a row every 10 steps, the first and the last.
     assert!(rows.len() >= 15, "{} rows", rows.len());
@@ -99,7 +99,7 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
     // Nothing of the run is left in /dev/shm or the iceoryx2 root (the surviving cell side
     // cleans the dead peer's resources).
     let run_id = s["results"]["cell-proc"]["run_id"].as_str().unwrap().to_string();
-    let names = coupler::transport::RunNames::new(&run_id, Path::new(coupler::transport::DEFAULT_ROOT_BASE)).unwrap();
+    let names = ipc::transport::RunNames::new(&run_id, Path::new(ipc::transport::DEFAULT_ROOT_BASE)).unwrap();
     let left = names.leftovers();
     assert!(left.is_empty(), "run {run_id} left {left:?}");
     let _ = std::fs::remove_dir_all(&out);
@@ -108,7 +108,13 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
 #[test]
 fn bad_coupled_scenes_exit_2_naming_the_key() {
     let s = scene(COUPLED);
-    for (set, key) in [("coupling.cytosol_relaxation_time=1 ms", "coupling.cytosol_relaxation_time"), ("coupling.initial_x=30 um", "coupling.initial_x"), ("coupling.safety=2", "coupling.safety"), ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"), ("coupling.radial_shift=3 um", "coupling.radial_shift")] {
+    for (set, key) in [
+        ("coupling.cytosol_relaxation_time=1 ms", "coupling.cytosol_relaxation_time"),
+        ("coupling.initial_x=30 um", "coupling.initial_x"),
+        ("coupling.safety=2", "coupling.safety"),
+        ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"),
+        ("coupling.radial_shift=3 um", "coupling.radial_shift"),
+    ] {
         let out = out_dir("coupled-bad");
         let r = rbc().args(["run", &s, "--out", &out.to_string_lossy(), "--set", set]).output().unwrap();
         assert_eq!(r.status.code(), Some(2), "{set}");
@@ -209,7 +215,14 @@ fn the_reduced_slipper_leaves_the_axis_and_tank_treads() {
     let f = |k: &str| cell[k].as_f64().unwrap();
     println!(
         "slipper-ci: off axis {:.3} um, turned {:.3} / {:.3} rad, {:.2} / {:.2} Hz, area {:.2e}, volume {:.2e}, lengths {}",
-        off_axis * 1e6, turned[0], turned[1], hz[0], hz[1], f("final_area_rel_err"), f("final_volume_rel_err"), cell["shape"]["lengths_m"]
+        off_axis * 1e6,
+        turned[0],
+        turned[1],
+        hz[0],
+        hz[1],
+        f("final_area_rel_err"),
+        f("final_volume_rel_err"),
+        cell["shape"]["lengths_m"]
     );
     assert!(off_axis > 0.2e-6, "the slipper went to the axis: {off_axis:e} m");
     assert!(turned[0].abs() > 1.0 && turned[1].abs() > 0.1 && turned[0] * turned[1] > 0.0, "no tank-treading: turned {turned:?} rad");
@@ -228,7 +241,18 @@ fn the_reduced_slipper_leaves_the_axis_and_tank_treads() {
 fn a_coupled_run_with_the_dpd_cytosol_runs_it_inside_the_membrane() {
     let out = out_dir("coupled-cytosol");
     let r = rbc()
-        .args(["run", &scene(COUPLED), "--out", &out.to_string_lossy(), "--set", "cell.cytosol.enabled=true", "--set", "cell.cytosol.viscosity=4.8 mPa s", "--set", "fluid.duration=0.5 ms"])
+        .args([
+            "run",
+            &scene(COUPLED),
+            "--out",
+            &out.to_string_lossy(),
+            "--set",
+            "cell.cytosol.enabled=true",
+            "--set",
+            "cell.cytosol.viscosity=4.8 mPa s",
+            "--set",
+            "fluid.duration=0.5 ms",
+        ])
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));

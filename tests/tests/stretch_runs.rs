@@ -5,7 +5,6 @@ use std::process::Command;
 
 use workspace_tests::{bin, out_dir, scene};
 
-
 const SHORT: [&str; 6] = ["--set", "stretch.levels=3", "--set", "stretch.relax_time=0.5 s", "--set", "stretch.average_time=0.2 s"];
 
 /// Runs `program` (`rbc run` or `cell-proc`) on the short Nv = 500 stretch with `extra`

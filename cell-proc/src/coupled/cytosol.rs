@@ -140,7 +140,8 @@ impl CoupledCytosol {
         for k in 0..n_sub {
             let xm_next = at((k + 1) as f64 * h);
             let mut x_new: Vec<Vec3> = self.x.iter().zip(&self.v).zip(&f).map(|((x, v), f)| x + v * h + f * (0.5 * h * h / m)).collect();
-            let stats = containment::bounce_back(&self.x, &mut x_new, &mut self.v, m, &xm, &xm_next, Wall::Prescribed { impulses: &mut impulses }, triangles, h);
+            let stats =
+                containment::bounce_back(&self.x, &mut x_new, &mut self.v, m, &xm, &xm_next, Wall::Prescribed { impulses: &mut impulses }, triangles, h);
             self.counters.collisions += stats.collisions as u64;
             let v_pred: Vec<Vec3> = self.v.iter().zip(&f).map(|(v, f)| v + f * (self.lambda * h / m)).collect();
             self.counters.substeps += 1;

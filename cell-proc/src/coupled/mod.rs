@@ -34,9 +34,9 @@
 //! the grid spacing, 1/(6πμh), above a kernel's self-mobility: the split's analogue of
 //! taking ν_ref ≥ max ν (over-damping the local part is the stable side).
 
+use crate::forces::viscosity::MembraneViscosity;
 use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
-use crate::forces::viscosity::MembraneViscosity;
 use crate::solver::{CellSolver, Instability};
 
 pub mod cytosol;
@@ -173,6 +173,12 @@ impl CoupledMembrane {
         Ok(CoupledMembrane { solver, origin_m, viscous: None, cytosol })
     }
 
+    /// Sets the coupled step (s) the membrane's time-dependent terms use (the membrane
+    /// random force, when thermal noise is on): the coupling plan's Δt.
+    pub fn set_step_s(&mut self, dt_s: f64) {
+        self.solver.model.dt = dt_s / self.solver.model.units.time_s;
+    }
+
     /// The DPD cytosol, if the membrane has one.
     pub fn cytosol(&self) -> Option<&CoupledCytosol> {
         self.cytosol.as_ref()
@@ -212,8 +218,12 @@ impl CoupledMembrane {
         let m = &self.solver.model;
         let units = m.units;
         // Central friction only, at the same η_m = √3 γ^C/4 (module docs).
-        let term = membrane_viscosity
-            .then(|| MembraneViscosity { edges: m.mesh.edges.clone(), gamma_t: 0.0, gamma_c: 4.0 * m.membrane.eta_m / 3f64.sqrt(), kbt: 0.0 });
+        let term = membrane_viscosity.then(|| MembraneViscosity {
+            edges: m.mesh.edges.clone(),
+            gamma_t: 0.0,
+            gamma_c: 4.0 * m.membrane.eta_m / 3f64.sqrt(),
+            kbt: 0.0,
+        });
         if term.is_none() && self.cytosol.is_none() {
             self.viscous = None;
             return;
@@ -381,8 +391,7 @@ impl CoupledMembrane {
     pub fn stable_step_s(&self, mu: f64, lambda: f64, safety: f64) -> StableStep {
         let m = &self.solver.model;
         let mesh = &m.mesh;
-        let ds = mesh.edges.iter().map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm()).sum::<f64>() / mesh.edges.len() as f64
-            * m.units.length_m;
+        let ds = mesh.edges.iter().map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm()).sum::<f64>() / mesh.edges.len() as f64 * m.units.length_m;
         let e2 = m.units.energy_j / (m.units.length_m * m.units.length_m);
         let g = m.membrane.mu0 * e2;
         let k = m.membrane.area_compression_modulus * e2;

@@ -84,8 +84,7 @@ impl DpdParams {
     /// The first (kinetic) term dominates at small γ, the second (dissipative) at large γ.
     pub fn viscosity(&self, n: f64) -> f64 {
         let s = 2.0 * self.k;
-        n * self.mass * self.diffusivity(n) / 2.0
-            + 16.0 * std::f64::consts::PI * self.gamma * n * n * self.rc.powi(5) / (5.0 * rising(s, 5))
+        n * self.mass * self.diffusivity(n) / 2.0 + 16.0 * std::f64::consts::PI * self.gamma * n * n * self.rc.powi(5) / (5.0 * rising(s, 5))
     }
 
     /// γ giving viscosity `mu` at density `n` by inverting [`DpdParams::viscosity`]:
@@ -462,16 +461,7 @@ fn sorted_copies(cl: &CellList, space: &Space, x: &[Vec3], v: &[Vec3]) -> (Vec<V
 /// energy. Per-particle gather in parallel: deterministic and independent of thread count.
 /// Random samples use `key(seed, step, i, j, PAIR_STREAM)`.
 #[allow(clippy::too_many_arguments)]
-pub fn add_pair_forces(
-    params: &DpdParams,
-    x: &[Vec3],
-    v: &[Vec3],
-    f: &mut [Vec3],
-    space: &Space,
-    seed: u64,
-    step: u64,
-    dt: f64,
-) -> PairStats {
+pub fn add_pair_forces(params: &DpdParams, x: &[Vec3], v: &[Vec3], f: &mut [Vec3], space: &Space, seed: u64, step: u64, dt: f64) -> PairStats {
     assert_eq!(x.len(), v.len());
     assert_eq!(x.len(), f.len());
     let kernel = PairKernel::new(params, dt);
@@ -528,7 +518,16 @@ struct CrossGather {
 /// Gathers onto every particle of set `xa` the forces from set `xb` (cell list of `xb`),
 /// keeping each pair's force so that set b can receive the opposite one without a second
 /// neighbour search. Per-a-particle results in the order of `xa`.
-fn gather_cross(kernel: &PairKernel, xa: &[Vec3], va: &[Vec3], xb: &[Vec3], vb: &[Vec3], space: &Space, rc: f64, key_of: &(dyn Fn(usize, usize) -> u64 + Sync)) -> Vec<CrossGather> {
+fn gather_cross(
+    kernel: &PairKernel,
+    xa: &[Vec3],
+    va: &[Vec3],
+    xb: &[Vec3],
+    vb: &[Vec3],
+    space: &Space,
+    rc: f64,
+    key_of: &(dyn Fn(usize, usize) -> u64 + Sync),
+) -> Vec<CrossGather> {
     let cl = CellList::new(xb, space, rc);
     let (xs, vs) = sorted_copies(&cl, space, xb, vb);
     let len = space.lengths();

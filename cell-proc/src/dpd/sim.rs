@@ -47,29 +47,14 @@ impl DpdBox {
         let mut v = Vec::with_capacity(n);
         for i in 0..n {
             let kx = key(seed, u64::MAX, i, i, INIT_STREAM);
-            x.push(Vec3::new(
-                uniform(kx, 0) * box_size.x,
-                uniform(kx, 1) * box_size.y,
-                uniform(kx, 2) * box_size.z,
-            ));
+            x.push(Vec3::new(uniform(kx, 0) * box_size.x, uniform(kx, 1) * box_size.y, uniform(kx, 2) * box_size.z));
             v.push(Vec3::new(gaussian(kx, 2), gaussian(kx, 3), gaussian(kx, 4)) * sv);
         }
         let mean = crate::geometry::centroid(&v);
         for vi in &mut v {
             *vi -= mean;
         }
-        DpdBox {
-            params,
-            space,
-            f: vec![Vec3::zeros(); n],
-            x,
-            v,
-            seed,
-            step_count: 0,
-            last_stats: PairStats::default(),
-            body_force: None,
-            force_dt: None,
-        }
+        DpdBox { params, space, f: vec![Vec3::zeros(); n], x, v, seed, step_count: 0, last_stats: PairStats::default(), body_force: None, force_dt: None }
     }
 
     /// Number of particles.
@@ -193,9 +178,7 @@ pub fn measure_viscosity_reverse_poiseuille(params: &DpdParams, setup: &ReverseP
     let lz = setup.box_size.z;
     let half = 0.5 * lz;
     let g = setup.g;
-    bx.set_body_force(Some(Box::new(move |p: &Vec3| {
-        Vec3::new(if p.z >= half { g } else { -g }, 0.0, 0.0)
-    })));
+    bx.set_body_force(Some(Box::new(move |p: &Vec3| Vec3::new(if p.z >= half { g } else { -g }, 0.0, 0.0))));
     for _ in 0..setup.equilibration_steps {
         bx.step(setup.dt, setup.lambda);
     }

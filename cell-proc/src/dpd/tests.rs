@@ -223,7 +223,8 @@ fn dpd_box_temperature_within_two_percent() {
 #[test]
 #[ignore]
 fn dpd_report_temperatures() {
-    for &(k, dt, lam) in &[(1.0, 0.04, 0.65), (1.0, 0.04, 0.5), (1.0, 0.02, 0.65), (1.0, 0.01, 0.65), (0.25, 0.02, 0.65), (0.25, 0.04, 0.65), (0.5, 0.02, 0.65)] {
+    for &(k, dt, lam) in &[(1.0, 0.04, 0.65), (1.0, 0.04, 0.5), (1.0, 0.02, 0.65), (1.0, 0.01, 0.65), (0.25, 0.02, 0.65), (0.25, 0.04, 0.65), (0.5, 0.02, 0.65)]
+    {
         let t0 = std::time::Instant::now();
         let t = mean_temperature(k, dt, lam, 8.0, (5.0 / dt) as usize, (40.0 / dt) as usize);
         eprintln!("k = {k}, dt = {dt}, λ = {lam}: <kT> = {t:.4}  ({:.1}s)", t0.elapsed().as_secs_f64());

@@ -45,11 +45,7 @@ impl ForceTerm for GlobalArea {
         "global_area"
     }
     fn add_forces(&self, x: &[Vec3], f: &mut [Vec3]) -> f64 {
-        let area: f64 = self
-            .triangles
-            .iter()
-            .map(|t| 0.5 * triangle_area_vector(&x[t[0]], &x[t[1]], &x[t[2]]).norm())
-            .sum();
+        let area: f64 = self.triangles.iter().map(|t| 0.5 * triangle_area_vector(&x[t[0]], &x[t[1]], &x[t[2]]).norm()).sum();
         let coef = self.ka * (area - self.a0) / self.a0;
         for t in &self.triangles {
             add_area_gradient(x, t, coef, f);
@@ -100,11 +96,7 @@ impl ForceTerm for Volume {
         "volume"
     }
     fn add_forces(&self, x: &[Vec3], f: &mut [Vec3]) -> f64 {
-        let volume: f64 = self
-            .triangles
-            .iter()
-            .map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0)
-            .sum();
+        let volume: f64 = self.triangles.iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum();
         let coef = -self.kv * (volume - self.v0) / self.v0;
         for t in &self.triangles {
             let g = volume_gradients(&x[t[0]], &x[t[1]], &x[t[2]]);

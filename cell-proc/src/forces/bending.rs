@@ -90,10 +90,5 @@ pub fn hinge_gradients(x1: &Vec3, x2: &Vec3, x3: &Vec3, x4: &Vec3, xi: &Vec3, ze
     let le = e.norm();
     let a = xi / xi.norm_squared();
     let b = zeta / zeta.norm_squared();
-    [
-        le * a,
-        (x1 - x3).dot(&e) / le * a + (x4 - x3).dot(&e) / le * b,
-        -(x1 - x2).dot(&e) / le * a - (x4 - x2).dot(&e) / le * b,
-        le * b,
-    ]
+    [le * a, (x1 - x3).dot(&e) / le * a + (x4 - x3).dot(&e) / le * b, -(x1 - x2).dot(&e) / le * a - (x4 - x2).dot(&e) / le * b, le * b]
 }

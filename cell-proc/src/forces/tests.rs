@@ -33,11 +33,8 @@ fn all_terms(rest: &Mesh) -> Vec<Box<dyn ForceTerm>> {
             SpringParams::for_shear_modulus(l0 * 0.95, 1.0 / 2.2, 2.0, 130.0, kbt)
         })
         .collect();
-    let local_a0 = rest
-        .triangles
-        .iter()
-        .map(|t| 1.03 * crate::geometry::triangle_area(&rest.vertices[t[0]], &rest.vertices[t[1]], &rest.vertices[t[2]]))
-        .collect();
+    let local_a0 =
+        rest.triangles.iter().map(|t| 1.03 * crate::geometry::triangle_area(&rest.vertices[t[0]], &rest.vertices[t[1]], &rest.vertices[t[2]])).collect();
     vec![
         Box::new(WlcPow { edges: rest.edges.clone(), springs, kbt, m: 2.0 }),
         Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, &vec![0.12; rest.dihedrals.len()])),
@@ -112,7 +109,11 @@ fn bilayer_contact_is_the_gradient_of_its_energy_and_pushes_sheets_apart() {
     // The force on upper-sheet vertices points up on average, lower sheet down.
     let (mut up, mut down) = (0.0, 0.0);
     for (p, f) in mesh.vertices.iter().zip(&f) {
-        if p.z > 0.0 { up += f.z } else { down += f.z }
+        if p.z > 0.0 {
+            up += f.z
+        } else {
+            down += f.z
+        }
     }
     assert!(up > 0.0 && down < 0.0, "contact pulls sheets together: {up} {down}");
     let net: Vec3 = f.iter().sum();
@@ -149,11 +150,7 @@ fn dihedral_angles_on_an_outward_sphere_share_the_sign_of_theta0() {
     let s3 = 3f64.sqrt();
     let theta0 = ((s3 * (nv - 2.0) - 5.0 * std::f64::consts::PI) / (s3 * (nv - 2.0) - 3.0 * std::f64::consts::PI)).acos();
     let x = &mesh.vertices;
-    let angles: Vec<f64> = mesh
-        .dihedrals
-        .iter()
-        .map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]]))
-        .collect();
+    let angles: Vec<f64> = mesh.dihedrals.iter().map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect();
     assert!(angles.iter().all(|&a| a > 0.0), "a dihedral has the wrong sign");
     let mean = angles.iter().sum::<f64>() / angles.len() as f64;
     // θ0 is the ideal-sphere formula; on our near-uniform Nv = 500 sphere the mean
@@ -165,9 +162,7 @@ fn dihedral_angles_on_an_outward_sphere_share_the_sign_of_theta0() {
 fn membrane_viscosity_forces_are_equal_and_opposite_with_zero_net_force() {
     let mesh = perturbed_cell(200, 0.2, 5);
     let mut rng = rand::rngs::StdRng::seed_from_u64(9);
-    let v: Vec<Vec3> = (0..mesh.vertices.len())
-        .map(|_| Vec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5))
-        .collect();
+    let v: Vec<Vec3> = (0..mesh.vertices.len()).map(|_| Vec3::new(rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5, rng.gen::<f64>() - 0.5)).collect();
     let (gt, gc) = MembraneViscosity::gammas_for_viscosity(1.8);
     assert!((3f64.sqrt() * gt + 3f64.sqrt() * gc / 4.0 - 1.8).abs() < 1e-12);
     for e in &mesh.edges {
@@ -191,13 +186,11 @@ fn membrane_viscosity_forces_are_equal_and_opposite_with_zero_net_force() {
     assert!(f.iter().all(|x| x.norm() < 1e-12));
 }
 
-
 #[test]
 fn stress_free_bending_has_no_force_at_the_rest_shape() {
     let mesh = Mesh::evans_fung(500, 8.0).unwrap();
     let x = &mesh.vertices;
-    let theta0: Vec<f64> =
-        mesh.dihedrals.iter().map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect();
+    let theta0: Vec<f64> = mesh.dihedrals.iter().map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect();
     let term = KantorBending::new(mesh.dihedrals.clone(), 6.117, &theta0);
     let mut f = vec![Vec3::zeros(); x.len()];
     let e = term.add_forces(x, &mut f);

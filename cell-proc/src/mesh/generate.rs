@@ -47,11 +47,7 @@ impl SurfaceMap {
             SurfaceMap::EvansFung { diameter } => {
                 // |w| = sqrt(1 − ρ²) on the unit sphere, so this lands exactly on the surface.
                 let s = p.x * p.x + p.y * p.y;
-                Vec3::new(
-                    0.5 * diameter * p.x,
-                    0.5 * diameter * p.y,
-                    diameter * p.z * ef_poly(s),
-                )
+                Vec3::new(0.5 * diameter * p.x, 0.5 * diameter * p.y, diameter * p.z * ef_poly(s))
             }
         }
     }
@@ -112,10 +108,7 @@ fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
 
 /// Unique undirected edges of a triangle list.
 fn edge_list(triangles: &[[usize; 3]]) -> Vec<[usize; 2]> {
-    let mut e: Vec<[usize; 2]> = triangles
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])]))
-        .collect();
+    let mut e: Vec<[usize; 2]> = triangles.iter().flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])])).collect();
     e.sort_unstable();
     e.dedup();
     e
@@ -127,21 +120,14 @@ fn edge_list(triangles: &[[usize; 3]]) -> Vec<[usize; 2]> {
 /// is the ring of neighbours of point 0.
 fn sphere_delaunay(p: &[Vec3]) -> Result<Vec<[usize; 3]>, MeshError> {
     let pole = p[0];
-    let helper = if pole.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
+    let helper = if pole.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
     let e1 = pole.cross(&helper).normalize();
     let e2 = pole.cross(&e1);
     let planar: Vec<Point> = p[1..]
         .iter()
         .map(|q| {
             let d = 1.0 - q.dot(&pole);
-            Point {
-                x: q.dot(&e1) / d,
-                y: q.dot(&e2) / d,
-            }
+            Point { x: q.dot(&e1) / d, y: q.dot(&e2) / d }
         })
         .collect();
     let tri = triangulate(&planar);
@@ -154,11 +140,7 @@ fn sphere_delaunay(p: &[Vec3]) -> Result<Vec<[usize; 3]>, MeshError> {
             tri.hull.len()
         )));
     }
-    let mut triangles: Vec<[usize; 3]> = tri
-        .triangles
-        .chunks_exact(3)
-        .map(|t| [t[0] + 1, t[1] + 1, t[2] + 1])
-        .collect();
+    let mut triangles: Vec<[usize; 3]> = tri.triangles.chunks_exact(3).map(|t| [t[0] + 1, t[1] + 1, t[2] + 1]).collect();
     for k in 0..tri.hull.len() {
         let a = tri.hull[k] + 1;
         let b = tri.hull[(k + 1) % tri.hull.len()] + 1;
@@ -198,9 +180,7 @@ fn flip_to_delaunay(triangles: &mut [[usize; 3]], p: &[Vec3], x: &[Vec3]) {
             owner.insert((tri[k], tri[(k + 1) % 3]), t);
         }
     }
-    let third = |tri: &[usize; 3], a: usize, b: usize| {
-        tri.iter().copied().find(|&v| v != a && v != b).unwrap()
-    };
+    let third = |tri: &[usize; 3], a: usize, b: usize| tri.iter().copied().find(|&v| v != a && v != b).unwrap();
     let positive_on_sphere = |a: usize, b: usize, c: usize| {
         let (pa, pb, pc) = (p[a], p[b], p[c]);
         (pb - pa).cross(&(pc - pa)).dot(&(pa + pb + pc)) > 0.0
@@ -235,14 +215,7 @@ fn flip_to_delaunay(triangles: &mut [[usize; 3]], p: &[Vec3], x: &[Vec3]) {
         triangles[t2] = [d, b, c];
         owner.remove(&(a, b));
         owner.remove(&(b, a));
-        for (e, t) in [
-            ((a, d), t1),
-            ((d, c), t1),
-            ((c, a), t1),
-            ((d, b), t2),
-            ((b, c), t2),
-            ((c, d), t2),
-        ] {
+        for (e, t) in [((a, d), t1), ((d, c), t1), ((c, a), t1), ((d, b), t2), ((b, c), t2), ((c, d), t2)] {
             owner.insert(e, t);
         }
         stack.extend([(a, d), (d, b), (b, c), (c, a)]);
@@ -257,10 +230,7 @@ fn relax(p: &mut [Vec3], map: &SurfaceMap) -> Result<(), MeshError> {
     let mut x_at_triangulation = x.clone();
     let mut force = vec![Vec3::zeros(); n];
     for _ in 0..MAX_ITERATIONS {
-        let sum_l2: f64 = edges
-            .iter()
-            .map(|&[i, j]| (x[i] - x[j]).norm_squared())
-            .sum();
+        let sum_l2: f64 = edges.iter().map(|&[i, j]| (x[i] - x[j]).norm_squared()).sum();
         let l0 = FSCALE * (sum_l2 / edges.len() as f64).sqrt();
         let h = l0 / FSCALE;
         force.iter_mut().for_each(|f| *f = Vec3::zeros());
@@ -277,21 +247,14 @@ fn relax(p: &mut [Vec3], map: &SurfaceMap) -> Result<(), MeshError> {
         let mut max_step = 0.0f64;
         for k in 0..n {
             let q = p[k];
-            let helper = if q.x.abs() < 0.9 {
-                Vec3::x()
-            } else {
-                Vec3::y()
-            };
+            let helper = if q.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
             let t1 = q.cross(&helper).normalize();
             let t2 = q.cross(&t1);
             let jac = map.jacobian(&q);
             let (a1, a2) = (jac * t1, jac * t2);
             let g = Matrix2::new(a1.dot(&a1), a1.dot(&a2), a1.dot(&a2), a2.dot(&a2));
             let rhs = Vector2::new(a1.dot(&force[k]), a2.dot(&force[k]));
-            let c = g
-                .try_inverse()
-                .map(|gi| gi * rhs)
-                .unwrap_or_else(Vector2::zeros);
+            let c = g.try_inverse().map(|gi| gi * rhs).unwrap_or_else(Vector2::zeros);
             p[k] = (q + DT * (c[0] * t1 + c[1] * t2)).normalize();
             let xn = map.map(&p[k]);
             max_step = max_step.max((xn - x[k]).norm());
@@ -300,11 +263,7 @@ fn relax(p: &mut [Vec3], map: &SurfaceMap) -> Result<(), MeshError> {
         if max_step < DPTOL * h {
             break;
         }
-        let drift = x
-            .iter()
-            .zip(&x_at_triangulation)
-            .map(|(a, b)| (a - b).norm())
-            .fold(0.0, f64::max);
+        let drift = x.iter().zip(&x_at_triangulation).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         if drift > TTOL * h {
             edges = edge_list(&surface_delaunay(p, &x)?);
             x_at_triangulation.copy_from_slice(&x);

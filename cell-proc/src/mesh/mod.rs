@@ -45,11 +45,7 @@ pub enum MeshError {
     InvalidParameter { name: &'static str, value: f64 },
     /// A triangle refers to a vertex that does not exist.
     #[error("triangle {triangle} refers to vertex {index}, but there are only {nv} vertices")]
-    IndexOutOfRange {
-        triangle: usize,
-        index: usize,
-        nv: usize,
-    },
+    IndexOutOfRange { triangle: usize, index: usize, nv: usize },
     /// A triangle repeats a vertex.
     #[error("triangle {triangle} is degenerate (repeated vertex)")]
     DegenerateTriangle { triangle: usize },
@@ -120,21 +116,14 @@ impl Mesh {
     /// consistently oriented 2-manifold of sphere topology (every edge in exactly two
     /// triangles, single fan at every vertex, V − E + F = 2) with outward orientation
     /// (positive enclosed volume).
-    pub fn from_triangles(
-        vertices: Vec<Vec3>,
-        triangles: Vec<[usize; 3]>,
-    ) -> Result<Mesh, MeshError> {
+    pub fn from_triangles(vertices: Vec<Vec3>, triangles: Vec<[usize; 3]>) -> Result<Mesh, MeshError> {
         let nv = vertices.len();
         if nv < 4 {
             return Err(MeshError::TooFewVertices { nv, min: 4 });
         }
         for (t, tri) in triangles.iter().enumerate() {
             if let Some(&index) = tri.iter().find(|&&i| i >= nv) {
-                return Err(MeshError::IndexOutOfRange {
-                    triangle: t,
-                    index,
-                    nv,
-                });
+                return Err(MeshError::IndexOutOfRange { triangle: t, index, nv });
             }
             if tri[0] == tri[1] || tri[1] == tri[2] || tri[2] == tri[0] {
                 return Err(MeshError::DegenerateTriangle { triangle: t });
@@ -143,15 +132,12 @@ impl Mesh {
 
         // Directed edge (a → b) → opposite vertex of the one triangle that owns it.
         // A directed edge seen twice means >2 triangles or flipped orientation.
-        let mut opposite: HashMap<(usize, usize), usize> =
-            HashMap::with_capacity(3 * triangles.len());
+        let mut opposite: HashMap<(usize, usize), usize> = HashMap::with_capacity(3 * triangles.len());
         for tri in &triangles {
             for k in 0..3 {
                 let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
                 if opposite.insert((a, b), c).is_some() {
-                    return Err(MeshError::NonManifold {
-                        edge: [a.min(b), a.max(b)],
-                    });
+                    return Err(MeshError::NonManifold { edge: [a.min(b), a.max(b)] });
                 }
             }
         }
@@ -159,9 +145,7 @@ impl Mesh {
         let mut edges = Vec::with_capacity(opposite.len() / 2);
         for &(a, b) in opposite.keys() {
             if !opposite.contains_key(&(b, a)) {
-                return Err(MeshError::NotClosed {
-                    edge: [a.min(b), a.max(b)],
-                });
+                return Err(MeshError::NotClosed { edge: [a.min(b), a.max(b)] });
             }
             if a < b {
                 edges.push([a, b]);
@@ -209,17 +193,9 @@ impl Mesh {
         }
 
         // T_a owns v2 → v3 (cyclic (v1, v2, v3)); T_b owns v3 → v2 (cyclic (v4, v3, v2)).
-        let dihedrals = edges
-            .iter()
-            .map(|&[v2, v3]| [opposite[&(v2, v3)], v2, v3, opposite[&(v3, v2)]])
-            .collect();
+        let dihedrals = edges.iter().map(|&[v2, v3]| [opposite[&(v2, v3)], v2, v3, opposite[&(v3, v2)]]).collect();
 
-        Ok(Mesh {
-            vertices,
-            triangles,
-            edges,
-            dihedrals,
-        })
+        Ok(Mesh { vertices, triangles, edges, dihedrals })
     }
 
     /// Sphere of radius `radius` with `nv` near-uniform vertices (Fibonacci points relaxed on
@@ -227,16 +203,10 @@ impl Mesh {
     /// Vertices are in the same length unit as `radius`; at least 12 vertices.
     pub fn sphere(nv: usize, radius: f64) -> Result<Mesh, MeshError> {
         if nv < SPHERE_MIN_VERTICES {
-            return Err(MeshError::TooFewVertices {
-                nv,
-                min: SPHERE_MIN_VERTICES,
-            });
+            return Err(MeshError::TooFewVertices { nv, min: SPHERE_MIN_VERTICES });
         }
         if !(radius.is_finite() && radius > 0.0) {
-            return Err(MeshError::InvalidParameter {
-                name: "radius",
-                value: radius,
-            });
+            return Err(MeshError::InvalidParameter { name: "radius", value: radius });
         }
         generate::generate(nv, &generate::SurfaceMap::Sphere { radius })
     }
@@ -248,27 +218,17 @@ impl Mesh {
     /// same length unit as `diameter`.
     pub fn evans_fung(nv: usize, diameter: f64) -> Result<Mesh, MeshError> {
         if nv < EVANS_FUNG_MIN_VERTICES {
-            return Err(MeshError::TooFewVertices {
-                nv,
-                min: EVANS_FUNG_MIN_VERTICES,
-            });
+            return Err(MeshError::TooFewVertices { nv, min: EVANS_FUNG_MIN_VERTICES });
         }
         if !(diameter.is_finite() && diameter > 0.0) {
-            return Err(MeshError::InvalidParameter {
-                name: "diameter",
-                value: diameter,
-            });
+            return Err(MeshError::InvalidParameter { name: "diameter", value: diameter });
         }
         generate::generate(nv, &generate::SurfaceMap::EvansFung { diameter })
     }
 
     /// Edge-length statistics and valence histogram (see [`MeshQuality`]).
     pub fn quality(&self) -> MeshQuality {
-        let lengths: Vec<f64> = self
-            .edges
-            .iter()
-            .map(|&[i, j]| (self.vertices[i] - self.vertices[j]).norm())
-            .collect();
+        let lengths: Vec<f64> = self.edges.iter().map(|&[i, j]| (self.vertices[i] - self.vertices[j]).norm()).collect();
         let n = lengths.len().max(1) as f64;
         let mean = lengths.iter().sum::<f64>() / n;
         let var = lengths.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n;

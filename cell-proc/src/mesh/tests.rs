@@ -19,9 +19,7 @@ fn dihedral_angle(x: &[Vec3], d: [usize; 4]) -> f64 {
     let (x1, x2, x3, x4) = (x[d[0]], x[d[1]], x[d[2]], x[d[3]]);
     let xi = (x2 - x1).cross(&(x3 - x1));
     let zeta = (x3 - x4).cross(&(x2 - x4));
-    let theta = (xi.dot(&zeta) / (xi.norm() * zeta.norm()))
-        .clamp(-1.0, 1.0)
-        .acos();
+    let theta = (xi.dot(&zeta) / (xi.norm() * zeta.norm())).clamp(-1.0, 1.0).acos();
     if (xi - zeta).dot(&(x1 - x4)) >= 0.0 {
         theta
     } else {
@@ -34,10 +32,7 @@ fn assert_sphere_topology(m: &Mesh, nv: usize) {
     assert_eq!(m.triangles.len(), 2 * nv - 4);
     assert_eq!(m.edges.len(), 3 * nv - 6);
     assert_eq!(m.dihedrals.len(), m.edges.len());
-    assert!(
-        m.edges.windows(2).all(|w| w[0] < w[1]),
-        "edges sorted and unique"
-    );
+    assert!(m.edges.windows(2).all(|w| w[0] < w[1]), "edges sorted and unique");
     assert!(m.edges.iter().all(|e| e[0] < e[1]));
     let (_, volume) = area_and_volume(&m.vertices, &m.triangles);
     assert!(volume > 0.0);
@@ -51,19 +46,9 @@ fn assert_dihedral_convention(m: &Mesh) {
     let set: HashSet<[usize; 3]> = m.triangles.iter().map(|&t| cyclic_key(t)).collect();
     for (e, d) in m.edges.iter().zip(&m.dihedrals) {
         let [v1, v2, v3, v4] = *d;
-        assert_eq!(
-            [v2, v3],
-            *e,
-            "dihedral k belongs to edge k, shared edge v2–v3"
-        );
-        assert!(
-            set.contains(&cyclic_key([v1, v2, v3])),
-            "T_a = (v1, v2, v3) missing for {d:?}"
-        );
-        assert!(
-            set.contains(&cyclic_key([v4, v3, v2])),
-            "T_b = (v4, v3, v2) missing for {d:?}"
-        );
+        assert_eq!([v2, v3], *e, "dihedral k belongs to edge k, shared edge v2–v3");
+        assert!(set.contains(&cyclic_key([v1, v2, v3])), "T_a = (v1, v2, v3) missing for {d:?}");
+        assert!(set.contains(&cyclic_key([v4, v3, v2])), "T_b = (v4, v3, v2) missing for {d:?}");
         assert!(v1 != v4);
     }
 }
@@ -74,49 +59,25 @@ fn mesh_evans_fung_topology_size_and_quality() {
     // triangles cut through it, so the discrete area and volume lie below the continuum;
     // measured deficits: nv=200 −2.3 % / −4.3 %, 500 −0.95 % / −1.8 %, 1000 −0.47 % / −0.88 %,
     // 3000 −0.16 % / −0.30 %.
-    for (nv, tol_a, tol_v) in [
-        (200, 0.03, 0.05),
-        (500, 0.02, 0.03),
-        (1000, 0.02, 0.03),
-        (3000, 0.02, 0.03),
-    ] {
+    for (nv, tol_a, tol_v) in [(200, 0.03, 0.05), (500, 0.02, 0.03), (1000, 0.02, 0.03), (3000, 0.02, 0.03)] {
         let m = Mesh::evans_fung(nv, D0).unwrap();
         assert_sphere_topology(&m, nv);
         let (area, volume) = area_and_volume(&m.vertices, &m.triangles);
-        assert!(
-            area < CONTINUUM_AREA && volume < CONTINUUM_VOLUME,
-            "inscribed mesh: {area} {volume}"
-        );
-        assert!(
-            (area / CONTINUUM_AREA - 1.0).abs() < tol_a,
-            "nv={nv} area {area}"
-        );
-        assert!(
-            (volume / CONTINUUM_VOLUME - 1.0).abs() < tol_v,
-            "nv={nv} volume {volume}"
-        );
+        assert!(area < CONTINUUM_AREA && volume < CONTINUUM_VOLUME, "inscribed mesh: {area} {volume}");
+        assert!((area / CONTINUUM_AREA - 1.0).abs() < tol_a, "nv={nv} area {area}");
+        assert!((volume / CONTINUUM_VOLUME - 1.0).abs() < tol_v, "nv={nv} volume {volume}");
 
         let q = m.quality();
         // Measured relative std 5.7–7.4 % and max/min 1.36–1.53 for these nv.
         assert!(q.edge_relative_std() < 0.09, "nv={nv}: {q}");
         assert!(q.edge_max / q.edge_min < 1.8, "nv={nv}: {q}");
         // Measured: only valences 5, 6, 7, with ≥ 80 % six-valent.
-        assert!(
-            q.valence_histogram.keys().all(|v| (5..=7).contains(v)),
-            "nv={nv}: {q}"
-        );
-        assert!(
-            q.valence_histogram[&6] as f64 >= 0.75 * nv as f64,
-            "nv={nv}: {q}"
-        );
+        assert!(q.valence_histogram.keys().all(|v| (5..=7).contains(v)), "nv={nv}: {q}");
+        assert!(q.valence_histogram[&6] as f64 >= 0.75 * nv as f64, "nv={nv}: {q}");
         assert_eq!(q.valence_histogram.values().sum::<usize>(), nv);
         // Equilateral triangles tiling the area would have this edge.
         let ideal = (4.0 * area / (3f64.sqrt() * (2 * nv - 4) as f64)).sqrt();
-        assert!(
-            (q.edge_mean / ideal - 1.0).abs() < 0.05,
-            "nv={nv}: mean {} vs {ideal}",
-            q.edge_mean
-        );
+        assert!((q.edge_mean / ideal - 1.0).abs() < 0.05, "nv={nv}: mean {} vs {ideal}", q.edge_mean);
     }
 }
 
@@ -127,24 +88,13 @@ fn mesh_evans_fung_vertices_on_surface_and_centred() {
     for x in &m.vertices {
         let r = (x.x * x.x + x.y * x.y).sqrt();
         assert!(r <= 0.5 * D0 * (1.0 + 1e-12));
-        assert!(
-            (x.z.abs() - evans_fung_height(r, D0)).abs() < 1e-9 * D0,
-            "off surface: {x:?}"
-        );
+        assert!((x.z.abs() - evans_fung_height(r, D0)).abs() < 1e-9 * D0, "off surface: {x:?}");
         zmax = zmax.max(x.z.abs());
     }
     // Max thickness of the continuum shape is ≈ 2.566 µm; vertices sample it closely.
-    assert!(
-        (2.0 * zmax - 2.566).abs() < 0.02,
-        "max thickness {}",
-        2.0 * zmax
-    );
+    assert!((2.0 * zmax - 2.566).abs() < 0.02, "max thickness {}", 2.0 * zmax);
     assert!((2.0 * D0 * EVANS_FUNG_A0 - 0.81).abs() < 0.001);
-    assert!(
-        centroid(&m.vertices).norm() < 1e-2 * D0,
-        "centroid {:?}",
-        centroid(&m.vertices)
-    );
+    assert!(centroid(&m.vertices).norm() < 1e-2 * D0, "centroid {:?}", centroid(&m.vertices));
 }
 
 #[test]
@@ -153,10 +103,7 @@ fn mesh_sphere_topology_radius_and_quality() {
         let radius = 2.5;
         let m = Mesh::sphere(nv, radius).unwrap();
         assert_sphere_topology(&m, nv);
-        assert!(m
-            .vertices
-            .iter()
-            .all(|x| (x.norm() - radius).abs() < 1e-12 * radius));
+        assert!(m.vertices.iter().all(|x| (x.norm() - radius).abs() < 1e-12 * radius));
         let q = m.quality();
         if nv == 12 {
             // Twelve repelling points settle into the icosahedron.
@@ -166,10 +113,7 @@ fn mesh_sphere_topology_radius_and_quality() {
             // Measured 7.4 % (200) and 6.3 % (1000), max/min ≤ 1.53.
             assert!(q.edge_relative_std() < 0.09, "nv={nv}: {q}");
             assert!(q.edge_max / q.edge_min < 1.7, "nv={nv}: {q}");
-            assert!(
-                q.valence_histogram.keys().all(|v| (5..=7).contains(v)),
-                "nv={nv}: {q}"
-            );
+            assert!(q.valence_histogram.keys().all(|v| (5..=7).contains(v)), "nv={nv}: {q}");
         }
     }
 }
@@ -179,23 +123,13 @@ fn mesh_dihedral_convention() {
     let sphere = Mesh::sphere(500, 1.0).unwrap();
     assert_dihedral_convention(&sphere);
     // On a convex outward mesh every dihedral has the same sign; with this formula it is +.
-    let theta: Vec<f64> = sphere
-        .dihedrals
-        .iter()
-        .map(|&d| dihedral_angle(&sphere.vertices, d))
-        .collect();
-    assert!(
-        theta.iter().all(|&t| t > 0.0),
-        "sphere dihedral angles must all be positive"
-    );
+    let theta: Vec<f64> = sphere.dihedrals.iter().map(|&d| dihedral_angle(&sphere.vertices, d)).collect();
+    assert!(theta.iter().all(|&t| t > 0.0), "sphere dihedral angles must all be positive");
     // Adjacent normals on a unit sphere differ by the centroid spacing, l/√3 for equilateral
     // triangles of edge l.
     let mean = theta.iter().sum::<f64>() / theta.len() as f64;
     let l = sphere.quality().edge_mean;
-    assert!(
-        (mean * 3f64.sqrt() / l - 1.0).abs() < 0.05,
-        "mean dihedral {mean} vs edge {l}"
-    );
+    assert!((mean * 3f64.sqrt() / l - 1.0).abs() < 0.05, "mean dihedral {mean} vs edge {l}");
 
     let cell = Mesh::evans_fung(1000, D0).unwrap();
     assert_dihedral_convention(&cell);
@@ -211,11 +145,7 @@ fn mesh_dihedral_convention() {
         assert!(t.abs() < 25f64.to_radians(), "sharp fold {t} at {mid:?}");
         n_positive += (t > 0.0) as usize;
     }
-    assert!(
-        2 * n_positive > cell.dihedrals.len(),
-        "{n_positive} of {}",
-        cell.dihedrals.len()
-    );
+    assert!(2 * n_positive > cell.dihedrals.len(), "{n_positive} of {}", cell.dihedrals.len());
 }
 
 #[test]
@@ -224,10 +154,7 @@ fn mesh_from_triangles_rejects_bad_input() {
 
     let mut open = m.triangles.clone();
     open.pop();
-    assert!(matches!(
-        Mesh::from_triangles(m.vertices.clone(), open),
-        Err(MeshError::NotClosed { .. })
-    ));
+    assert!(matches!(Mesh::from_triangles(m.vertices.clone(), open), Err(MeshError::NotClosed { .. })));
 
     let inverted: Vec<[usize; 3]> = m.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
     match Mesh::from_triangles(m.vertices.clone(), inverted) {
@@ -237,45 +164,24 @@ fn mesh_from_triangles_rejects_bad_input() {
 
     let mut one_flipped = m.triangles.clone();
     one_flipped[7].swap(1, 2);
-    assert!(matches!(
-        Mesh::from_triangles(m.vertices.clone(), one_flipped),
-        Err(MeshError::NonManifold { .. })
-    ));
+    assert!(matches!(Mesh::from_triangles(m.vertices.clone(), one_flipped), Err(MeshError::NonManifold { .. })));
 
     let mut out_of_range = m.triangles.clone();
     out_of_range[0][0] = 100;
-    assert!(matches!(
-        Mesh::from_triangles(m.vertices.clone(), out_of_range),
-        Err(MeshError::IndexOutOfRange { index: 100, .. })
-    ));
+    assert!(matches!(Mesh::from_triangles(m.vertices.clone(), out_of_range), Err(MeshError::IndexOutOfRange { index: 100, .. })));
 
     // An extra vertex that no triangle uses is not part of the surface.
     let mut extra = m.vertices.clone();
     extra.push(Vec3::zeros());
-    assert!(matches!(
-        Mesh::from_triangles(extra, m.triangles.clone()),
-        Err(MeshError::NonManifoldVertex { vertex: 100 })
-    ));
+    assert!(matches!(Mesh::from_triangles(extra, m.triangles.clone()), Err(MeshError::NonManifoldVertex { vertex: 100 })));
 }
 
 #[test]
 fn mesh_too_few_vertices_and_bad_sizes() {
-    assert!(matches!(
-        Mesh::evans_fung(50, D0),
-        Err(MeshError::TooFewVertices { nv: 50, min: 100 })
-    ));
-    assert!(matches!(
-        Mesh::sphere(11, 1.0),
-        Err(MeshError::TooFewVertices { nv: 11, min: 12 })
-    ));
-    assert!(matches!(
-        Mesh::evans_fung(200, -1.0),
-        Err(MeshError::InvalidParameter { .. })
-    ));
-    assert!(matches!(
-        Mesh::sphere(200, f64::NAN),
-        Err(MeshError::InvalidParameter { .. })
-    ));
+    assert!(matches!(Mesh::evans_fung(50, D0), Err(MeshError::TooFewVertices { nv: 50, min: 100 })));
+    assert!(matches!(Mesh::sphere(11, 1.0), Err(MeshError::TooFewVertices { nv: 11, min: 12 })));
+    assert!(matches!(Mesh::evans_fung(200, -1.0), Err(MeshError::InvalidParameter { .. })));
+    assert!(matches!(Mesh::sphere(200, f64::NAN), Err(MeshError::InvalidParameter { .. })));
 }
 
 #[test]
@@ -295,19 +201,11 @@ fn mesh_report() {
         let m = Mesh::evans_fung(nv, D0).unwrap();
         let dt = t.elapsed();
         let (a, v) = area_and_volume(&m.vertices, &m.triangles);
-        println!(
-            "Evans-Fung nv={nv} t={:.3}s A={a:.3} V={v:.3} {}",
-            dt.as_secs_f64(),
-            m.quality()
-        );
+        println!("Evans-Fung nv={nv} t={:.3}s A={a:.3} V={v:.3} {}", dt.as_secs_f64(), m.quality());
     }
     for nv in [200, 1000, 10000] {
         let t = std::time::Instant::now();
         let m = Mesh::sphere(nv, 1.0).unwrap();
-        println!(
-            "sphere nv={nv} t={:.3}s {}",
-            t.elapsed().as_secs_f64(),
-            m.quality()
-        );
+        println!("sphere nv={nv} t={:.3}s {}", t.elapsed().as_secs_f64(), m.quality());
     }
 }

@@ -27,22 +27,12 @@ pub fn max_abs(v: &[f64]) -> f64 {
 
 /// Solves with random (or given) f and returns the solution and
 /// max|A φ − f| / max|f| with A applied by the stencil.
-pub fn solve_residual(
-    grid: Grid,
-    bc: [Bc; 3],
-    alpha: f64,
-    beta: f64,
-    f: &[f64],
-) -> (Vec<f64>, f64) {
+pub fn solve_residual(grid: Grid, bc: [Bc; 3], alpha: f64, beta: f64, f: &[f64]) -> (Vec<f64>, f64) {
     let mut solver = HelmholtzSolver::new(grid, bc, alpha, beta).expect("solver");
     let mut phi = vec![0.0; grid.len()];
     solver.solve(f, &mut phi);
     let mut r = vec![0.0; grid.len()];
     apply_operator(&grid, bc, alpha, beta, &phi, &mut r);
-    let res = r
-        .iter()
-        .zip(f)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
-        / max_abs(f);
+    let res = r.iter().zip(f).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / max_abs(f);
     (phi, res)
 }

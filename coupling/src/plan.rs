@@ -1,0 +1,291 @@
+//! The coupling plan: everything a coupled run derives from its scene, derived **once**,
+//! by the same function ([`derive`]) in both participants and in process. The handshake
+//! then only verifies that both sides hold the same plan (`ipc::transport`): the same
+//! marker count and topology, the same Δt bit for bit.
+//!
+//! The plan fixes:
+//! - the interface: the scene's membrane mesh (marker count, triangles) placed at
+//!   [`initial_centroid_m`];
+//! - Δt and why: the smaller of `coupling.safety` × the membrane's explicit-coupling
+//!   estimate ([`CoupledMembrane::stable_step_s`], NUMERICS §3, at the grid's viscosity
+//!   ratio) and `fluid.time_step` (the plasma's largest step) — [`StepLimit`];
+//! - the number of steps ([`scene::steps_for`] of `fluid.duration`);
+//! - the IB kernel, the local mobilities of the semi-implicit membrane viscosity and of
+//!   the DPD cytosol's friction, and the viscosity contrast;
+//! - each side's set-up: the membrane ([`Derived::membrane`]) and the plasma
+//!   ([`CouplingPlan::plasma`]).
+
+use std::path::Path;
+
+use cell_proc::coupled::{CoupledMembrane, StableStep};
+use cell_proc::model::{CellModel, ModelError};
+use fluid_proc::ib::Kernel;
+use fluid_proc::indicator::ViscosityContrast;
+use fluid_proc::markers::MarkerGrid;
+use scene::{CellSpec, CouplingSpec, FluidSpec, IbKernel, Scene, SceneError};
+
+use crate::step::{Drive, FluidSide};
+
+/// Why a coupled scene has no plan.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The scene lacks one of the three tables.
+    #[error("not a coupled scene: [cell], [fluid] and [coupling] are all needed")]
+    NotCoupled,
+    /// The cell model could not be built.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The plasma solver could not be built.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A key's value cannot be planned for.
+    #[error("{key}: {message}")]
+    Key {
+        /// The dotted key.
+        key: &'static str,
+        /// What is wrong and what would work.
+        message: String,
+    },
+}
+
+/// Which bound set the coupled step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepLimit {
+    /// `coupling.safety` × the membrane's explicit-coupling estimate (the cell side).
+    Cell,
+    /// `fluid.time_step` (the plasma's largest step).
+    Fluid,
+}
+
+/// The coupled run a scene asks for, derived once ([`derive`]).
+#[derive(Debug, Clone)]
+pub struct CouplingPlan {
+    /// Lagrangian markers exchanged per step (the membrane's vertices).
+    pub markers: usize,
+    /// The membrane's triangles (marker indices).
+    pub triangles: Vec<[u32; 3]>,
+    /// The coupled step (s).
+    pub dt_s: f64,
+    /// Which bound set [`CouplingPlan::dt_s`] (the cell on a tie).
+    pub dt_limit: StepLimit,
+    /// The membrane's explicit-coupling estimate at safety 1 (its three limits).
+    pub cell_estimate: StableStep,
+    /// `coupling.safety` × the estimate (s): the cell's largest step.
+    pub cell_max_dt_s: f64,
+    /// `fluid.time_step` (s): the plasma's largest step.
+    pub fluid_max_dt_s: f64,
+    /// Steps of the run ([`scene::steps_for`] of `fluid.duration` and Δt).
+    pub steps: u64,
+    /// The IB kernel.
+    pub kernel: Kernel,
+    /// Local mobility of the semi-implicit membrane viscosity (m/(N s)), [`local_mobility`].
+    pub viscous_mobility_m_per_n_s: f64,
+    /// Local mobility of the DPD cytosol's friction on the markers (m/(N s)).
+    pub friction_mobility_m_per_n_s: f64,
+    /// Whether the membrane viscosity is part of the coupled force.
+    pub membrane_viscosity: bool,
+    /// λ of the grid alone ([`grid_viscosity_ratio`]).
+    pub grid_viscosity_ratio: f64,
+    /// λ as the membrane sees it ([`viscosity_ratio`]).
+    pub viscosity_ratio: f64,
+    /// The membrane's centroid at t = 0 (m).
+    pub initial_centroid_m: [f64; 3],
+    /// Series rows every this many steps (and after the last).
+    pub series_every: u64,
+    /// Plasma density ρ (kg/m³): force density → acceleration.
+    pub plasma_density_kg_m3: f64,
+    /// Plasma viscosity μ (Pa s).
+    pub plasma_viscosity_pa_s: f64,
+}
+
+/// A plan and the cell side's set-up it was derived with.
+pub struct Derived {
+    /// The plan.
+    pub plan: CouplingPlan,
+    /// The membrane, ready for step 0 (the fluid side drops it).
+    pub membrane: CoupledMembrane,
+}
+
+fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSpec), PlanError> {
+    match (&scene.cell, &scene.fluid, &scene.coupling) {
+        (Some(c), Some(f), Some(cp)) => Ok((c, f, cp)),
+        _ => Err(PlanError::NotCoupled),
+    }
+}
+
+/// Derives the plan of a coupled scene, with the membrane it was derived from.
+pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
+    let (cell, f, cp) = parts(scene)?;
+    let centre = initial_centroid_m(scene)?;
+    let mut model = CellModel::from_scene(scene)?;
+    if let Some(cy) = model.cytosol.take() {
+        // The coupled particle mass from the relaxation time (cell_proc::coupled::cytosol docs).
+        let t = cytosol_relaxation_time_s(cp);
+        let mass = cy.mass_for_relaxation_time(t / model.units.time_s, model.membrane.v0);
+        let target = model.units.viscosity_si(cy.target_viscosity);
+        model.cytosol = Some(cy.with_particle_mass(mass).ok_or_else(|| PlanError::Key {
+            key: "cell.cytosol.viscosity",
+            message: format!("no DPD friction reaches {target} Pa s with the particle mass of coupling.cytosol_relaxation_time = {t:e} s; lengthen it"),
+        })?);
+    }
+    let mut membrane = CoupledMembrane::new(model, centre, scene.run_spec().max_volume_drift)?;
+    let mu = f.viscosity.si();
+    let lambda = grid_viscosity_ratio(scene)?;
+    let grid_sphere = grid_sphere_mobility(f);
+    // The membrane viscosity and the cytosol's friction, semi-implicit (either may be absent).
+    let viscous = local_mobility(cell, mu, lambda, grid_sphere, &membrane) * cp.viscous_mobility_factor.unwrap_or(1.0);
+    let friction = CYTOSOL_FRICTION_MOBILITY * grid_sphere;
+    let membrane_viscosity = cp.membrane_viscosity.unwrap_or(true);
+    membrane.enable_local_implicit(viscous, friction, membrane_viscosity);
+    let cell_estimate = membrane.stable_step_s(mu, lambda, 1.0);
+    let cell_max_dt_s = membrane.stable_step_s(mu, lambda, cp.safety.unwrap_or(0.5)).step_s;
+    let fluid_max_dt_s = f.time_step.si();
+    let (dt_s, dt_limit) = if cell_max_dt_s <= fluid_max_dt_s { (cell_max_dt_s, StepLimit::Cell) } else { (fluid_max_dt_s, StepLimit::Fluid) };
+    membrane.set_step_s(dt_s);
+    let plan = CouplingPlan {
+        markers: membrane.marker_count(),
+        triangles: membrane.triangles().iter().map(|t| t.map(|i| i as u32)).collect(),
+        dt_s,
+        dt_limit,
+        cell_estimate,
+        cell_max_dt_s,
+        fluid_max_dt_s,
+        steps: scene::steps_for(f.duration.si(), dt_s),
+        kernel: kernel(cp.kernel),
+        viscous_mobility_m_per_n_s: viscous,
+        friction_mobility_m_per_n_s: friction,
+        membrane_viscosity,
+        grid_viscosity_ratio: lambda,
+        viscosity_ratio: viscosity_ratio(scene)?,
+        initial_centroid_m: centre,
+        series_every: f.series_every.unwrap_or(1).max(1),
+        plasma_density_kg_m3: f.density.si(),
+        plasma_viscosity_pa_s: mu,
+    };
+    Ok(Derived { plan, membrane })
+}
+
+impl CouplingPlan {
+    /// The fluid side's set-up for this plan: the drive, the solver planned for Δt, its IB
+    /// view and the viscosity contrast of the plan's membrane.
+    pub fn plasma(&self, scene: &Scene, scene_path: &Path) -> Result<FluidSide, PlanError> {
+        let (_, f, cp) = parts(scene)?;
+        let (drive, ns) = fluid_proc::scene_run::solver_for(scene, scene_path, self.dt_s)?;
+        let markers = MarkerGrid::new(ns.layout.clone(), self.kernel);
+        let contrast = match cp.interior_viscosity {
+            None => None,
+            Some(mu_i) => {
+                let rho = f.density.si();
+                let c = ViscosityContrast::new(&ns.layout, self.triangles.clone(), f.viscosity.si() / rho, mu_i.si() / rho)
+                    .map_err(|e| PlanError::Key { key: "coupling.interior_viscosity", message: e.to_string() })?;
+                Some(c)
+            }
+        };
+        let drive = SceneDrive { layout: ns.layout.clone(), height_m: f.height.si(), drive };
+        Ok(FluidSide::new(ns, markers, self.plasma_density_kg_m3, Box::new(drive), contrast))
+    }
+
+    /// Simulated time after `step` steps (s).
+    pub fn time_s(&self, step: u64) -> f64 {
+        step as f64 * self.dt_s
+    }
+
+    /// Whether the series gets a row after step index `k` (0-based): every
+    /// `series_every` steps and after the last.
+    pub fn series_row_after(&self, k: u64) -> bool {
+        (k + 1).is_multiple_of(self.series_every) || k + 1 == self.steps
+    }
+}
+
+/// Where a coupled scene places the cell's centroid: (x0, L_y/2 + r/√2, L_z/2 + r/√2) (m).
+pub fn initial_centroid_m(scene: &Scene) -> Result<[f64; 3], PlanError> {
+    let (_, f, cp) = parts(scene)?;
+    let r = cp.radial_shift.map_or(0.0, |r| r.si()) / std::f64::consts::SQRT_2;
+    Ok([cp.initial_x.si(), 0.5 * f.width.si() + r, 0.5 * f.height.si() + r])
+}
+
+/// The local mobility m (m/(N s)) of the semi-implicit membrane viscosity
+/// (cell_proc::coupled module docs): the larger of a grid sphere's Stokes mobility
+/// 1/(6πμh) and half the split's stability estimate. With M the IB mobility, the lagged
+/// part (M − m)K is stable for the modes where (M_k − 2m) K_k < 1; on a membrane between
+/// fluids μ and λμ a mode of wavenumber k has M_k ≈ 1/((1 + λ)μ k Δs²) per marker and
+/// K_k ≈ η_m k² Δs², so the worst mode asks for m ≥ η_m / (8 (1 + λ)² μ² Δs²). Too large
+/// an m lags the markers behind the fluid and fails too, so the window was measured
+/// (docs/notes): at Nv = 500, h = 0.5 µm, λ = 1 the grid sphere's mobility blows up
+/// within 14 steps while 8.7× (half the estimate, the default), 17× and 35× it run; at
+/// Nv = 1000, h = 0.4 µm, λ = 5 (estimate 3×) 1× and 1.5× (the default) run, 3× blows up
+/// (volume) after 30 ms and 6× after 8 ms. `coupling.viscous_mobility_factor` scales the
+/// result. These windows are calibrations: the runs they were measured on do not validate
+/// them.
+fn local_mobility(cell: &CellSpec, mu: f64, lambda: f64, grid_sphere: f64, membrane: &CoupledMembrane) -> f64 {
+    let ds = membrane.stable_step_s(mu, 1.0, 1.0).mean_edge_m;
+    let bound = 0.5 * cell.membrane_viscosity.si() / (8.0 * (1.0 + lambda).powi(2) * mu * mu * ds * ds);
+    grid_sphere.max(bound)
+}
+
+/// The local mobility of the DPD cytosol's friction on the markers, in grid-sphere
+/// mobilities 1/(6πμh). A calibration: measured window (Nv 500, h 0.5 µm, 3 ms with a
+/// 2.5 ms ramp to 2 mm/s; docs/notes): 0.5, 1 and 2 blow up within 8 steps; 3, 4.35, 6
+/// and 8.7 run, with a volume error of +0.55 %, −0.06 %, −0.46 % and −1.08 % (the markers
+/// lag the plasma by an amount that changes sign across the window).
+pub const CYTOSOL_FRICTION_MOBILITY: f64 = 4.0;
+
+/// The Stokes mobility 1/(6πμh) of a sphere of the grid's smallest spacing h in the
+/// plasma (m/(N s)).
+fn grid_sphere_mobility(f: &FluidSpec) -> f64 {
+    let h = fluid_proc::scene_run::grid_of(f).h.iter().cloned().fold(f64::INFINITY, f64::min);
+    1.0 / (6.0 * std::f64::consts::PI * f.viscosity.si() * h)
+}
+
+/// λ = μ_i/μ_o of a coupled scene, as the membrane sees it: what the grid carries inside
+/// the membrane (`coupling.interior_viscosity`, else the plasma's) plus the DPD cytosol's
+/// (`cell.cytosol.viscosity` when enabled). Both fluids fill the interior and follow the
+/// same membrane; in Stokes flow two fluids driven by the same boundary velocity have the
+/// same field, so their stresses add (docs/coupling.md).
+pub fn viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
+    let (c, f, _) = parts(scene)?;
+    let dpd = c.cytosol.as_ref().filter(|cy| cy.enabled).map_or(0.0, |cy| cy.viscosity.si());
+    Ok(grid_viscosity_ratio(scene)? + dpd / f.viscosity.si())
+}
+
+/// λ of the grid alone (`coupling.interior_viscosity` over the plasma's, 1 without): the
+/// one the step estimate and the local mobility use. The DPD cytosol's share does not damp
+/// the membrane's modes within a step (its reaction is ≈ 1e-12 N against the grid's), so
+/// it is not credited: with it the Nv = 500 scene's step tripled and blew up in 5 steps.
+pub fn grid_viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
+    let (_, f, cp) = parts(scene)?;
+    Ok(cp.interior_viscosity.map_or(1.0, |mu| mu.si() / f.viscosity.si()))
+}
+
+/// Default `coupling.cytosol_relaxation_time` (s): the DPD cytosol follows its membrane
+/// within 0.2 ms, its interior Reynolds number ρ_eff U R/μ_c ≲ 0.05 at 1 mm/s.
+pub const DEFAULT_CYTOSOL_RELAXATION_S: f64 = 2e-4;
+
+/// `coupling.cytosol_relaxation_time` (s), or its default.
+pub fn cytosol_relaxation_time_s(cp: &CouplingSpec) -> f64 {
+    cp.cytosol_relaxation_time.map_or(DEFAULT_CYTOSOL_RELAXATION_S, |t| t.si())
+}
+
+/// The fluid solver's kernel for the scene's choice.
+pub fn kernel(k: IbKernel) -> Kernel {
+    match k {
+        IbKernel::Peskin4 => Kernel::Peskin4,
+        IbKernel::Roma3 => Kernel::Roma3,
+    }
+}
+
+/// The scene's inflow waveform on the solver's layout.
+struct SceneDrive {
+    drive: fluid_proc::scene_run::Drive,
+    layout: fluid_proc::mac::MacLayout,
+    height_m: f64,
+}
+
+impl Drive for SceneDrive {
+    fn at(&self, t: f64) -> (fluid_proc::mac::BoundaryValues, Option<f64>) {
+        self.drive.boundary(t, &self.layout)
+    }
+    fn bulk_velocity(&self, t: f64) -> f64 {
+        self.drive.velocity(t, self.height_m)
+    }
+}

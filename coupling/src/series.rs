@@ -1,0 +1,89 @@
+//! The files of a coupled run, one format each: `cell_series.csv` (the cell side),
+//! `fluid_series.csv` (the fluid side), their join `series.csv` (the supervisor) and the
+//! final membrane (`membrane_final.csv`, or `membrane_last_good.csv` after a stop).
+
+use std::io::Write;
+use std::path::Path;
+
+use cell_proc::coupled::CoupledMembrane;
+
+/// Header of the cell's `cell_series.csv`.
+pub const CELL_SERIES_HEADER: &str = "t_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,volume_rel_err";
+/// Header of the fluid's `fluid_series.csv`.
+pub const FLUID_SERIES_HEADER: &str = "t_s,inflow_velocity_m_s,flow_rate_m3_s,pressure_drop_pa,max_divergence,force_residual";
+/// Header of the joined `series.csv`.
+pub const SERIES_HEADER: &str = "t_s,inflow_velocity_m_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,volume_rel_err,pressure_drop_pa,force_residual";
+
+/// One row of `cell_series.csv` at time `t` (s).
+pub fn write_cell_row(out: &mut dyn Write, t: f64, m: &CoupledMembrane) -> std::io::Result<()> {
+    let s = m.summary();
+    writeln!(out, "{t:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e}", s.centroid_m[0], s.centroid_m[1], s.centroid_m[2], s.area_rel_err, s.volume_rel_err)
+}
+
+/// One row of `fluid_series.csv`.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidRow {
+    /// Time (s).
+    pub t_s: f64,
+    /// The inflow's bulk velocity U(t) (m/s).
+    pub inflow_velocity_m_s: f64,
+    /// The flow rate through x = 0 (m³/s).
+    pub flow_rate_m3_s: f64,
+    /// The pressure drop over L_x (Pa).
+    pub pressure_drop_pa: f64,
+    /// Max |div u| after the step (1/s).
+    pub max_divergence: f64,
+    /// Worst relative force residual of the spreads so far.
+    pub force_residual: f64,
+}
+
+/// Writes a row of `fluid_series.csv`.
+pub fn write_fluid_row(out: &mut dyn Write, r: &FluidRow) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "{:.9e},{:.12e},{:.15e},{:.12e},{:.6e},{:.3e}",
+        r.t_s, r.inflow_velocity_m_s, r.flow_rate_m3_s, r.pressure_drop_pa, r.max_divergence, r.force_residual
+    )
+}
+
+/// The name of the membrane file: `membrane_final.csv` after a whole run, else
+/// `membrane_last_good.csv`.
+pub fn membrane_file(completed: bool) -> &'static str {
+    if completed {
+        "membrane_final.csv"
+    } else {
+        "membrane_last_good.csv"
+    }
+}
+
+/// The membrane positions as CSV (`x_m,y_m,z_m` per marker).
+pub fn membrane_csv(m: &CoupledMembrane) -> String {
+    let mut text = String::from("x_m,y_m,z_m\n");
+    for p in m.positions_m() {
+        text.push_str(&format!("{:.12e},{:.12e},{:.12e}\n", p[0], p[1], p[2]));
+    }
+    text
+}
+
+/// Joins `cell_series.csv` and `fluid_series.csv` (same rows: step 0 and every
+/// `series_every` steps) into `series.csv`; returns the number of rows.
+pub fn join_series(out: &Path) -> std::io::Result<usize> {
+    let cell = std::fs::read_to_string(out.join("cell_series.csv"))?;
+    let fluid = std::fs::read_to_string(out.join("fluid_series.csv"))?;
+    let mut text = String::from(SERIES_HEADER);
+    text.push('\n');
+    let mut rows = 0;
+    for (c, f) in cell.lines().skip(1).zip(fluid.lines().skip(1)) {
+        let c: Vec<&str> = c.split(',').collect();
+        let f: Vec<&str> = f.split(',').collect();
+        if c.len() < 6 || f.len() < 6 {
+            break;
+        }
+        // t, U, centroid (3), area, volume, Δp, residual.
+        text.push_str(&[c[0], f[1], c[1], c[2], c[3], c[4], c[5], f[3], f[5]].join(","));
+        text.push('\n');
+        rows += 1;
+    }
+    std::fs::write(out.join("series.csv"), text)?;
+    Ok(rows)
+}

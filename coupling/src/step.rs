@@ -1,0 +1,261 @@
+//! The coupled IB step of the two sides. The cell side talks to the plasma through a
+//! [`PlasmaLink`]: [`InProcess`] calls the fluid side directly, the participants' iceoryx2
+//! link sends the markers to the `fluid-proc` process, which answers with [`serve`]. Both
+//! run the same loop, [`run_cell_side`], and the same fluid step, [`FluidSide::step`], so a
+//! run in one process and a run across two are the same code (and the same bits).
+//!
+//! Step k, t_k = k Δt:
+//! 1. cell: F_k = membrane forces at X_k (N): the conservative terms, −K Vⁿ⁻¹ of the
+//!    membrane viscosity and the DPD cytosol's reaction over the last step; send (X_k, F_k);
+//! 2. fluid: spread F_k (action = reaction checked), update the viscosity contrast from
+//!    X_k, advance the plasma to t_{k+1} with the boundary values of t_{k+1}, interpolate
+//!    U_{k+1} at X_k; send U;
+//! 3. cell: solve (I + A) V = U + A Vⁿ⁻¹ for the local implicit part A of the membrane
+//!    viscosity and the cytosol's friction (semi-implicit), sub-step the cytosol, then
+//!    X_{k+1} = X_k + Δt V with the cell solver's checks
+//!    ([`CoupledMembrane::advance`]).
+
+use std::time::{Duration, Instant};
+
+use cell_proc::coupled::CoupledMembrane;
+use cell_proc::solver::Instability as CellInstability;
+use fluid_proc::indicator::ViscosityContrast;
+use fluid_proc::mac::{BoundaryValues, MacVelocity};
+use fluid_proc::markers::MarkerGrid;
+use fluid_proc::ns::{Instability as FluidInstability, NavierStokes};
+
+/// A failure of the link between the two sides (the transport's own error, boxed so that
+/// this crate knows no transport).
+pub type LinkError = Box<dyn std::error::Error + Send + Sync>;
+
+/// What ended a coupled run early.
+#[derive(Debug, thiserror::Error)]
+pub enum CoupledError {
+    /// The link failed (handshake, peer death, timeout, mismatch).
+    #[error(transparent)]
+    Link(LinkError),
+    /// The membrane failed a check at step `step`.
+    #[error("cell side, step {step}: {source}")]
+    Cell {
+        /// The coupled step.
+        step: u64,
+        /// The check.
+        source: CellInstability,
+    },
+    /// The plasma failed a check at step `step`.
+    #[error("fluid side, step {step}: {source}")]
+    Fluid {
+        /// The coupled step.
+        step: u64,
+        /// The check.
+        source: FluidInstability,
+    },
+    /// A marker came closer to a non-periodic end than the kernel support.
+    #[error("fluid side, step {step}: marker {marker} at {position:?} m is closer to a wall or the inflow than the kernel support")]
+    MarkerNearBoundary {
+        /// The coupled step.
+        step: u64,
+        /// The marker.
+        marker: usize,
+        /// Its position (m).
+        position: [f64; 3],
+    },
+    /// A participant could not set itself up or write its files.
+    #[error("{0}")]
+    Setup(String),
+}
+
+impl CoupledError {
+    /// A check of either side stopped the run (`unstable`); anything else is `failed`.
+    pub fn is_instability(&self) -> bool {
+        matches!(self, CoupledError::Cell { .. } | CoupledError::Fluid { .. } | CoupledError::MarkerNearBoundary { .. })
+    }
+}
+
+/// What drives the plasma: its boundary values and flow-rate constraint at a time.
+pub trait Drive {
+    /// The boundary values and the flow-rate constraint (m³/s, if any) at `t` (s).
+    fn at(&self, t: f64) -> (BoundaryValues, Option<f64>);
+    /// The bulk velocity U(t) the drive imposes (m/s), for the series.
+    fn bulk_velocity(&self, t: f64) -> f64;
+}
+
+/// A drive that does not change in time (tests, benchmarks).
+#[derive(Clone, Debug)]
+pub struct SteadyDrive {
+    /// The boundary values.
+    pub boundary: BoundaryValues,
+    /// The flow-rate constraint (m³/s), if any.
+    pub flow_rate: Option<f64>,
+    /// The bulk velocity (m/s).
+    pub bulk_velocity: f64,
+}
+
+impl Drive for SteadyDrive {
+    fn at(&self, _t: f64) -> (BoundaryValues, Option<f64>) {
+        (self.boundary.clone(), self.flow_rate)
+    }
+    fn bulk_velocity(&self, _t: f64) -> f64 {
+        self.bulk_velocity
+    }
+}
+
+/// The fluid side of a coupled run: the solver, its IB view, the drive, the contrast, and
+/// what it measured.
+pub struct FluidSide {
+    /// The plasma solver (planned for the coupled step).
+    pub ns: NavierStokes,
+    /// The IB view of its layout.
+    pub markers: MarkerGrid,
+    /// Plasma density (kg/m³): force density → acceleration.
+    pub rho: f64,
+    drive: Box<dyn Drive>,
+    /// The viscosity contrast (interior indicator from the markers, every step), if the
+    /// scene has one; `None`: λ = 1.
+    pub contrast: Option<ViscosityContrast>,
+    accel: MacVelocity,
+    /// What the steps measured so far.
+    pub stats: FluidStats,
+}
+
+/// What the fluid side measured over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FluidStats {
+    /// Worst |Σ grid force − Σ marker force| / Σ|F| of the spreads.
+    pub max_force_residual: f64,
+    /// Steps completed.
+    pub steps: u64,
+    /// Max |div u| after the last step (1/s).
+    pub last_divergence: f64,
+    /// Largest max |div u| over the steps (1/s).
+    pub max_divergence: f64,
+    /// Largest |δc| of the flow-rate constraint (m/s²): the part of the driving
+    /// acceleration that sees the plasma's response where the viscosity is the interior's
+    /// ([`fluid_proc::ns`] module docs); compare with `max_forcing`.
+    pub max_forcing_change: f64,
+    /// Largest |c|, the driving acceleration of the flow-rate constraint (m/s²).
+    pub max_forcing: f64,
+}
+
+impl FluidSide {
+    /// The fluid side of `ns` (planned for the coupled step) with its IB view, plasma
+    /// density (kg/m³), drive and optional viscosity contrast.
+    pub fn new(ns: NavierStokes, markers: MarkerGrid, rho: f64, drive: Box<dyn Drive>, contrast: Option<ViscosityContrast>) -> Self {
+        let accel = ns.layout.zero_velocity();
+        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default() }
+    }
+
+    /// The bulk velocity U(t) of the drive (m/s).
+    pub fn bulk_velocity(&self, t: f64) -> f64 {
+        self.drive.bulk_velocity(t)
+    }
+
+    /// One fluid step k: spread the marker forces, advance, interpolate the velocities at
+    /// the markers' positions into `velocities`.
+    pub fn step(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        if let Some(marker) = self.markers.first_unsupported(positions) {
+            return Err(CoupledError::MarkerNearBoundary { step: k, marker, position: positions[marker] });
+        }
+        let report = self.markers.spread_forces(positions, forces, self.rho, &mut self.accel);
+        let stats = &mut self.stats;
+        stats.max_force_residual = stats.max_force_residual.max(report.relative_residual);
+        let t_next = (k + 1) as f64 * self.ns.dt();
+        let (bv, q) = self.drive.at(t_next);
+        if let Some(contrast) = self.contrast.as_mut() {
+            contrast
+                .apply(&mut self.ns, positions)
+                .map_err(|detail| CoupledError::Fluid { step: k, source: FluidInstability { check: "interior indicator", detail } })?;
+        }
+        let info = self.ns.step(&bv, q, Some(&self.accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
+        stats.last_divergence = info.max_divergence;
+        stats.max_divergence = stats.max_divergence.max(info.max_divergence);
+        stats.max_forcing_change = stats.max_forcing_change.max(info.forcing_change.abs());
+        stats.max_forcing = stats.max_forcing.max(self.ns.forcing().abs());
+        self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, velocities);
+        stats.steps = k + 1;
+        Ok(())
+    }
+}
+
+/// The cell side's view of the plasma: one exchange per step.
+pub trait PlasmaLink {
+    /// Sends the markers' positions (m) and forces (N) of step `step` at `time_s` and
+    /// writes the plasma's velocities at those positions (m/s) into `velocities`.
+    fn exchange(&mut self, step: u64, time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError>;
+}
+
+/// The fluid side's view of the membrane: receive the markers, answer the velocities.
+pub trait MembraneLink {
+    /// Receives step `step`'s marker positions (m) and forces (N) into the two buffers.
+    fn receive(&mut self, step: u64, time_s: f64, positions: &mut [[f64; 3]], forces: &mut [[f64; 3]]) -> Result<(), CoupledError>;
+    /// Sends step `step`'s velocities at the markers (m/s).
+    fn send(&mut self, step: u64, time_s: f64, velocities: &[[f64; 3]]) -> Result<(), CoupledError>;
+}
+
+/// The plasma in this process: the exchange is a direct call of [`FluidSide::step`].
+pub struct InProcess<'a> {
+    /// The fluid side.
+    pub fluid: &'a mut FluidSide,
+}
+
+impl PlasmaLink for InProcess<'_> {
+    fn exchange(&mut self, step: u64, _time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        self.fluid.step(step, positions, forces, velocities)
+    }
+}
+
+/// Runs the cell side for `steps` steps of `dt` (s) through `link`;
+/// `on_step(k, membrane, exchange)` after each completed step, with the wall time the step
+/// spent in the exchange (send, the plasma's step, receive).
+pub fn run_cell_side(
+    link: &mut impl PlasmaLink,
+    membrane: &mut CoupledMembrane,
+    dt: f64,
+    steps: u64,
+    mut on_step: impl FnMut(u64, &CoupledMembrane, Duration),
+) -> Result<(), CoupledError> {
+    let mut velocities = vec![[0.0; 3]; membrane.marker_count()];
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let (forces, _) = membrane.forces_n();
+        let positions = membrane.positions_m();
+        let exchange = Instant::now();
+        link.exchange(k, t, &positions, &forces, &mut velocities)?;
+        let exchange = exchange.elapsed();
+        membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, source })?;
+        on_step(k, membrane, exchange);
+    }
+    Ok(())
+}
+
+/// The markers as the fluid side saw them in a step: the positions it received and the
+/// velocities it answered (for the recorder feed's co-moving frame).
+pub struct MarkersSeen<'a> {
+    /// Positions received (m).
+    pub positions_m: &'a [[f64; 3]],
+    /// Velocities interpolated and sent back (m/s).
+    pub velocities_m_s: &'a [[f64; 3]],
+}
+
+/// Serves the cell side of another process for `steps` steps of `markers` markers through
+/// `link`; `on_step(k, fluid, markers)` after each step.
+pub fn serve(
+    link: &mut impl MembraneLink,
+    fluid: &mut FluidSide,
+    markers: usize,
+    steps: u64,
+    mut on_step: impl FnMut(u64, &mut FluidSide, &MarkersSeen),
+) -> Result<FluidStats, CoupledError> {
+    let dt = fluid.ns.dt();
+    let mut positions = vec![[0.0; 3]; markers];
+    let mut forces = vec![[0.0; 3]; markers];
+    let mut velocities = vec![[0.0; 3]; markers];
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        link.receive(k, t, &mut positions, &mut forces)?;
+        fluid.step(k, &positions, &forces, &mut velocities)?;
+        link.send(k, t, &velocities)?;
+        on_step(k, fluid, &MarkersSeen { positions_m: &positions, velocities_m_s: &velocities });
+    }
+    Ok(fluid.stats)
+}

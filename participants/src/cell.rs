@@ -1,0 +1,126 @@
+//! The cell participant of a coupled run: derive the plan, verify it with the fluid side,
+//! run the membrane's side of the coupled step, write `cell_series.csv`, the final (or last
+//! good) membrane and the report.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use coupling::observe::Observer;
+use coupling::series::{membrane_csv, membrane_file, write_cell_row, CELL_SERIES_HEADER};
+use coupling::step::{run_cell_side, CoupledError};
+use coupling::{derive, Derived};
+use ipc::protocol::Participant;
+use ipc::transport::{shm, Endpoint, Options};
+use scene::{ParticipantReport, Scene, Status};
+
+use crate::feed::CoupledCellFeed;
+use crate::link::{IpcLink, STEP_TIMEOUT};
+use crate::progress::Progress;
+use crate::{frames_report, report, status_of, write_failure, ParticipantError};
+
+/// Runs the cell side of coupled run `run_id`, publishing recording frames when `frames`.
+/// `Err` only for a scene it cannot run.
+pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
+    let start = Instant::now();
+    let Derived { plan, mut membrane } = derive(scene)?;
+    let series = out.join("cell_series.csv");
+    let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut csv = std::io::BufWriter::new(file);
+    writeln!(csv, "{CELL_SERIES_HEADER}")
+        .and_then(|_| write_cell_row(&mut csv, 0.0, &membrane))
+        .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut observer = Observer::new(scene, &membrane);
+    observer.sample(0.0, &membrane);
+    let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Cell, Options::default());
+    let mut feed: Option<CoupledCellFeed> = None;
+    let mut feed_error: Option<String> = None;
+    let outcome: Result<(), CoupledError> = (|| {
+        let ep = endpoint.as_mut().map_err(|e| CoupledError::Setup(e.to_string()))?;
+        let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;
+        if frames {
+            // Recording is optional: a feed that cannot open is reported, the run goes on.
+            match CoupledCellFeed::open(run_id, scene, &membrane, plan.steps, plan.dt_s) {
+                Ok(f) => feed = Some(f),
+                Err(e) => feed_error = Some(e),
+            }
+        }
+        let mut io_error = None;
+        let mut progress = Progress::new(plan.steps, plan.dt_s);
+        run_cell_side(&mut link, &mut membrane, plan.dt_s, plan.steps, |k, m, exchange| {
+            progress.tick(k + 1);
+            if let Some(f) = feed.as_mut() {
+                f.after_step(k, m, exchange);
+            }
+            if plan.series_row_after(k) {
+                let t = plan.time_s(k + 1);
+                observer.sample(t, m);
+                if let Err(e) = write_cell_row(&mut csv, t, m) {
+                    io_error.get_or_insert(e);
+                }
+            }
+        })?;
+        match io_error.map_or_else(|| csv.flush(), Err) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(CoupledError::Setup(write_failure(&series, &e))),
+        }
+    })();
+    let _ = csv.flush();
+    let (mut status, mut message) = match &outcome {
+        Ok(()) => (Status::Ok, "completed".to_string()),
+        Err(e) => (status_of(e), e.to_string()),
+    };
+    // Dropped last (after the files and the report): it waits for the recorder.
+    let ended_feed = feed.map(|f| f.end(&membrane, status, &message));
+    let name = membrane_file(status == Status::Ok);
+    if let Err(e) = std::fs::write(out.join(name), membrane_csv(&membrane)) {
+        (status, message) = (Status::Failed, write_failure(&out.join(name), &e));
+    }
+    let s = membrane.summary();
+    let est = plan.cell_estimate;
+    let results = serde_json::json!({
+        "run_id": run_id,
+        "dt_s": plan.dt_s,
+        "dt_limited_by": format!("{:?}", plan.dt_limit).to_lowercase(),
+        "cell_max_stable_dt_s": plan.cell_max_dt_s,
+        "stable_step_estimate_s": { "shear": est.shear_s, "area": est.area_s, "bending": est.bending_s, "mean_edge_m": est.mean_edge_m },
+        "markers": membrane.marker_count(),
+        "membrane_viscosity": membrane.has_membrane_viscosity(),
+        "membrane_viscosity_stiffness": membrane.viscous_stiffness(),
+        "max_viscous_iterations": membrane.max_viscous_iterations(),
+        "cytosol": cytosol_report(&membrane, plan.dt_s),
+        "final_centroid_m": s.centroid_m,
+        "final_area_rel_err": s.area_rel_err,
+        "final_volume_rel_err": s.volume_rel_err,
+        "shape": observer.shape(&membrane),
+        "initial_shape": observer.initial_shape,
+        "terminal_window_start_s": observer.from_s,
+        "tank_treading_hz": observer.frequencies(),
+        "tank_treading_turned_rad": observer.turned(),
+        "frames": frames_report(frames, ended_feed.as_ref().map(|e| e.stats), feed_error),
+        "files": ["cell_series.csv", name],
+    });
+    if let Ok(ep) = endpoint {
+        ep.close();
+    }
+    Ok(report(Participant::Cell, status, message, membrane.solver().state.step, start, results))
+}
+
+/// What the cell's summary says about its DPD cytosol (null without one): particles, the
+/// coupled particle mass, the sub-steps per coupled step, bounce-backs, inside tests and the
+/// kinetic temperature against the scene's.
+fn cytosol_report(m: &cell_proc::coupled::CoupledMembrane, dt_s: f64) -> serde_json::Value {
+    let Some(cy) = m.cytosol() else { return serde_json::Value::Null };
+    let u = m.solver().model.units;
+    serde_json::json!({
+        "particles": cy.positions().len(),
+        "particle_mass_kg": cy.params.dpd.mass * u.mass_kg,
+        "viscosity_pa_s": u.viscosity_si(cy.params.target_viscosity),
+        "substep_s": dt_s / cy.substeps_for(dt_s / u.time_s) as f64,
+        "substeps_per_step": cy.counters.substeps_per_step,
+        "substeps": cy.counters.substeps,
+        "collisions": cy.counters.collisions,
+        "inside_tests": cy.counters.inside_tests,
+        "temperature_ratio": cy.temperature() / cy.params.dpd.kbt,
+    })
+}

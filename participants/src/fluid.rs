@@ -1,0 +1,116 @@
+//! The fluid participant of a coupled run: derive the plan, verify it with the cell side,
+//! serve the plasma's side of the coupled step, write `fluid_series.csv` and the report.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use coupling::series::{write_fluid_row, FluidRow, FLUID_SERIES_HEADER};
+use coupling::step::{serve, CoupledError, FluidSide};
+use coupling::{derive, CouplingPlan, FluidStats};
+use ipc::protocol::Participant;
+use ipc::transport::{shm, Endpoint, Options};
+use scene::{ParticipantReport, Scene, Status};
+
+use crate::feed::{CoupledFluidFeed, EndedFeed};
+use crate::link::{IpcLink, STEP_TIMEOUT};
+use crate::{frames_report, report, status_of, write_failure, ParticipantError};
+
+/// The row of `fluid_series.csv` after `steps` steps.
+fn row(plan: &CouplingPlan, fluid: &mut FluidSide, steps: u64, divergence: f64) -> FluidRow {
+    let t = plan.time_s(steps);
+    FluidRow {
+        t_s: t,
+        inflow_velocity_m_s: fluid.bulk_velocity(t),
+        flow_rate_m3_s: fluid.ns.flow_rate_at(0),
+        pressure_drop_pa: fluid.ns.pressure_drop(plan.plasma_density_kg_m3),
+        max_divergence: divergence,
+        force_residual: fluid.stats.max_force_residual,
+    }
+}
+
+/// Runs the fluid side of coupled run `run_id`, publishing recording frames when `frames`.
+/// `Err` only for a scene it cannot run.
+pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
+    let start = Instant::now();
+    let plan = derive(scene)?.plan;
+    let mut fluid = plan.plasma(scene, scene_path)?;
+    let series = out.join("fluid_series.csv");
+    let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut csv = std::io::BufWriter::new(file);
+    let initial = FluidRow {
+        t_s: 0.0,
+        inflow_velocity_m_s: fluid.bulk_velocity(0.0),
+        flow_rate_m3_s: 0.0,
+        pressure_drop_pa: 0.0,
+        max_divergence: 0.0,
+        force_residual: 0.0,
+    };
+    writeln!(csv, "{FLUID_SERIES_HEADER}")
+        .and_then(|_| write_fluid_row(&mut csv, &initial))
+        .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
+    let mut steps_done = 0u64;
+    // Dropped last (after the files and the report): it waits for the recorder.
+    let mut ended_feed: Option<EndedFeed> = None;
+    let mut feed_error: Option<String> = None;
+    let outcome: Result<FluidStats, CoupledError> = (|| {
+        let ep = endpoint.as_mut().map_err(|e| CoupledError::Setup(e.to_string()))?;
+        let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;
+        let mut feed = None;
+        if frames {
+            match CoupledFluidFeed::open(run_id, scene, &fluid.ns, plan.steps, plan.dt_s, plan.initial_centroid_m, fluid.bulk_velocity(0.0)) {
+                Ok(f) => feed = Some(f),
+                Err(e) => feed_error = Some(e),
+            }
+        }
+        let mut io_error = None;
+        let result = serve(&mut link, &mut fluid, plan.markers, plan.steps, |k, fluid, markers| {
+            let div = fluid.stats.last_divergence;
+            if let Some(f) = feed.as_mut() {
+                f.after_step(k, &fluid.ns, markers, fluid.bulk_velocity(plan.time_s(k + 1)), div);
+            }
+            steps_done = k + 1;
+            if plan.series_row_after(k) {
+                if let Err(e) = write_fluid_row(&mut csv, &row(&plan, fluid, k + 1, div)) {
+                    io_error.get_or_insert(e);
+                }
+            }
+        });
+        if let Some(f) = feed {
+            let (status, message) = match &result {
+                Ok(_) => (Status::Ok, "completed".to_string()),
+                Err(e) => (status_of(e), e.to_string()),
+            };
+            let u = fluid.bulk_velocity(plan.time_s(steps_done));
+            ended_feed = Some(f.end(steps_done, &fluid.ns, u, fluid.stats.max_divergence, status, &message));
+        }
+        let stats = result?;
+        match io_error.map_or_else(|| csv.flush(), Err) {
+            Ok(()) => Ok(stats),
+            Err(e) => Err(CoupledError::Setup(write_failure(&series, &e))),
+        }
+    })();
+    let _ = csv.flush();
+    let (status, message) = match &outcome {
+        Ok(_) => (Status::Ok, "completed".to_string()),
+        Err(e) => (status_of(e), e.to_string()),
+    };
+    let stats = fluid.stats;
+    let results = serde_json::json!({
+        "run_id": run_id,
+        "dt_s": plan.dt_s,
+        "fluid_max_stable_dt_s": plan.fluid_max_dt_s,
+        "max_force_residual": stats.max_force_residual,
+        "max_divergence_1_s": stats.max_divergence,
+        "viscosity_ratio": plan.viscosity_ratio,
+        "max_forcing_m_s2": stats.max_forcing,
+        "max_forcing_change_m_s2": stats.max_forcing_change,
+        "frames": frames_report(frames, ended_feed.as_ref().map(|e| e.stats), feed_error),
+        "files": ["fluid_series.csv"],
+    });
+    if let Ok(ep) = endpoint {
+        ep.close();
+    }
+    Ok(report(Participant::Fluid, status, message, stats.steps.max(steps_done), start, results))
+}

@@ -1,0 +1,408 @@
+//! `rbc check`: everything a scene implies, printed before anything runs.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use cell_proc::model::CellModel;
+use coupling::Derived;
+use fluid_proc::scene_run::Drive;
+use scene::Scene;
+
+/// Builds what the participants will build (model, initial state, fluid solver and
+/// waveform) so that a scene that cannot run is refused with exit code 2 before any
+/// process starts. The error names the scene file.
+pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
+    if scene.cell.is_some() {
+        let named = |e: cell_proc::model::ModelError| format!("scene {}: {e}", path.display());
+        let model = CellModel::from_scene(scene).map_err(named)?;
+        let run = scene.run_spec();
+        cell_proc::solver::CellSolver::new(model, run.check_every.unwrap_or(1), run.max_volume_drift).map_err(named)?;
+    }
+    if scene.fluid.is_some() {
+        fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    }
+    if let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) {
+        // The cell must clear the walls by the kernel support before any process starts.
+        let Derived { plan, membrane } = coupling::derive(scene).map_err(|e| format!("scene {}: {e}", path.display()))?;
+        let grid = fluid_proc::scene_run::grid_of(f);
+        let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
+        let markers = fluid_proc::markers::MarkerGrid::new(layout, plan.kernel);
+        let positions = membrane.positions_m();
+        if let Some(m) = markers.first_unsupported(&positions) {
+            let p = positions[m];
+            return Err(format!(
+                "scene {}: keys `coupling.initial_x` = {:e} m, `coupling.radial_shift` = {:e} m: the cell's marker {m} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {:?} kernel's support; accepted: a position where every marker clears the walls of the {} x {} um section by the kernel support (a smaller radial shift, or a finer grid)",
+                path.display(),
+                cp.initial_x.si(),
+                cp.radial_shift.map_or(0.0, |r| r.si()),
+                p[0] * 1e6,
+                p[1] * 1e6,
+                p[2] * 1e6,
+                cp.kernel,
+                f.width.si() * 1e6,
+                f.height.si() * 1e6,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Formats with 4 significant digits, trailing zeros dropped ("200", "0.0833", "1.2e-6").
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..6).contains(&e) {
+        let decimals = (3 - e).max(0) as usize;
+        let t = format!("{x:.decimals$}");
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// The fluid part of `rbc check`.
+fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), String> {
+    let Some(f) = &scene.fluid else { return Ok(()) };
+    let (drive, solver) = fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    let g = fluid_proc::scene_run::grid_of(f);
+    let (lx, ly, lz) = (f.length.si(), f.width.si(), f.height.si());
+    let nu = f.viscosity.si() / f.density.si();
+    let _ = writeln!(s, "\nfluid ({}, incompressible Navier-Stokes, explicit advection):", f.backend.name());
+    let _ = writeln!(s, "  domain L_x x L_y x L_z = {} x {} x {} um", sig(lx * 1e6), sig(ly * 1e6), sig(lz * 1e6));
+    let _ = writeln!(
+        s,
+        "  grid {} x {} x {} cells ({} unknowns), spacing h = {} x {} x {} um",
+        g.n[0],
+        g.n[1],
+        g.n[2],
+        g.len(),
+        sig(g.h[0] * 1e6),
+        sig(g.h[1] * 1e6),
+        sig(g.h[2] * 1e6)
+    );
+    let _ = writeln!(s, "  axes {:?}", solver.layout.kinds);
+    let _ =
+        writeln!(s, "  viscosity mu = {} mPa s, density rho = {} kg/m^3, nu = mu/rho = {} m^2/s", sig(f.viscosity.si() * 1e3), sig(f.density.si()), sig(nu));
+    let h_min = g.h.iter().cloned().fold(f64::INFINITY, f64::min);
+    let peak = match &drive {
+        Drive::FlowRate(w) | Drive::Inflow(w, _) => {
+            let kind = f.inflow.as_ref().map(|i| format!("{:?}", i.kind)).unwrap_or_default();
+            let profile = match &drive {
+                Drive::Inflow(..) => format!(", profile {:?}", f.inflow_profile.unwrap_or(scene::InflowProfile::Plug)),
+                _ => String::new(),
+            };
+            let u = w.peak_velocity();
+            let _ = writeln!(s, "  inflow {kind}{profile}: peak velocity U = {} mm/s", sig(u * 1e3));
+            let _ = writeln!(s, "  peak shear rate U/L_z = {} s^-1", sig(w.peak_shear_rate(lz)));
+            let _ = writeln!(s, "  Reynolds number Re = U L_y/nu = {} (length: the width L_y)", sig(w.reynolds(ly, nu)));
+            match (w.period(), w.net_displacement_per_period()) {
+                (Some(t), Some(d)) => {
+                    let _ = writeln!(s, "  period T = {} ms, net plasma displacement per period = {} um", sig(t * 1e3), sig(d * 1e6));
+                }
+                _ => {
+                    let _ = writeln!(s, "  not periodic (no displacement per period)");
+                }
+            }
+            u
+        }
+        Drive::Shear { rate, period } => {
+            let _ = writeln!(
+                s,
+                "  shear rate {} s^-1 ({}), walls at z = 0, L_z moving at -/+ {} mm/s",
+                sig(*rate),
+                period.map_or("steady".to_string(), |p| format!("oscillating, period {} ms", sig(p * 1e3))),
+                sig(0.5 * rate * lz * 1e3)
+            );
+            let _ = writeln!(s, "  Reynolds number Re = gamma L_z^2/nu = {}", sig(rate.abs() * lz * lz / nu));
+            drive.peak_velocity(lz)
+        }
+    };
+    // The flow's largest speed is about twice the bulk velocity (duct) or the wall speed;
+    // the step's advective check (fluid_proc::ns) accepts Courant > 1 while viscosity
+    // controls the explicit advection.
+    let u_max = (2.0 * peak.abs()).max(f64::MIN_POSITIVE);
+    let courant_dt = h_min / u_max;
+    let h_max = g.h.iter().cloned().fold(0.0, f64::max);
+    let cell_re = u_max * h_max / nu;
+    let viscous_dt = fluid_proc::ns::MAX_ADVECTIVE_DIFFUSIVE * nu / (u_max * u_max);
+    let limit = if cell_re <= fluid_proc::ns::MAX_CELL_REYNOLDS { courant_dt.max(viscous_dt) } else { courant_dt };
+    let _ = writeln!(
+        s,
+        "  advective limit at 2 x peak velocity: Courant 1 at dt = {} ms; cell Reynolds number {} ({}); time step limit {} ms",
+        sig(courant_dt * 1e3),
+        sig(cell_re),
+        if cell_re <= fluid_proc::ns::MAX_CELL_REYNOLDS {
+            format!("<= {}: viscosity controls advection up to dt = {} ms", fluid_proc::ns::MAX_CELL_REYNOLDS, sig(viscous_dt * 1e3))
+        } else {
+            "too high for viscous control".to_string()
+        },
+        sig(limit * 1e3)
+    );
+    if f.time_step.si() > limit {
+        let _ = writeln!(
+            s,
+            "  WARNING: the time step {} ms is beyond the advective limit: the run will stop `unstable` (check `CFL`)",
+            sig(f.time_step.si() * 1e3)
+        );
+    }
+    let _ = writeln!(s, "  viscous time L_z^2/nu = {} ms", sig(lz * lz / nu * 1e3));
+    let _ = writeln!(
+        s,
+        "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {} steps",
+        sig(f.time_step.si() * 1e3),
+        f.scheme,
+        sig(f.duration.si() * 1e3),
+        fluid_proc::scene_run::steps_of(f)
+    );
+    Ok(())
+}
+
+/// The text `rbc check` prints for a scene (or the error that stops it, naming the scene
+/// file `path`; a fluid table waveform is read relative to it).
+pub fn describe(scene: &Scene, path: &Path) -> Result<String, String> {
+    let mut s = String::new();
+    let _ = writeln!(s, "scene: {} — {}", scene.scene.name, scene.scene.description);
+    let procs: Vec<&str> = scene::Participant::of_scene(scene).iter().map(|p| p.binary()).collect();
+    let _ = writeln!(s, "processes: {}", procs.join(", "));
+    describe_fluid(scene, path, &mut s)?;
+    if scene.cell.is_none() {
+        return Ok(s);
+    }
+    let mut s = describe_cell(scene, s).map_err(|e| format!("scene {}: {e}", path.display()))?;
+    describe_coupling(scene, &mut s).map_err(|e| format!("scene {}: {e}", path.display()))?;
+    Ok(s)
+}
+
+/// The coupled part of `rbc check`: the explicit-coupling step estimate and the step the
+/// run will use, the kernel, where the cell starts and whether it clears the walls.
+fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
+    let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) else { return Ok(()) };
+    let Derived { plan, membrane } = coupling::derive(scene).map_err(|e| e.to_string())?;
+    let safety = cp.safety.unwrap_or(0.5);
+    let lambda = plan.viscosity_ratio;
+    let grid_lambda = plan.grid_viscosity_ratio;
+    let est = plan.cell_estimate;
+    let dt = plan.dt_s;
+    let steps = plan.steps;
+    let grid = fluid_proc::scene_run::grid_of(f);
+    let h_min = grid.h.iter().cloned().fold(f64::INFINITY, f64::min);
+    let c = membrane.summary().centroid_m;
+    let _ = writeln!(
+        s,
+        "
+coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
+        cp.kernel
+    );
+    let mut interior = match cp.interior_viscosity {
+        Some(mu) => format!("interior {} mPa s through the indicator", sig(mu.si() * 1e3)),
+        None => "interior = plasma".to_string(),
+    };
+    if let Some(cy) = membrane.cytosol() {
+        let u = membrane.solver().model.units;
+        let mu = u.viscosity_si(cy.params.target_viscosity);
+        interior.push_str(&format!(" + DPD cytosol {} mPa s", sig(mu * 1e3)));
+    }
+    let _ = writeln!(s, "  viscosity ratio lambda = {} ({interior})", sig(lambda));
+    let _ = writeln!(
+        s,
+        "  stable-step estimate (NUMERICS 3, mean edge {} um, the grid's lambda = {}): shear {} us, area dilation {} us, bending {} us",
+        sig(est.mean_edge_m * 1e6),
+        sig(grid_lambda),
+        sig(est.shear_s * 1e6),
+        sig(est.area_s * 1e6),
+        sig(est.bending_s * 1e6)
+    );
+    let _ = writeln!(
+        s,
+        "  cell's largest step = {safety} x the smallest = {} us; fluid.time_step = {} us; coupled step = {} us, set by the {} ({} steps for {} ms)",
+        sig(plan.cell_max_dt_s * 1e6),
+        sig(plan.fluid_max_dt_s * 1e6),
+        sig(dt * 1e6),
+        match plan.dt_limit {
+            coupling::plan::StepLimit::Cell => "cell",
+            coupling::plan::StepLimit::Fluid => "fluid",
+        },
+        steps,
+        sig(f.duration.si() * 1e3)
+    );
+    let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
+    if let Some(cy) = membrane.cytosol() {
+        let u = membrane.solver().model.units;
+        let t = coupling::plan::cytosol_relaxation_time_s(cp);
+        let n = cy.substeps_for(dt / u.time_s);
+        let _ = writeln!(
+            s,
+            "  DPD cytosol: {} particles of {} kg (relaxation time {} ms), {n} sub-steps of {} ns per coupled step",
+            cy.positions().len(),
+            sig(cy.params.dpd.mass * u.mass_kg),
+            sig(t * 1e3),
+            sig(dt / n as f64 * 1e9)
+        );
+    }
+    let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
+    let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
+    match fluid_proc::markers::MarkerGrid::new(layout, plan.kernel).first_unsupported(&membrane.positions_m()) {
+        None => {
+            let _ = writeln!(s, "  every marker clears the walls and the inflow by the kernel support");
+        }
+        Some(m) => {
+            let _ = writeln!(s, "  WARNING: marker {m} is closer to a wall or the inflow than the kernel support: the run will stop at step 0");
+        }
+    }
+    let _ = writeln!(s, "  (a coupled run takes its step from this plan and checks the membrane every step: [run] has no time_step or check_every)");
+    Ok(())
+}
+
+fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::model::ModelError> {
+    let model = CellModel::from_scene(scene)?;
+    let u = &model.units;
+    let mb = &model.membrane;
+    let _ = writeln!(s, "\nunit scales (Fedosov 2010):");
+    let _ = writeln!(s, "  length L* = {:.5} um   energy E* = {:.4e} J   time tau = {:.4} s", u.length_m * 1e6, u.energy_j, u.time_s);
+    let _ = writeln!(s, "  mass M* = {:.4e} kg   force F* = {:.4} pN (1 pN = {:.3} model)", u.mass_kg, u.force_n * 1e12, 1e-12 / u.force_n);
+    let q = model.mesh.quality();
+    let shape = match scene.cell.as_ref().map(|c| c.shape) {
+        Some(scene::CellShape::Sphere) => "sphere",
+        _ => "Evans-Fung",
+    };
+    let _ = writeln!(s, "\nmesh ({shape}, Nv = {}): {} triangles, {} edges", mb.nv, model.mesh.triangles.len(), model.mesh.edges.len());
+    let _ = writeln!(s, "  {q}");
+    let _ = writeln!(
+        s,
+        "  area A0 = {:.3} um^2 ({:.3} model)   volume V0 = {:.3} um^3 ({:.3} model)",
+        mb.a0 * u.length_m.powi(2) * 1e12,
+        mb.a0,
+        mb.v0 * u.length_m.powi(3) * 1e18,
+        mb.v0
+    );
+    let e2 = u.energy_j / u.length_m.powi(2);
+    let _ = writeln!(s, "\nmembrane, model units (physical in brackets):");
+    let _ = writeln!(s, "  k_BT = {:.5}", mb.kbt);
+    let _ = writeln!(
+        s,
+        "  mu0 = {:.3} [{:.3} uN/m]   K = {:.1} [{:.3e} N/m]   Y = {:.3} [{:.3} uN/m]",
+        mb.mu0,
+        model.mu0_si() * 1e6,
+        mb.area_compression_modulus,
+        mb.area_compression_modulus * e2,
+        mb.young_modulus,
+        mb.young_modulus * e2 * 1e6
+    );
+    let _ = writeln!(s, "  x0 = {:.5}   m = {}   (mu0 = {:.4} k_BT/(p l0))", mb.x0, mb.m, model.shear_coefficient());
+    let lu = u.length_m;
+    for (name, sp, scale, unit) in [("l0", &mb.l0, lu * 1e6, "um"), ("l_max", &mb.l_max, lu * 1e6, "um"), ("p", &mb.p, lu * 1e9, "nm")] {
+        let _ = writeln!(
+            s,
+            "  {name:5} min/mean/max = {:.5} / {:.5} / {:.5}  [{:.4} / {:.4} / {:.4} {unit}]",
+            sp.min,
+            sp.mean,
+            sp.max,
+            sp.min * scale,
+            sp.mean * scale,
+            sp.max * scale
+        );
+    }
+    let kp_si = u.energy_j * lu.powf(mb.m - 1.0);
+    let _ = writeln!(
+        s,
+        "  k_p   min/mean/max = {:.5e} / {:.5e} / {:.5e}  [{:.4e} / {:.4e} / {:.4e} N m^{}]",
+        mb.k_p.min,
+        mb.k_p.mean,
+        mb.k_p.max,
+        mb.k_p.min * kp_si,
+        mb.k_p.mean * kp_si,
+        mb.k_p.max * kp_si,
+        mb.m
+    );
+    let _ = writeln!(
+        s,
+        "  k_b = {:.4} [{:.3e} J]   k_c = {:.4} [{:.3e} J]   theta0 = {:.3} deg (min/max over dihedrals {:.3} / {:.3})",
+        mb.kb,
+        mb.kb * u.energy_j,
+        mb.kc,
+        mb.kc * u.energy_j,
+        mb.theta0.mean.to_degrees(),
+        mb.theta0.min.to_degrees(),
+        mb.theta0.max.to_degrees()
+    );
+    let _ = writeln!(s, "  k_a = {:.1}   k_d = {:.2}   k_v = {:.1}", mb.ka, mb.kd, mb.kv);
+    let _ = writeln!(s, "  eta_m = {:.4}   gamma_T = {:.4}   gamma_C = {:.4}", mb.eta_m, mb.gamma_t, mb.gamma_c);
+    let _ = writeln!(s, "  contact k_bs = {:.4}  d_a = {:.4}", mb.contact_stiffness, mb.contact_distance);
+    match &model.cytosol {
+        Some(cy) => {
+            let _ = writeln!(s, "\ncytosol (Groot-Warren DPD): {} particles, n = {:.4} per model volume", cy.particles, cy.number_density);
+            let _ = writeln!(s, "  a = {:.4}  gamma = {:.3}  sigma = {:.3}  r_c = {:.4}  k = {}", cy.dpd.a, cy.dpd.gamma, cy.dpd.sigma(), cy.dpd.rc, cy.dpd.k);
+            let _ = writeln!(
+                s,
+                "  with membrane vertices: a = {:.4}  gamma = {:.3} (per vertex; the bulk's repulsion at the wall, the friction of the missing half-sphere)",
+                cy.membrane_dpd.a, cy.membrane_dpd.gamma
+            );
+            let _ =
+                writeln!(s, "  transport-formula viscosity = {:.4} model = {:.3} mPa s", cy.predicted_viscosity, u.viscosity_si(cy.predicted_viscosity) * 1e3);
+        }
+        None => {
+            let _ = writeln!(s, "\ncytosol: none");
+        }
+    }
+    let stable = model.stable_time_step();
+    let _ = writeln!(
+        s,
+        "\ntime step: {:.3e} model = {:.3e} s; stable-step estimate {:.3e} model = {:.3e} s (dt/estimate = {:.2}){}",
+        model.dt,
+        model.dt * u.time_s,
+        stable,
+        stable * u.time_s,
+        model.dt / stable,
+        if model.dt > stable { "  WARNING: above the estimate, expect an unstable run" } else { "" }
+    );
+    if let Some(sp) = &scene.stretch {
+        let p = cell_proc::stretch::StretchProtocol::from_spec(sp, &model);
+        let _ = writeln!(
+            s,
+            "\nstretch: 0 to {:.1} pN in {} levels on {:.1} % of the vertices at each end; {} + {} steps per level, {} in all",
+            sp.max_force.si() * 1e12,
+            p.levels.len(),
+            sp.vertex_fraction * 100.0,
+            p.relax_steps,
+            p.average_steps,
+            (p.relax_steps + p.average_steps) * p.levels.len() as u64
+        );
+    }
+    Ok(s)
+}
+
+/// Checks, before any process starts, that the recording file and the VTK directory of
+/// `[output]` can be written (relative paths are in the run directory `out`): a byte is
+/// written into the file (removed again if it was new), the directory created and a probe
+/// file written in it. The error
+/// names the key, the path and the reason.
+pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), String> {
+    if let Some(path) = scene.output.record_path(out) {
+        // One byte written and flushed: a full disk or a read-only place fails here. The
+        // recorder overwrites the file.
+        let existed = path.exists();
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&path)
+            .and_then(|mut f| std::io::Write::write_all(&mut f, b"\0").and_then(|_| f.sync_all()));
+        if !existed {
+            let _ = std::fs::remove_file(&path);
+        }
+        written.map_err(|e| format!("output.record: cannot write the recording {}: {e}", path.display()))?;
+    }
+    if let Some(dir) = scene.output.vtk_dir(out) {
+        std::fs::create_dir_all(&dir).map_err(|e| format!("output.vtk: cannot create the VTK directory {}: {e}", dir.display()))?;
+        let probe = dir.join(".rbc-write-probe");
+        std::fs::write(&probe, b"").map_err(|e| format!("output.vtk: cannot write in the VTK directory {}: {e}", dir.display()))?;
+        let _ = std::fs::remove_file(&probe);
+    }
+    Ok(())
+}

@@ -1,0 +1,9 @@
+//! # rbc — the supervisor and the command line
+//!
+//! `rbc check` validates a scene and prints what it derives ([`check`]); `rbc run` starts
+//! exactly the participants the scene needs (`scene::Participant::of_scene`), watches
+//! them and writes `summary.json` ([`supervisor`]); `rbc plot` draws a finished run's
+//! figures (the `plot` crate).
+
+pub mod check;
+pub mod supervisor;

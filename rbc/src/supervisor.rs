@@ -1,0 +1,249 @@
+//! Starting the participants of a run, waiting for them and writing `summary.json`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use scene::{RunSummary, Scene, Status};
+
+use scene::Participant;
+
+/// Finds a participant's binary: `RBC_<NAME>` (e.g. `RBC_CELL_PROC`) if set, else next to
+/// the running `rbc` executable (cargo puts all workspace binaries in one directory).
+pub fn binary_path(p: Participant) -> PathBuf {
+    let var = format!("RBC_{}", p.binary().to_uppercase().replace('-', "_"));
+    if let Ok(path) = std::env::var(var) {
+        return path.into();
+    }
+    let exe = std::env::current_exe().unwrap_or_default();
+    exe.with_file_name(p.binary())
+}
+
+/// Waits for every child; once one has failed (non-zero exit) while others still run,
+/// those get [`GRACE`] to notice through the transport and stop on their own, then are
+/// killed. Records each exit status.
+fn watch(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) -> Watched {
+    let mut failed_at: Option<Instant> = None;
+    loop {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            kill_running(children);
+            return Watched::Interrupted;
+        }
+        let mut running = 0;
+        for (_, child, exit) in children.iter_mut() {
+            if exit.is_none() {
+                match child.try_wait() {
+                    Ok(Some(status)) => {
+                        *exit = Some(status);
+                        if !status.success() && failed_at.is_none() {
+                            failed_at = Some(Instant::now());
+                        }
+                    }
+                    Ok(None) => running += 1,
+                    Err(_) => running += 1,
+                }
+            }
+        }
+        if running == 0 {
+            return Watched::Ended;
+        }
+        if failed_at.is_some_and(|t| t.elapsed() > GRACE) {
+            kill_running(children);
+            return Watched::Killed;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// How the watch ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Watched {
+    /// Every participant exited on its own.
+    Ended,
+    /// One failed and the others were killed after the grace period.
+    Killed,
+    /// SIGINT/SIGTERM: every participant was stopped.
+    Interrupted,
+}
+
+fn kill_running(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) {
+    for (_, child, exit) in children.iter_mut() {
+        if exit.is_none() {
+            let _ = child.kill();
+            *exit = child.wait().ok();
+        }
+    }
+}
+
+/// Set by the SIGINT/SIGTERM handler of `rbc run`.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Installs the handler that makes [`run`] stop its participants and still write the
+/// summary on SIGINT (Ctrl-C) or SIGTERM. Once per process (later calls are no-ops).
+pub fn handle_interrupts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    });
+}
+
+/// How long the recorder gets, after the solvers ended, to write what it has queued
+/// before it is killed.
+pub const RECORDER_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// After the solvers ended, the recorder is asked to stop (SIGTERM: it drains its queue,
+/// closes its files and reports) if it has not finished by itself within this time.
+pub const RECORDER_STOP_AFTER: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// How long the other participants of a run get to stop after one failed.
+pub const GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// A run identifier unique on this machine: time and process id.
+pub fn new_run_id() -> String {
+    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    format!("{}-{}", t.as_millis(), std::process::id())
+}
+
+/// Runs the scene's participants to completion and writes `out/summary.json`.
+/// Every outcome — success, instability, a participant that could not start or died —
+/// ends in a summary; the returned summary is the one written.
+pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -> std::io::Result<RunSummary> {
+    let start = Instant::now();
+    let run_id = new_run_id();
+    let participants = Participant::of_scene(scene);
+    let mut summary = RunSummary {
+        status: Status::Ok,
+        message: String::new(),
+        wall_time_s: 0.0,
+        steps: 0,
+        processes: participants.iter().map(|p| p.binary().to_string()).collect(),
+        scene: serde_json::to_value(scene).unwrap_or_default(),
+        results: serde_json::Value::Object(Default::default()),
+    };
+    let mut messages = Vec::new();
+    let records = participants.contains(&Participant::Recorder);
+    let start_one = |p: Participant, messages: &mut Vec<String>| -> Option<std::process::Child> {
+        let bin = binary_path(p);
+        let _ = std::fs::remove_file(out.join(format!("{}.json", p.binary())));
+        let mut cmd = Command::new(&bin);
+        cmd.arg("--scene").arg(scene_path).arg("--out").arg(out).arg("--participant").arg("--run-id").arg(&run_id);
+        for o in overrides {
+            cmd.arg("--set").arg(o);
+        }
+        if records && p != Participant::Recorder {
+            cmd.arg("--frames");
+        }
+        match cmd.spawn() {
+            Ok(child) => Some(child),
+            Err(e) => {
+                messages.push(format!("{}: could not start {}: {e}", p.binary(), bin.display()));
+                None
+            }
+        }
+    };
+    // The recorder first, so its subscribers exist when the solvers open their streams.
+    let mut recorder = None;
+    if records {
+        recorder = start_one(Participant::Recorder, &mut messages);
+        if recorder.is_none() {
+            summary.status = Status::Failed;
+        }
+    }
+    // Every solver; a coupled scene's two run side by side and meet through the transport
+    // under `run_id`.
+    let solvers: Vec<Participant> = participants.iter().copied().filter(|p| *p != Participant::Recorder).collect();
+    let mut children = Vec::new();
+    if summary.status == Status::Ok {
+        for p in &solvers {
+            match start_one(*p, &mut messages) {
+                Some(child) => children.push((*p, child, None)),
+                None => summary.status = Status::Failed,
+            }
+        }
+    }
+    if children.len() < solvers.len() {
+        // A coupled run cannot go on without all its participants.
+        for (_, child, _) in children.iter_mut() {
+            let _ = child.kill();
+        }
+    }
+    let watched = watch(&mut children);
+    // The recorder finishes on its own once the solvers' streams have ended (or their
+    // publishers are gone); it gets RECORDER_GRACE to write its backlog.
+    if let Some(mut child) = recorder {
+        let ended = Instant::now();
+        let mut asked_to_stop = false;
+        let exit = loop {
+            match child.try_wait() {
+                Ok(Some(status)) => break Some(status),
+                _ if ended.elapsed() > RECORDER_GRACE => {
+                    let _ = child.kill();
+                    break child.wait().ok();
+                }
+                _ => {
+                    // A stream whose solver never opened it (a failed start) would keep the
+                    // recorder waiting: tell it the solvers are gone; it drains what is
+                    // queued, closes its files and reports.
+                    if !asked_to_stop && ended.elapsed() > RECORDER_STOP_AFTER {
+                        asked_to_stop = true;
+                        // SAFETY: kill(2) with the child's pid, which has not been reaped.
+                        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            }
+        };
+        children.push((Participant::Recorder, child, exit));
+    }
+    if watched != Watched::Ended && (scene.coupling.is_some() || records) {
+        // Killed participants cannot clean up: remove what the run left in shared memory.
+        if let Ok(names) = ipc::transport::RunNames::new(&run_id, Path::new(ipc::transport::DEFAULT_ROOT_BASE)) {
+            names.remove_leftovers();
+        }
+    }
+    if watched == Watched::Interrupted {
+        summary.status = Status::Failed;
+        messages.push(format!(
+            "interrupted (SIGINT/SIGTERM) after {:.1} s: the participants were stopped; the files written so far are kept in {}",
+            start.elapsed().as_secs_f64(),
+            out.display()
+        ));
+    }
+    for (p, _, exit) in &children {
+        let report_path = out.join(format!("{}.json", p.binary()));
+        let report: Option<scene::ParticipantReport> = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        match report {
+            Some(r) => {
+                summary.steps = summary.steps.max(r.steps);
+                // A failed recording is reported in the message and under results; the
+                // solvers' results are whole and keep their status.
+                if r.status != Status::Ok && summary.status == Status::Ok && *p != Participant::Recorder {
+                    summary.status = r.status;
+                }
+                messages.push(format!("{}: {}", p.binary(), r.message));
+                if let serde_json::Value::Object(map) = &mut summary.results {
+                    map.insert(p.binary().to_string(), r.results);
+                }
+            }
+            None if *p == Participant::Recorder => {
+                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
+                messages.push(format!("{} {how} without a report: the recording is incomplete", p.binary()));
+            }
+            None => {
+                summary.status = Status::Failed;
+                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
+                messages.push(format!("{} {how} without a report; results in {} are incomplete", p.binary(), out.display()));
+            }
+        }
+    }
+    if scene.coupling.is_some() {
+        if let Err(e) = coupling::series::join_series(out) {
+            messages.push(format!("series.csv not written: {e}"));
+        }
+    }
+    summary.message = messages.join("; ");
+    summary.wall_time_s = start.elapsed().as_secs_f64();
+    summary.write(out)?;
+    Ok(summary)
+}
