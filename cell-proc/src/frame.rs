@@ -1,5 +1,5 @@
 //! What a recording frame holds of the cell (the payload layout is documented once, in
-//! `coupler::frames`): the membrane block — positions (m), the local area strain of each
+//! `ipc::frames`): the membrane block — positions (m), the local area strain of each
 //! vertex's ring, each vertex's speed relative to the centroid's velocity (m/s) — and the
 //! cytosol particles' positions (m).
 

@@ -2,8 +2,9 @@
 //!
 //! A coarse-grained DPD membrane (Fedosov–Caswell–Karniadakis 2010 with the
 //! Pivkin–Karniadakis 2008 coarse-graining) and a Groot–Warren DPD cytosol inside it.
-//! The library knows nothing about inter-process communication: it is driven by the
-//! `cell-proc` binary (stand-alone scenes) or, later, by the coupler's participant loop.
+//! The library knows nothing about inter-process communication: the `cell-proc` process
+//! (crate `participants`) runs its stand-alone scenes, and the `coupling` crate drives its
+//! coupled membrane ([`coupled`]) in a coupled run.
 //!
 //! Layout (the Mirheo split): [`mesh`] builds and describes the triangulated membrane,
 //! [`model`] turns physical parameters into model units, [`forces`] holds one type per

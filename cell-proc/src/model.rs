@@ -388,9 +388,10 @@ impl CellModel {
         })
     }
 
-    /// Number of time steps that covers `seconds` of physical time (rounded up).
+    /// Number of time steps of `seconds` of physical time ([`scene::steps_for`]: rounded
+    /// to nearest, at least 1).
     pub fn steps_for(&self, seconds: f64) -> u64 {
-        (seconds / self.units.time_s / self.dt).ceil() as u64
+        scene::steps_for(seconds / self.units.time_s, self.dt)
     }
 
     /// Physical shear modulus from the model (N/m) — for reports.

@@ -47,7 +47,7 @@ pub struct CellResults {
 pub const MILLS_2004_CSV: &str = include_str!("../data/mills2004.csv");
 
 /// What a cell-only run shows an observer as it goes (the recorder feed of `rbc run`
-/// implements it in `coupler`; every method defaults to nothing).
+/// implements it in `participants`; every method defaults to nothing).
 pub trait CellObserver {
     /// The initial state, before the first step.
     fn start(&mut self, _solver: &CellSolver) {}

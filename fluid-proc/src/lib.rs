@@ -29,7 +29,9 @@
 //!   pressure correction, the flow-rate constraint of a periodic channel, and the
 //!   finite-value, advective-limit and divergence checks that keep the last good state.
 //! - [`variable_viscosity`]: the stress form −∇·[μ(∇u + ∇uᵀ)] for μ(x) (λ = 5) on the
-//!   periodic-channel layout, PCG preconditioned by [`HelmholtzSolver`].
+//!   periodic-channel layout; the step applies it explicitly (a split against the
+//!   transform solves, [`ns::NavierStokes::set_viscosity_field`]); the PCG preconditioned
+//!   by [`HelmholtzSolver`] solves it exactly and is the tests' verification tool.
 //! - [`waveform`]: the inflow bulk velocity U(t) ([`Waveform`]): `I0` constant after
 //!   relaxation and linear ramp, `Is` stepwise (T_f = T/5, ψ_b = −ψ_f/4, linear ramps),
 //!   `I1`–`I4` half-sine pulsatile (PHYSICS §1.10 correction), CSV tables; analytic
@@ -37,10 +39,11 @@
 //! - [`reference`](mod@reference): analytic solutions for verification (the rectangular-duct series).
 //! - [`scene_run`]: a fluid-only scene (`[fluid]`: `channel`, `periodic-channel`, `shear`)
 //!   run to its outputs (`series.csv`, `profile.csv`, `centreline.csv`, the state file);
-//!   the `fluid-proc` participant binary (`src/bin/fluid-proc.rs`) around it.
+//!   the `fluid-proc` process (crate `participants`) around it.
 //!
 //! Verification and measured figures: `docs/fluid.md`. This crate never links iceoryx2
-//! or rerun; the coupler drives it for coupled scenes.
+//! or rerun; the `coupling` crate drives it for coupled scenes, the `fluid-proc` process
+//! (crate `participants`) runs it.
 
 #![warn(missing_docs)]
 

@@ -18,8 +18,11 @@
 //!
 //! **Variable viscosity** ([`NavierStokes::set_viscosity_field`], periodic channel only):
 //! step 1 becomes (α + A_ν) ũ = … with the stress form A_ν = −∇·[ν(x)(∇ + ∇ᵀ)] of
-//! [`crate::variable_viscosity`] (kinematic ν(x) at the cell centres, PCG warm-started
-//! from uⁿ), and the rotational update uses ν(x): pⁿ⁺¹ = pⁿ + φ − ν(x) D ũ. With constant
+//! [`crate::variable_viscosity`] (kinematic ν(x) at the cell centres), split as
+//! A_ref + (A_ν − A_ref) with the constant ν_ref = max ν solved by the transforms and the
+//! difference explicit at the extrapolated velocity ([`NavierStokes::set_viscosity_field`];
+//! no iterative solve in the step), and the rotational update uses ν(x):
+//! pⁿ⁺¹ = pⁿ + φ − ν(x) D ũ. With constant
 //! ν, A_ν ũ = −ν L ũ − ν G D ũ differs from the Laplacian form only by the grad-div term,
 //! which the projection removes. Only δc sees the plasma's response (exact where ν = ν_o;
 //! inside the cell, an error of δc (ν_i/ν_o − 1) in the forcing, and δc ≪ c once the flow

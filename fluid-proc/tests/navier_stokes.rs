@@ -415,8 +415,7 @@ fn viscosity_controlled_advection_beyond_courant_one_is_stable_and_the_check_is_
 /// as viscous, driven at a flow rate, reaches the steady layered profile — the solution of
 /// the stress-form problem A_ν u = G e_x (a direct PCG solve at α = 0) scaled to the same
 /// flow rate — with the driving gradient G equal to the step's forcing c, and the flow
-/// rate met at every step. Then a viscous sphere: still divergence-free, Q exact, few
-/// PCG iterations per step from the warm start.
+/// rate met at every step. Then a viscous sphere: still divergence-free, Q exact.
 #[test]
 fn periodic_channel_with_a_viscosity_field_reaches_the_layered_steady_profile() {
     use fluid_proc::variable_viscosity::{EdgeAverage, PcgOptions, VariableViscositySolver, ViscosityField};

@@ -16,7 +16,7 @@
 //! for iceoryx2. Two processes (this bench re-invokes itself as the fluid side, selected by
 //! the `RBC_BENCH_SOCKET_FLUID` environment variable) and two threads (a socket pair).
 //!
-//! `cargo bench -p coupler --bench transport_bench` (release profile). Environment:
+//! `cargo bench -p ipc --bench transport_bench` (release profile). Environment:
 //! `RBC_BENCH_TRIPS` (default 10 000 per case, plus 500 warm-up trips).
 
 use std::path::PathBuf;
@@ -63,7 +63,7 @@ fn two_processes(run_id: &str, markers: u64, steps: u64) -> Vec<Duration> {
         .args(["--no-verify", "--dt-s", "1e-6"])
         .stdout(Stdio::null())
         .spawn()
-        .expect("spawn rbc-transport-probe (build it first: cargo build --release -p coupler)");
+        .expect("spawn rbc-transport-probe (build it first: cargo build --release -p ipc)");
     let trips = cell_side::<shm::Service>(run_id, markers, steps);
     assert!(child.wait().unwrap().success());
     trips

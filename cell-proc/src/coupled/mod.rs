@@ -190,7 +190,7 @@ impl CoupledMembrane {
         self.cytosol.iter().flat_map(|c| c.positions().iter().map(|x| (x * l + self.origin_m).into())).collect()
     }
 
-    /// Appends this cell's frame payload (`coupler::frames`: the membrane block, then the
+    /// Appends this cell's frame payload (`ipc::frames`: the membrane block, then the
     /// cytosol's positions) to `out`.
     pub fn append_frame(&self, out: &mut Vec<f64>) {
         crate::frame::append_membrane_block(&self.solver, self.origin_m, out);
