@@ -57,6 +57,16 @@ pub enum StepLimit {
     Fluid,
 }
 
+impl StepLimit {
+    /// The side's name in reports and `rbc check` (`cell`, `fluid`).
+    pub fn name(self) -> &'static str {
+        match self {
+            StepLimit::Cell => "cell",
+            StepLimit::Fluid => "fluid",
+        }
+    }
+}
+
 /// The coupled run a scene asks for, derived once ([`derive`]).
 #[derive(Debug, Clone)]
 pub struct CouplingPlan {
@@ -138,7 +148,7 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let membrane_viscosity = cp.membrane_viscosity.unwrap_or(true);
     membrane.enable_local_implicit(viscous, friction, membrane_viscosity);
     let cell_estimate = membrane.stable_step_s(mu, lambda, 1.0);
-    let cell_max_dt_s = membrane.stable_step_s(mu, lambda, cp.safety.unwrap_or(0.5)).step_s;
+    let cell_max_dt_s = cp.safety.unwrap_or(0.5) * cell_estimate.step_s;
     let fluid_max_dt_s = f.time_step.si();
     let (dt_s, dt_limit) = if cell_max_dt_s <= fluid_max_dt_s { (cell_max_dt_s, StepLimit::Cell) } else { (fluid_max_dt_s, StepLimit::Fluid) };
     membrane.set_step_s(dt_s);

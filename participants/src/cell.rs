@@ -81,7 +81,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: boo
     let results = serde_json::json!({
         "run_id": run_id,
         "dt_s": plan.dt_s,
-        "dt_limited_by": format!("{:?}", plan.dt_limit).to_lowercase(),
+        "dt_limited_by": plan.dt_limit.name(),
         "cell_max_stable_dt_s": plan.cell_max_dt_s,
         "stable_step_estimate_s": { "shear": est.shear_s, "area": est.area_s, "bending": est.bending_s, "mean_edge_m": est.mean_edge_m },
         "markers": membrane.marker_count(),

@@ -50,7 +50,6 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         .and_then(|_| write_fluid_row(&mut csv, &initial))
         .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
-    let mut steps_done = 0u64;
     // Dropped last (after the files and the report): it waits for the recorder.
     let mut ended_feed: Option<EndedFeed> = None;
     let mut feed_error: Option<String> = None;
@@ -70,7 +69,6 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
             if let Some(f) = feed.as_mut() {
                 f.after_step(k, &fluid.ns, markers, fluid.bulk_velocity(plan.time_s(k + 1)), div);
             }
-            steps_done = k + 1;
             if plan.series_row_after(k) {
                 if let Err(e) = write_fluid_row(&mut csv, &row(&plan, fluid, k + 1, div)) {
                     io_error.get_or_insert(e);
@@ -82,8 +80,8 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
                 Ok(_) => (Status::Ok, "completed".to_string()),
                 Err(e) => (status_of(e), e.to_string()),
             };
-            let u = fluid.bulk_velocity(plan.time_s(steps_done));
-            ended_feed = Some(f.end(steps_done, &fluid.ns, u, fluid.stats.max_divergence, status, &message));
+            let u = fluid.bulk_velocity(plan.time_s(fluid.stats.steps));
+            ended_feed = Some(f.end(fluid.stats.steps, &fluid.ns, u, fluid.stats.max_divergence, status, &message));
         }
         let stats = result?;
         match io_error.map_or_else(|| csv.flush(), Err) {
@@ -112,5 +110,5 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     if let Ok(ep) = endpoint {
         ep.close();
     }
-    Ok(report(Participant::Fluid, status, message, stats.steps.max(steps_done), start, results))
+    Ok(report(Participant::Fluid, status, message, stats.steps, start, results))
 }

@@ -41,12 +41,6 @@ pub enum ParticipantError {
         /// Why.
         source: std::io::Error,
     },
-    /// Arguments that do not fit the scene.
-    #[error("{0}")]
-    Usage(&'static str),
-    /// Anything else a solver's own run reports.
-    #[error("{0}")]
-    Run(String),
 }
 
 /// The message of a file that could not be written.

@@ -50,14 +50,10 @@ fn copy_triples(src: &[f64], dst: &mut [[f64; 3]]) {
     }
 }
 
-fn flat(v: &[[f64; 3]]) -> &[f64] {
-    v.as_flattened()
-}
-
 impl<S: Service> PlasmaLink for IpcLink<'_, S> {
     fn exchange(&mut self, step: u64, time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
         debug_assert_eq!(self.endpoint.role(), Participant::Cell);
-        self.endpoint.send_parts(step, time_s, &[flat(positions), flat(forces)]).map_err(link_error)?;
+        self.endpoint.send_parts(step, time_s, &[positions.as_flattened(), forces.as_flattened()]).map_err(link_error)?;
         let got = self.endpoint.receive(step, time_s, self.timeout).map_err(link_error)?;
         copy_triples(got.payload(), velocities);
         Ok(())
@@ -75,6 +71,6 @@ impl<S: Service> MembraneLink for IpcLink<'_, S> {
     }
 
     fn send(&mut self, step: u64, time_s: f64, velocities: &[[f64; 3]]) -> Result<(), CoupledError> {
-        self.endpoint.send(step, time_s, flat(velocities)).map_err(link_error)
+        self.endpoint.send(step, time_s, velocities.as_flattened()).map_err(link_error)
     }
 }

@@ -224,10 +224,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         sig(plan.cell_max_dt_s * 1e6),
         sig(plan.fluid_max_dt_s * 1e6),
         sig(dt * 1e6),
-        match plan.dt_limit {
-            coupling::plan::StepLimit::Cell => "cell",
-            coupling::plan::StepLimit::Fluid => "fluid",
-        },
+        plan.dt_limit.name(),
         steps,
         sig(f.duration.si() * 1e3)
     );
@@ -351,16 +348,19 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
         }
     }
     let stable = model.stable_time_step();
-    let _ = writeln!(
-        s,
-        "\ntime step: {:.3e} model = {:.3e} s; stable-step estimate {:.3e} model = {:.3e} s (dt/estimate = {:.2}){}",
-        model.dt,
-        model.dt * u.time_s,
-        stable,
-        stable * u.time_s,
-        model.dt / stable,
-        if model.dt > stable { "  WARNING: above the estimate, expect an unstable run" } else { "" }
-    );
+    // A coupled scene's step is its plan's, printed with the coupling.
+    if scene.coupling.is_none() {
+        let _ = writeln!(
+            s,
+            "\ntime step: {:.3e} model = {:.3e} s; stable-step estimate {:.3e} model = {:.3e} s (dt/estimate = {:.2}){}",
+            model.dt,
+            model.dt * u.time_s,
+            stable,
+            stable * u.time_s,
+            model.dt / stable,
+            if model.dt > stable { "  WARNING: above the estimate, expect an unstable run" } else { "" }
+        );
+    }
     if let Some(sp) = &scene.stretch {
         let p = cell_proc::stretch::StretchProtocol::from_spec(sp, &model);
         let _ = writeln!(

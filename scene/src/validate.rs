@@ -91,25 +91,9 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         });
     }
     if let Some(r) = &scene.run {
-        match (r.time_step, coupled) {
-            (Some(dt), false) => c.positive("run.time_step", dt.si())?,
-            (None, false) => {
-                return Err(SceneError::Key {
-                    path: path.into(),
-                    key: "run.time_step".into(),
-                    message: "missing: the cell solver's time step, e.g. \"0.1 us\"".into(),
-                })
-            }
-            (Some(dt), true) => {
-                return Err(SceneError::Key {
-                    path: path.into(),
-                    key: "run.time_step".into(),
-                    message: format!(
-                        "value {dt} is not used by a coupled run: its step is the coupling plan's, the smaller of coupling.safety x the membrane's stability estimate and fluid.time_step; remove the key"
-                    ),
-                })
-            }
-            (None, true) => {}
+        let unused = "the coupling plan sets a coupled run's step (the smaller of coupling.safety x the membrane's stability estimate and fluid.time_step)";
+        if let Some(dt) = cell_only_key(path, "run.time_step", r.time_step, coupled, "the cell solver's time step, e.g. \"0.1 us\"", unused)? {
+            c.positive("run.time_step", dt.si())?;
         }
         if coupled && r.duration.is_some() {
             return Err(SceneError::Key {
@@ -119,23 +103,9 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             });
         }
         c.range("run.lambda", r.lambda, 0.0, 1.0, "a value in [0, 1] (0.5 = velocity-Verlet, 0.65 = Groot–Warren)")?;
-        match (r.check_every, coupled) {
-            (Some(0), false) => return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1")),
-            (Some(_), false) | (None, true) => {}
-            (None, false) => {
-                return Err(SceneError::Key {
-                    path: path.into(),
-                    key: "run.check_every".into(),
-                    message: "missing: steps between stability checks, e.g. 20".into(),
-                })
-            }
-            (Some(n), true) => {
-                return Err(SceneError::Key {
-                    path: path.into(),
-                    key: "run.check_every".into(),
-                    message: format!("value {n} is not used by a coupled run, whose membrane is checked every step; remove the key"),
-                })
-            }
+        let unused = "a coupled run checks its membrane every step";
+        if cell_only_key(path, "run.check_every", r.check_every, coupled, "steps between stability checks, e.g. 20", unused)? == Some(0) {
+            return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
         }
         c.positive("run.max_volume_drift", r.max_volume_drift)?;
         if let Some(d) = r.duration {
@@ -421,4 +391,17 @@ fn validate_fluid(c: &Checker<'_>, f: &FluidSpec) -> Result<(), SceneError> {
         }
     }
     Ok(())
+}
+
+/// A `[run]` key of the stand-alone cell integrator: required in a cell-only scene (else
+/// "missing: `what`"), refused in a coupled one (`why` it is not used). Returns the value
+/// a cell-only scene gives.
+fn cell_only_key<T: std::fmt::Display>(path: &Path, key: &str, value: Option<T>, coupled: bool, what: &str, why: &str) -> Result<Option<T>, SceneError> {
+    let message = match (value, coupled) {
+        (Some(v), false) => return Ok(Some(v)),
+        (None, true) => return Ok(None),
+        (None, false) => format!("missing: {what}"),
+        (Some(v), true) => format!("value {v} is not used by a coupled run: {why}; remove the key"),
+    };
+    Err(SceneError::Key { path: path.into(), key: key.into(), message })
 }

@@ -178,3 +178,26 @@ fn output_keys_are_checked_and_the_cadence_resolves() {
     assert_eq!(s.output.record_path(Path::new("/runs/r1")).unwrap(), Path::new("/runs/r1/a/b.rrd"));
     assert!(s.output.records() && s.output.vtk_dir(Path::new("/r")).is_none());
 }
+
+/// The stand-alone integrator's `[run]` keys: required in a cell-only scene, refused in a
+/// coupled one (its step is the coupling plan's, its membrane checked every step).
+#[test]
+fn cell_only_run_keys_are_required_alone_and_refused_coupled() {
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs");
+    let coupled = std::fs::read_to_string(dir.join("paper/croissant-I0U3r1-ci.toml")).unwrap();
+    assert!(scene::parse_scene(&coupled, Path::new("ok.toml"), &[]).is_ok());
+    let e = error_of(&coupled, &["run.time_step=2 ms"]);
+    assert!(e.contains("run.time_step") && e.contains("not used by a coupled run") && e.contains("coupling plan"), "{e}");
+    let e = error_of(&coupled, &["run.check_every=20"]);
+    assert!(e.contains("run.check_every") && e.contains("value 20") && e.contains("every step"), "{e}");
+    let e = error_of(&coupled, &["run.duration=1 ms"]);
+    assert!(e.contains("run.duration") && e.contains("fluid.duration"), "{e}");
+    let (_, alone) = stretch_scene();
+    let without = |key: &str| alone.lines().filter(|l| !l.starts_with(&format!("{key} "))).collect::<Vec<_>>().join("\n");
+    let e = error_of(&without("time_step"), &[]);
+    assert!(e.contains("run.time_step") && e.contains("missing"), "{e}");
+    let e = error_of(&without("check_every"), &[]);
+    assert!(e.contains("run.check_every") && e.contains("missing"), "{e}");
+    let e = error_of(&alone, &["run.check_every=0"]);
+    assert!(e.contains("run.check_every") && e.contains("≥ 1"), "{e}");
+}
