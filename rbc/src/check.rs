@@ -152,14 +152,13 @@ fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), Stri
         );
     }
     let _ = writeln!(s, "  viscous time L_z^2/nu = {} ms", sig(lz * lz / nu * 1e3));
-    let _ = writeln!(
-        s,
-        "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {} steps",
-        sig(f.time_step.si() * 1e3),
-        f.scheme,
-        sig(f.duration.si() * 1e3),
-        fluid_proc::scene_run::steps_of(f)
-    );
+    let steps = match scene.coupling {
+        // The coupled step and its count are the plan's (the coupling section below).
+        Some(_) => "the largest step the fluid offers".to_string(),
+        None => format!("{} steps", fluid_proc::scene_run::steps_of(f)),
+    };
+    let _ =
+        writeln!(s, "  time step {} ms ({:?}, implicit viscosity), duration {} ms, {steps}", sig(f.time_step.si() * 1e3), f.scheme, sig(f.duration.si() * 1e3));
     Ok(())
 }
 
