@@ -65,7 +65,7 @@
 //!
 //! # Solver
 //! [`VariableViscositySolver`] solves `(αρ I + A) u = f` for the three components together by
-//! preconditioned conjugate gradients; the preconditioner is, per component, the exact
+//! preconditioned conjugate gradients (the workspace's one CG, [`krylov`]); the preconditioner is, per component, the exact
 //! transform solve of `(αρ I − μ_ref L_h) z = r`. The relative residual is the Euclidean
 //! (plain dot product) norm ‖f − (αρ + A) u‖/‖f‖; the caller's u is the initial guess (warm
 //! start from the previous step); failure to converge is an error
@@ -112,15 +112,12 @@
 //! (Stokes, arithmetic). 36–39 iterations at tolerance 1e-11 on every grid: the count does
 //! not grow with the resolution.
 
+use krylov::KrylovVector;
 use rayon::prelude::*;
 
 use crate::mac::{AxisKind, MacLayout};
 use crate::transforms::{Bc, HelmholtzSolver};
 use crate::{FluidError, Grid};
-
-/// Chunk length of the deterministic parallel reductions (fixed, so sums are bitwise
-/// identical for any thread count).
-const REDUCE_CHUNK: usize = 4096;
 
 /// Errors of the variable-viscosity operator and solver.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -639,48 +636,6 @@ pub struct SolveStats {
     pub eigenvalue_estimate: [f64; 2],
 }
 
-/// Extreme eigenvalues of the Lanczos tridiagonal of CG (coefficients a_j = α_j, b_j = β_j):
-/// T_jj = 1/α_j + β_{j−1}/α_{j−1}, T_{j,j+1} = √β_j/α_j. Sturm-sequence bisection.
-fn lanczos_extremes(alphas: &[f64], betas: &[f64]) -> [f64; 2] {
-    let m = alphas.len();
-    if m == 0 {
-        return [1.0, 1.0];
-    }
-    let diag: Vec<f64> = (0..m).map(|j| 1.0 / alphas[j] + if j > 0 { betas[j - 1] / alphas[j - 1] } else { 0.0 }).collect();
-    let off2: Vec<f64> = (0..m.saturating_sub(1)).map(|j| betas[j] / (alphas[j] * alphas[j])).collect();
-    // Number of eigenvalues below x.
-    let below = |x: f64| {
-        let mut count = 0;
-        let mut d = 1.0;
-        for j in 0..m {
-            d = diag[j] - x - if j > 0 { off2[j - 1] / d } else { 0.0 };
-            if d == 0.0 {
-                d = f64::MIN_POSITIVE;
-            }
-            if d < 0.0 {
-                count += 1;
-            }
-        }
-        count
-    };
-    let radius = |j: usize| (if j > 0 { off2[j - 1].sqrt() } else { 0.0 }) + if j + 1 < m { off2[j].sqrt() } else { 0.0 };
-    let lo0 = (0..m).map(|j| diag[j] - radius(j)).fold(f64::INFINITY, f64::min);
-    let hi0 = (0..m).map(|j| diag[j] + radius(j)).fold(f64::NEG_INFINITY, f64::max);
-    let kth = |k: usize| {
-        let (mut lo, mut hi) = (lo0, hi0);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if below(mid) > k {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        0.5 * (lo + hi)
-    };
-    [kth(0), kth(m - 1)]
-}
-
 /// Solver of `(αρ I + A) u = f` for the three components coupled, by PCG with the
 /// per-component exact transform solve at μ_ref as preconditioner (see the module docs).
 pub struct VariableViscositySolver {
@@ -692,10 +647,44 @@ pub struct VariableViscositySolver {
     pre: [HelmholtzSolver; 3],
     /// The diagonal of S per component (empty for [`Scaling::None`]).
     scale: [Vec<f64>; 3],
-    r: [Vec<f64>; 3],
-    z: [Vec<f64>; 3],
-    p: [Vec<f64>; 3],
-    q: [Vec<f64>; 3],
+    /// Scratch of the scaled preconditioner.
+    scaled: [Vec<f64>; 3],
+    cg: krylov::ConjugateGradient<[Vec<f64>; 3]>,
+}
+
+/// `out = (αρ I + A) u`, the operator the PCG solves with.
+struct ShiftedStress<'a> {
+    op: &'a mut StressOperator,
+    alpha_rho: f64,
+}
+
+impl krylov::LinearOperator<[Vec<f64>; 3]> for ShiftedStress<'_> {
+    fn apply(&mut self, u: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
+        self.op.apply(self.alpha_rho, u, out);
+    }
+}
+
+/// z = S H⁻¹ S r: the exact constant-μ_ref transform solve per component, between the
+/// diagonal scalings S (none for [`Scaling::None`]).
+struct TransformPreconditioner<'a> {
+    pre: &'a mut [HelmholtzSolver; 3],
+    scale: &'a [Vec<f64>; 3],
+    scaled: &'a mut [Vec<f64>; 3],
+}
+
+impl krylov::Preconditioner<[Vec<f64>; 3]> for TransformPreconditioner<'_> {
+    fn precondition(&mut self, r: &[Vec<f64>; 3], z: &mut [Vec<f64>; 3]) {
+        for c in 0..3 {
+            if self.scale[c].is_empty() {
+                self.pre[c].solve(&r[c], &mut z[c]);
+            } else {
+                let s = &self.scale[c];
+                self.scaled[c].par_iter_mut().zip(&r[c]).zip(s).for_each(|((q, r), s)| *q = r * s);
+                self.pre[c].solve(&self.scaled[c], &mut z[c]);
+                z[c].par_iter_mut().zip(s).for_each(|(z, s)| *z *= s);
+            }
+        }
+    }
 }
 
 fn check_parameters(alpha: f64, rho: f64, options: &PcgOptions) -> Result<(), ViscousError> {
@@ -743,17 +732,6 @@ fn scaling(comps: &ChannelComponents, mu: &ViscosityField, mu_ref: f64, kind: Sc
     })
 }
 
-/// Σ a·b over the three components, deterministic (fixed chunks, sequential combination).
-fn dot(a: &[Vec<f64>; 3], b: &[Vec<f64>; 3]) -> f64 {
-    let mut total = 0.0;
-    for c in 0..3 {
-        let parts: Vec<f64> =
-            a[c].par_chunks(REDUCE_CHUNK).zip(b[c].par_chunks(REDUCE_CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).collect();
-        total += parts.iter().sum::<f64>();
-    }
-    total
-}
-
 impl VariableViscositySolver {
     /// The solver for `(αρ I + A) u = f`: `alpha` = 1/Δt (backward Euler) or 3/(2Δt)
     /// (BDF2), 0 for steady Stokes; `rho` the density (kg/m³).
@@ -764,7 +742,7 @@ impl VariableViscositySolver {
         let pre = preconditioners(&op.comps, alpha * rho, mu_ref)?;
         let scale = scaling(&op.comps, &op.mu, mu_ref, options.scaling);
         let zero = op.comps.zero_velocity();
-        Ok(Self { op, alpha, rho, options, mu_ref, pre, scale, r: zero.clone(), z: zero.clone(), p: zero.clone(), q: zero })
+        Ok(Self { op, alpha, rho, options, mu_ref, pre, scale, scaled: zero.clone(), cg: krylov::ConjugateGradient::new(zero) })
     }
 
     /// The channel grids.
@@ -813,20 +791,6 @@ impl VariableViscositySolver {
         self.op.set_viscosity(mu)
     }
 
-    /// z = S H⁻¹ S r (q is free scratch whenever this is called).
-    fn precondition(&mut self) {
-        for c in 0..3 {
-            if self.scale[c].is_empty() {
-                self.pre[c].solve(&self.r[c], &mut self.z[c]);
-            } else {
-                let s = &self.scale[c];
-                self.q[c].par_iter_mut().zip(&self.r[c]).zip(s).for_each(|((q, r), s)| *q = r * s);
-                self.pre[c].solve(&self.q[c], &mut self.z[c]);
-                self.z[c].par_iter_mut().zip(s).for_each(|(z, s)| *z *= s);
-            }
-        }
-    }
-
     /// `out = (αρ I + A) u`.
     pub fn apply(&mut self, u: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
         let ar = self.alpha * self.rho;
@@ -844,8 +808,7 @@ impl VariableViscositySolver {
             assert_eq!(f[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of f has the wrong length");
             assert_eq!(u[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of u has the wrong length");
         }
-        let tol = self.options.tolerance;
-        let fnorm = dot(f, f).sqrt();
+        let fnorm = f.dot(f).sqrt();
         if !fnorm.is_finite() {
             return Err(ViscousError::Breakdown { iteration: 0, reason: format!("‖f‖ = {fnorm}") });
         }
@@ -853,56 +816,23 @@ impl VariableViscositySolver {
             u.iter_mut().for_each(|c| c.iter_mut().for_each(|x| *x = 0.0));
             return Ok(SolveStats { iterations: 0, relative_residual: 0.0, initial_relative_residual: 0.0, eigenvalue_estimate: [1.0, 1.0] });
         }
-        let ar = self.alpha * self.rho;
-        // r = f − (αρ + A) u.
-        self.op.apply(ar, u, &mut self.q);
-        for c in 0..3 {
-            self.r[c].par_iter_mut().zip(&f[c]).zip(&self.q[c]).for_each(|((r, f), q)| *r = f - q);
-        }
-        let initial = dot(&self.r, &self.r).sqrt() / fnorm;
-        if !initial.is_finite() {
-            return Err(ViscousError::Breakdown { iteration: 0, reason: format!("initial residual {initial}") });
-        }
-        if initial <= tol {
-            return Ok(SolveStats { iterations: 0, relative_residual: initial, initial_relative_residual: initial, eigenvalue_estimate: [1.0, 1.0] });
-        }
-        self.precondition();
-        for c in 0..3 {
-            self.p[c].copy_from_slice(&self.z[c]);
-        }
-        let mut rz = dot(&self.r, &self.z);
-        let mut rel = initial;
-        let (mut alphas, mut betas) = (Vec::new(), Vec::new());
-        for it in 1..=self.options.max_iterations {
-            self.op.apply(ar, &self.p, &mut self.q);
-            let pq = dot(&self.p, &self.q);
-            if !(pq.is_finite() && pq > 0.0 && rz.is_finite()) {
-                return Err(ViscousError::Breakdown { iteration: it, reason: format!("p·Ap = {pq:e}, r·z = {rz:e}") });
+        let mut op = ShiftedStress { op: &mut self.op, alpha_rho: self.alpha * self.rho };
+        let mut pre = TransformPreconditioner { pre: &mut self.pre, scale: &self.scale, scaled: &mut self.scaled };
+        let options = krylov::CgOptions { tolerance: self.options.tolerance, max_iterations: self.options.max_iterations };
+        self.cg.set_residual(&mut op, f, u);
+        match self.cg.solve(&mut op, &mut pre, u, fnorm, &options) {
+            Ok(stats) => Ok(SolveStats {
+                iterations: stats.iterations,
+                relative_residual: stats.relative_residual,
+                initial_relative_residual: stats.initial_relative_residual,
+                eigenvalue_estimate: self.cg.eigenvalue_estimate(),
+            }),
+            Err(krylov::CgError::NotConverged { iterations, relative_residual, tolerance }) => {
+                Err(ViscousError::NotConverged { iterations, relative_residual, tolerance })
             }
-            let a = rz / pq;
-            alphas.push(a);
-            for (c, uc) in u.iter_mut().enumerate() {
-                uc.par_iter_mut().zip(&self.p[c]).for_each(|(x, p)| *x += a * p);
-                self.r[c].par_iter_mut().zip(&self.q[c]).for_each(|(r, q)| *r -= a * q);
-            }
-            rel = dot(&self.r, &self.r).sqrt() / fnorm;
-            if rel <= tol {
-                return Ok(SolveStats {
-                    iterations: it,
-                    relative_residual: rel,
-                    initial_relative_residual: initial,
-                    eigenvalue_estimate: lanczos_extremes(&alphas, &betas),
-                });
-            }
-            self.precondition();
-            let rz_new = dot(&self.r, &self.z);
-            let beta = rz_new / rz;
-            betas.push(beta);
-            rz = rz_new;
-            for c in 0..3 {
-                self.p[c].par_iter_mut().zip(&self.z[c]).for_each(|(p, z)| *p = z + beta * *p);
+            Err(krylov::CgError::Breakdown { iteration, relative_residual, curvature }) => {
+                Err(ViscousError::Breakdown { iteration, reason: format!("relative residual {relative_residual:e}, p·Ap = {curvature:e}") })
             }
         }
-        Err(ViscousError::NotConverged { iterations: self.options.max_iterations, relative_residual: rel, tolerance: tol })
     }
 }

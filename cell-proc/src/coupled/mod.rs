@@ -27,7 +27,7 @@
 //! iteration. Instead the mobility is split, M = m I + (M − m I), with the local part m
 //! implicit and the rest lagged: the fluid spreads F_el − K Vⁿ⁻¹ and returns U; the
 //! markers then move with V solving (I + m K) V = U + m K Vⁿ⁻¹ (a small SPD system on the
-//! mesh, by conjugate gradients). At a steady state V = U, the velocity of the fluid that
+//! mesh, by the workspace's one conjugate-gradient solver, [`krylov`]). At a steady state V = U, the velocity of the fluid that
 //! felt the whole viscous force; in between, the local part relaxes the fastest relative
 //! modes at the rate m K, which is what the membrane viscosity does at the mesh scale (its
 //! Boussinesq number there is η_m/(μ Δs) ≈ 46). m is the Stokes mobility of a sphere of
@@ -67,8 +67,8 @@ struct ViscousCoupling {
     friction_mobility: f64,
     /// Vⁿ⁻¹, the markers' last velocity (model units).
     velocity: Vec<Vec3>,
-    /// Scratch of the CG solve.
-    scratch: [Vec<Vec3>; 4],
+    /// The CG workspace of the velocity solve.
+    cg: krylov::ConjugateGradient<Vec<Vec3>>,
     /// Largest CG iteration count so far.
     max_iterations: usize,
 }
@@ -82,65 +82,63 @@ const VISCOUS_TOLERANCE: f64 = 1e-12;
 /// Iteration limit of that solve (its condition number is about 1 + 2 m K_max ≈ 20).
 const VISCOUS_MAX_ITERATIONS: usize = 500;
 
-impl ViscousCoupling {
+/// The operator of the velocity solve, `V ↦ (I + A) V`, at the step's marker positions.
+struct ViscousOperator<'a> {
+    term: Option<&'a MembraneViscosity>,
+    friction: &'a [nalgebra::Matrix3<f64>],
+    mobility: f64,
+    friction_mobility: f64,
+    x: &'a [Vec3],
+}
+
+impl ViscousOperator<'_> {
     /// out = A v = m K v + m_Γ Γ v (K v = −F^D(v)).
-    fn apply_k(&self, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+    fn apply_a(&self, v: &[Vec3], out: &mut [Vec3]) {
         out.iter_mut().for_each(|o| *o = Vec3::zeros());
-        if let Some(term) = &self.term {
-            term.add_forces(x, v, out, 0, 0, 0.0);
+        if let Some(term) = self.term {
+            term.add_forces(self.x, v, out, 0, 0, 0.0);
             let m = self.mobility;
             out.iter_mut().for_each(|o| *o *= -m);
         }
-        for ((o, g), v) in out.iter_mut().zip(&self.friction).zip(v) {
+        for ((o, g), v) in out.iter_mut().zip(self.friction).zip(v) {
             *o += g * v * self.friction_mobility;
         }
     }
+}
 
-    /// Solves (I + A) V = U + A Vⁿ⁻¹ for V (into `self.scratch[0]`) by CG from Vⁿ⁻¹;
-    /// returns the iterations.
-    fn solve(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<usize, Instability> {
-        let n = u.len();
-        let [mut v, mut r, mut p, mut q] = std::mem::take(&mut self.scratch);
-        for w in [&mut v, &mut r, &mut p, &mut q] {
-            w.resize(n, Vec3::zeros());
+impl krylov::LinearOperator<Vec<Vec3>> for ViscousOperator<'_> {
+    fn apply(&mut self, v: &Vec<Vec3>, out: &mut Vec<Vec3>) {
+        self.apply_a(v, out);
+        for (o, v) in out.iter_mut().zip(v) {
+            *o += v;
         }
-        let dot = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(a, b)| a.dot(b)).sum::<f64>();
-        // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in q), initial guess Vⁿ⁻¹, r = b − (I + A) v = U − v.
-        v.copy_from_slice(&self.velocity);
-        self.apply_k(x, &self.velocity, &mut q);
-        let b_norm = u.iter().zip(&q).map(|(u, k)| (u + k).norm_squared()).sum::<f64>().sqrt();
-        for ((r, u), v) in r.iter_mut().zip(u).zip(&v) {
+    }
+}
+
+impl ViscousCoupling {
+    /// Solves (I + A) V = U + A Vⁿ⁻¹ for V by CG ([`krylov`]) from Vⁿ⁻¹; stops at a
+    /// relative residual [`VISCOUS_TOLERANCE`] of ‖U + A Vⁿ⁻¹‖.
+    fn solve(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<Vec<Vec3>, Instability> {
+        let mut op =
+            ViscousOperator { term: self.term.as_ref(), friction: &self.friction, mobility: self.mobility, friction_mobility: self.friction_mobility, x };
+        let cg = &mut self.cg;
+        // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in the residual's storage first); from the initial guess
+        // Vⁿ⁻¹ the residual b − (I + A) Vⁿ⁻¹ is exactly U − Vⁿ⁻¹.
+        let r = cg.residual_mut();
+        op.apply_a(&self.velocity, r);
+        let b_norm = u.iter().zip(r.iter()).map(|(u, k)| (u + k).norm_squared()).sum::<f64>().sqrt();
+        for ((r, u), v) in r.iter_mut().zip(u).zip(&self.velocity) {
             *r = u - v;
         }
-        p.copy_from_slice(&r);
-        let mut rr = dot(&r, &r);
-        let mut iterations = 0;
-        let scale = b_norm.max(f64::MIN_POSITIVE);
-        while rr.sqrt() > VISCOUS_TOLERANCE * scale {
-            if iterations == VISCOUS_MAX_ITERATIONS || !rr.is_finite() {
-                self.scratch = [v, r, p, q];
-                return Err(Instability::ViscousSolve { residual: rr.sqrt() / scale, iterations, step });
+        let mut v = self.velocity.clone();
+        let options = krylov::CgOptions { tolerance: VISCOUS_TOLERANCE, max_iterations: VISCOUS_MAX_ITERATIONS };
+        match cg.solve(&mut op, &mut krylov::Identity, &mut v, b_norm, &options) {
+            Ok(stats) => {
+                self.max_iterations = self.max_iterations.max(stats.iterations);
+                Ok(v)
             }
-            self.apply_k(x, &p, &mut q);
-            for (q, p) in q.iter_mut().zip(&p) {
-                *q += p;
-            }
-            let alpha = rr / dot(&p, &q);
-            for i in 0..n {
-                v[i] += alpha * p[i];
-                r[i] -= alpha * q[i];
-            }
-            let rr_new = dot(&r, &r);
-            let beta = rr_new / rr;
-            rr = rr_new;
-            for (p, r) in p.iter_mut().zip(&r) {
-                *p = r + beta * *p;
-            }
-            iterations += 1;
+            Err(e) => Err(Instability::ViscousSolve { residual: e.relative_residual(), iterations: e.iterations(), step }),
         }
-        self.scratch = [v, r, p, q];
-        self.max_iterations = self.max_iterations.max(iterations);
-        Ok(iterations)
     }
 }
 
@@ -237,7 +235,7 @@ impl CoupledMembrane {
             mobility: mobility_m_per_n_s * to_model,
             friction_mobility: friction_mobility_m_per_n_s * to_model,
             velocity: vec![Vec3::zeros(); nv],
-            scratch: Default::default(),
+            cg: krylov::ConjugateGradient::new(vec![Vec3::zeros(); nv]),
             max_iterations: 0,
         });
     }
@@ -339,8 +337,7 @@ impl CoupledMembrane {
                 if let Some(cy) = &self.cytosol {
                     vc.friction = cy.friction_blocks(x);
                 }
-                vc.solve(x, &u, step)?;
-                std::mem::take(&mut vc.scratch[0])
+                vc.solve(x, &u, step)?
             }
         };
         let saved_cytosol = self.cytosol.clone();
