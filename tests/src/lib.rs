@@ -1,4 +1,4 @@
-//! Helpers shared by the workspace end-to-end tests in `tests/tests/`: where the built
+//! Helpers shared by the workspace end-to-end tests in `tests/tests/end_to_end/`: where the built
 //! binaries are, the shipped scenes, fresh output folders.
 
 use std::path::{Path, PathBuf};

@@ -11,7 +11,7 @@ use fluid_proc::variable_viscosity::{
 };
 use fluid_proc::{apply_operator, Grid};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 type Vel = [Vec<f64>; 3];

@@ -4,7 +4,7 @@
 //! inflow, the exact linear shear profile, the advection operator (second order, energy
 //! conserving) and the stability checks.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};

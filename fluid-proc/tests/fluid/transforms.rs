@@ -1,7 +1,7 @@
 //! The transform solvers against the stencil: residuals for every boundary condition on
 //! every axis, 1-D eigenvalues and normalisation against dense matrices, determinism.
 
-mod common;
+use crate::common;
 
 use common::{max_abs, solve_residual, Rng};
 use fluid_proc::{apply_operator, Bc, FluidError, Grid, HelmholtzSolver, Transform1d};

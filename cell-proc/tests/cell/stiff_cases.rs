@@ -1,7 +1,7 @@
 //! Stiff and extreme inputs: each run either completes and stays physical, or stops as
 //! `unstable` naming the check, with the last good state written. Never a panic.
 
-mod common;
+use crate::common;
 
 use cell_proc::report::{run_cell_scene, ParticipantReport};
 use scene::Status;

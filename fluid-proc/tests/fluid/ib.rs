@@ -2,7 +2,7 @@
 //! identities, force conservation, exactness on uniform/linear fields, adjointness,
 //! periodic wrapping, and the exact weight-dropping rule at bounded ends.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use fluid_proc::ib::{interpolate, interpolate_vector, spread, spread_vector, wall_clearance, Boundary, FieldLayout, Kernel, Staggering};

@@ -2,7 +2,7 @@
 //! of linear fields (the inflow face included), and spreading adjoint to interpolation on
 //! the solver's unknowns.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use fluid_proc::ib::Kernel;

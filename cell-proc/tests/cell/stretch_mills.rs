@@ -2,7 +2,7 @@
 //! Mills et al. (2004), run in full (16 levels, cytosol on). Nv = 1000 and 3000 run as
 //! longer jobs (`docs/stretch.md`), not in CI.
 
-mod common;
+use crate::common;
 
 use cell_proc::report::run_cell_scene;
 use scene::Status;

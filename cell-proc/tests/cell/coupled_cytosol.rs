@@ -3,7 +3,7 @@
 //! relaxation time, and the power a straining membrane spends on it gives back the
 //! viscosity it was built for.
 
-mod common;
+use crate::common;
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::geometry::Vec3;

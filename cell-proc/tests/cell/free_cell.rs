@@ -2,7 +2,7 @@
 //! membrane viscosity reaches the set temperature (fluctuation–dissipation), and a run is
 //! bitwise reproducible for a seed whatever the number of threads.
 
-mod common;
+use crate::common;
 
 use cell_proc::geometry::area_and_volume;
 use cell_proc::model::CellModel;

@@ -5,8 +5,6 @@
 //! the duct centre by h/2 on even grids, over the cell mean) converges like h² and is
 //! 1.3e-3 low at 96×80, 3e-4 at 192×160.
 
-mod common;
-
 use fluid_proc::reference::Duct;
 use fluid_proc::{Bc, Grid, HelmholtzSolver};
 use std::f64::consts::PI;

@@ -2,7 +2,7 @@
 //! force, an overdamped relaxation with velocity ∝ force restores the rest shape with a
 //! falling energy, and a velocity that tears the membrane is refused with the state kept.
 
-mod common;
+use crate::common;
 
 use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
