@@ -327,7 +327,7 @@ impl FramePublisher {
     /// that never comes costs that wait once; its frames are then counted as dropped).
     pub fn open(run_id: &str, source: FrameSource, max_len: usize, join_timeout: Duration) -> Result<FramePublisher, String> {
         let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE)).map_err(|e| e.to_string())?;
-        let config = names.config()?;
+        let config = names.config().map_err(|e| e.to_string())?;
         let node = frames_node(&names, &config, &format!("rbc-frames-{}", source.name()))?;
         let service = open_service(&node, &names, source)?;
         let publisher = service
@@ -477,7 +477,7 @@ impl FrameSubscriber {
     /// Subscribes to the streams of `sources` in run `run_id`.
     pub fn open(run_id: &str, sources: &[FrameSource]) -> Result<FrameSubscriber, String> {
         let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE)).map_err(|e| e.to_string())?;
-        let config = names.config()?;
+        let config = names.config().map_err(|e| e.to_string())?;
         let node = frames_node(&names, &config, RECORDER_NODE)?;
         let mut streams = Vec::new();
         for &source in sources {
