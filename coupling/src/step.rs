@@ -164,7 +164,7 @@ impl FluidSide {
         if let Some(contrast) = self.contrast.as_mut() {
             contrast
                 .apply(&mut self.ns, positions)
-                .map_err(|detail| CoupledError::Fluid { step: k, source: FluidInstability { check: "interior indicator", detail } })?;
+                .map_err(|e| CoupledError::Fluid { step: k, source: FluidInstability { check: "interior indicator", detail: e.to_string() } })?;
         }
         let info = self.ns.step(&bv, q, Some(&self.accel)).map_err(|source| CoupledError::Fluid { step: k, source })?;
         stats.last_divergence = info.max_divergence;

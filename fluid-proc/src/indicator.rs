@@ -23,6 +23,17 @@
 use crate::mac::{AxisKind, MacLayout};
 use crate::Grid;
 
+/// Why [`ViscosityContrast::apply`] failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ContrastError {
+    /// The indicator could not be computed at the markers.
+    #[error(transparent)]
+    Indicator(#[from] IndicatorError),
+    /// The solver refused the viscosity field.
+    #[error(transparent)]
+    Viscosity(#[from] crate::FluidError),
+}
+
 /// Why an indicator could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IndicatorError {
@@ -202,12 +213,12 @@ impl ViscosityContrast {
     }
 
     /// Recomputes the indicator at `positions` and gives the solver its ν(x).
-    pub fn apply(&mut self, ns: &mut crate::ns::NavierStokes, positions: &[[f64; 3]]) -> Result<(), String> {
-        self.inside = self.indicator.compute(positions, &self.triangles, &mut self.flags).map_err(|e| e.to_string())?;
+    pub fn apply(&mut self, ns: &mut crate::ns::NavierStokes, positions: &[[f64; 3]]) -> Result<(), ContrastError> {
+        self.inside = self.indicator.compute(positions, &self.triangles, &mut self.flags)?;
         let (o, i) = (self.nu_outer, self.nu_inner);
         self.nu_cells.clear();
         self.nu_cells.extend(self.flags.iter().map(|f| o + (i - o) * f));
-        ns.set_viscosity_field(&self.nu_cells).map_err(|e| e.to_string())
+        Ok(ns.set_viscosity_field(&self.nu_cells)?)
     }
 }
 

@@ -1,47 +1,71 @@
 //! `rbc check`: everything a scene implies, printed before anything runs.
 
 use std::fmt::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cell_proc::model::CellModel;
 use coupling::Derived;
 use fluid_proc::scene_run::Drive;
 use scene::Scene;
 
+/// Why `rbc check` or `rbc run`'s pre-flight refuses a scene (exit code 2). Each names the
+/// scene file or the `[output]` key, the value and what is accepted.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// The cell model or its initial state cannot be built.
+    #[error("scene {}: {source}", path.display())]
+    Cell { path: PathBuf, source: cell_proc::model::ModelError },
+    /// The fluid solver or its waveform cannot be built (the error names the scene).
+    #[error(transparent)]
+    Fluid(#[from] scene::SceneError),
+    /// The coupling plan cannot be derived.
+    #[error("scene {}: {source}", path.display())]
+    Plan { path: PathBuf, source: coupling::plan::PlanError },
+    /// The fluid grid cannot hold the markers' layout.
+    #[error("scene {}: {source}", path.display())]
+    Grid { path: PathBuf, source: fluid_proc::FluidError },
+    /// The cell starts closer to a wall or the inflow than the kernel's support.
+    #[error(
+        "scene {}: keys `coupling.initial_x` = {initial_x_m:e} m, `coupling.radial_shift` = {radial_shift_m:e} m: the cell's marker {marker} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {kernel} kernel's support; accepted: a position where every marker clears the walls of the {:.3} x {:.3} um section by the kernel support (a smaller radial shift, or a finer grid)",
+        path.display(), position_m[0] * 1e6, position_m[1] * 1e6, position_m[2] * 1e6, section_m[0] * 1e6, section_m[1] * 1e6
+    )]
+    CellAtWall { path: PathBuf, initial_x_m: f64, radial_shift_m: f64, marker: usize, position_m: [f64; 3], kernel: String, section_m: [f64; 2] },
+    /// A path of `[output]` cannot be written.
+    #[error("output.{key}: cannot {action} {}: {source}", path.display())]
+    Output { key: &'static str, action: &'static str, path: PathBuf, source: std::io::Error },
+}
+
 /// Builds what the participants will build (model, initial state, fluid solver and
 /// waveform) so that a scene that cannot run is refused with exit code 2 before any
 /// process starts. The error names the scene file.
-pub fn preflight(scene: &Scene, path: &Path) -> Result<(), String> {
+pub fn preflight(scene: &Scene, path: &Path) -> Result<(), CheckError> {
     if scene.cell.is_some() {
-        let named = |e: cell_proc::model::ModelError| format!("scene {}: {e}", path.display());
+        let named = |source| CheckError::Cell { path: path.to_path_buf(), source };
         let model = CellModel::from_scene(scene).map_err(named)?;
         let run = scene.run_spec();
         cell_proc::solver::CellSolver::new(model, run.check_every.unwrap_or(1), run.max_volume_drift).map_err(named)?;
     }
     if scene.fluid.is_some() {
-        fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+        fluid_proc::scene_run::preflight(scene, path)?;
     }
     if let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) {
         // The cell must clear the walls by the kernel support before any process starts.
-        let Derived { plan, membrane } = coupling::derive(scene).map_err(|e| format!("scene {}: {e}", path.display()))?;
+        let Derived { plan, membrane } = coupling::derive(scene).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
         let grid = fluid_proc::scene_run::grid_of(f);
-        let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
+        let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend))
+            .map_err(|source| CheckError::Grid { path: path.to_path_buf(), source })?;
         let markers = fluid_proc::markers::MarkerGrid::new(layout, plan.kernel);
         let positions = membrane.positions_m();
         if let Some(m) = markers.first_unsupported(&positions) {
-            let p = positions[m];
-            return Err(format!(
-                "scene {}: keys `coupling.initial_x` = {:e} m, `coupling.radial_shift` = {:e} m: the cell's marker {m} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {:?} kernel's support; accepted: a position where every marker clears the walls of the {} x {} um section by the kernel support (a smaller radial shift, or a finer grid)",
-                path.display(),
-                cp.initial_x.si(),
-                cp.radial_shift.map_or(0.0, |r| r.si()),
-                p[0] * 1e6,
-                p[1] * 1e6,
-                p[2] * 1e6,
-                cp.kernel,
-                f.width.si() * 1e6,
-                f.height.si() * 1e6,
-            ));
+            return Err(CheckError::CellAtWall {
+                path: path.to_path_buf(),
+                initial_x_m: cp.initial_x.si(),
+                radial_shift_m: cp.radial_shift.map_or(0.0, |r| r.si()),
+                marker: m,
+                position_m: positions[m],
+                kernel: format!("{:?}", cp.kernel),
+                section_m: [f.width.si(), f.height.si()],
+            });
         }
     }
     Ok(())
@@ -67,9 +91,9 @@ fn sig(x: f64) -> String {
 }
 
 /// The fluid part of `rbc check`.
-fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), String> {
+fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), CheckError> {
     let Some(f) = &scene.fluid else { return Ok(()) };
-    let (drive, solver) = fluid_proc::scene_run::preflight(scene, path).map_err(|e| e.to_string())?;
+    let (drive, solver) = fluid_proc::scene_run::preflight(scene, path)?;
     let g = fluid_proc::scene_run::grid_of(f);
     let (lx, ly, lz) = (f.length.si(), f.width.si(), f.height.si());
     let nu = f.viscosity.si() / f.density.si();
@@ -164,7 +188,7 @@ fn describe_fluid(scene: &Scene, path: &Path, s: &mut String) -> Result<(), Stri
 
 /// The text `rbc check` prints for a scene (or the error that stops it, naming the scene
 /// file `path`; a fluid table waveform is read relative to it).
-pub fn describe(scene: &Scene, path: &Path) -> Result<String, String> {
+pub fn describe(scene: &Scene, path: &Path) -> Result<String, CheckError> {
     let mut s = String::new();
     let _ = writeln!(s, "scene: {} — {}", scene.scene.name, scene.scene.description);
     let procs: Vec<&str> = scene::Participant::of_scene(scene).iter().map(|p| p.binary()).collect();
@@ -173,16 +197,16 @@ pub fn describe(scene: &Scene, path: &Path) -> Result<String, String> {
     if scene.cell.is_none() {
         return Ok(s);
     }
-    let mut s = describe_cell(scene, s).map_err(|e| format!("scene {}: {e}", path.display()))?;
-    describe_coupling(scene, &mut s).map_err(|e| format!("scene {}: {e}", path.display()))?;
+    let mut s = describe_cell(scene, s).map_err(|source| CheckError::Cell { path: path.to_path_buf(), source })?;
+    describe_coupling(scene, path, &mut s)?;
     Ok(s)
 }
 
 /// The coupled part of `rbc check`: the explicit-coupling step estimate and the step the
 /// run will use, the kernel, where the cell starts and whether it clears the walls.
-fn describe_coupling(scene: &Scene, s: &mut String) -> Result<(), String> {
+fn describe_coupling(scene: &Scene, path: &Path, s: &mut String) -> Result<(), CheckError> {
     let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) else { return Ok(()) };
-    let Derived { plan, membrane } = coupling::derive(scene).map_err(|e| e.to_string())?;
+    let Derived { plan, membrane } = coupling::derive(scene).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
     let safety = cp.safety.unwrap_or(0.5);
     let lambda = plan.viscosity_ratio;
     let grid_lambda = plan.grid_viscosity_ratio;
@@ -242,7 +266,8 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         );
     }
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
-    let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend)).map_err(|e| e.to_string())?;
+    let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend))
+        .map_err(|source| CheckError::Grid { path: path.to_path_buf(), source })?;
     match fluid_proc::markers::MarkerGrid::new(layout, plan.kernel).first_unsupported(&membrane.positions_m()) {
         None => {
             let _ = writeln!(s, "  every marker clears the walls and the inflow by the kernel support");
@@ -381,7 +406,7 @@ fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::mode
 /// written into the file (removed again if it was new), the directory created and a probe
 /// file written in it. The error
 /// names the key, the path and the reason.
-pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), String> {
+pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), CheckError> {
     if let Some(path) = scene.output.record_path(out) {
         // One byte written and flushed: a full disk or a read-only place fails here. The
         // recorder overwrites the file.
@@ -395,12 +420,13 @@ pub fn recording_preflight(scene: &Scene, out: &std::path::Path) -> Result<(), S
         if !existed {
             let _ = std::fs::remove_file(&path);
         }
-        written.map_err(|e| format!("output.record: cannot write the recording {}: {e}", path.display()))?;
+        written.map_err(|source| CheckError::Output { key: "record", action: "write the recording", path, source })?;
     }
     if let Some(dir) = scene.output.vtk_dir(out) {
-        std::fs::create_dir_all(&dir).map_err(|e| format!("output.vtk: cannot create the VTK directory {}: {e}", dir.display()))?;
+        let failed = |action, source| CheckError::Output { key: "vtk", action, path: dir.clone(), source };
+        std::fs::create_dir_all(&dir).map_err(|e| failed("create the VTK directory", e))?;
         let probe = dir.join(".rbc-write-probe");
-        std::fs::write(&probe, b"").map_err(|e| format!("output.vtk: cannot write in the VTK directory {}: {e}", dir.display()))?;
+        std::fs::write(&probe, b"").map_err(|e| failed("write in the VTK directory", e))?;
         let _ = std::fs::remove_file(&probe);
     }
     Ok(())

@@ -67,14 +67,19 @@ impl std::fmt::Display for Participant {
     }
 }
 
+/// A participant name that is none of `cell`, `fluid`, `recorder`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown participant `{0}`; expected `cell`, `fluid` or `recorder`")]
+pub struct UnknownParticipant(pub String);
+
 impl std::str::FromStr for Participant {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Participant, String> {
+    type Err = UnknownParticipant;
+    fn from_str(s: &str) -> Result<Participant, UnknownParticipant> {
         match s {
             "cell" => Ok(Participant::Cell),
             "fluid" => Ok(Participant::Fluid),
             "recorder" => Ok(Participant::Recorder),
-            other => Err(format!("unknown participant `{other}`; expected `cell`, `fluid` or `recorder`")),
+            other => Err(UnknownParticipant(other.to_string())),
         }
     }
 }
@@ -106,8 +111,9 @@ pub struct ParticipantArgs {
 
 /// Loads the scene, runs `run(scene, scene_path, out_dir)` and writes its report: as
 /// `<name>.json` under the supervisor, as `summary.json` by hand. `run` returns `Err` for
-/// a scene this participant cannot run (exit code 2). Never returns.
-pub fn run_participant(name: &str, args: &ParticipantArgs, run: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, String>) -> ! {
+/// a scene this participant cannot run (exit code 2; the error's `Display` is printed).
+/// Never returns.
+pub fn run_participant<E: std::fmt::Display>(name: &str, args: &ParticipantArgs, run: impl FnOnce(&Scene, &Path, &Path) -> Result<ParticipantReport, E>) -> ! {
     let scene = match crate::load_scene(&args.scene, &args.overrides) {
         Ok(s) => s,
         Err(e) => {
