@@ -2,27 +2,38 @@
 //! recorder participant (`rbc-recorder`) subscribes to, over iceoryx2, in the run's
 //! iceoryx2 domain (the same per-run [`RunNames`] config as the coupling).
 //!
-//! One publish–subscribe service per source, `rbc/<run-id>/frames/<source>`, with
-//! [`FrameHeader`] as user header and an `f64` payload whose layout the header's
-//! [`FrameSource`] fixes (SI units throughout):
+//! One publish–subscribe service per source ([`FrameSource`]),
+//! `rbc/<run-id>/frames/v<FRAMES_VERSION>/<source>`, with [`FrameHeader`] as user header
+//! and an `f64` payload (SI units throughout). What a frame holds is its
+//! [`FrameKind`]; each kind has one layout type, defined in this module and used by both
+//! sides: the producers (`participants::feed`) publish it with
+//! [`FramePublisher::publish`], the recorder receives it read back as a [`Frame`]
+//! ([`FrameSubscriber::drain`]). The kinds:
 //!
-//! * [`FrameSource::Cell`] (coupled and free-cell runs) and [`FrameSource::Stretch`]
-//!   (one frame per force level of the stretching test): the membrane block — positions
-//!   (`3 Nv`, `x0 y0 z0 x1 …`, m), local area strain (`Nv`, A/A0 − 1 of each vertex's
-//!   ring), speed relative to the centroid's velocity (`Nv`, m/s) — then, for a cell
-//!   with a DPD cytosol, the particles' positions (`3 Np`, m).
-//! * [`FrameSource::Fluid`]: the velocity at the points of the flow window
-//!   (`3 dims[0] dims[1] dims[2]`, `u v w` per point, x fastest, m/s), a lattice of cell
-//!   centres around the cell ([`fluid_proc::window::FlowWindow`]).
+//! * [`CellState`] on the cell stream (coupled and free-cell runs) and the stretch stream
+//!   (one per force level of the stretching test): the cell's scalars ([`CellFrame`],
+//!   and [`StretchFrame`] for the stretch) and the [`CellPayload`] — positions
+//!   (`3 Nv`, m), local area strain (`Nv`), speed relative to the vertices' mean velocity
+//!   (`Nv`, m/s), the DPD cytosol's positions (`3 Np`, m);
+//! * [`FluidState`] on the fluid stream: the plasma's scalars ([`FluidFrame`]) and the
+//!   velocity at the points of the flow window around the cell ([`FlowWindowPayload`]);
+//! * [`Topology`], first on a cell or stretch stream: the membrane's triangles and the
+//!   two marked vertices (what the recorder draws the mesh with);
+//! * [`Event`] on any stream: a text at a step, e.g. the fluid's change of inflow phase
+//!   (published at the step it happens, between the fluid's state frames).
+//!
+//! States are the cadence (the last one ends the stream, with the run's status); the
+//! topology and the events are "info" frames, numbered apart ([`FrameHeader::frame`]).
 //!
 //! **The solvers never wait for the recorder.** The service keeps safe overflow on: when
 //! the recorder falls behind, its oldest queued frame is overwritten; a frame that finds
 //! no free sample or no subscriber is dropped. Each side counts what it lost — the
 //! publisher its drops ([`FrameStats`]), the subscriber the gaps in [`FrameHeader::frame`]
-//! — and both counts reach `summary.json`. The solvers wait for the recorder at two
-//! moments only, both bounded and outside the steps: at start-up, until the recorder's
-//! subscriber exists ([`RECORDER_JOIN_TIMEOUT`]; iceoryx2 drops samples sent before the
-//! receiver connected), and after the last frame, until the recorder has taken it
+//! ([`StreamStats`], [`ReceivedFrame::lost_before`]) — and both counts reach
+//! `summary.json`. The solvers wait for the recorder at two moments only, both bounded
+//! and outside the steps: at start-up, until the recorder's subscriber exists
+//! ([`RECORDER_JOIN_TIMEOUT`]; iceoryx2 drops samples sent before the receiver
+//! connected), and after the last frame, until the recorder has taken it
 //! ([`FINAL_DRAIN_TIMEOUT`]; iceoryx2 discards a departed publisher's queued samples).
 
 use std::time::{Duration, Instant};
@@ -36,15 +47,11 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe as pubsub_factory;
 
 use crate::protocol::{encode_run_id, RunIdBytes};
-use crate::transport::{shm, RunNames, DEFAULT_ROOT_BASE};
+use crate::transport::{shm, RunNames, TransportError, DEFAULT_ROOT_BASE};
 
-/// Version of the frame layout; a change of [`FrameHeader`] or a payload layout bumps it
-/// (it is part of the services' names, so mismatched processes never meet).
-pub const FRAMES_VERSION: u32 = 1;
+mod layout;
 
-/// Bytes of [`FrameHeader::text`] (UTF-8, zero padded; longer texts are cut at a
-/// character boundary).
-pub const TEXT_CAPACITY: usize = 256;
+pub use layout::*;
 
 /// Frames the recorder's queue holds per source before the oldest is overwritten.
 pub const FRAME_QUEUE: usize = 32;
@@ -54,210 +61,114 @@ pub const FRAME_QUEUE: usize = 32;
 /// recorder that failed to start costs each solver this wait once.
 pub const RECORDER_JOIN_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// The conservative membrane terms whose energies a cell frame carries, in
-/// [`CellFrame::energy_j`] order (the cell solver's term names).
-pub const ENERGY_TERMS: [&str; 6] = ["wlc_pow", "kantor_bending", "global_area", "local_area", "volume", "bilayer_contact"];
-
-/// Who publishes a stream.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum FrameSource {
-    /// The cell of a coupled or free-cell run.
-    Cell,
-    /// The plasma of a coupled run.
-    Fluid,
-    /// The cell of the stretching test (one frame per force level).
-    Stretch,
+/// Why a frame stream cannot be opened or read. Each names the run, the stream or the
+/// iceoryx2 object concerned, and iceoryx2's error.
+#[derive(Debug, thiserror::Error)]
+pub enum FrameError {
+    /// The run id cannot name the run's files and services.
+    #[error("frame streams: {0}")]
+    RunId(#[from] TransportError),
+    /// The run's iceoryx2 configuration cannot be built.
+    #[error("run {run_id}: the iceoryx2 configuration of the frame streams: {detail}")]
+    Config {
+        /// The run.
+        run_id: String,
+        /// What failed.
+        detail: String,
+    },
+    /// A name iceoryx2 refuses (a node's or a service's).
+    #[error("run {run_id}: the iceoryx2 name `{name}` is invalid: {detail}")]
+    Name {
+        /// The run.
+        run_id: String,
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// The frames' iceoryx2 node cannot be created.
+    #[error("run {run_id}: cannot create the iceoryx2 node `{node}`: {detail}")]
+    Node {
+        /// The run.
+        run_id: String,
+        /// The node's name.
+        node: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A stream's service cannot be opened or created (within 5 s of retries).
+    #[error("run {run_id}: cannot open the frame service `{service}`: {detail}")]
+    Service {
+        /// The run.
+        run_id: String,
+        /// The service's name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A stream's publisher or subscriber cannot be created.
+    #[error("run {run_id}: cannot create the {stream} frame {port}: {detail}")]
+    Port {
+        /// The run.
+        run_id: String,
+        /// The stream.
+        stream: FrameSource,
+        /// `publisher` or `subscriber`.
+        port: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Receiving from a stream failed.
+    #[error("run {run_id}: receiving {stream} frames: {detail}")]
+    Receive {
+        /// The run.
+        run_id: String,
+        /// The stream.
+        stream: FrameSource,
+        /// iceoryx2's error.
+        detail: String,
+    },
 }
 
-impl FrameSource {
-    /// Every source.
-    pub const ALL: [FrameSource; 3] = [FrameSource::Cell, FrameSource::Fluid, FrameSource::Stretch];
-
-    /// The name in service names and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            FrameSource::Cell => "cell",
-            FrameSource::Fluid => "fluid",
-            FrameSource::Stretch => "stretch",
-        }
-    }
-
-    /// The wire code (0 is never valid).
-    pub fn code(self) -> u32 {
-        match self {
-            FrameSource::Cell => 1,
-            FrameSource::Fluid => 2,
-            FrameSource::Stretch => 3,
-        }
-    }
-
-    /// The source of a wire code.
-    pub fn from_code(code: u32) -> Option<FrameSource> {
-        FrameSource::ALL.into_iter().find(|s| s.code() == code)
-    }
-
-    /// The sources a scene's run publishes: cell and fluid for a coupled scene, the
-    /// stretch for a stretching scene, the cell for a free cell, none for fluid alone.
-    pub fn of_scene(scene: &scene::Scene) -> Vec<FrameSource> {
-        match (&scene.cell, &scene.fluid, &scene.stretch) {
-            (Some(_), Some(_), _) => vec![FrameSource::Cell, FrameSource::Fluid],
-            (Some(_), None, Some(_)) => vec![FrameSource::Stretch],
-            (Some(_), None, None) => vec![FrameSource::Cell],
-            (None, _, _) => vec![],
-        }
-    }
-}
-
-/// Scalars of a cell frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[repr(C)]
-pub struct CellFrame {
-    /// Membrane vertices Nv.
-    pub vertices: u64,
-    /// DPD cytosol particles Np (0 without a cytosol).
-    pub particles: u64,
-    /// Centroid of the vertices (m).
-    pub centroid_m: [f64; 3],
-    /// (A − A0)/A0.
-    pub area_rel_err: f64,
-    /// (V − V0)/V0.
-    pub volume_rel_err: f64,
-    /// Energy of each of [`ENERGY_TERMS`] at the last force evaluation (J).
-    pub energy_j: [f64; 6],
-    /// Mean wall time of a step since the previous frame (s).
-    pub step_wall_s: f64,
-    /// Mean wall time per step spent exchanging with the fluid (send + wait + receive)
-    /// since the previous frame (s); 0 for a free cell.
-    pub exchange_wall_s: f64,
-}
-
-/// Scalars of a fluid frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[repr(C)]
-pub struct FluidFrame {
-    /// Lattice points of the flow window per axis.
-    pub dims: [u64; 3],
-    /// Position of the window's first point (m).
-    pub origin_m: [f64; 3],
-    /// Lattice spacing per axis (m).
-    pub spacing_m: [f64; 3],
-    /// The driving velocity U(t) (m/s).
-    pub inflow_velocity_m_s: f64,
-    /// Mean velocity of the markers (the cell's velocity, m/s): the co-moving frame.
-    pub cell_velocity_m_s: [f64; 3],
-    /// Centroid of the markers (m).
-    pub cell_centroid_m: [f64; 3],
-    /// Pressure drop over the channel (Pa).
-    pub pressure_drop_pa: f64,
-    /// Largest |∇·u| of the last step (1/s).
-    pub max_divergence_1_s: f64,
-    /// Mean wall time of a step since the previous frame (s).
-    pub step_wall_s: f64,
-}
-
-/// Scalars of a stretching-test frame (its cell scalars, Nv among them, are in
-/// [`FrameHeader::cell`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[repr(C)]
-pub struct StretchFrame {
-    /// Index of the force level, from 0.
-    pub level: u64,
-    /// Force levels of the protocol.
-    pub levels: u64,
-    /// The stretching force (N).
-    pub force_n: f64,
-    /// Mean axial diameter D_A over the level's averaging window (m).
-    pub axial_diameter_m: f64,
-    /// Mean transverse diameter D_T (m).
-    pub transverse_diameter_m: f64,
-}
-
-/// The user header of every frame.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[repr(C)]
-#[type_name("rbc.frames.FrameHeader.v1")]
-pub struct FrameHeader {
-    /// [`FRAMES_VERSION`].
-    pub version: u32,
-    /// [`FrameSource::code`].
-    pub source: u32,
-    /// The run ([`encode_run_id`]).
-    pub run_id: RunIdBytes,
-    /// Index of the frame in its stream, from 0 (set by [`FramePublisher::publish`]);
-    /// a gap at the subscriber is a lost frame.
-    pub frame: u64,
-    /// Step of the solver (coupled step, cell step, or force level for the stretch).
+/// When a frame is: its step, its simulated time and, on a stream's last frame, how the
+/// run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stamp<'a> {
+    /// The solver's step.
     pub step: u64,
     /// Simulated time (s).
     pub time_s: f64,
-    /// 1 on the last frame of the stream (the end of the run), else 0.
-    pub last: u32,
-    /// On the last frame: the run's exit code (0 ok, 1 failed, 3 unstable).
-    pub status: u32,
-    /// Cell scalars (the cell and the stretching test; zero for the fluid).
-    pub cell: CellFrame,
-    /// Fluid scalars (zero for other sources).
-    pub fluid: FluidFrame,
-    /// Stretch scalars (zero for other sources).
-    pub stretch: StretchFrame,
-    /// On the last frame, the run's end message (empty otherwise).
-    pub text: [u8; TEXT_CAPACITY],
+    /// `Some` on the stream's last frame (a state).
+    pub end: Option<End<'a>>,
 }
 
-impl Default for FrameHeader {
-    fn default() -> Self {
-        FrameHeader {
-            version: FRAMES_VERSION,
-            source: 0,
-            run_id: [0; crate::protocol::RUN_ID_CAPACITY],
-            frame: 0,
-            step: 0,
-            time_s: 0.0,
-            last: 0,
-            status: 0,
-            cell: CellFrame::default(),
-            fluid: FluidFrame::default(),
-            stretch: StretchFrame::default(),
-            text: [0; TEXT_CAPACITY],
-        }
+impl Stamp<'_> {
+    /// A frame at `step`, `time_s` that is not the last.
+    pub fn at(step: u64, time_s: f64) -> Stamp<'static> {
+        Stamp { step, time_s, end: None }
     }
 }
 
-impl FrameHeader {
-    /// A header of `source` at `step`, `time_s`.
-    pub fn new(source: FrameSource, step: u64, time_s: f64) -> Self {
-        FrameHeader { source: source.code(), step, time_s, ..Default::default() }
-    }
-
-    /// The source, `None` for an invalid code.
-    pub fn source(&self) -> Option<FrameSource> {
-        FrameSource::from_code(self.source)
-    }
-
-    /// Sets [`FrameHeader::text`], cut to [`TEXT_CAPACITY`] bytes at a character boundary.
-    pub fn set_text(&mut self, text: &str) {
-        let mut end = text.len().min(TEXT_CAPACITY);
-        while !text.is_char_boundary(end) {
-            end -= 1;
-        }
-        self.text = [0; TEXT_CAPACITY];
-        self.text[..end].copy_from_slice(&text.as_bytes()[..end]);
-    }
-
-    /// [`FrameHeader::text`] as a string (up to the first zero byte).
-    pub fn text(&self) -> String {
-        let end = self.text.iter().position(|&b| b == 0).unwrap_or(TEXT_CAPACITY);
-        String::from_utf8_lossy(&self.text[..end]).into_owned()
-    }
+/// How a run ended, carried by its streams' last frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct End<'a> {
+    /// The run's status.
+    pub status: scene::Status,
+    /// The run's end message.
+    pub message: &'a str,
 }
 
 /// What a publisher did with its frames.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct FrameStats {
-    /// Frames handed to the recorder's queue.
+    /// State frames (the cadence) handed to the recorder's queue.
     pub published: u64,
-    /// Frames dropped at the publisher: no free sample, or no recorder connected.
+    /// State frames dropped at the publisher: no free sample, or no recorder connected.
     pub dropped: u64,
+    /// Info frames (topology, events) handed to the recorder's queue.
+    pub info_published: u64,
+    /// Info frames dropped at the publisher.
+    pub info_dropped: u64,
     /// Milliseconds spent at start-up waiting for the recorder to subscribe.
     pub join_wait_ms: u64,
 }
@@ -268,10 +179,18 @@ fn service_name(names: &RunNames, source: FrameSource) -> String {
     names.service(&format!("frames/v{FRAMES_VERSION}/{}", source.name()))
 }
 
+/// The run's iceoryx2 names and configuration.
+fn run_config(run_id: &str) -> Result<(RunNames, Config), FrameError> {
+    let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE))?;
+    let config = names.config().map_err(|detail| FrameError::Config { run_id: run_id.into(), detail })?;
+    Ok((names, config))
+}
+
 /// Opens (or creates) the frame service of `source`; both sides use these settings.
-fn open_service(node: &Node<shm::Service>, names: &RunNames, source: FrameSource) -> Result<FramePort, String> {
+fn open_service(node: &Node<shm::Service>, names: &RunNames, source: FrameSource) -> Result<FramePort, FrameError> {
     let name = service_name(names, source);
-    let sn = ServiceName::new(&name).map_err(|e| format!("service name `{name}`: {e:?}"))?;
+    let run_id = || names.run_id.clone();
+    let sn = ServiceName::new(&name).map_err(|e| FrameError::Name { run_id: run_id(), name: name.clone(), detail: format!("{e:?}") })?;
     let deadline = Instant::now() + Duration::from_secs(5);
     loop {
         let r = node
@@ -290,20 +209,24 @@ fn open_service(node: &Node<shm::Service>, names: &RunNames, source: FrameSource
             Ok(s) => return Ok(s),
             // Both sides may race to create it: retry briefly.
             Err(_) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
-            Err(e) => return Err(format!("cannot open the frame service `{name}`: {e:?}")),
+            Err(e) => return Err(FrameError::Service { run_id: run_id(), service: name, detail: format!("{e:?}") }),
         }
     }
 }
 
-fn frames_node(names: &RunNames, config: &Config, who: &str) -> Result<Node<shm::Service>, String> {
+fn frames_node(names: &RunNames, config: &Config, who: &str) -> Result<Node<shm::Service>, FrameError> {
     crate::transport::init_logging();
-    let name = NodeName::new(who).map_err(|e| format!("node name `{who}`: {e:?}"))?;
-    NodeBuilder::new()
-        .name(&name)
-        .config(config)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<shm::Service>()
-        .map_err(|e| format!("run {}: cannot create the iceoryx2 node `{who}`: {e:?}", names.run_id))
+    let name = NodeName::new(who).map_err(|e| FrameError::Name { run_id: names.run_id.clone(), name: who.into(), detail: format!("{e:?}") })?;
+    NodeBuilder::new().name(&name).config(config).signal_handling_mode(SignalHandlingMode::Disabled).create::<shm::Service>().map_err(|e| FrameError::Node {
+        run_id: names.run_id.clone(),
+        node: who.into(),
+        detail: format!("{e:?}"),
+    })
+}
+
+/// Index 0 for the states, 1 for the info frames: the two numberings of a stream.
+fn sequence(kind: FrameKind) -> usize {
+    usize::from(!kind.is_state())
 }
 
 /// The solver side of one frame stream.
@@ -316,7 +239,10 @@ pub struct FramePublisher {
     service: Option<FramePort>,
     node: Option<Node<shm::Service>>,
     max_len: usize,
-    next_frame: u64,
+    /// The next frame's index, per numbering ([`sequence`]).
+    next_frame: [u64; 2],
+    /// Parts of payloads that are not kept as `f64` ([`FrameLayout::encode`]).
+    scratch: Vec<f64>,
     /// What happened to the frames so far.
     pub stats: FrameStats,
 }
@@ -325,9 +251,8 @@ impl FramePublisher {
     /// Opens the stream of `source` in run `run_id` for payloads of at most `max_len`
     /// values and waits up to `join_timeout` for the recorder's subscriber (a recorder
     /// that never comes costs that wait once; its frames are then counted as dropped).
-    pub fn open(run_id: &str, source: FrameSource, max_len: usize, join_timeout: Duration) -> Result<FramePublisher, String> {
-        let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE)).map_err(|e| e.to_string())?;
-        let config = names.config()?;
+    pub fn open(run_id: &str, source: FrameSource, max_len: usize, join_timeout: Duration) -> Result<FramePublisher, FrameError> {
+        let (names, config) = run_config(run_id)?;
         let node = frames_node(&names, &config, &format!("rbc-frames-{}", source.name()))?;
         let service = open_service(&node, &names, source)?;
         let publisher = service
@@ -336,7 +261,7 @@ impl FramePublisher {
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_samples(1)
             .create()
-            .map_err(|e| format!("run {run_id}: cannot create the {} frame publisher: {e:?}", source.name()))?;
+            .map_err(|e| FrameError::Port { run_id: run_id.into(), stream: source, port: "publisher", detail: format!("{e:?}") })?;
         let start = Instant::now();
         while service.dynamic_config().number_of_subscribers() == 0 && start.elapsed() < join_timeout {
             std::thread::sleep(Duration::from_millis(2));
@@ -352,33 +277,81 @@ impl FramePublisher {
             service: Some(service),
             node: Some(node),
             max_len,
-            next_frame: 0,
+            next_frame: [0; 2],
+            scratch: Vec::new(),
             stats,
         })
     }
 
-    /// Publishes one frame (its `frame`, `source`, `run_id` and `version` are set here).
+    /// Publishes `frame` at `at` (the header's `version`, `source`, `kind`, `run_id` and
+    /// `frame` are set here, the kind's scalars and payload by its [`FrameLayout`]).
     /// Never blocks and never fails the run: a frame that cannot be sent is counted in
-    /// [`FrameStats::dropped`].
+    /// [`FrameStats`] as dropped.
     ///
     /// # Panics
-    /// If `payload` is longer than the `max_len` given to [`FramePublisher::open`] (a
-    /// programming error: the payload sizes are fixed per run).
-    pub fn publish(&mut self, mut header: FrameHeader, payload: &[f64]) {
-        assert!(payload.len() <= self.max_len, "frame payload of {} values exceeds the stream's {}", payload.len(), self.max_len);
-        header.version = FRAMES_VERSION;
-        header.source = self.source.code();
+    /// On a programming error: a payload longer than the `max_len` given to
+    /// [`FramePublisher::open`] (the payload sizes are fixed per run), a kind this stream
+    /// does not carry ([`FrameKind::sources`]), or an end on a frame that is not a state.
+    pub fn publish<L: FrameLayout>(&mut self, at: Stamp<'_>, frame: &L) {
+        let kind = L::KIND;
+        assert!(kind.sources().contains(&self.source), "a {kind} frame cannot go on the {} stream", self.source);
+        assert!(at.end.is_none() || kind.is_state(), "only a state frame ends a stream (a {kind} frame was given an end)");
+        let mut header = FrameHeader::new(self.source, kind, at.step, at.time_s);
         header.run_id = self.run_id;
-        header.frame = self.next_frame;
-        self.next_frame += 1;
-        let Some(publisher) = &self.publisher else { return };
-        let sent = publisher.loan_slice_uninit(payload.len()).ok().and_then(|mut sample| {
+        self.scratch.clear();
+        let parts = frame.encode(&mut header, &mut self.scratch);
+        if let Some(end) = at.end {
+            header.last = 1;
+            header.status = end.status.exit_code() as u32;
+            header.set_text(end.message);
+        }
+        let len: usize = parts.iter().map(|p| p.len()).sum();
+        assert!(len <= self.max_len, "{kind} frame payload of {len} values exceeds the {} stream's {}", self.source, self.max_len);
+        let seq = sequence(kind);
+        header.frame = self.next_frame[seq];
+        self.next_frame[seq] += 1;
+        let sent = self.publisher.as_ref().and_then(|publisher| {
+            let mut sample = publisher.loan_slice_uninit(len).ok()?;
             *sample.user_header_mut() = header;
-            sample.write_from_slice(payload).send().ok()
+            let sample = match parts.as_slice() {
+                [one] => sample.write_from_slice(one),
+                _ => sample.write_from_fn(Parts::new(&parts).reader()),
+            };
+            sample.send().ok()
         });
+        let (published, dropped) =
+            if kind.is_state() { (&mut self.stats.published, &mut self.stats.dropped) } else { (&mut self.stats.info_published, &mut self.stats.info_dropped) };
         match sent {
-            Some(n) if n >= 1 => self.stats.published += 1,
-            _ => self.stats.dropped += 1,
+            Some(n) if n >= 1 => *published += 1,
+            _ => *dropped += 1,
+        }
+    }
+}
+
+/// A payload given as consecutive parts, read by index.
+struct Parts<'a> {
+    parts: &'a [&'a [f64]],
+    /// The part the last index fell in, and the index of its first value.
+    part: usize,
+    start: usize,
+}
+
+impl<'a> Parts<'a> {
+    fn new(parts: &'a [&'a [f64]]) -> Self {
+        Parts { parts, part: 0, start: 0 }
+    }
+
+    /// The value at index `i` (constant time for increasing indices, iceoryx2's order).
+    fn reader(mut self) -> impl FnMut(usize) -> f64 + 'a {
+        move |i| {
+            if i < self.start {
+                (self.part, self.start) = (0, 0);
+            }
+            while i - self.start >= self.parts[self.part].len() {
+                self.start += self.parts[self.part].len();
+                self.part += 1;
+            }
+            self.parts[self.part][i - self.start]
         }
     }
 }
@@ -429,23 +402,31 @@ impl Drop for FramePublisher {
     }
 }
 
-/// One frame as the recorder receives it (the payload is copied out of shared memory).
+/// One frame as the recorder receives it (copied out of shared memory and read as its
+/// kind).
 #[derive(Debug, Clone)]
 pub struct ReceivedFrame {
     /// The header.
     pub header: FrameHeader,
-    /// The payload (layout by source, module docs).
-    pub payload: Vec<f64>,
+    /// The frame read as its kind, or why it cannot be.
+    pub frame: Result<Frame, LayoutError>,
+    /// The indices of this frame's numbering (states or info frames) that went missing
+    /// right before it (empty when none did).
+    pub lost_before: std::ops::Range<u64>,
 }
 
 /// What the recorder knows of one stream.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct StreamStats {
-    /// Frames received.
+    /// State frames received.
     pub received: u64,
-    /// Frames missing between those received (overwritten in the queue, or dropped at
-    /// the publisher), counted from the gaps in [`FrameHeader::frame`].
+    /// State frames missing between those received (overwritten in the queue, or dropped
+    /// at the publisher), counted from the gaps in [`FrameHeader::frame`].
     pub lost: u64,
+    /// Info frames (topology, events) received.
+    pub info_received: u64,
+    /// Info frames missing between those received.
+    pub info_lost: u64,
     /// True once the stream's last frame arrived.
     pub ended: bool,
 }
@@ -455,8 +436,31 @@ struct Stream {
     subscriber: Subscriber<shm::Service, [f64], FrameHeader>,
     service: FramePort,
     stats: StreamStats,
-    next_expected: u64,
+    /// The next expected index, per numbering ([`sequence`]).
+    next_expected: [u64; 2],
     seen_publisher: bool,
+}
+
+impl Stream {
+    /// Counts a received header: the gap before it (returned) and what it ends.
+    fn count(&mut self, header: &FrameHeader) -> std::ops::Range<u64> {
+        let state = header.kind().is_none_or(FrameKind::is_state);
+        let seq = usize::from(!state);
+        let lost_before = self.next_expected[seq]..header.frame.max(self.next_expected[seq]);
+        self.next_expected[seq] = header.frame + 1;
+        let gap = lost_before.end - lost_before.start;
+        if state {
+            self.stats.received += 1;
+            self.stats.lost += gap;
+            if header.is_last() {
+                self.stats.ended = true;
+            }
+        } else {
+            self.stats.info_received += 1;
+            self.stats.info_lost += gap;
+        }
+        lost_before
+    }
 }
 
 /// The recorder side: one subscriber per expected source.
@@ -475,44 +479,44 @@ pub const PUBLISHER_JOIN_TIMEOUT: Duration = Duration::from_secs(120);
 
 impl FrameSubscriber {
     /// Subscribes to the streams of `sources` in run `run_id`.
-    pub fn open(run_id: &str, sources: &[FrameSource]) -> Result<FrameSubscriber, String> {
-        let names = RunNames::new(run_id, std::path::Path::new(DEFAULT_ROOT_BASE)).map_err(|e| e.to_string())?;
-        let config = names.config()?;
+    pub fn open(run_id: &str, sources: &[FrameSource]) -> Result<FrameSubscriber, FrameError> {
+        let (names, config) = run_config(run_id)?;
         let node = frames_node(&names, &config, RECORDER_NODE)?;
         let mut streams = Vec::new();
         for &source in sources {
             let service = open_service(&node, &names, source)?;
-            let subscriber = service
-                .subscriber_builder()
-                .buffer_size(FRAME_QUEUE)
-                .create()
-                .map_err(|e| format!("run {run_id}: cannot subscribe to the {} frames: {e:?}", source.name()))?;
-            streams.push(Stream { source, subscriber, service, stats: StreamStats::default(), next_expected: 0, seen_publisher: false });
+            let subscriber = service.subscriber_builder().buffer_size(FRAME_QUEUE).create().map_err(|e| FrameError::Port {
+                run_id: run_id.into(),
+                stream: source,
+                port: "subscriber",
+                detail: format!("{e:?}"),
+            })?;
+            streams.push(Stream { source, subscriber, service, stats: StreamStats::default(), next_expected: [0; 2], seen_publisher: false });
         }
         let now = Instant::now();
         Ok(FrameSubscriber { names, config, streams, node: Some(node), opened: now, last_liveness: now })
     }
 
-    /// Takes every queued frame of every stream, oldest first per stream, and hands each
-    /// to `on_frame`; returns how many there were. Counts the gaps as lost frames.
-    pub fn drain(&mut self, mut on_frame: impl FnMut(ReceivedFrame)) -> Result<usize, String> {
+    /// Takes every queued frame of every stream, oldest first per stream, reads each as
+    /// its kind and hands it to `on_frame`; returns how many there were. Counts the gaps
+    /// as lost frames.
+    pub fn drain(&mut self, mut on_frame: impl FnMut(ReceivedFrame)) -> Result<usize, FrameError> {
         let mut n = 0;
         for s in &mut self.streams {
             loop {
-                let sample = s.subscriber.receive().map_err(|e| format!("receiving {} frames: {e:?}", s.source.name()))?;
+                let sample = s.subscriber.receive().map_err(|e| FrameError::Receive {
+                    run_id: self.names.run_id.clone(),
+                    stream: s.source,
+                    detail: format!("{e:?}"),
+                })?;
                 let Some(sample) = sample else { break };
                 let header = *sample.user_header();
-                let payload = sample.payload().to_vec();
+                let frame = Frame::decode(&header, sample.payload());
                 drop(sample);
                 s.seen_publisher = true;
-                s.stats.lost += header.frame.saturating_sub(s.next_expected);
-                s.next_expected = header.frame + 1;
-                s.stats.received += 1;
-                if header.last != 0 {
-                    s.stats.ended = true;
-                }
+                let lost_before = s.count(&header);
                 n += 1;
-                on_frame(ReceivedFrame { header, payload });
+                on_frame(ReceivedFrame { header, frame, lost_before });
             }
         }
         Ok(n)
@@ -567,22 +571,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn text_is_cut_at_a_character_boundary() {
-        let mut h = FrameHeader::new(FrameSource::Fluid, 3, 1e-3);
-        h.set_text("forward");
-        assert_eq!(h.text(), "forward");
-        let long = "é".repeat(200);
-        h.set_text(&long);
-        assert_eq!(h.text().len(), 256);
-        assert!(h.text().chars().all(|c| c == 'é'));
-        assert_eq!(h.source(), Some(FrameSource::Fluid));
-    }
-
-    #[test]
-    fn sources_round_trip() {
-        for s in FrameSource::ALL {
-            assert_eq!(FrameSource::from_code(s.code()), Some(s));
-        }
-        assert_eq!(FrameSource::from_code(0), None);
+    fn parts_are_read_in_order_and_out_of_order() {
+        let (a, b, c) = ([1.0, 2.0], [], [3.0, 4.0, 5.0]);
+        let parts: [&[f64]; 3] = [&a, &b, &c];
+        let mut read = Parts::new(&parts).reader();
+        assert_eq!((0..5).map(&mut read).collect::<Vec<_>>(), vec![1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!([read(1), read(4), read(0)], [2.0, 5.0, 1.0]);
     }
 }

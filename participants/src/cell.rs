@@ -14,7 +14,7 @@ use ipc::protocol::Participant;
 use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
-use crate::feed::CoupledCellFeed;
+use crate::feed::{CoupledCellFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::progress::Progress;
 use crate::{frames_report, report, status_of, write_failure, ParticipantError};
@@ -34,7 +34,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: boo
     observer.sample(0.0, &membrane);
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Cell, Options::default());
     let mut feed: Option<CoupledCellFeed> = None;
-    let mut feed_error: Option<String> = None;
+    let mut feed_error: Option<FeedError> = None;
     let outcome: Result<(), CoupledError> = (|| {
         let ep = endpoint.as_mut().map_err(|e| CoupledError::Setup(e.to_string()))?;
         let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;

@@ -1,28 +1,51 @@
-//! What each solver puts into its recording frames, and when (the layouts are in
-//! [`ipc::frames`]). Used only when `rbc run` starts a recorder (participants get
-//! `--frames`); otherwise nothing here runs and the solvers publish nothing.
+//! What each solver puts into its recording frames, and when (the frame kinds and their
+//! layouts are in [`ipc::frames`]). Used only when `rbc run` starts a recorder
+//! (participants get `--frames`); otherwise nothing here runs and the solvers publish
+//! nothing.
 //!
 //! Cadence: a run of `steps` steps publishes the initial state (step 0), every step
-//! `s < steps` that is a multiple of [`scene::OutputSpec::frame_every`], and a last frame
-//! (flagged [`FrameHeader::last`]) at the end — the final state, or the last good state
-//! of a run stopped by a check, with the end status and message. A complete run therefore
-//! has `ceil(steps / every) + 1` frames per stream. The stretching test publishes one
-//! frame per force level instead (its "step" is the level), then the last.
+//! `s < steps` that is a multiple of [`scene::OutputSpec::frame_every`], and a last state
+//! (flagged [`ipc::frames::FrameHeader::last`]) at the end — the final state, or the last
+//! good state of a run stopped by a check, with the end status and message. A complete run
+//! therefore has `ceil(steps / every) + 1` state frames per stream. The stretching test
+//! publishes one state per force level instead (its "step" is the level), then the last.
 //!
-//! The only work between frames is counting: the payload is assembled at a frame step.
+//! Besides the states: the cell's stream starts with the membrane's [`Topology`] (the
+//! triangles and the two marked vertices), and the fluid's stream carries an [`Event`] at
+//! every step where the inflow waveform's phase changes (one phase evaluation per step).
+//! Between frames the only other work is counting: a state's payload is assembled at its
+//! step.
 
 use std::time::{Duration, Instant};
 
 use cell_proc::coupled::CoupledMembrane;
-use cell_proc::geometry::Vec3;
+use cell_proc::geometry::{vertex_area_strain, Vec3};
 use cell_proc::solver::CellSolver;
 use cell_proc::stretch::StretchRow;
 use fluid_proc::ns::NavierStokes;
+use fluid_proc::waveform::Waveform;
 use fluid_proc::window::FlowWindow;
 use scene::{Scene, Status};
 
 use coupling::step::MarkersSeen;
-use ipc::frames::{CellFrame, FrameHeader, FramePublisher, FrameSource, FrameStats, ENERGY_TERMS, RECORDER_JOIN_TIMEOUT};
+use ipc::frames::{
+    CellFrame, CellPayload, CellState, End, Event, EventLevel, FluidState, FrameError, FramePublisher, FrameSource, FrameStats, Stamp, StretchFrame, Topology,
+    ENERGY_TERMS, RECORDER_JOIN_TIMEOUT,
+};
+
+/// Why a recording feed cannot open (the run goes on without it; its report says why).
+#[derive(Debug, thiserror::Error)]
+pub enum FeedError {
+    /// The cell model of a cell-only scene (its mesh sizes the stream).
+    #[error("the cell feed cannot build the cell model: {0}")]
+    Model(#[from] cell_proc::model::ModelError),
+    /// The inflow waveform whose phases the fluid feed reports.
+    #[error("the fluid feed cannot build the inflow waveform: {0}")]
+    Waveform(#[from] scene::SceneError),
+    /// The frame stream.
+    #[error(transparent)]
+    Stream(#[from] FrameError),
+}
 
 /// Whether step `s` (of `steps`) is a regular frame at cadence `every`.
 fn due(s: u64, steps: u64, every: u64) -> bool {
@@ -75,9 +98,44 @@ fn cell_scalars(solver: &CellSolver, centroid_m: [f64; 3], area_rel_err: f64, vo
     }
 }
 
-/// The exit code a last frame carries.
-fn status_code(status: Status) -> u32 {
-    status.exit_code() as u32
+/// Fills `payload` with the state of `solver`'s membrane, its vertices at `positions_m`
+/// (m: the coupled membrane's place in the channel, or the cell alone's model frame), and
+/// the cytosol particles at `cytosol_m` (m).
+fn fill_cell_payload(
+    payload: &mut CellPayload,
+    solver: &CellSolver,
+    positions_m: impl IntoIterator<Item = [f64; 3]>,
+    cytosol_m: impl IntoIterator<Item = [f64; 3]>,
+) {
+    let u = solver.model.units;
+    let x = solver.state.membrane();
+    let v = &solver.state.v[..x.len()];
+    payload.positions_m.clear();
+    payload.positions_m.extend(positions_m.into_iter().flatten());
+    payload.area_strain = vertex_area_strain(x, &solver.model.mesh.triangles, &solver.model.triangle_areas);
+    let mean: Vec3 = v.iter().sum::<Vec3>() / x.len().max(1) as f64;
+    let speed_unit = u.length_m / u.time_s;
+    payload.relative_speed_m_s.clear();
+    payload.relative_speed_m_s.extend(v.iter().map(|vi| (vi - mean).norm() * speed_unit));
+    payload.cytosol_m.clear();
+    payload.cytosol_m.extend(cytosol_m.into_iter().flatten());
+}
+
+/// The topology frame of `solver`'s membrane: its triangles and the tank-treading
+/// markers the recording draws.
+fn topology(solver: &CellSolver) -> Topology {
+    let nv = solver.state.n_membrane;
+    Topology::new(nv, cell_proc::shape::marked_vertices(nv), &solver.model.mesh.triangles)
+}
+
+/// The largest payload of a cell stream: its states' or its topology's.
+fn cell_stream_len(topology: &Topology, nv: usize, particles: usize) -> usize {
+    CellPayload::len(nv, particles).max(topology.payload_len())
+}
+
+/// The stamp of a frame at `step`, `time_s`, the stream's last if `end` is given.
+fn stamp(step: u64, time_s: f64, end: Option<(Status, &str)>) -> Stamp<'_> {
+    Stamp { step, time_s, end: end.map(|(status, message)| End { status, message }) }
 }
 
 /// A stream whose last frame is out. Keep it until the participant's files are written:
@@ -96,18 +154,20 @@ pub struct CoupledCellFeed {
     steps: u64,
     dt: f64,
     timing: Timing,
-    buf: Vec<f64>,
+    state: CellState,
 }
 
 impl CoupledCellFeed {
     /// Opens the cell stream of run `run_id` for `membrane`, a run of `steps` steps of
-    /// `dt` s, and publishes the initial frame.
-    pub fn open(run_id: &str, scene: &Scene, membrane: &CoupledMembrane, steps: u64, dt: f64) -> Result<Self, String> {
+    /// `dt` s, and publishes the topology and the initial state.
+    pub fn open(run_id: &str, scene: &Scene, membrane: &CoupledMembrane, steps: u64, dt: f64) -> Result<Self, FeedError> {
         let particles = membrane.cytosol().map_or(0, |c| c.positions().len());
-        let len = cell_proc::frame::membrane_block_len(membrane.marker_count()) + 3 * particles;
-        let publisher = FramePublisher::open(run_id, FrameSource::Cell, len, RECORDER_JOIN_TIMEOUT)?;
+        let topology = topology(membrane.solver());
+        let len = cell_stream_len(&topology, membrane.marker_count(), particles);
+        let mut publisher = FramePublisher::open(run_id, FrameSource::Cell, len, RECORDER_JOIN_TIMEOUT)?;
+        publisher.publish(Stamp::at(0, 0.0), &topology);
         let every = scene.output.frame_every(steps, dt);
-        let mut feed = CoupledCellFeed { publisher, every, steps, dt, timing: Timing::new(), buf: Vec::with_capacity(len) };
+        let mut feed = CoupledCellFeed { publisher, every, steps, dt, timing: Timing::new(), state: CellState::default() };
         feed.publish(0, membrane, None);
         Ok(feed)
     }
@@ -115,17 +175,11 @@ impl CoupledCellFeed {
     fn publish(&mut self, step: u64, m: &CoupledMembrane, end: Option<(Status, &str)>) {
         let s = m.summary();
         let particles = m.cytosol().map_or(0, |c| c.positions().len());
-        let mut h = FrameHeader::new(FrameSource::Cell, step, step as f64 * self.dt);
-        h.cell = cell_scalars(m.solver(), s.centroid_m, s.area_rel_err, s.volume_rel_err, particles);
-        (h.cell.step_wall_s, h.cell.exchange_wall_s) = self.timing.take();
-        if let Some((status, message)) = end {
-            h.last = 1;
-            h.status = status_code(status);
-            h.set_text(message);
-        }
-        self.buf.clear();
-        m.append_frame(&mut self.buf);
-        self.publisher.publish(h, &self.buf);
+        let state = &mut self.state;
+        state.scalars = cell_scalars(m.solver(), s.centroid_m, s.area_rel_err, s.volume_rel_err, particles);
+        (state.scalars.step_wall_s, state.scalars.exchange_wall_s) = self.timing.take();
+        fill_cell_payload(&mut state.payload, m.solver(), m.positions_m(), m.cytosol_positions_m());
+        self.publisher.publish(stamp(step, step as f64 * self.dt, end), &self.state);
     }
 
     /// After coupled step `k` (so `k + 1` steps are done), which spent `exchange` waiting.
@@ -144,7 +198,36 @@ impl CoupledCellFeed {
     }
 }
 
-/// The fluid's feed in a coupled run: the flow window around the cell.
+/// The inflow waveform's phase, followed step by step so that each change becomes an
+/// event at the step it happens.
+struct InflowPhases {
+    waveform: Waveform,
+    /// The phase at the last step looked at (period index, name).
+    current: Option<(u64, String)>,
+}
+
+impl InflowPhases {
+    /// The phases of `scene`'s inflow, if it has one.
+    fn of(scene: &Scene, scene_path: &std::path::Path) -> Result<Option<InflowPhases>, FeedError> {
+        let Some(inflow) = scene.fluid.as_ref().and_then(|f| f.inflow.as_ref()) else { return Ok(None) };
+        let waveform = fluid_proc::scene_run::waveform_from_spec(inflow, scene_path)?;
+        Ok(Some(InflowPhases { waveform, current: None }))
+    }
+
+    /// The event of a phase change at `t_s`, if the phase there differs from the last.
+    fn change_at(&mut self, t_s: f64) -> Option<Event> {
+        let phase = self.waveform.phase(t_s);
+        if self.current.as_ref() == Some(&phase) {
+            return None;
+        }
+        let text = format!("inflow phase: {} (period {}) from t = {:.4} ms", phase.1, phase.0, t_s * 1e3);
+        self.current = Some(phase);
+        Some(Event { level: EventLevel::Info, text })
+    }
+}
+
+/// The fluid's feed in a coupled run: the flow window around the cell, and the inflow's
+/// phase changes.
 pub struct CoupledFluidFeed {
     publisher: FramePublisher,
     window: FlowWindow,
@@ -152,10 +235,11 @@ pub struct CoupledFluidFeed {
     steps: u64,
     dt: f64,
     timing: Timing,
-    buf: Vec<f64>,
+    state: FluidState,
     rho: f64,
     centroid_m: [f64; 3],
     cell_velocity_m_s: [f64; 3],
+    phases: Option<InflowPhases>,
 }
 
 /// Default spacing of the flow window's lattice (m).
@@ -163,67 +247,76 @@ pub const DEFAULT_FLOW_SPACING_M: f64 = 0.5e-6;
 
 impl CoupledFluidFeed {
     /// Opens the fluid stream of run `run_id` for the solver `ns`, a run of `steps` steps
-    /// of `dt`, and publishes the initial frame (plasma at rest, the cell's centroid at
-    /// `centroid_m`).
-    pub fn open(run_id: &str, scene: &Scene, ns: &NavierStokes, steps: u64, dt: f64, centroid_m: [f64; 3], inflow_m_s: f64) -> Result<Self, String> {
+    /// of `dt`, and publishes the inflow's initial phase and the initial state (plasma at
+    /// rest, the cell's centroid at `centroid_m`). `scene_path` locates a tabulated
+    /// inflow's file.
+    pub fn open(
+        run_id: &str,
+        scene: &Scene,
+        scene_path: &std::path::Path,
+        ns: &NavierStokes,
+        steps: u64,
+        dt: f64,
+        centroid_m: [f64; 3],
+        inflow_m_s: f64,
+    ) -> Result<Self, FeedError> {
         let o = &scene.output;
         let diameter = scene.cell.as_ref().map_or(8e-6, |c| c.diameter.si());
         let spacing = o.flow_spacing.map_or(DEFAULT_FLOW_SPACING_M, |h| h.si());
         let half = o.flow_half_length.map_or(diameter, |l| l.si());
         let window = FlowWindow::sized(&ns.layout, spacing, half);
+        let phases = InflowPhases::of(scene, scene_path)?;
         let len = 3 * window.len();
         let publisher = FramePublisher::open(run_id, FrameSource::Fluid, len, RECORDER_JOIN_TIMEOUT)?;
         let every = o.frame_every(steps, dt);
         let rho = scene.fluid.as_ref().map_or(1.0, |f| f.density.si());
-        let mut feed = CoupledFluidFeed {
-            publisher,
-            window,
-            every,
-            steps,
-            dt,
-            timing: Timing::new(),
-            buf: Vec::with_capacity(len),
-            rho,
-            centroid_m,
-            cell_velocity_m_s: [0.0; 3],
-        };
+        let mut state = FluidState::default();
+        state.payload.velocity_m_s.reserve(len);
+        let mut feed =
+            CoupledFluidFeed { publisher, window, every, steps, dt, timing: Timing::new(), state, rho, centroid_m, cell_velocity_m_s: [0.0; 3], phases };
+        feed.phase_event(0);
         feed.publish(0, ns, inflow_m_s, 0.0, None);
         Ok(feed)
     }
 
-    fn publish(&mut self, step: u64, ns: &NavierStokes, inflow_m_s: f64, max_div: f64, end: Option<(Status, &str)>) {
-        let window = self.window.centred_on(&ns.layout, self.centroid_m[0]);
-        let mut h = FrameHeader::new(FrameSource::Fluid, step, step as f64 * self.dt);
-        h.fluid.origin_m = window.origin_m(&ns.layout);
-        h.fluid.spacing_m = window.spacing_m(&ns.layout);
-        h.fluid.inflow_velocity_m_s = inflow_m_s;
-        h.fluid.cell_velocity_m_s = self.cell_velocity_m_s;
-        h.fluid.cell_centroid_m = self.centroid_m;
-        h.fluid.max_divergence_1_s = max_div;
-        h.fluid.pressure_drop_pa = ns.pressure_drop(self.rho);
-        (h.fluid.step_wall_s, _) = self.timing.take();
-        let mut field = true;
-        if let Some((status, message)) = end {
-            h.last = 1;
-            h.status = status_code(status);
-            h.set_text(message);
-            // The field of a failed step may not be finite: the last frame of a run that
-            // did not complete carries no field (dims 0).
-            field = status == Status::Ok;
+    /// Publishes an event if the inflow's phase at `step` is not the last one's.
+    fn phase_event(&mut self, step: u64) {
+        let t = step as f64 * self.dt;
+        if let Some(event) = self.phases.as_mut().and_then(|p| p.change_at(t)) {
+            self.publisher.publish(Stamp::at(step, t), &event);
         }
-        self.buf.clear();
-        if field {
-            window.sample(ns, &mut self.buf);
-            h.fluid.dims = window.dims.map(|d| d as u64);
-        }
-        self.publisher.publish(h, &self.buf);
     }
 
-    /// After coupled step `k`: at a frame step (and at the run's last, for the last
-    /// frame) notes the markers' centroid and mean velocity, and publishes when due. A run
-    /// stopped by a check ends on the centroid of its last frame.
+    fn publish(&mut self, step: u64, ns: &NavierStokes, inflow_m_s: f64, max_div: f64, end: Option<(Status, &str)>) {
+        let window = self.window.centred_on(&ns.layout, self.centroid_m[0]);
+        let f = &mut self.state.scalars;
+        f.origin_m = window.origin_m(&ns.layout);
+        f.spacing_m = window.spacing_m(&ns.layout);
+        f.inflow_velocity_m_s = inflow_m_s;
+        f.cell_velocity_m_s = self.cell_velocity_m_s;
+        f.cell_centroid_m = self.centroid_m;
+        f.max_divergence_1_s = max_div;
+        f.pressure_drop_pa = ns.pressure_drop(self.rho);
+        (f.step_wall_s, _) = self.timing.take();
+        // The field of a failed step may not be finite: the last frame of a run that did
+        // not complete carries no field (dims 0).
+        let field = end.is_none_or(|(status, _)| status == Status::Ok);
+        f.dims = if field { window.dims.map(|d| d as u64) } else { [0; 3] };
+        let velocity = &mut self.state.payload.velocity_m_s;
+        velocity.clear();
+        if field {
+            window.sample(ns, velocity);
+        }
+        self.publisher.publish(stamp(step, step as f64 * self.dt, end), &self.state);
+    }
+
+    /// After coupled step `k`: notes a change of the inflow's phase; at a frame step (and
+    /// at the run's last, for the last frame) notes the markers' centroid and mean
+    /// velocity, and publishes when due. A run stopped by a check ends on the centroid of
+    /// its last frame.
     pub fn after_step(&mut self, k: u64, ns: &NavierStokes, markers: &MarkersSeen, inflow_m_s: f64, max_div: f64) {
         self.timing.count(Duration::ZERO);
+        self.phase_event(k + 1);
         let frame = due(k + 1, self.steps, self.every);
         if frame || k + 1 == self.steps {
             self.centroid_m = mean(markers.positions_m);
@@ -256,20 +349,22 @@ pub struct StandaloneCellFeed {
     every: u64,
     steps: u64,
     timing: Timing,
-    buf: Vec<f64>,
+    state: CellState,
     levels_seen: u64,
-    last_level: ipc::frames::StretchFrame,
+    last_level: StretchFrame,
 }
 
 impl StandaloneCellFeed {
     /// Opens the stream of a cell-only scene in run `run_id` (source
-    /// [`FrameSource::Stretch`] with a `[stretch]`, else [`FrameSource::Cell`]).
-    pub fn open(run_id: &str, scene: &Scene) -> Result<Self, String> {
-        let model = cell_proc::model::CellModel::from_scene(scene).map_err(|e| e.to_string())?;
+    /// [`FrameSource::Stretch`] with a `[stretch]`, else [`FrameSource::Cell`]); the
+    /// topology is published when the run starts ([`cell_proc::report::CellObserver::start`]).
+    pub fn open(run_id: &str, scene: &Scene) -> Result<Self, FeedError> {
+        let model = cell_proc::model::CellModel::from_scene(scene)?;
         let nv = model.mesh.vertices.len();
         let particles = model.cytosol.as_ref().map_or(0, |c| c.particles);
         let source = if scene.stretch.is_some() { FrameSource::Stretch } else { FrameSource::Cell };
-        let len = cell_proc::frame::membrane_block_len(nv) + 3 * particles;
+        let topology = Topology::new(nv, cell_proc::shape::marked_vertices(nv), &model.mesh.triangles);
+        let len = cell_stream_len(&topology, nv, particles);
         let dt_s = model.dt * model.units.time_s;
         let steps = model.steps_for(scene.run_spec().duration.map_or(0.0, |d| d.si()));
         let every = scene.output.frame_every(steps, dt_s);
@@ -280,37 +375,28 @@ impl StandaloneCellFeed {
             every,
             steps,
             timing: Timing::new(),
-            buf: Vec::with_capacity(len),
+            state: CellState::default(),
             levels_seen: 0,
             last_level: Default::default(),
         })
     }
 
-    fn header(&mut self, solver: &CellSolver, step: u64) -> FrameHeader {
+    /// Publishes the state of `solver` at `step` (with `stretch`'s scalars on the
+    /// stretch stream), the stream's last if `end` is given.
+    fn publish(&mut self, solver: &CellSolver, step: u64, stretch: StretchFrame, end: Option<(Status, &str)>) {
         let u = solver.model.units;
         let x = solver.state.membrane();
         let (a, v) = cell_proc::geometry::area_and_volume(x, &solver.model.mesh.triangles);
         let mb = &solver.model.membrane;
         let c: Vec3 = cell_proc::geometry::centroid(x) * u.length_m;
         let particles = solver.state.x.len() - solver.state.n_membrane;
-        let mut h = FrameHeader::new(self.source, step, solver.state.time * u.time_s);
-        h.cell = cell_scalars(solver, c.into(), (a - mb.a0) / mb.a0, (v - mb.v0) / mb.v0, particles);
-        (h.cell.step_wall_s, _) = self.timing.take();
-        h
-    }
-
-    fn payload(&mut self, solver: &CellSolver) {
-        self.buf.clear();
-        cell_proc::frame::append_membrane_block(solver, Vec3::zeros(), &mut self.buf);
-        let u = solver.model.units.length_m;
-        for p in solver.state.cytosol() {
-            self.buf.extend_from_slice(&[p.x * u, p.y * u, p.z * u]);
-        }
-    }
-
-    fn publish(&mut self, h: FrameHeader, solver: &CellSolver) {
-        self.payload(solver);
-        self.publisher.publish(h, &self.buf);
+        let state = &mut self.state;
+        state.scalars = cell_scalars(solver, c.into(), (a - mb.a0) / mb.a0, (v - mb.v0) / mb.v0, particles);
+        (state.scalars.step_wall_s, _) = self.timing.take();
+        state.stretch = (self.source == FrameSource::Stretch).then_some(stretch);
+        let l = u.length_m;
+        fill_cell_payload(&mut state.payload, solver, x.iter().map(|p| (p * l).into()), solver.state.cytosol().iter().map(|p| (p * l).into()));
+        self.publisher.publish(stamp(step, solver.state.time * u.time_s, end), &self.state);
     }
 
     /// What the publisher did.
@@ -321,38 +407,33 @@ impl StandaloneCellFeed {
 
 impl cell_proc::report::CellObserver for StandaloneCellFeed {
     fn start(&mut self, solver: &CellSolver) {
-        let h = self.header(solver, 0);
-        self.publish(h, solver);
+        self.publisher.publish(Stamp::at(0, solver.state.time * solver.model.units.time_s), &topology(solver));
+        self.publish(solver, 0, StretchFrame::default(), None);
     }
 
     fn level(&mut self, index: usize, levels: usize, row: &StretchRow, solver: &CellSolver) {
-        let mut h = self.header(solver, index as u64 + 1);
-        h.stretch.level = index as u64;
-        h.stretch.levels = levels as u64;
-        h.stretch.force_n = row.force_pn * 1e-12;
-        h.stretch.axial_diameter_m = row.axial_um * 1e-6;
-        h.stretch.transverse_diameter_m = row.transverse_um * 1e-6;
+        let stretch = StretchFrame {
+            level: index as u64,
+            levels: levels as u64,
+            force_n: row.force_pn * 1e-12,
+            axial_diameter_m: row.axial_um * 1e-6,
+            transverse_diameter_m: row.transverse_um * 1e-6,
+        };
         self.levels_seen = index as u64 + 1;
-        self.last_level = h.stretch;
-        self.publish(h, solver);
+        self.last_level = stretch;
+        self.publish(solver, index as u64 + 1, stretch, None);
     }
 
     fn step(&mut self, solver: &CellSolver) {
         self.timing.count(Duration::ZERO);
         if self.source == FrameSource::Cell && due(solver.state.step, self.steps, self.every) {
-            let h = self.header(solver, solver.state.step);
-            self.publish(h, solver);
+            self.publish(solver, solver.state.step, StretchFrame::default(), None);
         }
     }
 
     fn end(&mut self, solver: &CellSolver, status: Status, message: &str) {
         let step = if self.source == FrameSource::Stretch { self.levels_seen } else { solver.state.step };
-        let mut h = self.header(solver, step);
         // The stretch's last frame repeats its last level (the same state).
-        h.stretch = self.last_level;
-        h.last = 1;
-        h.status = status_code(status);
-        h.set_text(message);
-        self.publish(h, solver);
+        self.publish(solver, step, self.last_level, Some((status, message)));
     }
 }

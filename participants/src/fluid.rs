@@ -12,7 +12,7 @@ use ipc::protocol::Participant;
 use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
-use crate::feed::{CoupledFluidFeed, EndedFeed};
+use crate::feed::{CoupledFluidFeed, EndedFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::{frames_report, report, status_of, write_failure, ParticipantError};
 
@@ -52,13 +52,13 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
     // Dropped last (after the files and the report): it waits for the recorder.
     let mut ended_feed: Option<EndedFeed> = None;
-    let mut feed_error: Option<String> = None;
+    let mut feed_error: Option<FeedError> = None;
     let outcome: Result<FluidStats, CoupledError> = (|| {
         let ep = endpoint.as_mut().map_err(|e| CoupledError::Setup(e.to_string()))?;
         let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;
         let mut feed = None;
         if frames {
-            match CoupledFluidFeed::open(run_id, scene, &fluid.ns, plan.steps, plan.dt_s, plan.initial_centroid_m, fluid.bulk_velocity(0.0)) {
+            match CoupledFluidFeed::open(run_id, scene, scene_path, &fluid.ns, plan.steps, plan.dt_s, plan.initial_centroid_m, fluid.bulk_velocity(0.0)) {
                 Ok(f) => feed = Some(f),
                 Err(e) => feed_error = Some(e),
             }

@@ -64,11 +64,11 @@ pub(crate) fn status_of(e: &CoupledError) -> Status {
 
 /// What a participant's report says of its recording frames: null when it published
 /// none (no recorder in the run), else the publisher's counts or why the feed failed.
-pub(crate) fn frames_report(asked: bool, stats: Option<ipc::frames::FrameStats>, error: Option<String>) -> serde_json::Value {
+pub(crate) fn frames_report(asked: bool, stats: Option<ipc::frames::FrameStats>, error: Option<feed::FeedError>) -> serde_json::Value {
     match (asked, stats, error) {
         (false, _, _) => serde_json::Value::Null,
         (true, Some(s), _) => serde_json::to_value(s).unwrap_or_default(),
-        (true, None, e) => serde_json::json!({ "error": e.unwrap_or_else(|| "the run ended before its feed opened".into()) }),
+        (true, None, e) => serde_json::json!({ "error": e.map_or_else(|| "the run ended before its feed opened".into(), |e| e.to_string()) }),
     }
 }
 

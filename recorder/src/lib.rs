@@ -2,7 +2,9 @@
 //!
 //! `rbc run SCENE --record FILE.rrd` (or `[output] record`) and `--vtk DIR` (or
 //! `[output] vtk`) make the supervisor start `rbc-recorder` beside the solvers. It
-//! subscribes to the run's frame streams (`ipc::frames`, iceoryx2), and writes:
+//! subscribes to the run's frame streams (`ipc::frames`, iceoryx2) and writes what they
+//! carry, read back as the typed frames of `ipc::frames` (states, the membrane's
+//! topology, the producers' events); it depends on no solver crate. It writes:
 //!
 //! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in the
 //!   README), with co-moving streamlines computed here from the fluid's flow window
@@ -19,9 +21,9 @@ pub mod rrd;
 pub mod streamlines;
 pub mod vtk;
 
-/// Tells a stream's last frame that repeats the step of the frame before it (the
+/// Tells a stream's last state that repeats the step of the state before it (the
 /// stretching test ends on its last level's state; a run stopped by a check may end on a
-/// state it already published): the sinks log only its end event.
+/// state it already published): the sinks log only its end event. For state frames only.
 #[derive(Debug, Default)]
 pub(crate) struct RepeatedStep {
     last_step: std::collections::HashMap<u32, u64>,

@@ -4,10 +4,39 @@
 //! and for `rbc-recorder --inspect`.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use re_chunk::external::re_log_types::LogMsg;
 use re_chunk::{Chunk, TimelineName};
+
+/// Why a recording cannot be read. Each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file cannot be opened.
+    #[error("cannot open {}: {source}", path.display())]
+    Open {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A message of the file cannot be decoded.
+    #[error("{}: not a readable rerun recording: {source}", path.display())]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// rerun's decoder error.
+        source: re_log_encoding::DecodeError,
+    },
+    /// A chunk of the file cannot be read.
+    #[error("{}: bad chunk: {source}", path.display())]
+    Chunk {
+        /// The file.
+        path: PathBuf,
+        /// rerun's chunk error.
+        source: re_chunk::ChunkError,
+    },
+}
 
 /// The values of one component in one row.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,17 +77,17 @@ pub struct Recording {
 
 impl Recording {
     /// Decodes `path`.
-    pub fn open(path: &Path) -> Result<Recording, String> {
-        let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    pub fn open(path: &Path) -> Result<Recording, ReadError> {
+        let file = std::fs::File::open(path).map_err(|source| ReadError::Open { path: path.into(), source })?;
         let mut rec = Recording::default();
         for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
-            let msg = msg.map_err(|e| format!("{}: not a readable rerun recording: {e}", path.display()))?;
+            let msg = msg.map_err(|source| ReadError::Decode { path: path.into(), source })?;
             if let LogMsg::ArrowMsg(store, arrow) = &msg {
                 let id = format!("{}", store.recording_id());
                 if !rec.recording_ids.contains(&id) {
                     rec.recording_ids.push(id);
                 }
-                let chunk = Chunk::from_arrow_msg(arrow).map_err(|e| format!("{}: bad chunk: {e}", path.display()))?;
+                let chunk = Chunk::from_arrow_msg(arrow).map_err(|source| ReadError::Chunk { path: path.into(), source })?;
                 rec.add(&chunk);
             }
         }

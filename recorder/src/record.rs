@@ -1,16 +1,23 @@
 //! The recorder participant's loop: subscribe to the scene's frame streams, hand every
-//! frame to the sinks (`.rrd`, VTK), add the events (waveform phases, stability warnings,
-//! lost frames, the end status), and report what was received, lost and written.
+//! frame to the sinks (`.rrd`, VTK), add the recorder's own events (stability warnings,
+//! lost or unreadable frames, the end status) to the producers' (the inflow's phases),
+//! and report what was received, lost and written.
+//!
+//! [`run_recorder`] does it in four steps, one function each: open the sinks
+//! (`Sinks::create`), drain the streams into a `Recorder` until they end
+//! (`drain_until_finished`), close the sinks (`Sinks::finish`), and build the report
+//! (`report`).
 
-use std::path::Path;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use ipc::frames::{FrameHeader, FrameSource, FrameSubscriber, ReceivedFrame};
+use ipc::frames::{CellFrame, EventLevel, Frame, FrameError, FrameHeader, FrameKind, FrameSource, FrameSubscriber, ReceivedFrame, StreamStats};
 use scene::{ParticipantReport, Scene, Status};
 
-use crate::rrd::{RrdSetup, RrdSink};
-use crate::vtk::VtkSink;
+use crate::rrd::{RrdError, RrdSetup, RrdSink};
+use crate::vtk::{VtkError, VtkSink};
 
 /// Set on SIGINT/SIGTERM: the recorder drains what is queued, closes its files and exits.
 pub static STOP: AtomicBool = AtomicBool::new(false);
@@ -23,190 +30,296 @@ pub const VOLUME_WARNING_FRACTION: f64 = 0.5;
 /// |A − A0|/A0 above this logs a warning (once).
 pub const AREA_WARNING: f64 = 0.05;
 
-/// The inflow waveform's phases, scanned step by step between fluid frames so each change
-/// is logged at the step it happens.
-struct Phases {
-    waveform: fluid_proc::Waveform,
-    last: Option<(u64, String)>,
-    scanned_to: Option<u64>,
+/// The participant's name in reports.
+const PARTICIPANT: &str = "rbc-recorder";
+
+/// Why the recorder cannot run (exit code 2). A sink that cannot be written is not one:
+/// it ends the recording with a failed report instead ([`SinkError`]).
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// The scene's run publishes no frames.
+    #[error("the scene has no cell: nothing to record")]
+    NothingToRecord,
+    /// The frame streams cannot be opened or read.
+    #[error(transparent)]
+    Frames(#[from] FrameError),
 }
 
-impl Phases {
-    fn of(scene: &Scene, scene_path: &Path) -> Option<Phases> {
-        let inflow = scene.fluid.as_ref()?.inflow.as_ref()?;
-        let waveform = fluid_proc::scene_run::waveform_from_spec(inflow, scene_path).ok()?;
-        Some(Phases { waveform, last: None, scanned_to: None })
-    }
-
-    /// Phase changes up to the frame's step: (step, time, text).
-    fn changes(&mut self, h: &FrameHeader) -> Vec<(u64, f64, String)> {
-        let dt = if h.step > 0 { h.time_s / h.step as f64 } else { 0.0 };
-        let from = self.scanned_to.map_or(0, |s| s + 1);
-        let mut out = Vec::new();
-        for s in from..=h.step {
-            let t = s as f64 * dt;
-            let p = self.waveform.phase(t);
-            if self.last.as_ref() != Some(&p) {
-                out.push((s, t, format!("inflow phase: {} (period {}) from t = {:.4} ms", p.1, p.0, t * 1e3)));
-                self.last = Some(p);
-            }
-        }
-        self.scanned_to = Some(h.step);
-        out
-    }
+/// A sink that cannot be created.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// The `.rrd`.
+    #[error(transparent)]
+    Rrd(#[from] RrdError),
+    /// The VTK export.
+    #[error(transparent)]
+    Vtk(#[from] VtkError),
 }
 
 /// Runs the recorder for `scene` in run `run_id` until every stream has ended (or its
-/// publisher is gone), writing the `.rrd` and VTK files that `[output]` names.
-pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) -> Result<ParticipantReport, String> {
+/// publisher is gone), writing the `.rrd` and VTK files that `[output]` names (relative
+/// to `out`).
+pub fn run_recorder(scene: &Scene, out: &Path, run_id: &str) -> Result<ParticipantReport, RecorderError> {
     let start = Instant::now();
     let sources = FrameSource::of_scene(scene);
     if sources.is_empty() {
-        return Err("the scene has no cell: nothing to record".into());
+        return Err(RecorderError::NothingToRecord);
     }
     // Subscribe first: the solvers wait (bounded) for these subscribers at start-up.
     let mut subscriber = FrameSubscriber::open(run_id, &sources)?;
-    let model = cell_proc::model::CellModel::from_scene(scene).map_err(|e| e.to_string())?;
-    let triangles: Vec<[u32; 3]> = model.mesh.triangles.iter().map(|t| t.map(|i| i as u32)).collect();
-    let diameter_m = scene.cell.as_ref().map_or(8e-6, |c| c.diameter.si());
-    let failed = |message: String| ParticipantReport {
-        participant: "rbc-recorder".into(),
-        status: Status::Failed,
-        message: format!("recording not written: {message}"),
-        steps: 0,
-        wall_time_s: start.elapsed().as_secs_f64(),
-        results: serde_json::json!({ "error": message }),
-    };
     // A file that cannot be created ends the recording (the solvers go on; their frames
     // then count as dropped).
-    let mut rrd = match scene.output.record_path(out) {
-        Some(p) => match RrdSink::create(
-            &p,
-            RrdSetup { run_id: run_id.to_string(), triangles: triangles.clone(), color_by: scene.output.color_by.unwrap_or_default(), diameter_m },
-        ) {
-            Ok(s) => Some(s),
-            Err(e) => return Ok(failed(e)),
-        },
-        None => None,
+    let sinks = match Sinks::create(scene, out, run_id) {
+        Ok(s) => s,
+        Err(e) => return Ok(failed_report(&e, start)),
     };
-    let mut vtk = match scene.output.vtk_dir(out) {
-        Some(d) => match VtkSink::create(&d, triangles) {
-            Ok(s) => Some(s),
-            Err(e) => return Ok(failed(e)),
-        },
-        None => None,
-    };
-    let mut phases = Phases::of(scene, scene_path);
-    let volume_limit = scene.run.as_ref().map_or(f64::INFINITY, |r| r.max_volume_drift);
-    let (mut volume_warned, mut area_warned) = (false, false);
-    let mut end_status: Vec<(FrameSource, u32, String)> = Vec::new();
-    let mut last_frame: std::collections::HashMap<u32, u64> = Default::default();
-    let mut sim_time_s = 0.0f64;
-    let mut handle = |f: ReceivedFrame, rrd: &mut Option<RrdSink>, vtk: &mut Option<VtkSink>| {
-        let h = f.header;
-        sim_time_s = sim_time_s.max(h.time_s);
-        let mut events: Vec<(&str, String)> = Vec::new();
-        if let Some(prev) = last_frame.insert(h.source, h.frame) {
-            if h.frame > prev + 1 {
-                events.push(("WARN", format!("{} frames {}..{} lost (the recorder fell behind)", source_name(&h), prev + 1, h.frame - 1)));
-            }
-        }
-        if h.source() == Some(FrameSource::Cell) || h.source() == Some(FrameSource::Stretch) {
-            if !volume_warned && h.cell.volume_rel_err.abs() > VOLUME_WARNING_FRACTION * volume_limit {
-                volume_warned = true;
-                events.push((
-                    "WARN",
-                    format!(
-                        "volume error {:.3} % passed {:.0} % of run.max_volume_drift = {} at t = {:.4} ms",
-                        100.0 * h.cell.volume_rel_err,
-                        100.0 * VOLUME_WARNING_FRACTION,
-                        volume_limit,
-                        h.time_s * 1e3
-                    ),
-                ));
-            }
-            if !area_warned && h.cell.area_rel_err.abs() > AREA_WARNING {
-                area_warned = true;
-                events.push((
-                    "WARN",
-                    format!("area error {:.3} % passed {:.0} % at t = {:.4} ms", 100.0 * h.cell.area_rel_err, 100.0 * AREA_WARNING, h.time_s * 1e3),
-                ));
-            }
-        }
-        if let Some(rrd) = rrd.as_mut() {
-            if h.source() == Some(FrameSource::Fluid) {
-                if let Some(ph) = phases.as_mut() {
-                    for (step, t, text) in ph.changes(&h) {
-                        let at = FrameHeader { step, time_s: t, ..h };
-                        rrd.event(&at, "INFO", &text);
-                    }
-                }
-            }
-            rrd.frame(&f);
-            for (level, text) in &events {
-                rrd.event(&h, level, text);
-            }
-        }
-        if let Some(vtk) = vtk.as_mut() {
-            vtk.frame(&f);
-        }
-        if h.last != 0 {
-            let text = h.text();
-            if let (Some(rrd), Some(src)) = (rrd.as_mut(), h.source()) {
-                let level = if h.status == 0 { "INFO" } else { "ERROR" };
-                rrd.event(&h, level, &format!("{} ended ({}): {text}", src.name(), status_name(h.status)));
-            }
-            if let Some(src) = h.source() {
-                end_status.push((src, h.status, text));
-            }
-        }
-    };
-    // A slow disk, simulated (the tests use it to show frames are dropped, not waited for).
+    let mut recorder = Recorder::new(scene, sinks);
+    drain_until_finished(&mut subscriber, |f| recorder.handle(f))?;
+    let streams = subscriber.stats();
+    drop(subscriber);
+    let Recorder { sinks, ends, sim_time_s, .. } = recorder;
+    Ok(report(sinks.finish(sim_time_s), &streams, &ends, sim_time_s, start))
+}
+
+/// The report of a recording that could not start writing.
+fn failed_report(e: &SinkError, start: Instant) -> ParticipantReport {
+    ParticipantReport {
+        participant: PARTICIPANT.into(),
+        status: Status::Failed,
+        message: format!("recording not written: {e}"),
+        steps: 0,
+        wall_time_s: start.elapsed().as_secs_f64(),
+        results: serde_json::json!({ "error": e.to_string() }),
+    }
+}
+
+/// Drains `subscriber` into `handle` until no more frames can come (or [`STOP`]), then
+/// once more for the frames that arrived with the end. `RBC_RECORDER_FRAME_DELAY_MS`
+/// simulates a slow disk (the tests use it to show frames are dropped, not waited for).
+fn drain_until_finished(subscriber: &mut FrameSubscriber, mut handle: impl FnMut(ReceivedFrame)) -> Result<(), FrameError> {
     let delay = std::env::var("RBC_RECORDER_FRAME_DELAY_MS").ok().and_then(|v| v.parse::<u64>().ok()).map(Duration::from_millis);
     loop {
         let n = subscriber.drain(|f| {
             if let Some(d) = delay {
                 std::thread::sleep(d);
             }
-            handle(f, &mut rrd, &mut vtk)
+            handle(f)
         })?;
         if n == 0 {
             if subscriber.finished() || STOP.load(Ordering::SeqCst) {
-                // One last drain: frames that arrived with the end.
-                subscriber.drain(|f| handle(f, &mut rrd, &mut vtk))?;
-                break;
+                subscriber.drain(&mut handle)?;
+                return Ok(());
             }
             std::thread::sleep(IDLE_POLL);
         }
     }
-    let streams = subscriber.stats();
-    drop(subscriber);
-    let (mut rrd_report, mut vtk_report) = (None, None);
-    let mut problems = Vec::new();
-    let sim_ms = (sim_time_s * 1e3).max(f64::MIN_POSITIVE);
-    if let Some(rrd) = rrd {
-        let path = scene.output.record_path(out).unwrap_or_default();
-        let (bytes, error, frames, lost) = rrd.finish();
-        if let Some(e) = &error {
-            problems.push(e.clone());
-        }
-        rrd_report = Some(serde_json::json!({
-            "path": path, "bytes": bytes, "frames_written": frames, "frames_lost": lost, "error": error,
-            "bytes_per_simulated_ms": if sim_time_s > 0.0 { bytes as f64 / sim_ms } else { f64::NAN },
-            "rerun_version": "0.36.3",
-        }));
+}
+
+/// The files the scene's `[output]` asks for.
+struct Sinks {
+    rrd: Option<(PathBuf, RrdSink)>,
+    vtk: Option<(PathBuf, VtkSink)>,
+}
+
+/// What the sinks wrote: their parts of the report and the problems (an error ends a
+/// sink's file early).
+struct Written {
+    rrd: Option<serde_json::Value>,
+    vtk: Option<serde_json::Value>,
+    problems: Vec<String>,
+}
+
+impl Sinks {
+    /// Creates the `.rrd` and the VTK directory that `scene` names (relative to `out`).
+    fn create(scene: &Scene, out: &Path, run_id: &str) -> Result<Sinks, SinkError> {
+        let rrd = match scene.output.record_path(out) {
+            Some(path) => {
+                let setup = RrdSetup {
+                    run_id: run_id.to_string(),
+                    color_by: scene.output.color_by.unwrap_or_default(),
+                    diameter_m: scene.cell.as_ref().map_or(8e-6, |c| c.diameter.si()),
+                };
+                let sink = RrdSink::create(&path, setup)?;
+                Some((path, sink))
+            }
+            None => None,
+        };
+        let vtk = match scene.output.vtk_dir(out) {
+            Some(dir) => {
+                let sink = VtkSink::create(&dir)?;
+                Some((dir, sink))
+            }
+            None => None,
+        };
+        Ok(Sinks { rrd, vtk })
     }
-    if let Some(vtk) = vtk {
-        let dir = scene.output.vtk_dir(out).unwrap_or_default();
-        let (files, error, lost) = vtk.finish();
-        if let Some(e) = &error {
-            problems.push(e.clone());
+
+    /// Logs an event (only the `.rrd` has events).
+    fn event(&mut self, header: &FrameHeader, level: EventLevel, text: &str) {
+        if let Some((_, rrd)) = &mut self.rrd {
+            rrd.event(header, level, text);
         }
-        vtk_report = Some(serde_json::json!({ "dir": dir, "files": files, "frames_lost": lost, "error": error }));
     }
-    let lost: u64 = streams.iter().map(|(_, s)| s.lost).sum();
+
+    /// Hands a frame to every sink.
+    fn frame(&mut self, header: &FrameHeader, frame: &Frame) {
+        if let Some((_, rrd)) = &mut self.rrd {
+            rrd.frame(header, frame);
+        }
+        if let Some((_, vtk)) = &mut self.vtk {
+            vtk.frame(header, frame);
+        }
+    }
+
+    /// Closes the files; `sim_time_s` is the simulated time recorded.
+    fn finish(self, sim_time_s: f64) -> Written {
+        let mut problems = Vec::new();
+        let rrd = self.rrd.map(|(path, sink)| {
+            let s = sink.finish();
+            let error = s.error.map(|e| e.to_string());
+            problems.extend(error.clone());
+            let per_ms = if sim_time_s > 0.0 { s.bytes as f64 / (sim_time_s * 1e3) } else { f64::NAN };
+            serde_json::json!({
+                "path": path, "bytes": s.bytes, "frames_written": s.frames_written, "frames_lost": s.frames_lost, "error": error,
+                "bytes_per_simulated_ms": per_ms,
+                "rerun_version": "0.36.3",
+            })
+        });
+        let vtk = self.vtk.map(|(dir, sink)| {
+            let s = sink.finish();
+            let error = s.error.map(|e| e.to_string());
+            problems.extend(error.clone());
+            serde_json::json!({ "dir": dir, "files": s.files, "frames_lost": s.frames_lost, "error": error })
+        });
+        Written { rrd, vtk, problems }
+    }
+}
+
+/// The stability warnings the recorder adds, each once per run.
+struct DriftWarnings {
+    /// `run.max_volume_drift`.
+    volume_limit: f64,
+    volume_warned: bool,
+    area_warned: bool,
+}
+
+impl DriftWarnings {
+    fn of(scene: &Scene) -> Self {
+        DriftWarnings { volume_limit: scene.run.as_ref().map_or(f64::INFINITY, |r| r.max_volume_drift), volume_warned: false, area_warned: false }
+    }
+
+    /// The warnings a cell state at `time_s` raises for the first time.
+    fn check(&mut self, time_s: f64, cell: &CellFrame) -> Vec<String> {
+        let mut out = Vec::new();
+        if !self.volume_warned && cell.volume_rel_err.abs() > VOLUME_WARNING_FRACTION * self.volume_limit {
+            self.volume_warned = true;
+            out.push(format!(
+                "volume error {:.3} % passed {:.0} % of run.max_volume_drift = {} at t = {:.4} ms",
+                100.0 * cell.volume_rel_err,
+                100.0 * VOLUME_WARNING_FRACTION,
+                self.volume_limit,
+                time_s * 1e3
+            ));
+        }
+        if !self.area_warned && cell.area_rel_err.abs() > AREA_WARNING {
+            self.area_warned = true;
+            out.push(format!("area error {:.3} % passed {:.0} % at t = {:.4} ms", 100.0 * cell.area_rel_err, 100.0 * AREA_WARNING, time_s * 1e3));
+        }
+        out
+    }
+}
+
+/// How a stream ended: its source, the run's status and message.
+struct StreamEnd {
+    source: &'static str,
+    status: Status,
+    message: String,
+}
+
+/// What the recorder does with each frame: the sinks, the recorder's own events and
+/// what the report needs.
+struct Recorder {
+    sinks: Sinks,
+    warnings: DriftWarnings,
+    /// The sources whose topology has arrived, and those warned of a state before it.
+    topology_seen: Vec<u32>,
+    topology_missing_warned: Vec<u32>,
+    ends: Vec<StreamEnd>,
+    sim_time_s: f64,
+}
+
+impl Recorder {
+    /// A recorder of `scene`'s streams into `sinks`.
+    fn new(scene: &Scene, sinks: Sinks) -> Self {
+        Recorder {
+            sinks,
+            warnings: DriftWarnings::of(scene),
+            topology_seen: Vec::new(),
+            topology_missing_warned: Vec::new(),
+            ends: Vec::new(),
+            sim_time_s: 0.0,
+        }
+    }
+
+    /// Takes one received frame.
+    fn handle(&mut self, f: ReceivedFrame) {
+        let h = f.header;
+        self.sim_time_s = self.sim_time_s.max(h.time_s);
+        if !f.lost_before.is_empty() {
+            self.sinks.event(&h, EventLevel::Warn, &lost_text(&h, &f.lost_before));
+        }
+        match &f.frame {
+            Ok(frame) => {
+                self.before(&h, frame);
+                self.sinks.frame(&h, frame);
+                if let Frame::Cell(c) = frame {
+                    for text in self.warnings.check(h.time_s, &c.scalars) {
+                        self.sinks.event(&h, EventLevel::Warn, &text);
+                    }
+                }
+            }
+            Err(e) => self.sinks.event(&h, EventLevel::Error, &format!("unreadable frame: {e}")),
+        }
+        if h.is_last() {
+            self.end(&h);
+        }
+    }
+
+    /// Notes a topology, and warns (once per stream) of a cell state that came before
+    /// its stream's topology: that membrane has no triangles.
+    fn before(&mut self, h: &FrameHeader, frame: &Frame) {
+        match frame {
+            Frame::Topology(_) => self.topology_seen.push(h.source),
+            Frame::Cell(_) if !self.topology_seen.contains(&h.source) && !self.topology_missing_warned.contains(&h.source) => {
+                self.topology_missing_warned.push(h.source);
+                let text = format!("the {} stream's state came before its topology frame (lost?): the membrane has no triangles", h.source_name());
+                self.sinks.event(h, EventLevel::Warn, &text);
+            }
+            _ => {}
+        }
+    }
+
+    /// A stream's last frame: the end event and the end for the report.
+    fn end(&mut self, h: &FrameHeader) {
+        let (status, message) = (h.end_status(), h.text());
+        let level = if status == Status::Ok { EventLevel::Info } else { EventLevel::Error };
+        self.sinks.event(h, level, &format!("{} ended ({status}): {message}", h.source_name()));
+        self.ends.push(StreamEnd { source: h.source_name(), status, message });
+    }
+}
+
+/// The text of the frames lost right before `h`.
+fn lost_text(h: &FrameHeader, lost: &Range<u64>) -> String {
+    let what = if h.kind().is_none_or(FrameKind::is_state) { "frames" } else { "info frames" };
+    format!("{} {what} {}..{} lost (the recorder fell behind)", h.source_name(), lost.start, lost.end - 1)
+}
+
+/// The recorder's report: the streams' counts and ends, what each file holds, and the
+/// status (failed if a file stopped early or a stream ended without its last frame).
+fn report(written: Written, streams: &[(FrameSource, StreamStats)], ends: &[StreamEnd], sim_time_s: f64, start: Instant) -> ParticipantReport {
+    let lost: u64 = streams.iter().map(|(_, s)| s.lost + s.info_lost).sum();
     let ended = streams.iter().all(|(_, s)| s.ended);
-    let status = if problems.is_empty() && ended { Status::Ok } else { Status::Failed };
+    let status = if written.problems.is_empty() && ended { Status::Ok } else { Status::Failed };
     let mut message = if ended {
         format!("recorded {} frames", streams.iter().map(|(_, s)| s.received).sum::<u64>())
     } else {
@@ -216,25 +329,16 @@ pub fn run_recorder(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str) 
     if lost > 0 {
         message.push_str(&format!("; {lost} frames lost"));
     }
-    if !problems.is_empty() {
-        message = format!("recording incomplete: {}", problems.join("; "));
+    if !written.problems.is_empty() {
+        message = format!("recording incomplete: {}", written.problems.join("; "));
     }
     let results = serde_json::json!({
         "streams": streams.iter().map(|(src, s)| (src.name().to_string(), serde_json::to_value(s).unwrap_or_default())).collect::<serde_json::Map<_, _>>(),
         "frames_lost": lost,
-        "end": end_status.iter().map(|(src, code, text)| serde_json::json!({ "source": src.name(), "status": status_name(*code), "message": text })).collect::<Vec<_>>(),
-        "rrd": rrd_report,
-        "vtk": vtk_report,
+        "end": ends.iter().map(|e| serde_json::json!({ "source": e.source, "status": e.status.to_string(), "message": e.message })).collect::<Vec<_>>(),
+        "rrd": written.rrd,
+        "vtk": written.vtk,
         "simulated_s": sim_time_s,
     });
-    Ok(ParticipantReport { participant: "rbc-recorder".into(), status, message, steps: 0, wall_time_s: start.elapsed().as_secs_f64(), results })
-}
-
-fn source_name(h: &FrameHeader) -> &'static str {
-    h.source().map_or("unknown", |s| s.name())
-}
-
-/// The word of a last frame's status code (`ok`, `unstable`, `failed`).
-fn status_name(code: u32) -> String {
-    Status::from_exit_code(code as i32).to_string()
+    ParticipantReport { participant: PARTICIPANT.into(), status, message, steps: 0, wall_time_s: start.elapsed().as_secs_f64(), results }
 }

@@ -8,21 +8,21 @@
 //!
 //! | path | archetype | what |
 //! |---|---|---|
-//! | `world_um/cell/membrane` | `Mesh3D` | triangles once (static), then per frame the vertices and their colours ([`ColorField`]) |
+//! | `world_um/cell/membrane` | `Mesh3D` | triangles once (static, from the cell stream's topology frame), then per frame the vertices and their colours ([`ColorField`]) |
 //! | `world_um/cell/centroid_trail` | `LineStrips3D` | the centroid's path up to the frame |
-//! | `world_um/cell/marked_vertices` | `Points3D` | vertices 0 and Nv/2, the paper's tank-treading markers |
+//! | `world_um/cell/marked_vertices` | `Points3D` | the topology's two marked vertices (0 and Nv/2), the paper's tank-treading markers |
 //! | `world_um/cell/cytosol` | `Points3D` | the DPD particles (scenes with a cytosol) |
 //! | `world_um/flow/streamlines/xy_plane`, `…/xz_plane` | `LineStrips3D` | co-moving streamlines in the mid-planes z = z_c and y = y_c |
 //! | `world_um/flow/streamlines/around_cell` | `LineStrips3D` | 3-D co-moving streamlines from a ring of seeds around the cell |
 //! | `series/inflow_velocity_m_s`, `series/pressure_drop_pa`, `series/max_divergence_1_s`, `series/fluid_step_wall_s` | `Scalars` | fluid frames |
 //! | `series/centroid_dx_m`, `…_dy_m`, `…_dz_m`, `series/area_rel_err`, `series/volume_rel_err`, `series/energy/<term>_j`, `series/cell_step_wall_s`, `series/exchange_wall_s` | `Scalars` | cell frames (Δ from the first frame) |
 //! | `stretch/force_n`, `stretch/axial_diameter_m`, `stretch/transverse_diameter_m` | `Scalars` | stretching-test frames |
-//! | `events` | `TextLog` | waveform phase changes, stability warnings, lost frames, the end status |
+//! | `events` | `TextLog` | the producers' event frames (the fluid's inflow phase changes), stability warnings, lost or unreadable frames, the end status |
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use ipc::frames::{FrameHeader, FrameSource, ReceivedFrame, ENERGY_TERMS};
+use ipc::frames::{CellState, EventLevel, FluidState, Frame, FrameHeader, Topology, ENERGY_TERMS};
 use scene::ColorField;
 
 use crate::streamlines::{trace, LatticeField, Tracing};
@@ -55,6 +55,40 @@ pub const SEEDS_PER_PLANE: usize = 12;
 /// Seeds of the 3-D ring.
 pub const SEEDS_AROUND: usize = 16;
 
+/// Why the recording cannot be created or written. Each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RrdError {
+    /// The file cannot be created.
+    #[error("cannot create the recording {}: {source}", path.display())]
+    Create {
+        /// The `.rrd`.
+        path: PathBuf,
+        /// rerun's error.
+        source: rerun::RecordingStreamError,
+    },
+    /// rerun refused to log a frame's data.
+    #[error("logging to {}: {source}", path.display())]
+    Log {
+        /// The `.rrd`.
+        path: PathBuf,
+        /// rerun's error.
+        source: rerun::RecordingStreamError,
+    },
+    /// Writing the file failed (rerun's writer thread stops at the first failed write).
+    #[error(
+        "writing {}: {source} (the file stopped at {bytes} bytes: is the disk full?); it holds the frames up to the last good flush",
+        path.display()
+    )]
+    Write {
+        /// The `.rrd`.
+        path: PathBuf,
+        /// Its size when the write failed.
+        bytes: u64,
+        /// rerun's error.
+        source: rerun::sink::SinkFlushError,
+    },
+}
+
 /// A diverging blue–white–red colour for `v` in [−1, 1].
 fn diverging(v: f64) -> rerun::Color {
     let v = v.clamp(-1.0, 1.0);
@@ -76,16 +110,28 @@ fn um(p: &[f64]) -> [f32; 3] {
     [(p[0] * 1e6) as f32, (p[1] * 1e6) as f32, (p[2] * 1e6) as f32]
 }
 
-/// What the sink needs to know of the run beforehand.
+/// What the sink needs to know of the run beforehand (the membrane's triangles come in
+/// the cell stream's topology frame).
 pub struct RrdSetup {
     /// Run id (the recording id).
     pub run_id: String,
-    /// Triangles of the membrane (vertex indices).
-    pub triangles: Vec<[u32; 3]>,
     /// The colouring field.
     pub color_by: ColorField,
     /// Cell diameter (m), for the 3-D seed ring.
     pub diameter_m: f64,
+}
+
+/// What a finished `.rrd` holds.
+#[derive(Debug)]
+pub struct RrdSummary {
+    /// The file's size in bytes.
+    pub bytes: u64,
+    /// The first error, if any: the file then holds the frames up to the last good flush.
+    pub error: Option<RrdError>,
+    /// State frames logged and flushed to the file without error.
+    pub frames_written: u64,
+    /// State frames that could not be written (after a write error).
+    pub frames_lost: u64,
 }
 
 /// Writes frames into one `.rrd`.
@@ -93,17 +139,19 @@ pub struct RrdSink {
     rec: Option<rerun::RecordingStream>,
     path: PathBuf,
     setup: RrdSetup,
+    /// The marked vertices of the topology frame (none before it).
+    marked_vertices: Option<[usize; 2]>,
     first_centroid: Option<[f64; 3]>,
     trail: Vec<[f32; 3]>,
     last_flush: Instant,
     /// The first write error; frames after it are counted as lost.
-    pub error: Option<String>,
-    /// Frames logged and flushed to the file without error.
-    pub frames_written: u64,
-    /// Frames logged since the last flush (written or lost at the next one).
+    error: Option<RrdError>,
+    /// State frames logged and flushed to the file without error.
+    frames_written: u64,
+    /// State frames logged since the last flush (written or lost at the next one).
     frames_pending: u64,
-    /// Frames that could not be written (after a write error).
-    pub frames_lost: u64,
+    /// State frames that could not be written (after a write error).
+    frames_lost: u64,
     repeated: crate::RepeatedStep,
 }
 
@@ -111,21 +159,18 @@ pub struct RrdSink {
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 impl RrdSink {
-    /// Creates the recording at `path` (overwriting) and logs the static parts.
-    pub fn create(path: &Path, setup: RrdSetup) -> Result<RrdSink, String> {
+    /// Creates the recording at `path` (overwriting).
+    pub fn create(path: &Path, setup: RrdSetup) -> Result<RrdSink, RrdError> {
         let rec = rerun::RecordingStreamBuilder::new("rbc")
             .recording_id(setup.run_id.clone())
             .save(path)
-            .map_err(|e| format!("cannot create the recording {}: {e}", path.display()))?;
+            .map_err(|source| RrdError::Create { path: path.to_path_buf(), source })?;
         rec.set_log_time_enabled(false);
-        if !setup.triangles.is_empty() {
-            rec.log_static(paths::MEMBRANE, &rerun::Mesh3D::update_fields().with_triangle_indices(setup.triangles.iter().map(|t| (t[0], t[1], t[2]))))
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-        }
         let mut sink = RrdSink {
             rec: Some(rec),
             path: path.to_path_buf(),
             setup,
+            marked_vertices: None,
             first_centroid: None,
             trail: Vec::new(),
             last_flush: Instant::now(),
@@ -136,10 +181,10 @@ impl RrdSink {
             repeated: Default::default(),
         };
         sink.checked_flush();
-        if let Some(e) = &sink.error {
-            return Err(e.clone());
+        match sink.error.take() {
+            Some(e) => Err(e),
+            None => Ok(sink),
         }
-        Ok(sink)
     }
 
     fn checked_flush(&mut self) {
@@ -149,13 +194,10 @@ impl RrdSink {
         if let Some(rec) = &self.rec {
             match rec.flush_blocking() {
                 Ok(()) => self.frames_written += std::mem::take(&mut self.frames_pending),
-                Err(e) => {
+                Err(source) => {
                     // rerun's writer thread stops at the first failed write; say what is on disk.
                     let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
-                    self.error = Some(format!(
-                        "writing {}: {e} (the file stopped at {bytes} bytes: is the disk full?); it holds the frames up to the last good flush",
-                        self.path.display()
-                    ));
+                    self.error = Some(RrdError::Write { path: self.path.clone(), bytes, source });
                     self.frames_lost += std::mem::take(&mut self.frames_pending);
                 }
             }
@@ -163,36 +205,46 @@ impl RrdSink {
         self.last_flush = Instant::now();
     }
 
-    /// Logs a text event at the current time.
-    pub fn event(&mut self, header: &FrameHeader, level: &str, text: &str) {
+    /// Logs a text event at the header's step and time.
+    pub fn event(&mut self, header: &FrameHeader, level: EventLevel, text: &str) {
         if let Some(rec) = &self.rec {
             set_time(rec, header);
-            let _ = rec.log(paths::EVENTS, &rerun::TextLog::new(text).with_level(level));
+            let _ = rec.log(paths::EVENTS, &rerun::TextLog::new(text).with_level(level.as_str()));
         }
     }
 
-    /// Logs one frame (a last frame that repeats its stream's previous step adds only the
-    /// end event, which [`RrdSink::event`] logs).
-    pub fn frame(&mut self, f: &ReceivedFrame) {
+    /// Logs one frame: a state at its time (a last state that repeats its stream's
+    /// previous step adds only the end event, which [`RrdSink::event`] logs), the
+    /// topology's triangles as static data, an event in `events`.
+    pub fn frame(&mut self, header: &FrameHeader, frame: &Frame) {
+        match frame {
+            Frame::Event(e) => self.event(header, e.level, &e.text),
+            Frame::Topology(t) => self.topology(t),
+            Frame::Cell(_) | Frame::Fluid(_) => self.state(header, frame),
+        }
+    }
+
+    /// Logs a state frame, or counts it as lost after a write error.
+    fn state(&mut self, header: &FrameHeader, frame: &Frame) {
         if self.error.is_some() {
             self.frames_lost += 1;
             return;
         }
-        if self.repeated.is_repeat(&f.header) {
+        if self.repeated.is_repeat(header) {
             self.frames_pending += 1;
             return;
         }
         let Some(rec) = self.rec.as_ref() else { return };
-        set_time(rec, &f.header);
-        let result = match f.header.source() {
-            Some(FrameSource::Cell) | Some(FrameSource::Stretch) => self.cell_frame(f),
-            Some(FrameSource::Fluid) => self.fluid_frame(f),
-            None => Ok(()),
+        set_time(rec, header);
+        let result = match frame {
+            Frame::Cell(c) => self.cell_frame(header, c),
+            Frame::Fluid(f) => self.fluid_frame(header, f),
+            Frame::Topology(_) | Frame::Event(_) => Ok(()),
         };
         match result {
             Ok(()) => self.frames_pending += 1,
-            Err(e) => {
-                self.error.get_or_insert(format!("logging to {}: {e}", self.path.display()));
+            Err(source) => {
+                self.error.get_or_insert(RrdError::Log { path: self.path.clone(), source });
                 self.frames_lost += 1;
             }
         }
@@ -201,25 +253,30 @@ impl RrdSink {
         }
     }
 
-    fn cell_frame(&mut self, f: &ReceivedFrame) -> Result<(), rerun::RecordingStreamError> {
+    /// Logs the membrane's triangles once (static) and keeps the marked vertices.
+    fn topology(&mut self, t: &Topology) {
+        self.marked_vertices = Some(t.marked_vertices.map(|v| v as usize));
+        let Some(rec) = &self.rec else { return };
+        let triangles = rerun::Mesh3D::update_fields().with_triangle_indices(t.triangles.iter().map(|t| (t[0], t[1], t[2])));
+        if let Err(source) = rec.log_static(paths::MEMBRANE, &triangles) {
+            self.error.get_or_insert(RrdError::Log { path: self.path.clone(), source });
+        }
+    }
+
+    fn cell_frame(&mut self, h: &FrameHeader, c: &CellState) -> Result<(), rerun::RecordingStreamError> {
         let rec = self.rec.as_ref().expect("open");
-        let h = &f.header;
-        let nv = h.cell.vertices as usize;
-        let (pos, rest) = f.payload.split_at((3 * nv).min(f.payload.len()));
-        let (strain, rest) = rest.split_at(nv.min(rest.len()));
-        let (speed, cytosol) = rest.split_at(nv.min(rest.len()));
-        let vertices: Vec<[f32; 3]> = pos.chunks_exact(3).map(um).collect();
+        let p = &c.payload;
+        let vertices: Vec<[f32; 3]> = p.positions_m.chunks_exact(3).map(um).collect();
         let colors: Vec<rerun::Color> = match self.setup.color_by {
-            ColorField::AreaStrain => strain.iter().map(|s| diverging(s / AREA_STRAIN_RANGE)).collect(),
+            ColorField::AreaStrain => p.area_strain.iter().map(|s| diverging(s / AREA_STRAIN_RANGE)).collect(),
             ColorField::RelativeSpeed => {
-                let top = speed.iter().cloned().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
-                speed.iter().map(|s| sequential(s / top)).collect()
+                let top = p.relative_speed_m_s.iter().cloned().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+                p.relative_speed_m_s.iter().map(|s| sequential(s / top)).collect()
             }
-            ColorField::Uniform => vec![rerun::Color::from_rgb(200, 60, 60); nv],
+            ColorField::Uniform => vec![rerun::Color::from_rgb(200, 60, 60); vertices.len()],
         };
         rec.log(paths::MEMBRANE, &rerun::Mesh3D::update_fields().with_vertex_positions(vertices.clone()).with_vertex_colors(colors))?;
-        let marked = cell_proc::shape::marked_vertices(nv);
-        if nv > 0 {
+        if let Some(marked) = self.marked_vertices.filter(|m| m.iter().all(|&v| v < vertices.len())) {
             rec.log(
                 paths::MARKED,
                 &rerun::Points3D::new(marked.iter().map(|&v| vertices[v]))
@@ -228,55 +285,59 @@ impl RrdSink {
                     .with_colors([rerun::Color::from_rgb(20, 160, 20), rerun::Color::from_rgb(230, 160, 0)]),
             )?;
         }
-        if !cytosol.is_empty() {
-            rec.log(paths::CYTOSOL, &rerun::Points3D::new(cytosol.chunks_exact(3).map(um)).with_radii([0.08f32]))?;
+        if !p.cytosol_m.is_empty() {
+            rec.log(paths::CYTOSOL, &rerun::Points3D::new(p.cytosol_m.chunks_exact(3).map(um)).with_radii([0.08f32]))?;
         }
-        let c = h.cell.centroid_m;
-        let c0 = *self.first_centroid.get_or_insert(c);
-        self.trail.push(um(&c));
+        let s = &c.scalars;
+        let centroid = s.centroid_m;
+        let c0 = *self.first_centroid.get_or_insert(centroid);
+        self.trail.push(um(&centroid));
         rec.log(paths::CENTROID_TRAIL, &rerun::LineStrips3D::new([self.trail.clone()]))?;
         let scalar = |path: &str, v: f64| rec.log(path, &rerun::Scalars::new([v]));
-        if h.source() == Some(FrameSource::Stretch) {
-            if h.step > 0 {
-                scalar("stretch/force_n", h.stretch.force_n)?;
-                scalar("stretch/axial_diameter_m", h.stretch.axial_diameter_m)?;
-                scalar("stretch/transverse_diameter_m", h.stretch.transverse_diameter_m)?;
+        match &c.stretch {
+            Some(stretch) => {
+                if h.step > 0 {
+                    scalar("stretch/force_n", stretch.force_n)?;
+                    scalar("stretch/axial_diameter_m", stretch.axial_diameter_m)?;
+                    scalar("stretch/transverse_diameter_m", stretch.transverse_diameter_m)?;
+                }
             }
-        } else {
-            scalar("series/centroid_dx_m", c[0] - c0[0])?;
-            scalar("series/centroid_dy_m", c[1] - c0[1])?;
-            scalar("series/centroid_dz_m", c[2] - c0[2])?;
+            None => {
+                scalar("series/centroid_dx_m", centroid[0] - c0[0])?;
+                scalar("series/centroid_dy_m", centroid[1] - c0[1])?;
+                scalar("series/centroid_dz_m", centroid[2] - c0[2])?;
+            }
         }
-        scalar("series/area_rel_err", h.cell.area_rel_err)?;
-        scalar("series/volume_rel_err", h.cell.volume_rel_err)?;
-        for (name, e) in ENERGY_TERMS.iter().zip(h.cell.energy_j) {
+        scalar("series/area_rel_err", s.area_rel_err)?;
+        scalar("series/volume_rel_err", s.volume_rel_err)?;
+        for (name, e) in ENERGY_TERMS.iter().zip(s.energy_j) {
             scalar(&format!("series/energy/{name}_j"), e)?;
         }
         if h.frame > 0 {
-            scalar("series/cell_step_wall_s", h.cell.step_wall_s)?;
-            if h.source() == Some(FrameSource::Cell) {
-                scalar("series/exchange_wall_s", h.cell.exchange_wall_s)?;
+            scalar("series/cell_step_wall_s", s.step_wall_s)?;
+            if c.stretch.is_none() {
+                scalar("series/exchange_wall_s", s.exchange_wall_s)?;
             }
         }
         Ok(())
     }
 
-    fn fluid_frame(&mut self, f: &ReceivedFrame) -> Result<(), rerun::RecordingStreamError> {
+    fn fluid_frame(&mut self, h: &FrameHeader, f: &FluidState) -> Result<(), rerun::RecordingStreamError> {
         let rec = self.rec.as_ref().expect("open");
-        let h = &f.header.fluid;
+        let s = &f.scalars;
         let scalar = |path: &str, v: f64| rec.log(path, &rerun::Scalars::new([v]));
-        scalar("series/inflow_velocity_m_s", h.inflow_velocity_m_s)?;
-        scalar("series/pressure_drop_pa", h.pressure_drop_pa)?;
-        scalar("series/max_divergence_1_s", h.max_divergence_1_s)?;
-        if f.header.frame > 0 {
-            scalar("series/fluid_step_wall_s", h.step_wall_s)?;
+        scalar("series/inflow_velocity_m_s", s.inflow_velocity_m_s)?;
+        scalar("series/pressure_drop_pa", s.pressure_drop_pa)?;
+        scalar("series/max_divergence_1_s", s.max_divergence_1_s)?;
+        if h.frame > 0 {
+            scalar("series/fluid_step_wall_s", s.step_wall_s)?;
         }
-        let dims = h.dims.map(|d| d as usize);
-        if dims.iter().product::<usize>() == 0 || f.payload.len() != 3 * dims.iter().product::<usize>() {
+        let velocity = &f.payload.velocity_m_s;
+        if velocity.is_empty() {
             return Ok(());
         }
-        let field = LatticeField { origin_m: h.origin_m, spacing_m: h.spacing_m, dims, data: &f.payload };
-        for (path, strips) in comoving_streamlines(&field, h.cell_centroid_m, h.cell_velocity_m_s, self.setup.diameter_m) {
+        let field = LatticeField { origin_m: s.origin_m, spacing_m: s.spacing_m, dims: s.dims.map(|d| d as usize), data: velocity };
+        for (path, strips) in comoving_streamlines(&field, s.cell_centroid_m, s.cell_velocity_m_s, self.setup.diameter_m) {
             let strips: Vec<Vec<[f32; 3]>> = strips.iter().filter(|s| s.len() > 1).map(|s| s.iter().map(|p| um(p)).collect()).collect();
             rec.log(path, &rerun::LineStrips3D::new(strips).with_radii([0.03f32]))?;
         }
@@ -284,12 +345,11 @@ impl RrdSink {
     }
 
     /// Flushes and closes the file (its footer is written when the stream is dropped).
-    /// Returns the file's size in bytes.
-    pub fn finish(mut self) -> (u64, Option<String>, u64, u64) {
+    pub fn finish(mut self) -> RrdSummary {
         self.checked_flush();
         self.rec = None;
-        let size = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
-        (size, self.error.take(), self.frames_written, self.frames_lost)
+        let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+        RrdSummary { bytes, error: self.error.take(), frames_written: self.frames_written, frames_lost: self.frames_lost }
     }
 }
 

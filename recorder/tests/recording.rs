@@ -66,6 +66,13 @@ fn a_recorded_coupled_run_holds_the_mesh_series_streamlines_and_events() {
         assert_eq!(s["results"][name]["frames"]["published"], 16);
         assert_eq!(s["results"][name]["frames"]["dropped"], 0);
     }
+    // Info frames, numbered apart from the states: the cell's topology, and the fluid's
+    // two phase changes (ramp from t = 0, plateau at 0.2 ms).
+    for (src, name, info) in [("cell", "cell-proc", 1), ("fluid", "fluid-proc", 2)] {
+        assert_eq!(s["results"][name]["frames"]["info_published"], info, "{src}: {s}");
+        assert_eq!(rec["streams"][src]["info_received"], info, "{src}: {rec}");
+        assert_eq!(rec["streams"][src]["info_lost"], 0, "{src}: {rec}");
+    }
     let bytes = rec["rrd"]["bytes"].as_u64().unwrap();
     assert_eq!(bytes, std::fs::metadata(&rrd).unwrap().len());
     assert!(rec["rrd"]["bytes_per_simulated_ms"].as_f64().unwrap() > 0.0);
@@ -150,6 +157,11 @@ fn a_recorded_coupled_run_holds_the_mesh_series_streamlines_and_events() {
     let vtkio::model::Piece::Inline(piece) = &pieces[0] else { panic!() };
     let pts: Vec<f64> = piece.points.clone().cast_into().unwrap();
     assert_eq!(pts.len(), 1500);
+    // The triangles of the topology frame.
+    match &piece.polys {
+        Some(vtkio::model::VertexNumbers::XML { connectivity, offsets }) => assert_eq!((connectivity.len(), offsets.len()), (3 * 996, 996)),
+        p => panic!("{p:?}"),
+    }
     for (p, q) in pts.chunks(3).zip(&fin) {
         for c in 0..3 {
             close(p[c], q[c], 1e-15, "vtp point (m)");
@@ -243,10 +255,13 @@ fn a_stretching_run_records_the_mesh_at_each_force_level() {
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out);
     assert_eq!(s["processes"], serde_json::json!(["cell-proc", "rbc-recorder"]));
+    assert_eq!(s["results"]["cell-proc"]["frames"]["info_published"], 1, "the topology");
     let rec = Recording::open(&out.join("s.rrd")).unwrap();
-    // The unloaded start and one mesh per level.
+    // The unloaded start and one mesh per level, with the topology's triangles and markers.
     let meshes = rec.rows(paths::MEMBRANE, "Mesh3D:vertex_positions");
     assert_eq!(meshes.iter().map(|m| m.step.unwrap()).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+    assert_eq!(rec.rows(paths::MEMBRANE, "Mesh3D:triangle_indices").len(), 1);
+    assert_eq!(rec.rows(paths::MARKED, "Points3D:positions").len(), 4);
     let rows = csv_rows(&out.join("stretch.csv"));
     let force = rec.scalars("stretch/force_n");
     let axial = rec.scalars("stretch/axial_diameter_m");

@@ -51,8 +51,8 @@ fn main() {
     }
     let _ = ctrlc::set_handler(|| recorder::record::STOP.store(true, std::sync::atomic::Ordering::SeqCst));
     let run_id = args.run_id.clone();
-    scene::participant::run_participant("rbc-recorder", &args, |scene, scene_path, out| {
+    scene::participant::run_participant("rbc-recorder", &args, |scene, _scene_path, out| {
         let id = run_id.as_deref().ok_or("the recorder needs --run-id (the run whose frames it records)")?;
-        recorder::record::run_recorder(scene, scene_path, out, id)
+        recorder::record::run_recorder(scene, out, id).map_err(|e| e.to_string())
     })
 }
