@@ -6,8 +6,8 @@
 //! carry, read back as the typed frames of `ipc::frames` (states, the membrane's
 //! topology, the producers' events); it depends on no solver crate. It writes:
 //!
-//! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in the
-//!   README), with co-moving streamlines computed here from the fluid's flow window
+//! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in
+//!   docs/recording.md), with co-moving streamlines computed here from the fluid's flow window
 //!   ([`streamlines`]);
 //! * a ParaView export ([`vtk`]).
 //!

@@ -4,7 +4,7 @@
 //! levels done) and `sim_time` (simulated seconds). Geometry is logged in micrometres
 //! under `world_um/` (rerun's 3-D view works at the scale of its units; metres would put
 //! the cell at 1e-5), scalars in SI with the unit in the entity name. Entity paths (the
-//! README's table lists the same):
+//! entity table of docs/recording.md lists the same):
 //!
 //! | path | archetype | what |
 //! |---|---|---|
