@@ -19,7 +19,6 @@ pub mod containment;
 pub mod coupled;
 pub mod dpd;
 pub mod forces;
-pub mod frame;
 pub mod geometry;
 pub mod mesh;
 pub mod model;

@@ -252,8 +252,137 @@ pub fn coarse_grain(fine: &SpringParams, nv_fine: usize, nv_coarse: usize, m: f6
     SpringParams { l0: fine.l0 * s, l_max: fine.l_max * s, p: fine.p / s, k_p: fine.k_p * s.powf(m + 1.0) }
 }
 
+/// The reference (stress-free) state of the springs and triangles. Stress-free: each edge
+/// rests at its own initial length and each triangle keeps its own area; otherwise every
+/// edge rests at the ideal-lattice length for this area, l0 = √(4A0/(√3(2Nv−4))), and
+/// every triangle at A0/N_t.
+fn reference_state(cell: &CellSpec, mesh: &Mesh, a0: f64, mu0: f64, kbt: f64) -> (Vec<SpringParams>, Vec<f64>) {
+    let nv = mesh.vertices.len();
+    let (x0, m) = (1.0 / cell.max_extension_ratio, cell.pow_exponent);
+    let lengths: Vec<f64> = mesh.edges.iter().map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm()).collect();
+    let springs: Vec<SpringParams> = if cell.stress_free {
+        lengths.iter().map(|&l| SpringParams::for_shear_modulus(l, x0, m, mu0, kbt)).collect()
+    } else {
+        let l = (4.0 * a0 / (3f64.sqrt() * (2.0 * nv as f64 - 4.0))).sqrt();
+        vec![SpringParams::for_shear_modulus(l, x0, m, mu0, kbt); lengths.len()]
+    };
+    let triangle_areas: Vec<f64> = if cell.stress_free {
+        mesh.triangles.iter().map(|t| triangle_area(&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]])).collect()
+    } else {
+        vec![a0 / mesh.triangles.len() as f64; mesh.triangles.len()]
+    };
+    (springs, triangle_areas)
+}
+
+/// θ0 of every dihedral, as `cell.spontaneous_angle` asks.
+fn spontaneous_angles(cell: &CellSpec, mesh: &Mesh) -> Vec<f64> {
+    let n = mesh.dihedrals.len();
+    match cell.spontaneous_angle {
+        SpontaneousAngle::Sphere => vec![sphere_theta0(mesh.vertices.len()); n],
+        SpontaneousAngle::Fixed(a) => vec![a.si(); n],
+        SpontaneousAngle::Initial => {
+            let x = &mesh.vertices;
+            mesh.dihedrals.iter().map(|d| dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect()
+        }
+    }
+}
+
+impl MembraneParams {
+    /// The membrane's parameters in model units, with the spreads of the per-element ones.
+    fn from_spec(cell: &CellSpec, units: &UnitSystem, shape: MembraneShape, springs: &[SpringParams], theta0: &[f64], kbt: f64) -> Self {
+        let mu0 = units.modulus(cell.shear_modulus.si());
+        let ka = units.modulus(cell.global_area_modulus.si());
+        let kd = units.modulus(cell.local_area_modulus.si());
+        let kb = cell.bending_modulus.si() / units.energy_j;
+        let eta_m = units.surface_viscosity(cell.membrane_viscosity.si());
+        let (gamma_t, gamma_c) = MembraneViscosity::gammas_for_viscosity(eta_m);
+        let big_k = 2.0 * mu0 + ka + kd;
+        MembraneParams {
+            nv: shape.nv,
+            kbt,
+            mu0,
+            area_compression_modulus: big_k,
+            young_modulus: 4.0 * big_k * mu0 / (big_k + mu0),
+            x0: 1.0 / cell.max_extension_ratio,
+            m: cell.pow_exponent,
+            l0: Spread::of(springs.iter().map(|s| s.l0)),
+            l_max: Spread::of(springs.iter().map(|s| s.l_max)),
+            p: Spread::of(springs.iter().map(|s| s.p)),
+            k_p: Spread::of(springs.iter().map(|s| s.k_p)),
+            kb,
+            kc: 3f64.sqrt() / 2.0 * kb,
+            theta0: Spread::of(theta0.iter().copied()),
+            ka,
+            kd,
+            kv: units.pressure(cell.volume_modulus.si()),
+            a0: shape.a0,
+            v0: shape.v0,
+            eta_m,
+            gamma_t,
+            gamma_c,
+            contact_stiffness: units.modulus(cell.contact_stiffness.si()),
+            contact_distance: cell.contact_distance.si() / units.length_m,
+            vertex_mass: 1.0,
+        }
+    }
+}
+
+/// Vertex count, area and volume of the initial mesh (model units).
+#[derive(Clone, Copy)]
+struct MembraneShape {
+    nv: usize,
+    a0: f64,
+    v0: f64,
+}
+
+impl CytosolParams {
+    /// The DPD cytosol of `cy` in a membrane of `shape` (model units).
+    fn from_spec(cy: &scene::CytosolSpec, units: &UnitSystem, shape: MembraneShape, kbt: f64) -> Result<Self, ModelError> {
+        let n = cy.particles as f64 / shape.v0;
+        let rc = cy.cutoff.si() / units.length_m;
+        let mu = units.viscosity(cy.viscosity.si());
+        let gamma = DpdParams::gamma_for_viscosity(mu, n, kbt, rc, cy.weight_exponent, 1.0).ok_or(ModelError::Invalid {
+            key: "cell.cytosol.viscosity",
+            message: format!(
+                "no DPD friction γ reaches {mu:.4} model units (= {} Pa s) at density {n:.3} and r_c = {rc:.3}; raise particles or cutoff",
+                cy.viscosity.si()
+            ),
+        })?;
+        let force = |f: f64| f / units.force_n;
+        let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
+        // A cytosol particle next to the membrane sees ~σ_v π r_c² vertices (σ_v = Nv/A0)
+        // instead of ~n 4π/3 r_c³ cytosol neighbours. Scaling γ and a by their ratio
+        // gives the wall the bulk's friction and repulsion at every Nv (without it the
+        // wall repels twice as hard at Nv = 1000 as at 500 and no particle reaches the
+        // membrane), and keeps the friction limit γ_total dt/m independent of Nv.
+        // The friction is scaled to the missing half of the cut-off sphere only: a
+        // particle at the wall lacks half its bulk neighbours, and the membrane
+        // vertices stand in for those. With the whole sphere's friction the wall
+        // layer dissipates like extra fluid: a straining coupled membrane then sees
+        // 9.3 mPa s for a 6 mPa s cytosol, with the half 5.9 mPa s
+        // (`cell-proc/tests/cell/coupled_cytosol.rs`); without wall friction the cytosol
+        // slips (0.4 mPa s).
+        let wall_neighbours = shape.nv as f64 / shape.a0 * std::f64::consts::PI * rc * rc;
+        let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
+        let wall_scale = bulk_neighbours / wall_neighbours;
+        let membrane_dpd = DpdParams { a: force(cy.membrane_repulsion.si()) * wall_scale, gamma: gamma * 0.5 * wall_scale, ..dpd.clone() };
+        let predicted_viscosity = dpd.viscosity(n);
+        Ok(CytosolParams {
+            particles: cy.particles,
+            number_density: n,
+            dpd,
+            membrane_dpd,
+            predicted_viscosity,
+            bulk_neighbours,
+            wall_neighbours,
+            target_viscosity: mu,
+        })
+    }
+}
+
 impl CellModel {
-    /// Builds the model of the scene's cell.
+    /// Builds the model of the scene's cell: units, mesh, reference state, membrane and
+    /// cytosol parameters, the time step.
     pub fn from_scene(scene: &Scene) -> Result<Self, ModelError> {
         let cell = scene.cell.as_ref().ok_or(ModelError::NoCell)?;
         let units = UnitSystem::from_scene(scene, cell);
@@ -262,110 +391,14 @@ impl CellModel {
             scene::CellShape::EvansFung => Mesh::evans_fung(cell.vertices, d)?,
             scene::CellShape::Sphere => Mesh::sphere(cell.vertices, 0.5 * d)?,
         };
-        let nv = mesh.vertices.len();
         let kbt = BOLTZMANN * cell.temperature.si() / units.energy_j;
-        let mu0 = units.modulus(cell.shear_modulus.si());
-        let x0 = 1.0 / cell.max_extension_ratio;
-        let m = cell.pow_exponent;
-        let lengths: Vec<f64> = mesh.edges.iter().map(|e| (mesh.vertices[e[1]] - mesh.vertices[e[0]]).norm()).collect();
         let (a0, v0) = area_and_volume(&mesh.vertices, &mesh.triangles);
-        // Stress-free: each edge rests at its own initial length; otherwise every edge rests
-        // at the ideal-lattice length for this area, l0 = √(4A0/(√3(2Nv−4))).
-        let springs: Vec<SpringParams> = if cell.stress_free {
-            lengths.iter().map(|&l| SpringParams::for_shear_modulus(l, x0, m, mu0, kbt)).collect()
-        } else {
-            let l = (4.0 * a0 / (3f64.sqrt() * (2.0 * nv as f64 - 4.0))).sqrt();
-            vec![SpringParams::for_shear_modulus(l, x0, m, mu0, kbt); lengths.len()]
-        };
-        let triangle_areas: Vec<f64> = if cell.stress_free {
-            mesh.triangles.iter().map(|t| triangle_area(&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]])).collect()
-        } else {
-            vec![a0 / mesh.triangles.len() as f64; mesh.triangles.len()]
-        };
-        let ka = units.modulus(cell.global_area_modulus.si());
-        let kd = units.modulus(cell.local_area_modulus.si());
-        let kv = units.pressure(cell.volume_modulus.si());
-        let kb = cell.bending_modulus.si() / units.energy_j;
-        let dihedral_theta0: Vec<f64> = match cell.spontaneous_angle {
-            SpontaneousAngle::Sphere => vec![sphere_theta0(nv); mesh.dihedrals.len()],
-            SpontaneousAngle::Fixed(a) => vec![a.si(); mesh.dihedrals.len()],
-            SpontaneousAngle::Initial => {
-                let x = &mesh.vertices;
-                mesh.dihedrals.iter().map(|d| dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect()
-            }
-        };
-        let eta_m = units.surface_viscosity(cell.membrane_viscosity.si());
-        let (gamma_t, gamma_c) = MembraneViscosity::gammas_for_viscosity(eta_m);
-        let big_k = 2.0 * mu0 + ka + kd;
-        let membrane = MembraneParams {
-            nv,
-            kbt,
-            mu0,
-            area_compression_modulus: big_k,
-            young_modulus: 4.0 * big_k * mu0 / (big_k + mu0),
-            x0,
-            m,
-            l0: Spread::of(springs.iter().map(|s| s.l0)),
-            l_max: Spread::of(springs.iter().map(|s| s.l_max)),
-            p: Spread::of(springs.iter().map(|s| s.p)),
-            k_p: Spread::of(springs.iter().map(|s| s.k_p)),
-            kb,
-            kc: 3f64.sqrt() / 2.0 * kb,
-            theta0: Spread::of(dihedral_theta0.iter().copied()),
-            ka,
-            kd,
-            kv,
-            a0,
-            v0,
-            eta_m,
-            gamma_t,
-            gamma_c,
-            contact_stiffness: units.modulus(cell.contact_stiffness.si()),
-            contact_distance: cell.contact_distance.si() / units.length_m,
-            vertex_mass: 1.0,
-        };
+        let shape = MembraneShape { nv: mesh.vertices.len(), a0, v0 };
+        let (springs, triangle_areas) = reference_state(cell, &mesh, a0, units.modulus(cell.shear_modulus.si()), kbt);
+        let dihedral_theta0 = spontaneous_angles(cell, &mesh);
+        let membrane = MembraneParams::from_spec(cell, &units, shape, &springs, &dihedral_theta0, kbt);
         let cytosol = match &cell.cytosol {
-            Some(cy) if cy.enabled => {
-                let n = cy.particles as f64 / v0;
-                let rc = cy.cutoff.si() / units.length_m;
-                let mu = units.viscosity(cy.viscosity.si());
-                let gamma = DpdParams::gamma_for_viscosity(mu, n, kbt, rc, cy.weight_exponent, 1.0).ok_or(ModelError::Invalid {
-                    key: "cell.cytosol.viscosity",
-                    message: format!(
-                        "no DPD friction γ reaches {mu:.4} model units (= {} Pa s) at density {n:.3} and r_c = {rc:.3}; raise particles or cutoff",
-                        cy.viscosity.si()
-                    ),
-                })?;
-                let force = |f: f64| f / units.force_n;
-                let dpd = DpdParams { a: force(cy.repulsion.si()), gamma, kbt, rc, k: cy.weight_exponent, mass: 1.0 };
-                // A cytosol particle next to the membrane sees ~σ_v π r_c² vertices (σ_v = Nv/A0)
-                // instead of ~n 4π/3 r_c³ cytosol neighbours. Scaling γ and a by their ratio
-                // gives the wall the bulk's friction and repulsion at every Nv (without it the
-                // wall repels twice as hard at Nv = 1000 as at 500 and no particle reaches the
-                // membrane), and keeps the friction limit γ_total dt/m independent of Nv.
-                // The friction is scaled to the missing half of the cut-off sphere only: a
-                // particle at the wall lacks half its bulk neighbours, and the membrane
-                // vertices stand in for those. With the whole sphere's friction the wall
-                // layer dissipates like extra fluid: a straining coupled membrane then sees
-                // 9.3 mPa s for a 6 mPa s cytosol, with the half 5.9 mPa s
-                // (`tests/coupled_cytosol.rs`); without wall friction the cytosol slips
-                // (0.4 mPa s).
-                let wall_neighbours = nv as f64 / a0 * std::f64::consts::PI * rc * rc;
-                let bulk_neighbours = n * 4.0 / 3.0 * std::f64::consts::PI * rc.powi(3);
-                let wall_scale = bulk_neighbours / wall_neighbours;
-                let membrane_dpd = DpdParams { a: force(cy.membrane_repulsion.si()) * wall_scale, gamma: gamma * 0.5 * wall_scale, ..dpd.clone() };
-                let predicted_viscosity = dpd.viscosity(n);
-                Some(CytosolParams {
-                    particles: cy.particles,
-                    number_density: n,
-                    dpd,
-                    membrane_dpd,
-                    predicted_viscosity,
-                    bulk_neighbours,
-                    wall_neighbours,
-                    target_viscosity: mu,
-                })
-            }
+            Some(cy) if cy.enabled => Some(CytosolParams::from_spec(cy, &units, shape, kbt)?),
             _ => None,
         };
         // A coupled scene has no run.time_step: its step is the coupling plan's, set with

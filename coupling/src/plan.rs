@@ -80,6 +80,8 @@ pub struct CouplingPlan {
     pub dt_limit: StepLimit,
     /// The membrane's explicit-coupling estimate at safety 1 (its three limits).
     pub cell_estimate: StableStep,
+    /// `coupling.safety` ([`DEFAULT_SAFETY`] when the scene does not set it).
+    pub safety: f64,
     /// `coupling.safety` × the estimate (s): the cell's largest step.
     pub cell_max_dt_s: f64,
     /// `fluid.time_step` (s): the plasma's largest step.
@@ -123,6 +125,10 @@ fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSpec), PlanEr
     }
 }
 
+/// `coupling.safety` of a scene that does not set it: the cell's largest step is half its
+/// explicit-coupling estimate (NUMERICS.md §3).
+pub const DEFAULT_SAFETY: f64 = 0.5;
+
 /// Derives the plan of a coupled scene, with the membrane it was derived from.
 pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let (cell, f, cp) = parts(scene)?;
@@ -148,7 +154,8 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let membrane_viscosity = cp.membrane_viscosity.unwrap_or(true);
     membrane.enable_local_implicit(viscous, friction, membrane_viscosity);
     let cell_estimate = membrane.stable_step_s(mu, lambda, 1.0);
-    let cell_max_dt_s = cp.safety.unwrap_or(0.5) * cell_estimate.step_s;
+    let safety = cp.safety.unwrap_or(DEFAULT_SAFETY);
+    let cell_max_dt_s = safety * cell_estimate.step_s;
     let fluid_max_dt_s = f.time_step.si();
     let (dt_s, dt_limit) = if cell_max_dt_s <= fluid_max_dt_s { (cell_max_dt_s, StepLimit::Cell) } else { (fluid_max_dt_s, StepLimit::Fluid) };
     membrane.set_step_s(dt_s);
@@ -158,6 +165,7 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
         dt_s,
         dt_limit,
         cell_estimate,
+        safety,
         cell_max_dt_s,
         fluid_max_dt_s,
         steps: scene::steps_for(f.duration.si(), dt_s),

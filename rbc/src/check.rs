@@ -207,7 +207,7 @@ pub fn describe(scene: &Scene, path: &Path) -> Result<String, CheckError> {
 fn describe_coupling(scene: &Scene, path: &Path, s: &mut String) -> Result<(), CheckError> {
     let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) else { return Ok(()) };
     let Derived { plan, membrane } = coupling::derive(scene).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
-    let safety = cp.safety.unwrap_or(0.5);
+    let safety = plan.safety;
     let lambda = plan.viscosity_ratio;
     let grid_lambda = plan.grid_viscosity_ratio;
     let est = plan.cell_estimate;

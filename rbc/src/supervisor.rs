@@ -23,7 +23,7 @@ pub fn binary_path(p: Participant) -> PathBuf {
 /// Waits for every child; once one has failed (non-zero exit) while others still run,
 /// those get [`GRACE`] to notice through the transport and stop on their own, then are
 /// killed. Records each exit status.
-fn watch(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) -> Watched {
+fn watch(children: &mut [Child]) -> Watched {
     let mut failed_at: Option<Instant> = None;
     loop {
         if INTERRUPTED.load(Ordering::SeqCst) {
@@ -67,7 +67,7 @@ enum Watched {
     Interrupted,
 }
 
-fn kill_running(children: &mut [(Participant, std::process::Child, Option<std::process::ExitStatus>)]) {
+fn kill_running(children: &mut [Child]) {
     for (_, child, exit) in children.iter_mut() {
         if exit.is_none() {
             let _ = child.kill();
@@ -105,6 +105,96 @@ pub fn new_run_id() -> String {
     format!("{}-{}", t.as_millis(), std::process::id())
 }
 
+/// A participant process, its role and (once it ended) its exit status.
+type Child = (Participant, std::process::Child, Option<std::process::ExitStatus>);
+
+/// How the participants of one run are started: the same scene, overrides, run id and
+/// output folder for each.
+struct Launch<'a> {
+    scene_path: &'a Path,
+    overrides: &'a [String],
+    out: &'a Path,
+    run_id: &'a str,
+    /// The scene records: the solvers publish frames (`--frames`).
+    records: bool,
+}
+
+impl Launch<'_> {
+    /// Starts participant `p` (its stale report removed first); the error says which binary
+    /// could not start and why.
+    fn start(&self, p: Participant) -> Result<std::process::Child, String> {
+        let bin = binary_path(p);
+        let _ = std::fs::remove_file(self.out.join(format!("{}.json", p.binary())));
+        let mut cmd = Command::new(&bin);
+        cmd.arg("--scene").arg(self.scene_path).arg("--out").arg(self.out).arg("--participant").arg("--run-id").arg(self.run_id);
+        for o in self.overrides {
+            cmd.arg("--set").arg(o);
+        }
+        if self.records && p != Participant::Recorder {
+            cmd.arg("--frames");
+        }
+        cmd.spawn().map_err(|e| format!("{}: could not start {}: {e}", p.binary(), bin.display()))
+    }
+}
+
+/// Waits for the recorder once the solvers have ended: it finishes on its own once their
+/// streams have ended; after [`RECORDER_STOP_AFTER`] it is asked to stop (a stream whose
+/// solver never opened it would keep it waiting: it drains what is queued, closes its
+/// files and reports); after [`RECORDER_GRACE`] it is killed.
+fn wait_for_recorder(child: &mut std::process::Child) -> Option<std::process::ExitStatus> {
+    let ended = Instant::now();
+    let mut asked_to_stop = false;
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) => return Some(status),
+            _ if ended.elapsed() > RECORDER_GRACE => {
+                let _ = child.kill();
+                return child.wait().ok();
+            }
+            _ => {
+                if !asked_to_stop && ended.elapsed() > RECORDER_STOP_AFTER {
+                    asked_to_stop = true;
+                    // SAFETY: kill(2) with the child's pid, which has not been reaped.
+                    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+                }
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+        }
+    }
+}
+
+/// Reads each participant's report into the summary: the most steps, the first solver
+/// status that is not ok, each message and each result. A solver without a report fails
+/// the run; a recorder without one makes the recording incomplete, not the results.
+fn collect_reports(children: &[Child], out: &Path, summary: &mut RunSummary, messages: &mut Vec<String>) {
+    for (p, _, exit) in children {
+        let report_path = out.join(format!("{}.json", p.binary()));
+        let report: Option<scene::ParticipantReport> = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        let how = || exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
+        match report {
+            Some(r) => {
+                summary.steps = summary.steps.max(r.steps);
+                // A failed recording is reported in the message and under results; the
+                // solvers' results are whole and keep their status.
+                if r.status != Status::Ok && summary.status == Status::Ok && *p != Participant::Recorder {
+                    summary.status = r.status;
+                }
+                messages.push(format!("{}: {}", p.binary(), r.message));
+                if let serde_json::Value::Object(map) = &mut summary.results {
+                    map.insert(p.binary().to_string(), r.results);
+                }
+            }
+            None if *p == Participant::Recorder => {
+                messages.push(format!("{} {} without a report: the recording is incomplete", p.binary(), how()));
+            }
+            None => {
+                summary.status = Status::Failed;
+                messages.push(format!("{} {} without a report; results in {} are incomplete", p.binary(), how(), out.display()));
+            }
+        }
+    }
+}
+
 /// Runs the scene's participants to completion and writes `out/summary.json`.
 /// Every outcome — success, instability, a participant that could not start or died —
 /// ends in a summary; the returned summary is the one written.
@@ -123,42 +213,30 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
     };
     let mut messages = Vec::new();
     let records = participants.contains(&Participant::Recorder);
-    let start_one = |p: Participant, messages: &mut Vec<String>| -> Option<std::process::Child> {
-        let bin = binary_path(p);
-        let _ = std::fs::remove_file(out.join(format!("{}.json", p.binary())));
-        let mut cmd = Command::new(&bin);
-        cmd.arg("--scene").arg(scene_path).arg("--out").arg(out).arg("--participant").arg("--run-id").arg(&run_id);
-        for o in overrides {
-            cmd.arg("--set").arg(o);
-        }
-        if records && p != Participant::Recorder {
-            cmd.arg("--frames");
-        }
-        match cmd.spawn() {
-            Ok(child) => Some(child),
-            Err(e) => {
-                messages.push(format!("{}: could not start {}: {e}", p.binary(), bin.display()));
-                None
-            }
-        }
-    };
+    let launch = Launch { scene_path, overrides, out, run_id: &run_id, records };
     // The recorder first, so its subscribers exist when the solvers open their streams.
     let mut recorder = None;
     if records {
-        recorder = start_one(Participant::Recorder, &mut messages);
-        if recorder.is_none() {
-            summary.status = Status::Failed;
+        match launch.start(Participant::Recorder) {
+            Ok(child) => recorder = Some(child),
+            Err(e) => {
+                messages.push(e);
+                summary.status = Status::Failed;
+            }
         }
     }
     // Every solver; a coupled scene's two run side by side and meet through the transport
     // under `run_id`.
     let solvers: Vec<Participant> = participants.iter().copied().filter(|p| *p != Participant::Recorder).collect();
-    let mut children = Vec::new();
+    let mut children: Vec<Child> = Vec::new();
     if summary.status == Status::Ok {
         for p in &solvers {
-            match start_one(*p, &mut messages) {
-                Some(child) => children.push((*p, child, None)),
-                None => summary.status = Status::Failed,
+            match launch.start(*p) {
+                Ok(child) => children.push((*p, child, None)),
+                Err(e) => {
+                    messages.push(e);
+                    summary.status = Status::Failed;
+                }
             }
         }
     }
@@ -169,31 +247,8 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         }
     }
     let watched = watch(&mut children);
-    // The recorder finishes on its own once the solvers' streams have ended (or their
-    // publishers are gone); it gets RECORDER_GRACE to write its backlog.
     if let Some(mut child) = recorder {
-        let ended = Instant::now();
-        let mut asked_to_stop = false;
-        let exit = loop {
-            match child.try_wait() {
-                Ok(Some(status)) => break Some(status),
-                _ if ended.elapsed() > RECORDER_GRACE => {
-                    let _ = child.kill();
-                    break child.wait().ok();
-                }
-                _ => {
-                    // A stream whose solver never opened it (a failed start) would keep the
-                    // recorder waiting: tell it the solvers are gone; it drains what is
-                    // queued, closes its files and reports.
-                    if !asked_to_stop && ended.elapsed() > RECORDER_STOP_AFTER {
-                        asked_to_stop = true;
-                        // SAFETY: kill(2) with the child's pid, which has not been reaped.
-                        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
-                    }
-                    std::thread::sleep(std::time::Duration::from_millis(20));
-                }
-            }
-        };
+        let exit = wait_for_recorder(&mut child);
         children.push((Participant::Recorder, child, exit));
     }
     if watched != Watched::Ended && (scene.coupling.is_some() || records) {
@@ -210,33 +265,7 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
             out.display()
         ));
     }
-    for (p, _, exit) in &children {
-        let report_path = out.join(format!("{}.json", p.binary()));
-        let report: Option<scene::ParticipantReport> = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
-        match report {
-            Some(r) => {
-                summary.steps = summary.steps.max(r.steps);
-                // A failed recording is reported in the message and under results; the
-                // solvers' results are whole and keep their status.
-                if r.status != Status::Ok && summary.status == Status::Ok && *p != Participant::Recorder {
-                    summary.status = r.status;
-                }
-                messages.push(format!("{}: {}", p.binary(), r.message));
-                if let serde_json::Value::Object(map) = &mut summary.results {
-                    map.insert(p.binary().to_string(), r.results);
-                }
-            }
-            None if *p == Participant::Recorder => {
-                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
-                messages.push(format!("{} {how} without a report: the recording is incomplete", p.binary()));
-            }
-            None => {
-                summary.status = Status::Failed;
-                let how = exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
-                messages.push(format!("{} {how} without a report; results in {} are incomplete", p.binary(), out.display()));
-            }
-        }
-    }
+    collect_reports(&children, out, &mut summary, &mut messages);
     if scene.coupling.is_some() {
         if let Err(e) = coupling::series::join_series(out) {
             messages.push(format!("series.csv not written: {e}"));

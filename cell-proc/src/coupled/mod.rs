@@ -188,13 +188,6 @@ impl CoupledMembrane {
         self.cytosol.iter().flat_map(|c| c.positions().iter().map(|x| (x * l + self.origin_m).into())).collect()
     }
 
-    /// Appends this cell's frame payload (`ipc::frames`: the membrane block, then the
-    /// cytosol's positions) to `out`.
-    pub fn append_frame(&self, out: &mut Vec<f64>) {
-        crate::frame::append_membrane_block(&self.solver, self.origin_m, out);
-        out.extend(self.cytosol_positions_m().into_iter().flatten());
-    }
-
     /// Adds the membrane viscosity (the model's η_m, central form) to the coupled force, treated
     /// semi-implicitly with the local mobility `mobility_m_per_n_s` (m/(N s); the module
     /// docs: 1/(6πμh) for a grid spacing h in plasma of viscosity μ). For a membrane
