@@ -3,7 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-/// The directory cargo put the workspace binaries in (next to the test's `deps/`).
+/// The directory cargo put the workspace binaries in (next to the test's `deps/`). The
+/// README's test command builds every one of them fresh: cargo builds a package's
+/// binaries for that package's integration tests, and each binary's package has one
+/// (`rbc/tests`, `participants/tests`, `recorder/tests`, `ipc/tests`). Running this crate
+/// alone (`-p workspace-tests`) uses whatever was built last.
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe.parent().and_then(Path::parent).expect("target directory");
