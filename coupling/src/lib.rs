@@ -9,11 +9,12 @@
 //!   a [`step::PlasmaLink`] (in process: [`step::InProcess`]; across processes: the
 //!   participants' iceoryx2 link), so both kinds of run are one loop;
 //! - [`observe`] and [`series`]: what a run measures of its membrane and the formats of
-//!   the files it writes.
+//!   the files it writes; [`groups`]: the paper's dimensionless groups of the scene.
 //!
 //! This crate links no iceoryx2: the transport lives in `ipc`, the processes in
 //! `participants`.
 
+pub mod groups;
 pub mod observe;
 pub mod plan;
 pub mod series;

@@ -118,7 +118,7 @@ pub struct Derived {
     pub membrane: CoupledMembrane,
 }
 
-fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSpec), PlanError> {
+pub(crate) fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSpec), PlanError> {
     match (&scene.cell, &scene.fluid, &scene.coupling) {
         (Some(c), Some(f), Some(cp)) => Ok((c, f, cp)),
         _ => Err(PlanError::NotCoupled),

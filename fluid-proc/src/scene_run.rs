@@ -157,7 +157,17 @@ impl Drive {
         }
     }
 
-    /// The largest |driving velocity| over the run (m/s), a scale for error measures.
+    /// The paper's peak mean shear rate γ̄ (1/s): max|U|/L_z for the channels
+    /// ([`Waveform::peak_shear_rate`]), |γ̇| for the shear box.
+    pub fn peak_shear_rate(&self, lz: f64) -> f64 {
+        match self {
+            Drive::FlowRate(w) | Drive::Inflow(w, _) => w.peak_shear_rate(lz),
+            Drive::Shear { rate, .. } => rate.abs(),
+        }
+    }
+
+    /// The largest |driving velocity| over the run (m/s): the bulk velocity's peak for the
+    /// channels, the wall speed γ̇ L_z/2 for the shear box; a scale for error measures.
     pub fn peak_velocity(&self, lz: f64) -> f64 {
         match self {
             Drive::FlowRate(w) | Drive::Inflow(w, _) => w.peak_velocity(),
@@ -184,6 +194,12 @@ impl Drive {
             }
         }
     }
+}
+
+/// The drive of the scene's `[fluid]` (waveform or shear), without building a solver.
+pub fn drive(scene: &Scene, scene_path: &Path) -> Result<Drive, SceneError> {
+    let f = fluid_spec(scene, scene_path)?;
+    drive_of(f, &grid_of(f), scene_path)
 }
 
 fn drive_of(f: &FluidSpec, grid: &Grid, scene_path: &Path) -> Result<Drive, SceneError> {

@@ -21,9 +21,11 @@ use crate::{frames_report, report, status_of, write_failure, ParticipantError};
 
 /// Runs the cell side of coupled run `run_id`, publishing recording frames when `frames`.
 /// `Err` only for a scene it cannot run.
-pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
+pub fn run_cell_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
     let Derived { plan, mut membrane } = derive(scene)?;
+    let groups = coupling::groups::of_scene(scene, scene_path, &plan, &membrane)?;
+    eprintln!("cell-proc: {}", groups.line());
     let series = out.join("cell_series.csv");
     let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
     let mut csv = std::io::BufWriter::new(file);
@@ -80,6 +82,7 @@ pub fn run_cell_participant(scene: &Scene, out: &Path, run_id: &str, frames: boo
     let est = plan.cell_estimate;
     let results = serde_json::json!({
         "run_id": run_id,
+        "dimensionless_groups": groups,
         "dt_s": plan.dt_s,
         "dt_limited_by": plan.dt_limit.name(),
         "cell_max_stable_dt_s": plan.cell_max_dt_s,

@@ -163,20 +163,29 @@ fn wait_for_recorder(child: &mut std::process::Child) -> Option<std::process::Ex
     }
 }
 
-/// Reads each participant's report into the summary: the most steps, the first solver
-/// status that is not ok, each message and each result. A solver without a report fails
-/// the run; a recorder without one makes the recording incomplete, not the results.
+/// Reads each participant's report into the summary: the most steps, the solvers'
+/// status, each message and each result. A solver without a report fails the run; a
+/// recorder without one makes the recording incomplete, not the results.
+///
+/// A numerical check that stopped one solver (`unstable`) is the cause of the run's end
+/// even when the other solver then reports `failed` because its peer left: the run is
+/// `unstable` (exit 3), and the side that failed its check is named first.
 fn collect_reports(children: &[Child], out: &Path, summary: &mut RunSummary, messages: &mut Vec<String>) {
-    for (p, _, exit) in children {
-        let report_path = out.join(format!("{}.json", p.binary()));
-        let report: Option<scene::ParticipantReport> = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let read = |p: Participant| -> Option<scene::ParticipantReport> {
+        std::fs::read_to_string(out.join(format!("{}.json", p.binary()))).ok().and_then(|t| serde_json::from_str(&t).ok())
+    };
+    let mut reports: Vec<_> = children.iter().map(|(p, _, exit)| (*p, *exit, read(*p))).collect();
+    // Stable: the unstable side first, the others in start order.
+    reports.sort_by_key(|(_, _, r)| r.as_ref().map(|r| r.status) != Some(Status::Unstable));
+    let mut reportless_solver = false;
+    for (p, exit, report) in reports {
         let how = || exit.map_or("was stopped".to_string(), |e: std::process::ExitStatus| format!("exited with {e}"));
         match report {
             Some(r) => {
                 summary.steps = summary.steps.max(r.steps);
                 // A failed recording is reported in the message and under results; the
                 // solvers' results are whole and keep their status.
-                if r.status != Status::Ok && summary.status == Status::Ok && *p != Participant::Recorder {
+                if r.status != Status::Ok && summary.status == Status::Ok && p != Participant::Recorder {
                     summary.status = r.status;
                 }
                 messages.push(format!("{}: {}", p.binary(), r.message));
@@ -184,14 +193,19 @@ fn collect_reports(children: &[Child], out: &Path, summary: &mut RunSummary, mes
                     map.insert(p.binary().to_string(), r.results);
                 }
             }
-            None if *p == Participant::Recorder => {
+            None if p == Participant::Recorder => {
                 messages.push(format!("{} {} without a report: the recording is incomplete", p.binary(), how()));
             }
             None => {
-                summary.status = Status::Failed;
+                reportless_solver = true;
                 messages.push(format!("{} {} without a report; results in {} are incomplete", p.binary(), how(), out.display()));
             }
         }
+    }
+    // A solver that ended without a report (killed, crashed) fails the run whatever the
+    // other said.
+    if reportless_solver {
+        summary.status = Status::Failed;
     }
 }
 

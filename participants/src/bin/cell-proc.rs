@@ -16,10 +16,5 @@ struct Cli {
 }
 
 fn main() {
-    participants::participant_main(
-        Participant::Cell,
-        &Cli::parse().args,
-        |scene, _path, out, id, frames| participants::cell::run_cell_participant(scene, out, id, frames),
-        participants::run_cell_alone,
-    )
+    participants::participant_main(Participant::Cell, &Cli::parse().args, participants::cell::run_cell_participant, participants::run_cell_alone)
 }

@@ -139,12 +139,34 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     assert!(leftovers.is_empty(), "run resources left: {leftovers:?}");
 }
 
-/// A spherical capsule (radius a = 2 µm, Nv = 500, the cell's WLC–POW network with the
-/// area penalties off, so K = 2G_s: Skalak C = 1/2, whose small-deformation theory is
-/// D = (25/12) Ca, Barthès-Biesel & Rallison 1981) in the middle of a 16 µm shear box
-/// at Ca = μγ̇a/G_s = 0.05, λ = 1: the steady Taylor deformation in the shear plane, on two
-/// grids. Returns (D, deformation at the last two quarter-times).
-fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
+/// A spherical capsule (radius a = 2 µm, the cell's WLC–POW network with the area penalties
+/// off, so K = 2G_s) in the middle of a 16 µm shear box at Ca = μγ̇a/G_s, λ = 1, after 30
+/// membrane relaxation times: its steady Taylor deformation in the shear plane.
+struct Capsule {
+    /// D at the end of the run.
+    d: f64,
+    /// D at three quarters of the run (steadiness).
+    d_before: f64,
+    /// The small-deformation theory's D/Ca for this capsule's K/G_s (Barthès-Biesel &
+    /// Rallison 1981, `shared/reference/CELL-IN-FLOW.md` §4): (5/4)(2 + ν_s)/(1 + ν_s)
+    /// with ν_s = (K − G_s)/(K + G_s); 35/16 for K = 2G_s, 25/12 for K = 3G_s.
+    theory: f64,
+}
+
+impl Capsule {
+    /// (D/Ca) / theory − 1.
+    fn error(&self, ca: f64) -> f64 {
+        self.d / (self.theory * ca) - 1.0
+    }
+}
+
+/// The small-deformation D/Ca of a capsule with area modulus `k` and shear modulus `g`.
+fn taylor_per_ca(k: f64, g: f64) -> f64 {
+    let nu = (k - g) / (k + g);
+    1.25 * (2.0 + nu) / (1.0 + nu)
+}
+
+fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> Capsule {
     let (a, g) = (2e-6, 3.0e-6);
     let rate = ca * g / (MU * a);
     let l = 16e-6;
@@ -158,7 +180,9 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     let mut s = scene::load_scene(&path, &overrides).unwrap();
     s.stretch = None;
     let centre = [0.5 * l; 3];
-    let mut cell = CoupledMembrane::new(CellModel::from_scene(&s).unwrap(), centre, 0.05).unwrap();
+    let model = CellModel::from_scene(&s).unwrap();
+    let theory = taylor_per_ca(model.membrane.area_compression_modulus, model.membrane.mu0);
+    let mut cell = CoupledMembrane::new(model, centre, 0.05).unwrap();
     let dt = cell.stable_step_s(MU, 1.0, 0.5).step_s;
     let h = l / cells as f64;
     let grid = Grid::new([cells; 3], [h; 3]).unwrap();
@@ -191,40 +215,46 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> (f64, f64) {
     assert!(stats.max_force_residual < 1e-12);
     let d_end = deformation(&cell);
     println!(
-        "capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory 25/12 Ca = {:.4})",
+        "capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory {theory:.4} Ca = {:.4})",
         h * 1e6,
-        25.0 / 12.0 * ca
+        theory * ca
     );
-    (d_end, d_before)
+    Capsule { d: d_end, d_before, theory }
 }
 
-/// Small-deformation theory: D = (25/12) Ca (NUMERICS §4, no bending).
-const TAYLOR: f64 = 25.0 / 12.0;
-
 #[test]
-fn a_capsule_in_shear_reaches_the_small_deformation_taylor_value() {
-    // Bending off (the theory has none) and Ca = 0.025 (linear regime).
+fn a_capsule_in_shear_approaches_the_small_deformation_value_as_the_grid_is_refined() {
+    // Bending off (the theory has none), Ca = 0.025 (linear regime), K = 2G_s: theory
+    // D/Ca = 35/16. Membrane and grid refined together (Δs/h about constant): a/h = 4
+    // (Nv = 500, 32³) and a/h = 5.5 (Nv = 1000, 44³).
     let ca = 0.025;
-    let (d, before) = capsule_deformation(32, ca, &["cell.bending_modulus=0 J"]);
-    assert!((d - before).abs() < 0.02 * d, "not steady: {before} -> {d}");
-    let error = (d / (TAYLOR * ca) - 1.0).abs();
-    println!("D/Ca = {:.4} against 25/12 = {TAYLOR:.4}: {:.1} % off", d / ca, 100.0 * error);
-    // The diffuse interface makes the capsule look larger by O(h): +17 % at a/h = 4,
-    // halving with h (the ignored refinement study).
-    assert!(error < 0.20, "D = {d} against {}", TAYLOR * ca);
+    assert!((taylor_per_ca(2.0, 1.0) - 35.0 / 16.0).abs() < 1e-15 && (taylor_per_ca(3.0, 1.0) - 25.0 / 12.0).abs() < 1e-15);
+    let coarse = capsule_deformation(32, ca, &["cell.bending_modulus=0 J"]);
+    let fine = capsule_deformation(44, ca, &["cell.bending_modulus=0 J", "cell.vertices=1000"]);
+    for (name, c) in [("a/h = 4", &coarse), ("a/h = 5.5", &fine)] {
+        assert!((c.d - c.d_before).abs() < 0.02 * c.d, "{name}: not steady: {} -> {}", c.d_before, c.d);
+        assert!((c.theory - 35.0 / 16.0).abs() < 1e-9, "{name}: the model's K = 2μ0 + k_a + k_d is not 2μ0 (k_a = k_d = 0): theory {}", c.theory);
+        println!("{name}: D/Ca = {:.4} against 35/16 = {:.4}: {:+.1} %", c.d / ca, c.theory, 100.0 * c.error(ca));
+    }
+    // The diffuse interface makes the capsule look larger by O(h) (docs/notes/2026-12-13-
+    // capsule-check.md): the error is positive and falls with h. Guards from the measured
+    // run: +11.3 % and +8.5 % (the ignored study: +4.3 % at a/h = 8).
+    assert!(coarse.error(ca) > 0.0 && fine.error(ca) > 0.0, "errors {} {}", coarse.error(ca), fine.error(ca));
+    assert!(fine.error(ca) < coarse.error(ca), "the error does not fall with refinement: {} -> {}", coarse.error(ca), fine.error(ca));
+    assert!(coarse.error(ca) < 0.15 && fine.error(ca) < 0.12, "errors {} {}", coarse.error(ca), fine.error(ca));
 }
 
 #[test]
-#[ignore = "refinement and parameter study of the capsule check (minutes): cargo test --release -p workspace-tests --test coupled -- --ignored --nocapture"]
+#[ignore = "refinement and parameter study of the capsule check (minutes): cargo test --release -p workspace-tests --test end_to_end capsule_refinement -- --ignored --nocapture"]
 fn capsule_refinement_and_parameter_study() {
     let ca = 0.025;
     // Membrane and grid refined together (Δs/h about constant): the error falls.
     let mut errors = Vec::new();
     for (nv, cells) in [(500usize, 32usize), (1000, 44), (2000, 64)] {
         let nv_set = format!("cell.vertices={nv}");
-        let (d, _) = capsule_deformation(cells, ca, &["cell.bending_modulus=0 J", nv_set.as_str()]);
-        println!("Nv = {nv}, {cells}^3: D/Ca = {:.4} ({:+.1} % from 25/12)", d / ca, 100.0 * (d / (TAYLOR * ca) - 1.0));
-        errors.push((d / (TAYLOR * ca) - 1.0).abs());
+        let c = capsule_deformation(cells, ca, &["cell.bending_modulus=0 J", nv_set.as_str()]);
+        println!("Nv = {nv}, {cells}^3: D/Ca = {:.4} ({:+.1} % from {:.4})", c.d / ca, 100.0 * c.error(ca), c.theory);
+        errors.push(c.error(ca).abs());
     }
     assert!(errors.windows(2).all(|w| w[1] < w[0]), "errors {errors:?}");
     for (name, ca, extra) in [
@@ -233,7 +263,7 @@ fn capsule_refinement_and_parameter_study() {
         ("K = 3G (k_a = G), no bending", ca, vec!["cell.bending_modulus=0 J", "cell.global_area_modulus=3 uN/m"]),
         ("K = 22G (k_a = 20 G), no bending", ca, vec!["cell.bending_modulus=0 J", "cell.global_area_modulus=60 uN/m"]),
     ] {
-        let (d, _) = capsule_deformation(32, ca, &extra);
-        println!("{name}: D/Ca = {:.4} (25/12 = {TAYLOR:.4})", d / ca);
+        let c = capsule_deformation(32, ca, &extra);
+        println!("{name}: D/Ca = {:.4} (theory for its K/G_s: {:.4})", c.d / ca, c.theory);
     }
 }

@@ -105,6 +105,40 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A flow 250 times the scene's (0.5 m/s, switched on abruptly) breaks the fluid's
+/// advective limit at the first step: the fluid side stops on its CFL check and the cell
+/// side then sees its peer leave. The run is `unstable` (exit 3), not `failed`, and the
+/// summary names the fluid's check first.
+#[test]
+fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check() {
+    let out = out_dir("coupled-cfl");
+    let o = out.to_string_lossy().to_string();
+    let r = rbc()
+        .args([
+            "run",
+            &scene(COUPLED),
+            "--out",
+            &o,
+            "--set",
+            "fluid.duration=0.2 ms",
+            "--set",
+            "fluid.inflow.velocity=0.5 m/s",
+            "--set",
+            "fluid.inflow.ramp_time=0 ms",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(3), "stdout: {stdout}\nstderr: {}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["status"], "unstable", "{s}");
+    let message = s["message"].as_str().unwrap();
+    let first = message.split("; ").next().unwrap();
+    assert!(first.starts_with("fluid-proc:") && first.contains("CFL"), "the fluid's check is not named first: {message}");
+    assert!(message.contains("cell-proc:"), "the cell side's report is missing: {message}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_coupled_scenes_exit_2_naming_the_key() {
     let s = scene(COUPLED);
