@@ -139,6 +139,39 @@ fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check()
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// Every membrane modulus ×100 (shear, bending, global and local area, volume): a stiff
+/// cell. Each limit of the explicit-coupling estimate scales with 1/modulus (NUMERICS §3),
+/// so the plan's step falls 100× exactly; the run then completes `ok` within its checks
+/// with the stiff cell's area and volume held (< 1e-5; measured 5e-8, 7e-8: a guard).
+#[test]
+fn a_cell_a_hundred_times_stiffer_runs_at_a_hundredth_of_the_step_within_its_checks() {
+    let stiff = [
+        "cell.shear_modulus=300 uN/m",
+        "cell.bending_modulus=3.0e-17 J",
+        "cell.global_area_modulus=2.36e-2 N/m",
+        "cell.local_area_modulus=4.8e-4 N/m",
+        "cell.volume_modulus=24850 Pa",
+    ];
+    let path = scene(COUPLED);
+    let dt = |overrides: &[String]| coupling::derive(&scene::load_scene(Path::new(&path), overrides).unwrap()).unwrap().plan.dt_s;
+    let ratio = dt(&[]) / dt(&stiff.map(String::from));
+    assert!((ratio / 100.0 - 1.0).abs() < 1e-9, "the step fell by {ratio}, not 100");
+    let out = out_dir("coupled-stiff");
+    let mut args = vec!["run".to_string(), path.clone(), "--out".into(), out.to_string_lossy().into(), "--set".into(), "fluid.duration=0.05 ms".into()];
+    for s in stiff {
+        args.extend(["--set".to_string(), s.to_string()]);
+    }
+    let r = rbc().args(&args).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    let cell = &s["results"]["cell-proc"];
+    for key in ["final_area_rel_err", "final_volume_rel_err"] {
+        let e = cell[key].as_f64().unwrap();
+        assert!(e.abs() < 1e-5, "{key} = {e}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_coupled_scenes_exit_2_naming_the_key() {
     let s = scene(COUPLED);
