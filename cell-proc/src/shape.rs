@@ -93,7 +93,7 @@ pub fn mirror_asymmetry(x: &[Vec3], point: Vec3, normal: Vec3) -> f64 {
 
 /// The angle of a marked vertex about the centroid in a plane, unwrapped over time, and
 /// the frequency of its rotation from a least-squares line through (t, angle).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TankTreading {
     samples: Vec<(f64, f64)>,
 }
@@ -158,7 +158,7 @@ pub fn membrane_rotation(prev: &[Vec3], now: &[Vec3], e1: Vec3, e2: Vec3) -> f64
 
 /// The angle of a principal axis in a plane, unwrapped over time modulo π (an axis has no
 /// sign): how far the shape itself has turned.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AxisAngle {
     last: Option<f64>,
 }

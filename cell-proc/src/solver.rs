@@ -12,7 +12,7 @@ use crate::model::{CellModel, CytosolParams, ModelError};
 use crate::noise;
 
 /// Positions and velocities of every particle: membrane vertices first, then cytosol.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellState {
     /// Positions (model units).
     pub x: Vec<Vec3>,
@@ -83,7 +83,7 @@ pub struct Energies {
 }
 
 /// Counters accumulated over a run.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
     /// Bounce-back collisions of cytosol particles with the membrane.
     pub collisions: u64,

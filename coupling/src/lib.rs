@@ -14,6 +14,7 @@
 //! This crate links no iceoryx2: the transport lives in `ipc`, the processes in
 //! `participants`.
 
+pub mod checkpoint;
 pub mod groups;
 pub mod observe;
 pub mod plan;
@@ -45,6 +46,6 @@ pub struct InProcessRun {
 pub fn run_in_process(scene: &scene::Scene, scene_path: &Path) -> Result<InProcessRun, PlanError> {
     let Derived { plan, mut membrane } = derive(scene)?;
     let mut fluid = plan.plasma(scene, scene_path)?;
-    let outcome = step::run_cell_side(&mut step::InProcess { fluid: &mut fluid }, &mut membrane, plan.dt_s, plan.steps, |_, _, _| {});
+    let outcome = step::run_cell_side(&mut step::InProcess { fluid: &mut fluid }, &mut membrane, plan.dt_s, 0..plan.steps, |_, _, _| {});
     Ok(InProcessRun { stats: fluid.stats, plan, membrane, outcome })
 }

@@ -29,6 +29,19 @@ pub fn terminal_window_start_s(scene: &Scene) -> f64 {
 /// ([`terminal_window_start_s`]; the whole run if it ends before).
 pub struct Observer {
     vertices: [usize; 2],
+    plane: [Vec3; 2],
+    /// Start of the fitting window (s).
+    pub from_s: f64,
+    mid: Vec3,
+    /// The shape at t = 0 ([`Observer::shape`]).
+    pub initial_shape: serde_json::Value,
+    state: ObserverState,
+}
+
+/// What an [`Observer`] accumulates over a run (a checkpoint keeps it; the rest is derived
+/// from the scene and the initial membrane).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObserverState {
     /// The positions and time of the previous sample (for the membrane's rotation).
     previous: Option<(f64, Vec<Vec3>)>,
     /// The long axis's angle in the flow plane, unwrapped from t = 0.
@@ -41,13 +54,7 @@ pub struct Observer {
     worst_area: (f64, usize, f64),
     worst_edge: (f64, usize, f64),
     largest_area: f64,
-    plane: [Vec3; 2],
     tracks: [TankTreading; 2],
-    /// Start of the fitting window (s).
-    pub from_s: f64,
-    mid: Vec3,
-    /// The shape at t = 0 ([`Observer::shape`]).
-    pub initial_shape: serde_json::Value,
 }
 
 impl Observer {
@@ -58,21 +65,33 @@ impl Observer {
         let (ly, lz) = scene.fluid.as_ref().map_or((0.0, 0.0), |f| (f.width.si(), f.height.si()));
         let mut o = Observer {
             vertices: marked_vertices(membrane.marker_count()),
-            previous: None,
-            axis: AxisAngle::default(),
-            membrane_turned: 0.0,
-            window_start: None,
-            worst_area: (f64::INFINITY, 0, 0.0),
-            worst_edge: (f64::INFINITY, 0, 0.0),
-            largest_area: 0.0,
             plane: [Vec3::x(), radial],
-            tracks: Default::default(),
             from_s: terminal_window_start_s(scene),
             mid: Vec3::new(0.0, 0.5 * ly, 0.5 * lz),
             initial_shape: serde_json::Value::Null,
+            state: ObserverState {
+                previous: None,
+                axis: AxisAngle::default(),
+                membrane_turned: 0.0,
+                window_start: None,
+                worst_area: (f64::INFINITY, 0, 0.0),
+                worst_edge: (f64::INFINITY, 0, 0.0),
+                largest_area: 0.0,
+                tracks: Default::default(),
+            },
         };
         o.initial_shape = o.shape(membrane);
         o
+    }
+
+    /// What the observer has accumulated ([`ObserverState`]).
+    pub fn state(&self) -> &ObserverState {
+        &self.state
+    }
+
+    /// Continues from an accumulated state (of an observer of the same scene).
+    pub fn restore(&mut self, state: ObserverState) {
+        self.state = state;
     }
 
     /// Samples the membrane at time `t` (s): its shape descriptors (returned, for the series
@@ -83,30 +102,30 @@ impl Observer {
         let c = centroid(&x);
         let e = extents(&x);
         let [e1, e2] = self.plane;
-        let axis_angle_rad = self.axis.add(e.axes[0], e1, e2);
-        let turn_rate = match &self.previous {
+        let axis_angle_rad = self.state.axis.add(e.axes[0], e1, e2);
+        let turn_rate = match &self.state.previous {
             Some((t0, x0)) if t > *t0 => {
                 let turn = membrane_rotation(x0, &x, e1, e2);
-                self.membrane_turned += turn;
+                self.state.membrane_turned += turn;
                 turn / (t - t0)
             }
             _ => 0.0,
         };
         if t >= self.from_s {
-            self.window_start.get_or_insert((axis_angle_rad, self.membrane_turned));
-            for (track, &v) in self.tracks.iter_mut().zip(&self.vertices) {
+            self.state.window_start.get_or_insert((axis_angle_rad, self.state.membrane_turned));
+            for (track, &v) in self.state.tracks.iter_mut().zip(&self.vertices) {
                 track.add(t, x[v], c, e1, e2);
             }
         }
         let solver = m.solver();
         let element = solver.model.element_strain(solver.state.membrane());
-        if element.min_area_ratio < self.worst_area.0 {
-            self.worst_area = (element.min_area_ratio, element.min_area_triangle, t);
+        if element.min_area_ratio < self.state.worst_area.0 {
+            self.state.worst_area = (element.min_area_ratio, element.min_area_triangle, t);
         }
-        if element.min_edge_ratio < self.worst_edge.0 {
-            self.worst_edge = (element.min_edge_ratio, element.min_edge, t);
+        if element.min_edge_ratio < self.state.worst_edge.0 {
+            self.state.worst_edge = (element.min_edge_ratio, element.min_edge, t);
         }
-        self.largest_area = self.largest_area.max(element.max_area_ratio);
+        self.state.largest_area = self.state.largest_area.max(element.max_area_ratio);
         let sample = ShapeSample {
             element,
             lengths_m: e.lengths,
@@ -117,7 +136,7 @@ impl Observer {
             membrane_turn_rate_rad_s: turn_rate,
             axis_angle_rad,
         };
-        self.previous = Some((t, x));
+        self.state.previous = Some((t, x));
         sample
     }
 
@@ -125,7 +144,7 @@ impl Observer {
     /// the membrane turned about its centroid in the flow plane, the angle its long axis
     /// turned, and the motion they imply ([`Motion::classify`]).
     pub fn circulation(&self) -> serde_json::Value {
-        let (axis, membrane) = self.window_start.map_or((0.0, 0.0), |(a, m)| (self.axis.angle() - a, self.membrane_turned - m));
+        let (axis, membrane) = self.state.window_start.map_or((0.0, 0.0), |(a, m)| (self.state.axis.angle() - a, self.state.membrane_turned - m));
         serde_json::json!({
             "window_start_s": self.from_s,
             "membrane_turned_rad": membrane,
@@ -138,24 +157,24 @@ impl Observer {
     /// triangle (A/A0, which, when), the shortest edge (l/l0, which, when), the largest A/A0.
     pub fn element_strain(&self) -> serde_json::Value {
         serde_json::json!({
-            "min_area_ratio": self.worst_area.0,
-            "min_area_triangle": self.worst_area.1,
-            "min_area_at_s": self.worst_area.2,
-            "min_edge_ratio": self.worst_edge.0,
-            "min_edge": self.worst_edge.1,
-            "min_edge_at_s": self.worst_edge.2,
-            "max_area_ratio": self.largest_area,
+            "min_area_ratio": self.state.worst_area.0,
+            "min_area_triangle": self.state.worst_area.1,
+            "min_area_at_s": self.state.worst_area.2,
+            "min_edge_ratio": self.state.worst_edge.0,
+            "min_edge": self.state.worst_edge.1,
+            "min_edge_at_s": self.state.worst_edge.2,
+            "max_area_ratio": self.state.largest_area,
         })
     }
 
     /// The two tank-treading frequencies (Hz).
     pub fn frequencies(&self) -> serde_json::Value {
-        serde_json::json!(self.tracks.iter().map(|t| t.frequency_hz()).collect::<Vec<_>>())
+        serde_json::json!(self.state.tracks.iter().map(|t| t.frequency_hz()).collect::<Vec<_>>())
     }
 
     /// The angles the two marked vertices turned (rad).
     pub fn turned(&self) -> serde_json::Value {
-        serde_json::json!(self.tracks.iter().map(|t| t.turned_rad()).collect::<Vec<_>>())
+        serde_json::json!(self.state.tracks.iter().map(|t| t.turned_rad()).collect::<Vec<_>>())
     }
 
     /// Principal lengths and deformation index (gyration tensor), the deformation of the

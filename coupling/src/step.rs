@@ -128,7 +128,7 @@ pub struct FluidSide {
 }
 
 /// What the fluid side measured over a run.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FluidStats {
     /// Worst |Σ grid force − Σ marker force| / Σ|F| of the spreads.
     pub max_force_residual: f64,
@@ -215,18 +215,19 @@ impl PlasmaLink for InProcess<'_> {
     }
 }
 
-/// Runs the cell side for `steps` steps of `dt` (s) through `link`;
+/// Runs the cell side for the steps `steps` (their indices: `0..n` from the start, `k..n`
+/// continuing from a checkpoint after step k) of `dt` (s) through `link`;
 /// `on_step(k, membrane, exchange)` after each completed step, with the wall time the step
 /// spent in the exchange (send, the plasma's step, receive).
 pub fn run_cell_side(
     link: &mut impl PlasmaLink,
     membrane: &mut CoupledMembrane,
     dt: f64,
-    steps: u64,
+    steps: std::ops::Range<u64>,
     mut on_step: impl FnMut(u64, &CoupledMembrane, Duration),
 ) -> Result<(), CoupledError> {
     let mut velocities = vec![[0.0; 3]; membrane.marker_count()];
-    for k in 0..steps {
+    for k in steps {
         let t = k as f64 * dt;
         let (forces, _) = membrane.forces_n();
         let positions = membrane.positions_m();
@@ -248,20 +249,21 @@ pub struct MarkersSeen<'a> {
     pub velocities_m_s: &'a [[f64; 3]],
 }
 
-/// Serves the cell side of another process for `steps` steps of `markers` markers through
-/// `link`; `on_step(k, fluid, markers)` after each step.
+/// Serves the cell side of another process for the steps `steps` (indices, as in
+/// [`run_cell_side`]) of `markers` markers through `link`; `on_step(k, fluid, markers)`
+/// after each step.
 pub fn serve(
     link: &mut impl MembraneLink,
     fluid: &mut FluidSide,
     markers: usize,
-    steps: u64,
+    steps: std::ops::Range<u64>,
     mut on_step: impl FnMut(u64, &mut FluidSide, &MarkersSeen),
 ) -> Result<FluidStats, CoupledError> {
     let dt = fluid.ns.dt();
     let mut positions = vec![[0.0; 3]; markers];
     let mut forces = vec![[0.0; 3]; markers];
     let mut velocities = vec![[0.0; 3]; markers];
-    for k in 0..steps {
+    for k in steps {
         let t = k as f64 * dt;
         link.receive(k, t, &mut positions, &mut forces)?;
         fluid.step(k, &positions, &forces, &mut velocities)?;

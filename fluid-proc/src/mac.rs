@@ -52,7 +52,7 @@ pub enum AxisKind {
 pub type MacVelocity = [Vec<f64>; 3];
 
 /// Time-dependent boundary data (m/s).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BoundaryValues {
     /// Inflow u on the face x = 0 at the cell-centred (y, z) points, n_y × n_z (y fastest);
     /// empty unless axis 0 is [`AxisKind::InflowOutflow`].

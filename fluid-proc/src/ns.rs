@@ -122,6 +122,33 @@ struct VariableViscous {
     applied: MacVelocity,
 }
 
+/// Everything of a [`NavierStokes`] that changes during a run: the velocity, the pressure
+/// and the boundary values of the current time, the scheme's history (uⁿ⁻¹ and Nⁿ⁻¹;
+/// absent before the first step, when the step is backward Euler), the flow-rate forcing
+/// c, the step count, and the splitting viscosity ν_ref of a variable viscosity (fixed by
+/// its first field, so it is state). The solvers are planned again from the scene; a solver
+/// of the same layout, ν and Δt given this snapshot continues bit for bit
+/// ([`NavierStokes::restore`]). The variable viscosity's field itself is not kept: the
+/// coupled step sets it from the markers before every step.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NsSnapshot {
+    vel: MacVelocity,
+    pressure: Vec<f64>,
+    boundary: BoundaryValues,
+    previous: Option<MacVelocity>,
+    advection_previous: Option<MacVelocity>,
+    forcing: f64,
+    steps: u64,
+    nu_ref: Option<f64>,
+}
+
+impl NsSnapshot {
+    /// Steps the solver had taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
 /// Names of the velocity components, for messages.
 const COMPONENT: [&str; 3] = ["u", "v", "w"];
 
@@ -296,6 +323,69 @@ impl NavierStokes {
                 self.variable = Some(VariableViscous { op, nu_ref: max, solvers, extrapolated: layout.zero_velocity(), applied: layout.zero_velocity() });
             }
         }
+        Ok(())
+    }
+
+    /// The solver's dynamic state ([`NsSnapshot`]).
+    pub fn snapshot(&self) -> NsSnapshot {
+        NsSnapshot {
+            vel: self.vel.clone(),
+            pressure: self.pressure.clone(),
+            boundary: self.boundary.clone(),
+            previous: self.previous.clone(),
+            advection_previous: self.advection_previous.clone(),
+            forcing: self.forcing,
+            steps: self.steps,
+            nu_ref: self.variable.as_ref().map(|v| v.nu_ref),
+        }
+    }
+
+    /// Puts back a [`Self::snapshot`] of a solver of the same layout, ν and Δt. An error
+    /// names the array whose size differs (and leaves the solver as it was).
+    pub fn restore(&mut self, s: NsSnapshot) -> Result<(), FluidError> {
+        let lay = &self.layout;
+        let sized = |name: &str, v: &MacVelocity| -> Result<(), FluidError> {
+            for (c, comp) in v.iter().enumerate() {
+                if comp.len() != lay.component[c].len() {
+                    return Err(FluidError::InvalidCoefficients(format!(
+                        "the checkpoint's {name} {} has {} values, this grid's {}",
+                        COMPONENT[c],
+                        comp.len(),
+                        lay.component[c].len()
+                    )));
+                }
+            }
+            Ok(())
+        };
+        sized("velocity", &s.vel)?;
+        for (name, v) in [("previous velocity", &s.previous), ("previous advection", &s.advection_previous)] {
+            if let Some(v) = v {
+                sized(name, v)?;
+            }
+        }
+        if s.pressure.len() != lay.cells.len() || s.boundary.inflow.len() != self.boundary.inflow.len() {
+            return Err(FluidError::InvalidCoefficients(format!(
+                "the checkpoint's pressure has {} cells and its inflow {} values, this grid {} and {}",
+                s.pressure.len(),
+                s.boundary.inflow.len(),
+                lay.cells.len(),
+                self.boundary.inflow.len()
+            )));
+        }
+        let cells = lay.cells.len();
+        self.variable = None;
+        if let Some(nu_ref) = s.nu_ref {
+            // The splitting viscosity is fixed by the first field: set a uniform one at
+            // ν_ref (the coupled step replaces it before the next step).
+            self.set_viscosity_field(&vec![nu_ref; cells])?;
+        }
+        self.vel = s.vel;
+        self.pressure = s.pressure;
+        self.boundary = s.boundary;
+        self.previous = s.previous;
+        self.advection_previous = s.advection_previous;
+        self.forcing = s.forcing;
+        self.steps = s.steps;
         Ok(())
     }
 

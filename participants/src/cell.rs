@@ -14,26 +14,55 @@ use ipc::protocol::Participant;
 use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
+use coupling::checkpoint::CellCheckpoint;
+use scene::checkpoint::{continue_series, Continuation};
+
+use crate::checkpoints::{checkpoint_error, Checkpoints};
 use crate::feed::{CoupledCellFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::progress::Progress;
 use crate::{frames_report, report, status_of, write_failure, ParticipantError};
 
-/// Runs the cell side of coupled run `run_id`, publishing recording frames when `frames`.
-/// `Err` only for a scene it cannot run.
-pub fn run_cell_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
+/// This side's name in checkpoint folders.
+const SIDE: &str = "cell";
+
+/// Runs the cell side of coupled run `run_id`, publishing recording frames when `frames`,
+/// from the start or continuing from the checkpoint folder `resume_from`. `Err` only for a
+/// scene (or a checkpoint) it cannot run.
+pub fn run_cell_participant(
+    scene: &Scene,
+    scene_path: &Path,
+    out: &Path,
+    run_id: &str,
+    frames: bool,
+    resume_from: Option<&Path>,
+) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
     let Derived { plan, mut membrane } = derive(scene)?;
     let groups = coupling::groups::of_scene(scene, scene_path, &plan, &membrane)?;
     eprintln!("cell-proc: {}", groups.line());
     let series = out.join("cell_series.csv");
-    let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
-    let mut csv = std::io::BufWriter::new(file);
     let mut observer = Observer::new(scene, &membrane);
-    let shape = observer.sample(0.0, &membrane);
-    writeln!(csv, "{}", cell_series_header())
-        .and_then(|_| write_cell_row(&mut csv, 0.0, &membrane, &shape))
-        .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, &plan)?;
+    let (first, file) = match resume_from {
+        None => {
+            let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+            (0, file)
+        }
+        Some(dir) => {
+            let (header, ck): (_, CellCheckpoint) = checkpoints.open(dir)?;
+            membrane.restore(ck.membrane).map_err(|e| checkpoint_error(dir, e))?;
+            observer.restore(ck.observer);
+            (header.step, continue_series(&series, dir, Continuation::of(dir, out), ck.series_bytes)?)
+        }
+    };
+    let mut csv = std::io::BufWriter::new(file);
+    if first == 0 {
+        let shape = observer.sample(0.0, &membrane);
+        writeln!(csv, "{}", cell_series_header())
+            .and_then(|_| write_cell_row(&mut csv, 0.0, &membrane, &shape))
+            .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    }
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Cell, Options::default());
     let mut feed: Option<CoupledCellFeed> = None;
     let mut feed_error: Option<FeedError> = None;
@@ -42,14 +71,14 @@ pub fn run_cell_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id
         let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;
         if frames {
             // Recording is optional: a feed that cannot open is reported, the run goes on.
-            match CoupledCellFeed::open(run_id, scene, &membrane, plan.steps, plan.dt_s) {
+            match CoupledCellFeed::open(run_id, scene, &membrane, first, plan.steps, plan.dt_s) {
                 Ok(f) => feed = Some(f),
                 Err(e) => feed_error = Some(e),
             }
         }
         let mut io_error = None;
         let mut progress = Progress::new(plan.steps, plan.dt_s);
-        run_cell_side(&mut link, &mut membrane, plan.dt_s, plan.steps, |k, m, exchange| {
+        run_cell_side(&mut link, &mut membrane, plan.dt_s, first..plan.steps, |k, m, exchange| {
             progress.tick(k + 1);
             if let Some(f) = feed.as_mut() {
                 f.after_step(k, m, exchange);
@@ -58,6 +87,14 @@ pub fn run_cell_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id
                 let t = plan.time_s(k + 1);
                 let shape = observer.sample(t, m);
                 if let Err(e) = write_cell_row(&mut csv, t, m, &shape) {
+                    io_error.get_or_insert(e);
+                }
+            }
+            if checkpoints.due(k + 1) && io_error.is_none() {
+                let written = csv.flush().and_then(|_| csv.get_ref().metadata()).map(|md| md.len()).and_then(|series_bytes| {
+                    checkpoints.write(k + 1, &CellCheckpoint { membrane: m.snapshot(), observer: observer.state().clone(), series_bytes })
+                });
+                if let Err(e) = written {
                     io_error.get_or_insert(e);
                 }
             }
@@ -106,6 +143,7 @@ pub fn run_cell_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id
         "circulation": observer.circulation(),
         "element_strain": observer.element_strain(),
         "frames": frames_report(frames, ended_feed.as_ref().map(|e| e.stats), feed_error),
+        "checkpoints": checkpoints.report(),
         "files": ["cell_series.csv", name],
     });
     if let Ok(ep) = endpoint {

@@ -159,16 +159,17 @@ pub struct CoupledCellFeed {
 
 impl CoupledCellFeed {
     /// Opens the cell stream of run `run_id` for `membrane`, a run of `steps` steps of
-    /// `dt` s, and publishes the topology and the initial state.
-    pub fn open(run_id: &str, scene: &Scene, membrane: &CoupledMembrane, steps: u64, dt: f64) -> Result<Self, FeedError> {
+    /// `dt` s starting after step `first` (0, or the checkpoint a run continues from), and
+    /// publishes the topology and the state at `first`.
+    pub fn open(run_id: &str, scene: &Scene, membrane: &CoupledMembrane, first: u64, steps: u64, dt: f64) -> Result<Self, FeedError> {
         let particles = membrane.cytosol().map_or(0, |c| c.positions().len());
         let topology = topology(membrane.solver());
         let len = cell_stream_len(&topology, membrane.marker_count(), particles);
         let mut publisher = FramePublisher::open(run_id, FrameSource::Cell, len, RECORDER_JOIN_TIMEOUT)?;
-        publisher.publish(Stamp::at(0, 0.0), &topology);
+        publisher.publish(Stamp::at(first, first as f64 * dt), &topology);
         let every = scene.output.frame_every(steps, dt);
         let mut feed = CoupledCellFeed { publisher, every, steps, dt, timing: Timing::new(), state: CellState::default() };
-        feed.publish(0, membrane, None);
+        feed.publish(first, membrane, None);
         Ok(feed)
     }
 
@@ -255,6 +256,7 @@ impl CoupledFluidFeed {
         scene: &Scene,
         scene_path: &std::path::Path,
         ns: &NavierStokes,
+        first: u64,
         steps: u64,
         dt: f64,
         centroid_m: [f64; 3],
@@ -274,8 +276,12 @@ impl CoupledFluidFeed {
         state.payload.velocity_m_s.reserve(len);
         let mut feed =
             CoupledFluidFeed { publisher, window, every, steps, dt, timing: Timing::new(), state, rho, centroid_m, cell_velocity_m_s: [0.0; 3], phases };
-        feed.phase_event(0);
-        feed.publish(0, ns, inflow_m_s, 0.0, None);
+        feed.phase_event(first);
+        if first == 0 {
+            // A continued run's first flow frame is its next regular one: the window needs
+            // the cell's centroid, which arrives with the first step.
+            feed.publish(0, ns, inflow_m_s, 0.0, None);
+        }
         Ok(feed)
     }
 

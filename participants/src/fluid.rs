@@ -12,6 +12,10 @@ use ipc::protocol::Participant;
 use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
+use coupling::checkpoint::FluidCheckpoint;
+use scene::checkpoint::{continue_series, Continuation};
+
+use crate::checkpoints::{checkpoint_error, Checkpoints};
 use crate::feed::{CoupledFluidFeed, EndedFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::{frames_report, report, status_of, write_failure, ParticipantError};
@@ -29,26 +33,51 @@ fn row(plan: &CouplingPlan, fluid: &mut FluidSide, steps: u64, divergence: f64) 
     }
 }
 
-/// Runs the fluid side of coupled run `run_id`, publishing recording frames when `frames`.
-/// `Err` only for a scene it cannot run.
-pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_id: &str, frames: bool) -> Result<ParticipantReport, ParticipantError> {
+/// This side's name in checkpoint folders.
+const SIDE: &str = "fluid";
+
+/// Runs the fluid side of coupled run `run_id`, publishing recording frames when `frames`,
+/// from the start or continuing from the checkpoint folder `resume_from`. `Err` only for a
+/// scene (or a checkpoint) it cannot run.
+pub fn run_fluid_participant(
+    scene: &Scene,
+    scene_path: &Path,
+    out: &Path,
+    run_id: &str,
+    frames: bool,
+    resume_from: Option<&Path>,
+) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
     let plan = derive(scene)?.plan;
     let mut fluid = plan.plasma(scene, scene_path)?;
     let series = out.join("fluid_series.csv");
-    let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
-    let mut csv = std::io::BufWriter::new(file);
-    let initial = FluidRow {
-        t_s: 0.0,
-        inflow_velocity_m_s: fluid.bulk_velocity(0.0),
-        flow_rate_m3_s: 0.0,
-        pressure_drop_pa: 0.0,
-        max_divergence: 0.0,
-        force_residual: 0.0,
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, &plan)?;
+    let (first, file) = match resume_from {
+        None => {
+            let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+            (0, file)
+        }
+        Some(dir) => {
+            let (header, ck): (_, FluidCheckpoint) = checkpoints.open(dir)?;
+            let bytes = ck.series_bytes;
+            fluid.restore(ck).map_err(|e| checkpoint_error(dir, e))?;
+            (header.step, continue_series(&series, dir, Continuation::of(dir, out), bytes)?)
+        }
     };
-    writeln!(csv, "{FLUID_SERIES_HEADER}")
-        .and_then(|_| write_fluid_row(&mut csv, &initial))
-        .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    let mut csv = std::io::BufWriter::new(file);
+    if first == 0 {
+        let initial = FluidRow {
+            t_s: 0.0,
+            inflow_velocity_m_s: fluid.bulk_velocity(0.0),
+            flow_rate_m3_s: 0.0,
+            pressure_drop_pa: 0.0,
+            max_divergence: 0.0,
+            force_residual: 0.0,
+        };
+        writeln!(csv, "{FLUID_SERIES_HEADER}")
+            .and_then(|_| write_fluid_row(&mut csv, &initial))
+            .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+    }
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
     // Dropped last (after the files and the report): it waits for the recorder.
     let mut ended_feed: Option<EndedFeed> = None;
@@ -58,19 +87,26 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         let mut link = IpcLink::handshake(ep, &plan, STEP_TIMEOUT)?;
         let mut feed = None;
         if frames {
-            match CoupledFluidFeed::open(run_id, scene, scene_path, &fluid.ns, plan.steps, plan.dt_s, plan.initial_centroid_m, fluid.bulk_velocity(0.0)) {
+            let u = fluid.bulk_velocity(plan.time_s(first));
+            match CoupledFluidFeed::open(run_id, scene, scene_path, &fluid.ns, first, plan.steps, plan.dt_s, plan.initial_centroid_m, u) {
                 Ok(f) => feed = Some(f),
                 Err(e) => feed_error = Some(e),
             }
         }
         let mut io_error = None;
-        let result = serve(&mut link, &mut fluid, plan.markers, plan.steps, |k, fluid, markers| {
+        let result = serve(&mut link, &mut fluid, plan.markers, first..plan.steps, |k, fluid, markers| {
             let div = fluid.stats.last_divergence;
             if let Some(f) = feed.as_mut() {
                 f.after_step(k, &fluid.ns, markers, fluid.bulk_velocity(plan.time_s(k + 1)), div);
             }
             if plan.series_row_after(k) {
                 if let Err(e) = write_fluid_row(&mut csv, &row(&plan, fluid, k + 1, div)) {
+                    io_error.get_or_insert(e);
+                }
+            }
+            if checkpoints.due(k + 1) && io_error.is_none() {
+                let written = csv.flush().and_then(|_| csv.get_ref().metadata()).and_then(|md| checkpoints.write(k + 1, &fluid.checkpoint(md.len())));
+                if let Err(e) = written {
                     io_error.get_or_insert(e);
                 }
             }
@@ -105,6 +141,7 @@ pub fn run_fluid_participant(scene: &Scene, scene_path: &Path, out: &Path, run_i
         "max_forcing_m_s2": stats.max_forcing,
         "max_forcing_change_m_s2": stats.max_forcing_change,
         "frames": frames_report(frames, ended_feed.as_ref().map(|e| e.stats), feed_error),
+        "checkpoints": checkpoints.report(),
         "files": ["fluid_series.csv"],
     });
     if let Ok(ep) = endpoint {

@@ -9,6 +9,7 @@
 //! Exit codes (every participant): 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
 pub mod cell;
+mod checkpoints;
 pub mod feed;
 pub mod fluid;
 pub mod link;
@@ -33,6 +34,10 @@ pub enum ParticipantError {
     /// The scene is not one this participant runs.
     #[error(transparent)]
     Scene(#[from] scene::SceneError),
+    /// A checkpoint to continue from that cannot be used (unreadable, of another scene,
+    /// code or step).
+    #[error("{0}")]
+    Checkpoint(String),
     /// An output file cannot be written.
     #[error("cannot write {}: {source}", path.display())]
     Write {
@@ -41,6 +46,29 @@ pub enum ParticipantError {
         /// Why.
         source: std::io::Error,
     },
+}
+
+impl From<scene::checkpoint::CheckpointError> for ParticipantError {
+    fn from(e: scene::checkpoint::CheckpointError) -> Self {
+        ParticipantError::Checkpoint(e.to_string())
+    }
+}
+
+/// A participant of `rbc run` is killed when its supervisor dies (`kill -9` of `rbc`, or a
+/// batch system ending the job step at the supervisor): left running, an orphan would finish
+/// a run nobody watches or would race a `--resume` of the same folder. The run is then
+/// continued from its last checkpoint.
+fn die_with_supervisor() {
+    // SAFETY: prctl(2) with PR_SET_PDEATHSIG and a signal number; getppid(2) has no
+    // preconditions.
+    unsafe {
+        let parent = libc::getppid();
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong);
+        // The supervisor may have died before the call: then the parent is no longer it.
+        if libc::getppid() != parent {
+            std::process::exit(1);
+        }
+    }
 }
 
 /// The message of a file that could not be written.
@@ -73,21 +101,28 @@ pub(crate) fn frames_report(asked: bool, stats: Option<ipc::frames::FrameStats>,
 }
 
 /// What a participant binary runs: a coupled side (`scene, scene_path, out, run_id,
-/// frames`) or a stand-alone scene (`scene, scene_path, out, frames_run`).
-type Coupled = fn(&Scene, &Path, &Path, &str, bool) -> Result<ParticipantReport, ParticipantError>;
+/// frames, resume_from`) or a stand-alone scene (`scene, scene_path, out, frames_run`).
+type Coupled = fn(&Scene, &Path, &Path, &str, bool, Option<&Path>) -> Result<ParticipantReport, ParticipantError>;
 /// See [`Coupled`].
 type Alone = fn(&Scene, &Path, &Path, Option<&str>) -> Result<ParticipantReport, ParticipantError>;
 
 /// The `main` of a participant binary: parses the shared arguments and runs the scene
 /// coupled (`[coupling]`, `--run-id` required) or stand-alone. Never returns.
 pub fn participant_main(who: Participant, args: &ParticipantArgs, coupled: Coupled, alone: Alone) -> ! {
+    if args.participant {
+        die_with_supervisor();
+    }
     let run_id = args.run_id.clone();
     let frames = args.frames;
+    let resume_from = args.resume_from.clone();
     scene::participant::run_participant(who.binary(), args, |scene, scene_path, out| {
         let named = |e: ParticipantError| format!("scene {}: {e}", scene_path.display());
         if scene.coupling.is_some() {
             let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
-            return coupled(scene, scene_path, out, id, frames).map_err(named);
+            return coupled(scene, scene_path, out, id, frames, resume_from.as_deref()).map_err(named);
+        }
+        if resume_from.is_some() {
+            return Err("--resume-from is for coupled scenes: stand-alone cell and fluid scenes do not checkpoint".into());
         }
         if frames && run_id.is_none() {
             return Err("--frames needs --run-id (the recorder's run)".into());

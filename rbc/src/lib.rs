@@ -6,4 +6,5 @@
 //! figures (the `plot` crate).
 
 pub mod check;
+pub mod continuation;
 pub mod supervisor;

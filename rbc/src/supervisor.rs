@@ -5,7 +5,10 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use scene::{RunSummary, Scene, Status};
+use scene::checkpoint::{self, Continuation};
+use scene::{Continued, RunSummary, Scene, Status};
+
+use crate::continuation::Start;
 
 use scene::Participant;
 
@@ -99,6 +102,18 @@ pub const RECORDER_STOP_AFTER: std::time::Duration = std::time::Duration::from_s
 /// How long the other participants of a run get to stop after one failed.
 pub const GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 
+/// The file holding the id of the run folder's latest attempt.
+const RUN_ID_FILE: &str = ".rbc-run-id";
+
+/// Removes what a previous attempt in `out` left in shared memory (a supervisor that was
+/// killed could not: its participants died with it).
+fn clean_up_after_previous_attempt(out: &Path) {
+    let Ok(previous) = std::fs::read_to_string(out.join(RUN_ID_FILE)) else { return };
+    if let Ok(names) = ipc::transport::RunNames::new(previous.trim(), Path::new(ipc::transport::DEFAULT_ROOT_BASE)) {
+        names.remove_leftovers();
+    }
+}
+
 /// A run identifier unique on this machine: time and process id.
 pub fn new_run_id() -> String {
     let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
@@ -117,6 +132,8 @@ struct Launch<'a> {
     run_id: &'a str,
     /// The scene records: the solvers publish frames (`--frames`).
     records: bool,
+    /// The checkpoint folder the solvers continue from (`--resume-from`), if any.
+    resume_from: Option<&'a Path>,
 }
 
 impl Launch<'_> {
@@ -132,6 +149,9 @@ impl Launch<'_> {
         }
         if self.records && p != Participant::Recorder {
             cmd.arg("--frames");
+        }
+        if let (Some(dir), true) = (self.resume_from, p != Participant::Recorder) {
+            cmd.arg("--resume-from").arg(dir);
         }
         cmd.spawn().map_err(|e| format!("{}: could not start {}: {e}", p.binary(), bin.display()))
     }
@@ -209,12 +229,16 @@ fn collect_reports(children: &[Child], out: &Path, summary: &mut RunSummary, mes
     }
 }
 
-/// Runs the scene's participants to completion and writes `out/summary.json`.
-/// Every outcome — success, instability, a participant that could not start or died —
-/// ends in a summary; the returned summary is the one written.
-pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -> std::io::Result<RunSummary> {
+/// Runs the scene's participants to completion and writes `out/summary.json`, from the
+/// start or continuing from `start` ([`crate::continuation`]). Every outcome — success,
+/// instability, a participant that could not start or died — ends in a summary; the
+/// returned summary is the one written.
+pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, start_from: Option<&Start>) -> std::io::Result<RunSummary> {
     let start = Instant::now();
     let run_id = new_run_id();
+    clean_up_after_previous_attempt(out);
+    // Written first: a supervisor killed before it could clean up leaves the id behind.
+    std::fs::write(out.join(RUN_ID_FILE), &run_id)?;
     let participants = Participant::of_scene(scene);
     let mut summary = RunSummary {
         status: Status::Ok,
@@ -224,10 +248,26 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path) -
         processes: participants.iter().map(|p| p.binary().to_string()).collect(),
         scene: serde_json::to_value(scene).unwrap_or_default(),
         results: serde_json::Value::Object(Default::default()),
+        continued: None,
     };
+    if let Some(s) = start_from {
+        if s.how == Continuation::Resume {
+            checkpoint::record_resume(out, s.step)?;
+        }
+        summary.continued = Some(Continued {
+            how: match s.how {
+                Continuation::Resume => "resume",
+                Continuation::Branch => "branch",
+            }
+            .into(),
+            checkpoint: s.checkpoint.display().to_string(),
+            from_step: s.step,
+            resumed_from_steps: checkpoint::resumes(out),
+        });
+    }
     let mut messages = Vec::new();
     let records = participants.contains(&Participant::Recorder);
-    let launch = Launch { scene_path, overrides, out, run_id: &run_id, records };
+    let launch = Launch { scene_path, overrides, out, run_id: &run_id, records, resume_from: start_from.map(|s| s.checkpoint.as_path()) };
     // The recorder first, so its subscribers exist when the solvers open their streams.
     let mut recorder = None;
     if records {

@@ -4,6 +4,7 @@
 //! scene the same way. Quantities are parsed to SI here ([`units`]); each solver converts
 //! SI to its own model units once, in its constructor.
 
+pub mod checkpoint;
 pub mod load;
 pub mod participant;
 pub mod spec;
@@ -14,7 +15,7 @@ pub mod validate;
 pub use load::{load_scene, parse_scene, SceneError};
 pub use participant::Participant;
 pub use spec::*;
-pub use summary::{write_json_atomic, ParticipantReport, RunSummary, Status};
+pub use summary::{write_json_atomic, Continued, ParticipantReport, RunSummary, Status};
 
 /// The number of steps of `dt_s` that a run of `duration_s` takes: the quotient rounded
 /// to the nearest whole number, at least 1. The one rule for every run (fluid, coupled,

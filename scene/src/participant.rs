@@ -107,6 +107,11 @@ pub struct ParticipantArgs {
     /// the scene records; needs `--run-id`). Without it the solver publishes nothing.
     #[arg(long)]
     pub frames: bool,
+    /// Continue a coupled run from this checkpoint folder (`RUN/checkpoints/step-N`): a
+    /// resume when RUN is `--out`, a branch into `--out` otherwise (set by `rbc run
+    /// --resume` and `rbc run --from`).
+    #[arg(long, value_name = "DIR")]
+    pub resume_from: Option<PathBuf>,
 }
 
 /// Loads the scene, runs `run(scene, scene_path, out_dir)` and writes its report: as
@@ -148,6 +153,7 @@ pub fn run_participant<E: std::fmt::Display>(name: &str, args: &ParticipantArgs,
             processes: vec![name.to_string()],
             scene: serde_json::to_value(&scene).unwrap_or_default(),
             results: serde_json::json!({ name: report.results }),
+            continued: None,
         }
         .write(&args.out)
     };

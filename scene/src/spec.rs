@@ -69,6 +69,15 @@ pub struct OutputSpec {
     /// The field that colours the recorded membrane (default `area_strain`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub color_by: Option<ColorField>,
+    /// Checkpoint cadence: both solvers of a coupled run write their complete state every
+    /// this many steps (`0`: never). Exclusive with `checkpoint_interval`; default
+    /// [`OutputSpec::checkpoint_cadence`]: on for runs of at least
+    /// [`LONG_RUN_STEPS`] steps, off for shorter ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every: Option<u64>,
+    /// Checkpoint cadence in simulated time ("5 ms"), rounded to a whole number of steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_interval: Option<Time>,
     /// Lattice spacing of the recorded flow window around the cell (default 0.5 µm; the
     /// fluid grid's spacing times a whole decimation factor, at least 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -81,6 +90,14 @@ pub struct OutputSpec {
 
 /// Frames over a run when `[output]` sets no cadence.
 pub const DEFAULT_RECORD_FRAMES: u64 = 100;
+
+/// A coupled run of at least this many steps checkpoints by default (the reduced CI
+/// scenes have 1 000–8 000 steps and minutes of wall time; the full paper runs 14 000–
+/// 30 000 steps and 20–60 min).
+pub const LONG_RUN_STEPS: u64 = 10_000;
+
+/// Checkpoints over a long run when `[output]` sets no checkpoint cadence.
+pub const DEFAULT_CHECKPOINTS: u64 = 20;
 
 impl OutputSpec {
     /// True when nothing is set (the table is then left out of resolved scenes).
@@ -102,6 +119,18 @@ impl OutputSpec {
     /// The VTK directory of a run writing into `run_dir`, if the scene exports VTK.
     pub fn vtk_dir(&self, run_dir: &std::path::Path) -> Option<std::path::PathBuf> {
         self.vtk.as_ref().map(|v| run_dir.join(v))
+    }
+
+    /// Steps between checkpoints for a run of `steps` steps of `dt_s`, `None` for none:
+    /// `checkpoint_every` (0: none), else `checkpoint_interval / dt` rounded (at least 1),
+    /// else, for a run of at least [`LONG_RUN_STEPS`] steps, `steps / DEFAULT_CHECKPOINTS`.
+    pub fn checkpoint_cadence(&self, steps: u64, dt_s: f64) -> Option<u64> {
+        match (self.checkpoint_every, self.checkpoint_interval) {
+            (Some(0), _) => None,
+            (Some(n), _) => Some(n),
+            (None, Some(t)) => Some(((t.si() / dt_s).round() as u64).max(1)),
+            (None, None) => (steps >= LONG_RUN_STEPS).then(|| (steps / DEFAULT_CHECKPOINTS).max(1)),
+        }
     }
 
     /// Steps between frames for a run of `steps` steps of `dt_s`: `record_every`, else

@@ -65,6 +65,23 @@ pub struct RunSummary {
     pub scene: serde_json::Value,
     /// Solver-specific results (measured errors, counts, output files).
     pub results: serde_json::Value,
+    /// Present when the run continued from a checkpoint ([`Continued`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continued: Option<Continued>,
+}
+
+/// How a run continued from a checkpoint (`summary.json`'s `continued`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Continued {
+    /// `resume` (the same run after an interruption) or `branch` (a new run from another
+    /// run's checkpoint).
+    pub how: String,
+    /// The checkpoint folder it continued from.
+    pub checkpoint: String,
+    /// Steps completed at that checkpoint.
+    pub from_step: u64,
+    /// Every step this run folder was resumed from, in order (its length is how many times).
+    pub resumed_from_steps: Vec<u64>,
 }
 
 impl RunSummary {

@@ -38,7 +38,7 @@ use crate::solver::{bounding_box, initial_cytosol, Instability};
 pub const SUBSTEP_SAFETY: f64 = 0.25;
 
 /// Counters of the coupled cytosol.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CytosolCounters {
     /// Sub-steps taken.
     pub substeps: u64,
@@ -48,6 +48,17 @@ pub struct CytosolCounters {
     pub collisions: u64,
     /// Inside tests run (particles × checks).
     pub inside_tests: u64,
+}
+
+/// The dynamic state of a [`CoupledCytosol`] (model units): positions, velocities, the
+/// reaction on the markers over the last step, the counters. Its random streams are
+/// counter-based (seed, step), so nothing else is needed to continue bit for bit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CytosolSnapshot {
+    x: Vec<Vec3>,
+    v: Vec<Vec3>,
+    reaction: Vec<Vec3>,
+    counters: CytosolCounters,
 }
 
 /// The cytosol particles of a coupled membrane (model units).
@@ -72,6 +83,27 @@ impl CoupledCytosol {
         let (x, v) = initial_cytosol(model, &cy)?;
         let nv = model.mesh.vertices.len();
         Ok(CoupledCytosol { params: cy, x, v, reaction: vec![Vec3::zeros(); nv], lambda: model.lambda, seed: model.seed, counters: Default::default() })
+    }
+
+    /// The particles' dynamic state: what a checkpoint keeps ([`CytosolSnapshot`]).
+    pub fn snapshot(&self) -> CytosolSnapshot {
+        CytosolSnapshot { x: self.x.clone(), v: self.v.clone(), reaction: self.reaction.clone(), counters: self.counters }
+    }
+
+    /// Puts back a [`Self::snapshot`] of a cytosol of the same scene; an error names the
+    /// count that differs.
+    pub fn restore(&mut self, s: CytosolSnapshot) -> Result<(), String> {
+        if s.x.len() != self.x.len() || s.v.len() != s.x.len() || s.reaction.len() != self.reaction.len() {
+            return Err(format!(
+                "the checkpoint's cytosol has {} particles and {} reaction entries, the scene's {} and {}",
+                s.x.len(),
+                s.reaction.len(),
+                self.x.len(),
+                self.reaction.len()
+            ));
+        }
+        (self.x, self.v, self.reaction, self.counters) = (s.x, s.v, s.reaction, s.counters);
+        Ok(())
     }
 
     /// Particle positions (model units).

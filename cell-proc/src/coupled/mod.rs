@@ -41,10 +41,34 @@ use crate::forces::area_volume::volume_gradients;
 use crate::forces::viscosity::MembraneViscosity;
 use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
-use crate::solver::{CellSolver, Instability};
+use crate::solver::{CellSolver, CellState, Counters, Instability};
 
 pub mod cytosol;
-use cytosol::CoupledCytosol;
+use cytosol::{CoupledCytosol, CytosolSnapshot};
+
+/// Everything of a [`CoupledMembrane`] that changes during a run (model units): the
+/// solver's state and counters, Vⁿ⁻¹ of the semi-implicit local step and its largest
+/// iteration count, the volume projection's tally, the cytosol. The rest (mesh, model,
+/// mobilities, which terms are on) is derived from the scene again, so a membrane built
+/// from the same scene and given this snapshot continues bit for bit
+/// ([`CoupledMembrane::restore`]). The random forces are counter-based (seed, step), so
+/// the step counter is their whole state.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MembraneSnapshot {
+    state: CellState,
+    counters: Counters,
+    viscous_velocity: Option<Vec<Vec3>>,
+    max_viscous_iterations: usize,
+    volume_corrected: (f64, f64),
+    cytosol: Option<CytosolSnapshot>,
+}
+
+impl MembraneSnapshot {
+    /// The coupled step the snapshot was taken after.
+    pub fn step(&self) -> u64 {
+        self.state.step
+    }
+}
 
 /// Moves the vertices `x` of the closed surface `triangles` along the volume gradient so
 /// that its volume is `v0` to first order; returns the relative change (V0 − V)/V0.
@@ -202,6 +226,57 @@ impl CoupledMembrane {
     /// random force, when thermal noise is on): the coupling plan's Δt.
     pub fn set_step_s(&mut self, dt_s: f64) {
         self.solver.model.dt = dt_s / self.solver.model.units.time_s;
+    }
+
+    /// The membrane's dynamic state ([`MembraneSnapshot`]).
+    pub fn snapshot(&self) -> MembraneSnapshot {
+        MembraneSnapshot {
+            state: self.solver.state.clone(),
+            counters: self.solver.counters.clone(),
+            viscous_velocity: self.viscous.as_ref().map(|vc| vc.velocity.clone()),
+            max_viscous_iterations: self.max_viscous_iterations(),
+            volume_corrected: self.volume_corrected,
+            cytosol: self.cytosol.as_ref().map(|c| c.snapshot()),
+        }
+    }
+
+    /// Puts back a [`Self::snapshot`] taken of a membrane built from the same scene. An
+    /// error names what does not match (vertex or particle counts, a local implicit step or
+    /// a cytosol on one side only) and leaves the membrane as it was.
+    pub fn restore(&mut self, s: MembraneSnapshot) -> Result<(), String> {
+        let here = &self.solver.state;
+        if s.state.n_membrane != here.n_membrane || s.state.x.len() != here.x.len() || s.state.v.len() != here.v.len() {
+            return Err(format!(
+                "the checkpoint's membrane has {} vertices ({} particles), the scene's {} ({})",
+                s.state.n_membrane,
+                s.state.x.len(),
+                here.n_membrane,
+                here.x.len()
+            ));
+        }
+        let has = |b: bool| if b { "has" } else { "has no" };
+        if s.viscous_velocity.is_some() != self.viscous.is_some() {
+            return Err(format!("the checkpoint {} local implicit step, the scene {}", has(s.viscous_velocity.is_some()), has(self.viscous.is_some())));
+        }
+        if s.cytosol.is_some() != self.cytosol.is_some() {
+            return Err(format!("the checkpoint {} cytosol, the scene {}", has(s.cytosol.is_some()), has(self.cytosol.is_some())));
+        }
+        if let (Some(v), Some(_)) = (&s.viscous_velocity, &self.viscous) {
+            if v.len() != self.marker_count() {
+                return Err(format!("the checkpoint's viscous velocity has {} entries, the scene {} markers", v.len(), self.marker_count()));
+            }
+        }
+        if let (Some(cs), Some(cy)) = (s.cytosol, self.cytosol.as_mut()) {
+            cy.restore(cs)?;
+        }
+        if let (Some(v), Some(vc)) = (s.viscous_velocity, self.viscous.as_mut()) {
+            vc.velocity = v;
+            vc.max_iterations = s.max_viscous_iterations;
+        }
+        self.solver.state = s.state;
+        self.solver.counters = s.counters;
+        self.volume_corrected = s.volume_corrected;
+        Ok(())
     }
 
     /// The DPD cytosol, if the membrane has one.

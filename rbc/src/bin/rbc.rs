@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
+use rbc::continuation::{self, RunRecord};
 
 #[derive(Parser)]
 #[command(name = "rbc", about = "Red blood cell in microchannels: scene checker and run supervisor")]
@@ -25,13 +26,16 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
     },
-    /// Run a scene; results and summary.json go to DIR.
+    /// Run a scene; results and summary.json go to DIR. `--resume DIR` continues an
+    /// interrupted coupled run from its latest complete checkpoint; `--from CHECKPOINT`
+    /// branches a new run from one.
     Run {
-        /// Scene file (TOML).
-        scene: PathBuf,
-        /// Output directory (created if missing).
-        #[arg(long)]
-        out: PathBuf,
+        /// Scene file (TOML); not with --resume.
+        #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+        scene: Option<PathBuf>,
+        /// Output directory (created if missing); not with --resume.
+        #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
+        out: Option<PathBuf>,
         /// Override a scene key (dotted path, value with unit), repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
@@ -43,6 +47,19 @@ enum Cmd {
         /// (starts the recorder; overrides `[output] vtk`).
         #[arg(long, value_name = "DIR")]
         vtk: Option<PathBuf>,
+        /// Checkpoint a coupled run every N steps (overrides `[output] checkpoint_every`;
+        /// 0: never).
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+        /// Continue the coupled run in DIR from its latest complete checkpoint (its scene
+        /// and overrides from DIR/run.json); a finished run is left alone.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+        /// Branch a new run into --out from a checkpoint folder of another run
+        /// (RUN/checkpoints/step-N), with this scene and overrides; which keys may differ
+        /// from the checkpoint's scene: docs/checkpoints.md.
+        #[arg(long, value_name = "CHECKPOINT", conflicts_with = "resume")]
+        from: Option<PathBuf>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -51,9 +68,14 @@ enum Cmd {
     },
 }
 
+fn fail(code: i32, message: impl std::fmt::Display) -> ! {
+    eprintln!("rbc: error: {message}");
+    std::process::exit(code);
+}
+
 fn main() {
     let mut cli = Cli::parse();
-    if let Cmd::Run { overrides, record, vtk, .. } = &mut cli.command {
+    if let Cmd::Run { overrides, record, vtk, checkpoint_every, .. } = &mut cli.command {
         // The flags become scene overrides with absolute paths, so every participant (and
         // summary.json's scene) sees the same [output].
         let absolute = |p: &PathBuf| std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.clone());
@@ -63,63 +85,110 @@ fn main() {
         if let Some(v) = vtk {
             overrides.push(format!("output.vtk={}", absolute(v).display()));
         }
+        if let Some(n) = checkpoint_every {
+            overrides.push(format!("output.checkpoint_every={n}"));
+        }
     }
-    let (scene_path, overrides) = match &cli.command {
-        Cmd::Check { scene, overrides } | Cmd::Run { scene, overrides, .. } => (scene, overrides),
-        Cmd::Plot { run_dir } => match plot::plot_run(run_dir) {
+    match cli.command {
+        Cmd::Plot { run_dir } => match plot::plot_run(&run_dir) {
             Ok(files) => {
                 for f in files {
                     println!("{}", f.display());
                 }
-                return;
             }
-            Err(e) => {
-                eprintln!("rbc: error: {e}");
-                std::process::exit(2);
-            }
+            Err(e) => fail(2, e),
         },
-    };
-    let scene = match scene::load_scene(scene_path, overrides) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("rbc: error: {e}");
-            std::process::exit(2);
-        }
-    };
-    match &cli.command {
-        Cmd::Check { .. } => match rbc::check::describe(&scene, scene_path) {
-            Ok(text) => print!("{text}"),
-            Err(e) => {
-                eprintln!("rbc: error: {e}");
-                std::process::exit(2);
-            }
-        },
-        Cmd::Run { out, .. } => {
-            if let Err(e) = rbc::check::preflight(&scene, scene_path) {
-                eprintln!("rbc: error: {e}");
-                std::process::exit(2);
-            }
-            if let Err(e) = std::fs::create_dir_all(out) {
-                eprintln!("rbc: error: cannot create output directory {}: {e}", out.display());
-                std::process::exit(1);
-            }
-            if let Err(e) = rbc::check::recording_preflight(&scene, out) {
-                eprintln!("rbc: error: {e}");
-                std::process::exit(2);
-            }
-            rbc::supervisor::handle_interrupts();
-            match rbc::supervisor::run(&scene, scene_path, overrides, out) {
-                Ok(summary) => {
-                    println!("rbc: {} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
-                    println!("rbc: results in {} (summary.json)", out.display());
-                    std::process::exit(summary.status.exit_code());
-                }
-                Err(e) => {
-                    eprintln!("rbc: error: cannot write {}/summary.json: {e}", out.display());
-                    std::process::exit(1);
-                }
+        Cmd::Check { scene, overrides } => {
+            let loaded = scene::load_scene(&scene, &overrides).unwrap_or_else(|e| fail(2, e));
+            match rbc::check::describe(&loaded, &scene) {
+                Ok(text) => print!("{text}"),
+                Err(e) => fail(2, e),
             }
         }
-        Cmd::Plot { .. } => unreachable!("handled before the scene is loaded"),
+        Cmd::Run { scene, out, overrides, resume, from, .. } => run(scene, out, overrides, resume, from),
+    }
+}
+
+/// `rbc run`: a new run, a resume (`--resume DIR`) or a branch (`--from CHECKPOINT`).
+fn run(scene_path: Option<PathBuf>, out: Option<PathBuf>, mut overrides: Vec<String>, resume: Option<PathBuf>, from: Option<PathBuf>) {
+    let (scene_path, out, record) = match &resume {
+        Some(dir) => {
+            let record = RunRecord::read(dir).unwrap_or_else(|e| fail(2, e));
+            if let Some(s) = std::fs::read_to_string(dir.join("summary.json")).ok().and_then(|t| serde_json::from_str::<scene::RunSummary>(&t).ok()) {
+                if s.status == scene::Status::Ok {
+                    println!("rbc: {} finished already (ok, {} steps): nothing to resume", dir.display(), s.steps);
+                    return;
+                }
+            }
+            overrides = record.overrides.iter().cloned().chain(overrides).collect();
+            (record.scene.clone(), dir.clone(), record)
+        }
+        None => {
+            let (Some(scene_path), Some(out)) = (scene_path, out) else { fail(2, "rbc run needs a scene and --out, or --resume DIR") };
+            let absolute = std::fs::canonicalize(&scene_path).unwrap_or_else(|_| scene_path.clone());
+            let record = RunRecord { scene: absolute, overrides: overrides.clone(), from: from.clone() };
+            (scene_path, out, record)
+        }
+    };
+    let mut scene = scene::load_scene(&scene_path, &overrides).unwrap_or_else(|e| fail(2, e));
+    let start = match (&resume, &from) {
+        (Some(dir), _) => Some(continuation::resume_point(&scene, dir, &record).unwrap_or_else(|e| fail(2, e))),
+        (None, Some(ckpt)) => {
+            let how = scene::checkpoint::Continuation::of(ckpt, &out);
+            if how == scene::checkpoint::Continuation::Resume {
+                fail(
+                    2,
+                    format!(
+                        "--from {} is a checkpoint of --out {} itself: continue that run with `rbc run --resume {}`",
+                        ckpt.display(),
+                        out.display(),
+                        out.display()
+                    ),
+                );
+            }
+            let step = scene::checkpoint::read_header(&scene::checkpoint::side_file(ckpt, "cell")).map(|h| h.step).unwrap_or_else(|e| fail(2, e));
+            Some(continuation::Start { checkpoint: ckpt.clone(), step, how })
+        }
+        (None, None) => None,
+    };
+    if let Some(s) = &start {
+        if scene.coupling.is_none() {
+            fail(2, format!("{}: only coupled scenes checkpoint, so only they can be resumed or branched", scene_path.display()));
+        }
+        continuation::check(&scene, s).unwrap_or_else(|e| fail(2, e));
+        // The continued run's recording goes beside the first segment's, not over it.
+        let extra = continuation::recording_overrides(&scene, &out, s.step);
+        if !extra.is_empty() {
+            overrides.extend(extra);
+            scene = scene::load_scene(&scene_path, &overrides).unwrap_or_else(|e| fail(2, e));
+        }
+    }
+    if let Err(e) = rbc::check::preflight(&scene, &scene_path) {
+        fail(2, e);
+    }
+    if let Err(e) = std::fs::create_dir_all(&out) {
+        fail(1, format!("cannot create output directory {}: {e}", out.display()));
+    }
+    if let Err(e) = rbc::check::recording_preflight(&scene, &out) {
+        fail(2, e);
+    }
+    if resume.is_none() {
+        if let Err(e) = record.write(&out) {
+            fail(1, format!("cannot write {}: {e}", RunRecord::path(&out).display()));
+        }
+    } else {
+        // The membrane file of the interrupted attempt, if any, is not this run's.
+        for f in ["membrane_final.csv", "membrane_last_good.csv"] {
+            let _ = std::fs::remove_file(out.join(f));
+        }
+    }
+    rbc::supervisor::handle_interrupts();
+    match rbc::supervisor::run(&scene, &scene_path, &overrides, &out, start.as_ref()) {
+        Ok(summary) => {
+            println!("rbc: {} in {:.1} s, {} steps: {}", summary.status, summary.wall_time_s, summary.steps, summary.message);
+            println!("rbc: results in {} (summary.json)", out.display());
+            std::process::exit(summary.status.exit_code());
+        }
+        Err(e) => fail(1, format!("cannot write {}/summary.json: {e}", out.display())),
     }
 }

@@ -54,7 +54,7 @@ fn plasma(dt: f64) -> FluidSide {
 /// `steps` coupled steps of `cell` in `fluid` by direct calls.
 fn run_in_process(cell: &mut CoupledMembrane, fluid: &mut FluidSide, steps: u64) -> FluidStats {
     let dt = fluid.ns.dt();
-    run_cell_side(&mut InProcess { fluid }, cell, dt, steps, |_, _, _| {}).unwrap();
+    run_cell_side(&mut InProcess { fluid }, cell, dt, 0..steps, |_, _, _| {}).unwrap();
     fluid.stats
 }
 
@@ -116,14 +116,14 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
         let cell = membrane();
         let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).map_err(|e| e.to_string())?;
         let mut fluid = plasma(dt);
-        let stats = serve(&mut link, &mut fluid, cell.marker_count(), steps, |_, _, _| {}).map_err(|e| e.to_string())?;
+        let stats = serve(&mut link, &mut fluid, cell.marker_count(), 0..steps, |_, _, _| {}).map_err(|e| e.to_string())?;
         Ok::<_, String>((stats, fluid.ns.vel.clone()))
     });
     let mut cell = membrane();
     let mut ep = Endpoint::<shm::Service>::open(&id, Participant::Cell, options()).unwrap();
     let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).unwrap();
     let agreed = link.endpoint.agreement().unwrap().dt_s;
-    run_cell_side(&mut link, &mut cell, agreed, steps, |_, _, _| {}).unwrap();
+    run_cell_side(&mut link, &mut cell, agreed, 0..steps, |_, _, _| {}).unwrap();
     let (stats, vel) = fluid.join().unwrap().unwrap();
     let leftovers = ep.close();
     let transported = t0.elapsed();

@@ -3,6 +3,7 @@
 //! One integration-test binary per crate (each link costs CI time on 2 cores); one module per
 //! subject. Run one with `cargo test --release -p <crate> --test <binary> <module>::`.
 
+mod checkpoint_runs;
 mod coupled;
 mod coupled_runs;
 mod fluid_runs;

@@ -1,0 +1,133 @@
+//! Continuing coupled runs from checkpoints: `rbc run --resume DIR` (the same run after an
+//! interruption, from its latest complete checkpoint) and `rbc run SCENE --from CKPT --out
+//! NEW` (a new run branched from another run's checkpoint). Each run folder keeps how it was
+//! started in `run.json` ([`RunRecord`]) so that `--resume` needs nothing else. Before any
+//! process starts, the checkpoint is checked against the scene and the participant
+//! binaries that would continue it ([`check`]); a mismatch is a bad argument (exit 2)
+//! naming what differs.
+
+use std::path::{Path, PathBuf};
+
+use scene::checkpoint::{self, Continuation, SceneFingerprint};
+use scene::{Participant, Scene};
+use serde::{Deserialize, Serialize};
+
+use crate::supervisor::binary_path;
+
+/// How a run was started: `DIR/run.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// The scene file (absolute).
+    pub scene: PathBuf,
+    /// The `--set` overrides, in order (the command line's flags included).
+    pub overrides: Vec<String>,
+    /// The checkpoint the run branched from, if it did (`--from`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<PathBuf>,
+}
+
+impl RunRecord {
+    /// The record's file in a run folder.
+    pub fn path(run_dir: &Path) -> PathBuf {
+        run_dir.join("run.json")
+    }
+
+    /// Writes `DIR/run.json`.
+    pub fn write(&self, run_dir: &Path) -> std::io::Result<()> {
+        scene::write_json_atomic(&Self::path(run_dir), self)
+    }
+
+    /// Reads `DIR/run.json`; the error names the file.
+    pub fn read(run_dir: &Path) -> Result<Self, String> {
+        let path = Self::path(run_dir);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("cannot resume {}: cannot read {}: {e} (only runs started by `rbc run` can be resumed)", run_dir.display(), path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("cannot resume {}: {} is not a run record: {e}", run_dir.display(), path.display()))
+    }
+}
+
+/// The solvers whose files make a checkpoint of `scene` complete.
+pub fn sides(scene: &Scene) -> Vec<&'static str> {
+    Participant::of_scene(scene).into_iter().filter(|p| *p != Participant::Recorder).map(|p| p.name()).collect()
+}
+
+/// What a continued run starts from: the checkpoint folder, its step, and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Start {
+    /// The checkpoint folder (`RUN/checkpoints/step-N`).
+    pub checkpoint: PathBuf,
+    /// Steps completed at the checkpoint.
+    pub step: u64,
+    /// Resume or branch.
+    pub how: Continuation,
+}
+
+/// The checkpoint a resume of `run_dir` starts from: its own latest complete one, else the
+/// one it branched from (a branch stopped before its first checkpoint starts over).
+pub fn resume_point(scene: &Scene, run_dir: &Path, record: &RunRecord) -> Result<Start, String> {
+    if let Some((step, dir)) = checkpoint::latest_complete(run_dir, &sides(scene)) {
+        return Ok(Start { checkpoint: dir, step, how: Continuation::Resume });
+    }
+    if let Some(from) = &record.from {
+        let step = check_folder(scene, from)?;
+        return Ok(Start { checkpoint: from.clone(), step, how: Continuation::Branch });
+    }
+    Err(format!(
+        "cannot resume {}: no complete checkpoint in {} (a coupled run writes them every output.checkpoint_every steps; by default only runs of {} steps or more)",
+        run_dir.display(),
+        checkpoint::checkpoints_dir(run_dir).display(),
+        scene::LONG_RUN_STEPS
+    ))
+}
+
+/// The step of the checkpoint folder `dir`, which every solver of `scene` has written.
+fn check_folder(scene: &Scene, dir: &Path) -> Result<u64, String> {
+    let mut step = None;
+    for side in sides(scene) {
+        let h = checkpoint::read_header(&checkpoint::side_file(dir, side)).map_err(|e| e.to_string())?;
+        if step.is_some_and(|s| s != h.step) {
+            return Err(format!("checkpoint {}: its files are of different steps", dir.display()));
+        }
+        step = Some(h.step);
+    }
+    step.ok_or_else(|| format!("checkpoint {}: the scene has no solver", dir.display()))
+}
+
+/// Checks before anything starts that the participants of `scene` (the binaries `rbc run`
+/// would start) may continue from `start`: the same code, Δt and scene but for what a
+/// resume or a branch may change, and steps left to run. The error names what differs.
+pub fn check(scene: &Scene, start: &Start) -> Result<(), String> {
+    check_folder(scene, &start.checkpoint)?;
+    let plan = coupling::derive(scene).map_err(|e| e.to_string())?.plan;
+    let (dt_s, steps) = (plan.dt_s, plan.steps);
+    if start.step >= steps {
+        return Err(format!(
+            "checkpoint {} is after step {}, and the scene's run has {steps} steps: nothing is left to run",
+            start.checkpoint.display(),
+            start.step
+        ));
+    }
+    let fingerprint = SceneFingerprint::of(scene);
+    for p in Participant::of_scene(scene).into_iter().filter(|p| *p != Participant::Recorder) {
+        let header = checkpoint::read_header(&checkpoint::side_file(&start.checkpoint, p.name())).map_err(|e| e.to_string())?;
+        let bin = binary_path(p);
+        let code = checkpoint::code_id(&bin).map_err(|e| format!("cannot read {} to compare code ids: {e}", bin.display()))?;
+        checkpoint::check_compatible(&header, &fingerprint, &code, dt_s, start.how).map_err(|e| format!("checkpoint {}: {e}", start.checkpoint.display()))?;
+    }
+    Ok(())
+}
+
+/// The overrides that send a continued run's recording to files of its own, beside the
+/// first segment's (which it must not overwrite): `NAME.from-step-N.rrd` and the VTK
+/// folder's `from-step-N/`. Empty for a scene that does not record.
+pub fn recording_overrides(scene: &Scene, run_dir: &Path, step: u64) -> Vec<String> {
+    let mut o = Vec::new();
+    if let Some(rrd) = scene.output.record_path(run_dir) {
+        let stem = rrd.with_extension("");
+        o.push(format!("output.record={}.from-step-{step}.rrd", stem.display()));
+    }
+    if let Some(vtk) = scene.output.vtk_dir(run_dir) {
+        o.push(format!("output.vtk={}", vtk.join(format!("from-step-{step}")).display()));
+    }
+    o
+}

@@ -1,0 +1,477 @@
+//! Checkpoint files of a run, shared by every participant and the supervisor: where they
+//! live, their header, the atomic write, which checkpoint is the latest complete one, the
+//! pruning of old ones, and the checks that decide whether a run may continue from one.
+//! What a side puts in its payload is that side's business (`coupling::checkpoint`).
+//!
+//! # Layout
+//! `RUN/checkpoints/step-NNNNNNNNNN/<side>.ckpt`, one file per solver (`cell.ckpt`,
+//! `fluid.ckpt`), all of the same step. A file appears only by a rename after it was
+//! written and fsynced (temporary name `<side>.ckpt.tmp`), so a file that exists is whole;
+//! a checkpoint is complete when every solver of the scene has its file there
+//! ([`latest_complete`]). After writing step k, a side deletes its own files older than its
+//! previous checkpoint ([`prune`]), so the last complete checkpoint is always kept until a
+//! newer one is whole. `RUN/checkpoints/resumes.txt` lists the steps a run was resumed from.
+//!
+//! # File
+//! 8 bytes of magic (`RBCCKPT` + the format version), then the bincode of the [`Header`],
+//! then the bincode of the side's payload. The header carries the format version, the
+//! code id of the binary that wrote it (a hash of the executable: any rebuild that changes
+//! the code changes it), the resolved scene (as flattened JSON) and its hash, the step,
+//! the time and the step size.
+
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::Scene;
+
+/// The version of the checkpoint format; a file of another version is refused.
+pub const FORMAT_VERSION: u32 = 1;
+
+const MAGIC: &[u8; 7] = b"RBCCKPT";
+
+/// The folder of a run's checkpoints.
+pub fn checkpoints_dir(run_dir: &Path) -> PathBuf {
+    run_dir.join("checkpoints")
+}
+
+/// The folder of the checkpoint after `step` steps.
+pub fn step_dir(run_dir: &Path, step: u64) -> PathBuf {
+    checkpoints_dir(run_dir).join(format!("step-{step:010}"))
+}
+
+/// The file of `side` (`cell`, `fluid`) in a checkpoint folder.
+pub fn side_file(step_dir: &Path, side: &str) -> PathBuf {
+    step_dir.join(format!("{side}.ckpt"))
+}
+
+/// The step of a checkpoint folder's name (`step-0000001000`), if it is one.
+fn step_of(dir: &Path) -> Option<u64> {
+    dir.file_name()?.to_str()?.strip_prefix("step-")?.parse().ok()
+}
+
+/// The run folder a checkpoint folder belongs to (`RUN/checkpoints/step-…` → `RUN`).
+pub fn run_dir_of(step_dir: &Path) -> Option<PathBuf> {
+    step_dir.parent()?.parent().map(Path::to_path_buf)
+}
+
+/// The header of every checkpoint file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// [`FORMAT_VERSION`] of the writer.
+    pub format: u32,
+    /// The side that wrote it (`cell`, `fluid`).
+    pub side: String,
+    /// The writing binary's code id ([`code_id`]).
+    pub code_id: String,
+    /// The resolved scene, flattened ([`SceneFingerprint`]).
+    pub scene: SceneFingerprint,
+    /// Steps completed at the checkpoint.
+    pub step: u64,
+    /// Simulated time at the checkpoint (s).
+    pub time_s: f64,
+    /// The run's step (s).
+    pub dt_s: f64,
+}
+
+/// Why a checkpoint cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("checkpoint {}: {reason}", path.display())]
+pub struct CheckpointError {
+    /// The file or folder.
+    pub path: PathBuf,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl CheckpointError {
+    fn new(path: &Path, reason: impl Into<String>) -> Self {
+        CheckpointError { path: path.to_path_buf(), reason: reason.into() }
+    }
+}
+
+/// 64-bit FNV-1a: a stable hash (the same on every machine and toolchain) for code ids
+/// and scene hashes; not a cryptographic one.
+fn fnv1a(bytes: impl IntoIterator<Item = u8>, mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// The code id of the executable at `exe`: the FNV-1a hash of its bytes with its size.
+pub fn code_id(exe: &Path) -> std::io::Result<String> {
+    let mut file = std::fs::File::open(exe)?;
+    let mut buf = vec![0u8; 1 << 20];
+    let (mut h, mut len) = (FNV_OFFSET, 0u64);
+    loop {
+        let n = file.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h = fnv1a(buf[..n].iter().copied(), h);
+        len += n as u64;
+    }
+    Ok(format!("{h:016x}-{len}"))
+}
+
+/// The code id of the running executable.
+pub fn current_code_id() -> std::io::Result<String> {
+    code_id(&std::env::current_exe()?)
+}
+
+/// A resolved scene as `key = value` lines (dotted keys, sorted; values as JSON) and
+/// their hash: what a checkpoint records of the scene that wrote it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneFingerprint {
+    /// FNV-1a of the lines.
+    pub hash: String,
+    /// Dotted key → JSON value.
+    pub keys: BTreeMap<String, String>,
+}
+
+impl SceneFingerprint {
+    /// The fingerprint of `scene` (its SI form, as `summary.json` has it).
+    pub fn of(scene: &Scene) -> Self {
+        let mut keys = BTreeMap::new();
+        flatten("", &serde_json::to_value(scene).unwrap_or_default(), &mut keys);
+        let h = keys.iter().fold(FNV_OFFSET, |h, (k, v)| fnv1a(format!("{k}={v}\n").into_bytes(), h));
+        SceneFingerprint { hash: format!("{h:016x}"), keys }
+    }
+
+    /// The keys whose values differ between `self` and `other` (present in one only
+    /// included), each as `key: this → other`.
+    pub fn differences(&self, other: &SceneFingerprint) -> Vec<(String, String)> {
+        let absent = "(absent)".to_string();
+        let mut all: Vec<&String> = self.keys.keys().chain(other.keys.keys()).collect();
+        all.sort();
+        all.dedup();
+        all.into_iter()
+            .filter_map(|k| {
+                let (a, b) = (self.keys.get(k).unwrap_or(&absent), other.keys.get(k).unwrap_or(&absent));
+                (a != b).then(|| (k.clone(), format!("{a} → {b}")))
+            })
+            .collect()
+    }
+}
+
+fn flatten(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+    match v {
+        serde_json::Value::Object(map) if !map.is_empty() => {
+            for (k, v) in map {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&key, v, out);
+            }
+        }
+        other => {
+            out.insert(prefix.to_string(), other.to_string());
+        }
+    }
+}
+
+/// The scene keys a run branched from a checkpoint (`rbc run SCENE --from CKPT`) may change:
+/// what happens after the branch point (the duration, the inflow's waveform, the fluid
+/// series' cadence), what is written (`[output]`), the scene's name. Everything else —
+/// the cell, the grid, Δt, the coupling, the seed — is the state's and must stay.
+pub const BRANCH_MAY_CHANGE: &[&str] = &["scene.", "output.", "fluid.duration", "fluid.inflow.", "fluid.series_every"];
+
+/// Whether a branch may change `key` ([`BRANCH_MAY_CHANGE`]).
+pub fn branch_may_change(key: &str) -> bool {
+    BRANCH_MAY_CHANGE.iter().any(|p| if p.ends_with('.') { key.starts_with(p) } else { key == *p })
+}
+
+/// The keys a resume may differ in: what is written (the recording of a resumed run goes
+/// to a second file) and nothing of the physics.
+pub fn resume_may_change(key: &str) -> bool {
+    key.starts_with("output.")
+}
+
+/// How a run continues from a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Continuation {
+    /// The same run, in its own folder, after an interruption (`rbc run --resume DIR`).
+    Resume,
+    /// A new run in a new folder from another run's checkpoint (`rbc run --from CKPT`).
+    Branch,
+}
+
+impl Continuation {
+    /// A checkpoint in `run_dir` itself is a resume, any other a branch.
+    pub fn of(step_dir: &Path, run_dir: &Path) -> Self {
+        let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => a == b,
+        };
+        match run_dir_of(step_dir) {
+            Some(parent) if same(&parent, run_dir) => Continuation::Resume,
+            _ => Continuation::Branch,
+        }
+    }
+}
+
+/// Checks that a run of `scene` by this binary (`code_id`) with step `dt_s` may continue from
+/// `header` as `how`; the error names each thing that differs (the code, the format, Δt, and
+/// the scene keys outside what `how` may change, with both values).
+pub fn check_compatible(header: &Header, scene: &SceneFingerprint, code_id: &str, dt_s: f64, how: Continuation) -> Result<(), String> {
+    let mut wrong = Vec::new();
+    if header.format != FORMAT_VERSION {
+        wrong.push(format!("format version {} (this code reads {FORMAT_VERSION})", header.format));
+    }
+    if header.code_id != code_id {
+        wrong.push(format!("code id {} (this binary is {code_id}: the code changed since the checkpoint was written)", header.code_id));
+    }
+    if header.dt_s.to_bits() != dt_s.to_bits() {
+        wrong.push(format!("time step {:e} s (this run's is {dt_s:e} s)", header.dt_s));
+    }
+    let allowed = match how {
+        Continuation::Resume => resume_may_change,
+        Continuation::Branch => branch_may_change,
+    };
+    for (key, change) in header.scene.differences(scene) {
+        if !allowed(&key) {
+            wrong.push(format!("scene key {key}: {change}"));
+        }
+    }
+    if wrong.is_empty() {
+        Ok(())
+    } else {
+        let what = match how {
+            Continuation::Resume => "resume",
+            Continuation::Branch => "branch (which may change only the scene's name, [output], fluid.duration, fluid.inflow.*, fluid.series_every)",
+        };
+        Err(format!("cannot {what} from the {} side's checkpoint of step {}: {}", header.side, header.step, wrong.join("; ")))
+    }
+}
+
+/// Writes `header` and `payload` to `path` atomically: a temporary file, fsync, rename,
+/// fsync of the folder. Creates the folder.
+pub fn write<T: Serialize>(path: &Path, header: &Header, payload: &T) -> std::io::Result<()> {
+    let dir = path.parent().ok_or_else(|| std::io::Error::other("a checkpoint file needs a folder"))?;
+    std::fs::create_dir_all(dir)?;
+    let tmp = path.with_extension("ckpt.tmp");
+    {
+        let file = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        w.write_all(MAGIC)?;
+        w.write_all(&[FORMAT_VERSION as u8])?;
+        bincode::serialize_into(&mut w, header).map_err(std::io::Error::other)?;
+        bincode::serialize_into(&mut w, payload).map_err(std::io::Error::other)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    std::fs::File::open(dir).and_then(|d| d.sync_all())
+}
+
+fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, CheckpointError> {
+    let file = std::fs::File::open(path).map_err(|e| CheckpointError::new(path, format!("cannot read: {e}")))?;
+    let mut r = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut magic = [0u8; 8];
+    r.read_exact(&mut magic).map_err(|e| CheckpointError::new(path, format!("not a checkpoint file: {e}")))?;
+    if &magic[..7] != MAGIC {
+        return Err(CheckpointError::new(path, "not a checkpoint file (no RBCCKPT magic)"));
+    }
+    if u32::from(magic[7]) != FORMAT_VERSION {
+        return Err(CheckpointError::new(path, format!("format version {} (this code reads {FORMAT_VERSION})", magic[7])));
+    }
+    Ok(r)
+}
+
+/// Reads the header of the checkpoint file `path`.
+pub fn read_header(path: &Path) -> Result<Header, CheckpointError> {
+    let mut r = open(path)?;
+    bincode::deserialize_from(&mut r).map_err(|e| CheckpointError::new(path, format!("unreadable header: {e}")))
+}
+
+/// Reads the header and the payload of the checkpoint file `path`.
+pub fn read<T: DeserializeOwned>(path: &Path) -> Result<(Header, T), CheckpointError> {
+    let mut r = open(path)?;
+    let header: Header = bincode::deserialize_from(&mut r).map_err(|e| CheckpointError::new(path, format!("unreadable header: {e}")))?;
+    let payload = bincode::deserialize_from(&mut r).map_err(|e| CheckpointError::new(path, format!("unreadable state: {e}")))?;
+    Ok((header, payload))
+}
+
+/// The checkpoint folders of a run, latest first.
+fn step_dirs(run_dir: &Path) -> Vec<(u64, PathBuf)> {
+    let mut dirs: Vec<(u64, PathBuf)> = std::fs::read_dir(checkpoints_dir(run_dir))
+        .map(|it| it.filter_map(|e| e.ok()).map(|e| e.path()).filter_map(|p| step_of(&p).map(|s| (s, p))).collect())
+        .unwrap_or_default();
+    dirs.sort_by_key(|d| std::cmp::Reverse(d.0));
+    dirs
+}
+
+/// The latest checkpoint of `run_dir` that every one of `sides` has written, with a
+/// readable header of the folder's step: (step, folder).
+pub fn latest_complete(run_dir: &Path, sides: &[&str]) -> Option<(u64, PathBuf)> {
+    step_dirs(run_dir).into_iter().find(|(step, dir)| sides.iter().all(|s| read_header(&side_file(dir, s)).is_ok_and(|h| h.step == *step)))
+}
+
+/// Deletes `side`'s files (and temporary files) in the checkpoints of `run_dir` older than
+/// `keep_from`, and each folder this empties.
+pub fn prune(run_dir: &Path, side: &str, keep_from: u64) {
+    for (step, dir) in step_dirs(run_dir) {
+        if step < keep_from {
+            let file = side_file(&dir, side);
+            let _ = std::fs::remove_file(file.with_extension("ckpt.tmp"));
+            let _ = std::fs::remove_file(&file);
+            // Only succeeds once the other side has removed its file too.
+            let _ = std::fs::remove_dir(&dir);
+        }
+    }
+}
+
+/// Notes in `run_dir` that the run was resumed from `step`.
+pub fn record_resume(run_dir: &Path, step: u64) -> std::io::Result<()> {
+    let path = checkpoints_dir(run_dir).join("resumes.txt");
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+    writeln!(f, "{step}")?;
+    f.sync_all()
+}
+
+/// The steps `run_dir` was resumed from, in order.
+pub fn resumes(run_dir: &Path) -> Vec<u64> {
+    std::fs::read_to_string(checkpoints_dir(run_dir).join("resumes.txt")).map(|t| t.lines().filter_map(|l| l.trim().parse().ok()).collect()).unwrap_or_default()
+}
+
+/// Opens a series file of a run continuing from a checkpoint, holding exactly the first
+/// `bytes` bytes of the series up to the checkpoint, ready to append: on a resume the run's
+/// own file cut back to them (rows written after the checkpoint go), on a branch a new
+/// file with the parent run's first `bytes` bytes (its history up to the branch point).
+pub fn continue_series(path: &Path, step_dir: &Path, how: Continuation, bytes: u64) -> Result<std::fs::File, CheckpointError> {
+    let name = path.file_name().unwrap_or_default();
+    let source = match how {
+        Continuation::Resume => path.to_path_buf(),
+        Continuation::Branch => run_dir_of(step_dir).unwrap_or_default().join(name),
+    };
+    let fail = |p: &Path, what: &str, e: std::io::Error| CheckpointError::new(p, format!("{what}: {e}"));
+    if how == Continuation::Branch {
+        let mut prefix = Vec::with_capacity(bytes as usize);
+        std::fs::File::open(&source)
+            .map_err(|e| fail(&source, "cannot read the parent run's series", e))?
+            .take(bytes)
+            .read_to_end(&mut prefix)
+            .map_err(|e| fail(&source, "cannot read", e))?;
+        std::fs::write(path, &prefix).map_err(|e| fail(path, "cannot write", e))?;
+    }
+    let file = std::fs::OpenOptions::new().read(true).write(true).open(path).map_err(|e| fail(path, "cannot open the series to continue it", e))?;
+    let len = file.metadata().map_err(|e| fail(path, "cannot read", e))?.len();
+    if len < bytes {
+        return Err(CheckpointError::new(path, format!("the series has {len} bytes, fewer than the {bytes} it had at the checkpoint")));
+    }
+    file.set_len(bytes).map_err(|e| fail(path, "cannot cut back", e))?;
+    let mut file = file;
+    std::io::Seek::seek(&mut file, std::io::SeekFrom::End(0)).map_err(|e| fail(path, "cannot seek", e))?;
+    Ok(file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("rbc-ckpt-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn header(side: &str, step: u64) -> Header {
+        Header {
+            format: FORMAT_VERSION,
+            side: side.into(),
+            code_id: "c".into(),
+            scene: SceneFingerprint { hash: "h".into(), keys: BTreeMap::new() },
+            step,
+            time_s: step as f64 * 1e-6,
+            dt_s: 1e-6,
+        }
+    }
+
+    #[test]
+    fn a_file_round_trips_and_a_truncated_one_is_refused() {
+        let d = tmp("roundtrip");
+        let path = side_file(&step_dir(&d, 5), "cell");
+        let payload: Vec<f64> = (0..1000).map(|i| (i as f64).sin()).collect();
+        write(&path, &header("cell", 5), &payload).unwrap();
+        let (h, p): (Header, Vec<f64>) = read(&path).unwrap();
+        assert_eq!(h, header("cell", 5));
+        assert!(p.iter().zip(&payload).all(|(a, b)| a.to_bits() == b.to_bits()));
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 100]).unwrap();
+        let err = read::<Vec<f64>>(&path).unwrap_err().to_string();
+        assert!(err.contains("unreadable state"), "{err}");
+        std::fs::write(&path, b"garbage!").unwrap();
+        assert!(read_header(&path).unwrap_err().to_string().contains("magic"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn the_latest_complete_checkpoint_needs_every_side_and_pruning_keeps_it() {
+        let d = tmp("latest");
+        for step in [10, 20] {
+            for side in ["cell", "fluid"] {
+                write(&side_file(&step_dir(&d, step), side), &header(side, step), &0u8).unwrap();
+            }
+        }
+        // Step 30: only the cell's file, and a temporary file of the fluid's.
+        write(&side_file(&step_dir(&d, 30), "cell"), &header("cell", 30), &0u8).unwrap();
+        std::fs::write(side_file(&step_dir(&d, 30), "fluid").with_extension("ckpt.tmp"), b"partial").unwrap();
+        assert_eq!(latest_complete(&d, &["cell", "fluid"]).map(|c| c.0), Some(20));
+        assert_eq!(latest_complete(&d, &["cell"]).map(|c| c.0), Some(30));
+        // The cell, having written 30, keeps its previous (20) and removes 10; the folder of
+        // 10 goes once the fluid has removed its file too.
+        prune(&d, "cell", 20);
+        assert!(step_dir(&d, 10).exists());
+        prune(&d, "fluid", 20);
+        assert!(!step_dir(&d, 10).exists());
+        assert_eq!(latest_complete(&d, &["cell", "fluid"]).map(|c| c.0), Some(20));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn the_compatibility_check_names_every_difference() {
+        let mut a = SceneFingerprint { hash: String::new(), keys: BTreeMap::new() };
+        a.keys.insert("cell.vertices".into(), "500".into());
+        a.keys.insert("fluid.duration".into(), "0.002".into());
+        let mut b = a.clone();
+        b.keys.insert("fluid.duration".into(), "0.004".into());
+        let h = Header { scene: a.clone(), ..header("cell", 7) };
+        assert!(check_compatible(&h, &b, "c", 1e-6, Continuation::Branch).is_ok());
+        let err = check_compatible(&h, &b, "c", 1e-6, Continuation::Resume).unwrap_err();
+        assert!(err.contains("fluid.duration: 0.002 → 0.004"), "{err}");
+        b.keys.insert("cell.vertices".into(), "1000".into());
+        let err = check_compatible(&h, &b, "other", 2e-6, Continuation::Branch).unwrap_err();
+        for what in ["cell.vertices: 500 → 1000", "code id c", "time step 1e-6"] {
+            assert!(err.contains(what), "{what}: {err}");
+        }
+        assert!(!err.contains("fluid.duration:"), "{err}");
+    }
+
+    #[test]
+    fn a_series_continues_from_exactly_its_checkpoint_bytes() {
+        let d = tmp("series");
+        let parent = d.join("parent");
+        let ckpt = step_dir(&parent, 3);
+        std::fs::create_dir_all(&ckpt).unwrap();
+        std::fs::write(parent.join("s.csv"), "h\n1\n2\n3\n").unwrap();
+        // Resume: cut back to "h\n1\n" and append.
+        let mut f = continue_series(&parent.join("s.csv"), &ckpt, Continuation::Resume, 4).unwrap();
+        f.write_all(b"9\n").unwrap();
+        assert_eq!(std::fs::read_to_string(parent.join("s.csv")).unwrap(), "h\n1\n9\n");
+        // Branch: the parent's first 6 bytes in a new run's file; the parent unchanged.
+        let child = d.join("child");
+        std::fs::create_dir_all(&child).unwrap();
+        let mut f = continue_series(&child.join("s.csv"), &ckpt, Continuation::Branch, 6).unwrap();
+        f.write_all(b"x\n").unwrap();
+        assert_eq!(std::fs::read_to_string(child.join("s.csv")).unwrap(), "h\n1\n9\nx\n");
+        assert_eq!(std::fs::read_to_string(parent.join("s.csv")).unwrap(), "h\n1\n9\n");
+        assert_eq!(Continuation::of(&ckpt, &parent), Continuation::Resume);
+        assert_eq!(Continuation::of(&ckpt, &child), Continuation::Branch);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

@@ -1,0 +1,210 @@
+//! End-to-end: checkpoints of a coupled run across both processes. A run whose cell side
+//! (or whose supervisor) is killed with SIGKILL and then resumed with `rbc run --resume`
+//! ends with the same bytes as the run that was not interrupted — `series.csv`, both
+//! sides' series, the final membrane and every result but the timings — with λ = 5 on the
+//! grid, the DPD cytosol and the membrane's thermal noise on. A run branched from a
+//! finished run's last checkpoint with a longer duration ends where the longer run ends.
+//! Continuations that cannot be exact are refused before anything starts (exit 2), naming
+//! what differs.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use workspace_tests::{bin, out_dir, scene};
+
+const COUPLED: &str = "coupled/rbc-periodic-channel1-U3.toml";
+
+/// λ = 5 on the grid, the cytosol and the thermal noise: every part of the state.
+const FULL_STATE: [&str; 5] = [
+    "cell.cytosol.enabled=true",
+    "cell.cytosol.viscosity=4.8 mPa s",
+    "coupling.interior_viscosity=6 mPa s",
+    "coupling.thermal_noise=membrane",
+    "fluid.duration=0.4 ms",
+];
+
+fn rbc() -> Command {
+    let mut c = Command::new(bin("rbc"));
+    c.env("RBC_FLUID_PROC", bin("fluid-proc")).env("RBC_CELL_PROC", bin("cell-proc"));
+    c
+}
+
+/// `rbc run` of the coupled scene into `out` with the overrides and any further arguments.
+fn run_args(out: &Path, overrides: &[&str], extra: &[&str]) -> Command {
+    let mut c = rbc();
+    c.args(["run", &scene(COUPLED), "--out", &out.to_string_lossy()]);
+    for o in overrides {
+        c.args(["--set", o]);
+    }
+    c.args(extra);
+    c
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn assert_ok(r: &std::process::Output) {
+    assert_eq!(r.status.code(), Some(0), "{}\n{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+}
+
+/// The results of both sides without what may differ between two runs of the same scene:
+/// wall times, the run id, the checkpoints' write figures.
+fn results_without_timings(s: &serde_json::Value) -> serde_json::Value {
+    let mut r = s["results"].clone();
+    for side in ["cell-proc", "fluid-proc"] {
+        if let Some(map) = r[side].as_object_mut() {
+            for key in ["run_id", "checkpoints"] {
+                map.remove(key);
+            }
+        }
+    }
+    r
+}
+
+/// The files a continued run must reproduce byte for byte.
+const SAME_BYTES: [&str; 4] = ["series.csv", "cell_series.csv", "fluid_series.csv", "membrane_final.csv"];
+
+/// The checkpoint cadence of the killed runs (steps; the full-state case has 77 steps of
+/// 5.2 µs) and the checkpoint after which the run is killed.
+const CADENCE: u64 = 10;
+const KILL_AFTER: u64 = 30;
+
+/// Starts the run, waits until the checkpoint of step [`KILL_AFTER`] is complete, kills `victim`
+/// (`cell-proc` or `rbc`) with SIGKILL and waits for `rbc` to end.
+fn run_and_kill(out: &Path, victim: &str) {
+    let mut child = run_args(out, &FULL_STATE, &["--checkpoint-every", &CADENCE.to_string()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ckpt = out.join(format!("checkpoints/step-{KILL_AFTER:010}"));
+    let t0 = Instant::now();
+    while !(ckpt.join("cell.ckpt").exists() && ckpt.join("fluid.ckpt").exists()) {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint of step {KILL_AFTER}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let o = out.to_string_lossy();
+    let pattern = if victim == "rbc" { format!("rbc run .*{o}") } else { format!("{victim} .*{o}") };
+    assert!(Command::new("pkill").args(["-KILL", "-f", &pattern]).status().unwrap().success(), "no {victim} to kill");
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the killed run must not end ok");
+    // Nothing of the run survives its supervisor.
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(!Command::new("pgrep").args(["-f", &format!("proc.*{o}")]).status().unwrap().success(), "a participant outlived the kill");
+}
+
+fn killed_then_resumed_is_identical(victim: &str) {
+    let straight = out_dir(&format!("ckpt-straight-{victim}"));
+    assert_ok(&run_args(&straight, &FULL_STATE, &[]).output().unwrap());
+    let out = out_dir(&format!("ckpt-killed-{victim}"));
+    run_and_kill(&out, victim);
+    let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
+    assert_ok(&r);
+    for f in SAME_BYTES {
+        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
+    }
+    let (a, b) = (summary(&straight), summary(&out));
+    assert_eq!(results_without_timings(&a), results_without_timings(&b));
+    assert_eq!(a["steps"], b["steps"]);
+    let c = &b["continued"];
+    assert_eq!(c["how"], "resume");
+    let from = c["from_step"].as_u64().unwrap();
+    assert!(from >= KILL_AFTER && from % CADENCE == 0 && from < b["steps"].as_u64().unwrap(), "resumed from step {from}");
+    assert_eq!(c["resumed_from_steps"], serde_json::json!([from]));
+    // Idempotent: a finished run is left alone.
+    let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
+    assert_ok(&r);
+    assert!(String::from_utf8_lossy(&r.stdout).contains("finished already"));
+    assert_eq!(summary(&out)["continued"]["resumed_from_steps"], serde_json::json!([from]));
+    for d in [straight, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_run_whose_cell_side_is_killed_resumes_to_the_same_bytes() {
+    killed_then_resumed_is_identical("cell-proc");
+}
+
+#[test]
+fn a_run_whose_supervisor_is_killed_resumes_to_the_same_bytes() {
+    killed_then_resumed_is_identical("rbc");
+}
+
+#[test]
+fn a_branch_from_the_end_of_a_run_with_a_longer_duration_ends_where_the_longer_run_ends() {
+    let base = ["fluid.duration=0.2 ms"];
+    let parent = out_dir("ckpt-parent");
+    assert_ok(&run_args(&parent, &base, &["--checkpoint-every", "40"]).output().unwrap());
+    let s = summary(&parent);
+    let last = s["results"]["cell-proc"]["checkpoints"]["last_step"].as_u64().unwrap();
+    assert_eq!(Some(last), s["steps"].as_u64(), "a finished run checkpoints its last step");
+    let ckpt = parent.join(format!("checkpoints/step-{last:010}"));
+    let longer = out_dir("ckpt-longer");
+    assert_ok(&run_args(&longer, &["fluid.duration=0.4 ms"], &[]).output().unwrap());
+    let child = out_dir("ckpt-child");
+    let r = run_args(&child, &["fluid.duration=0.4 ms"], &["--from", &ckpt.to_string_lossy()]).output().unwrap();
+    assert_ok(&r);
+    assert!(std::fs::read(longer.join("membrane_final.csv")).unwrap() == std::fs::read(child.join("membrane_final.csv")).unwrap(), "the branch ends elsewhere");
+    let c = summary(&child);
+    assert_eq!(c["continued"]["how"], "branch");
+    assert_eq!(c["continued"]["from_step"].as_u64(), Some(last));
+    assert_eq!(c["steps"], summary(&longer)["steps"]);
+    // The branch's series starts with the parent's history.
+    let (p, b) = (std::fs::read_to_string(parent.join("cell_series.csv")).unwrap(), std::fs::read_to_string(child.join("cell_series.csv")).unwrap());
+    assert!(b.starts_with(&p) && b.len() > p.len());
+    // A branch may not change the physics: refused before anything starts, naming the key.
+    let refused = out_dir("ckpt-refused");
+    let r = run_args(&refused, &["fluid.duration=0.4 ms", "cell.shear_modulus=7 uN/m"], &["--from", &ckpt.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("cell.shear_modulus"), "{err}");
+    assert!(!refused.join("cell_series.csv").exists(), "nothing may start");
+    // Nor into its own run folder (that is a resume).
+    let r = run_args(&parent, &["fluid.duration=0.4 ms"], &["--from", &ckpt.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--resume"));
+    for d in [parent, longer, child, refused] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
+    // No run record.
+    let empty = out_dir("ckpt-empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let r = rbc().args(["run", "--resume", &empty.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("run.json"));
+    // A run killed before its first checkpoint (none by default for a short run).
+    let out = out_dir("ckpt-none");
+    let r = run_args(&out, &["fluid.duration=0.1 ms"], &[]).output().unwrap();
+    assert_ok(&r);
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("no complete checkpoint"), "{}", String::from_utf8_lossy(&r.stderr));
+    // Another cell-proc binary (the same one with a byte appended: it runs, its code id differs).
+    let killed = out_dir("ckpt-other-code");
+    let r = run_args(&killed, &["fluid.duration=0.2 ms"], &["--checkpoint-every", "40"]).output().unwrap();
+    assert_ok(&r);
+    // As if killed before the end: no summary, no checkpoint of the last step.
+    let last = summary(&killed)["steps"].as_u64().unwrap();
+    std::fs::remove_file(killed.join("summary.json")).unwrap();
+    std::fs::remove_dir_all(killed.join(format!("checkpoints/step-{last:010}"))).unwrap();
+    let other = killed.join("cell-proc-other");
+    let mut bytes = std::fs::read(bin("cell-proc")).unwrap();
+    bytes.push(0);
+    std::fs::write(&other, bytes).unwrap();
+    std::fs::set_permissions(&other, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let r = rbc().env("RBC_CELL_PROC", &other).args(["run", "--resume", &killed.to_string_lossy()]).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("code id"), "{err}");
+    for d in [empty, out, killed] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
