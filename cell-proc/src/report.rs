@@ -7,6 +7,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
+use scene::checkpoint::{continue_series, Checkpoints, Continuation};
 use scene::{Scene, Status};
 use serde::Serialize;
 
@@ -40,6 +41,8 @@ pub struct CellResults {
     pub time_unit_s: f64,
     /// The moduli the network has at rest, measured on the mesh ([`crate::moduli`]).
     pub network_moduli: crate::moduli::NetworkModuliSi,
+    /// The run's checkpoints (cadence, count, last step and size, write times).
+    pub checkpoints: serde_json::Value,
     /// Files written, relative to the run directory.
     pub files: Vec<String>,
 }
@@ -70,17 +73,67 @@ impl CellObserver for NoObserver {}
 /// Runs a scene whose only participant is the cell and writes its outputs into `out`.
 /// Returns the report; I/O failures become `Status::Failed` reports, never panics.
 pub fn run_cell_scene(scene: &Scene, out: &Path) -> Result<ParticipantReport, ModelError> {
-    run_cell_scene_observed(scene, out, &mut NoObserver)
+    run_cell_scene_observed(scene, out, &mut NoObserver, None)
 }
 
-/// [`run_cell_scene`], telling `observer` about the run as it goes.
-pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn CellObserver) -> Result<ParticipantReport, ModelError> {
+/// The checkpoint payload of a cell-only run ([`scene::checkpoint`]): the solver's state
+/// (membrane and cytosol; the random forces are counter-based, so the step is their
+/// state), its counters, and for the stretching test the levels done and the bytes of
+/// `stretch.csv`. A stretching test checkpoints at the end of a force level.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct CellRunCheckpoint {
+    state: crate::solver::CellState,
+    counters: crate::solver::Counters,
+    rows: Vec<StretchRow>,
+    csv_bytes: u64,
+}
+
+/// This side's name in checkpoint folders.
+const SIDE: &str = "cell";
+
+/// The steps of a cell-only run: the stretching test's levels × (relaxation + average), or
+/// `run.duration` over the step.
+pub fn run_steps(scene: &Scene, solver: &CellSolver) -> u64 {
+    match &scene.stretch {
+        Some(sp) => {
+            let p = StretchProtocol::from_spec(sp, &solver.model);
+            p.levels.len() as u64 * (p.relax_steps + p.average_steps.max(1))
+        }
+        None => solver.model.steps_for(scene.run_spec().duration.map(|d| d.si()).unwrap_or(0.0)),
+    }
+}
+
+/// [`run_cell_scene`], telling `observer` about the run as it goes, from the start or
+/// continuing from the checkpoint folder `resume_from` (bit-identical to the run not
+/// interrupted).
+pub fn run_cell_scene_observed(
+    scene: &Scene,
+    out: &Path,
+    observer: &mut dyn CellObserver,
+    resume_from: Option<&Path>,
+) -> Result<ParticipantReport, ModelError> {
     let start = Instant::now();
     let model = CellModel::from_scene(scene)?;
     let stable = model.stable_time_step();
     let dt = model.dt;
     let units = model.units;
     let mut solver = CellSolver::new(model, scene.run_spec().check_every.unwrap_or(1), scene.run_spec().max_volume_drift)?;
+    let total_steps = run_steps(scene, &solver);
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, total_steps, dt * units.time_s);
+    let bad_checkpoint = |e: scene::checkpoint::CheckpointError| ModelError::Invalid { key: "checkpoint", message: e.to_string() };
+    let mut resumed: Option<(Vec<StretchRow>, u64, std::path::PathBuf)> = None;
+    if let Some(dir) = resume_from {
+        let (_, ck): (_, CellRunCheckpoint) = checkpoints.open(dir).map_err(bad_checkpoint)?;
+        if ck.state.x.len() != solver.state.x.len() || ck.state.n_membrane != solver.state.n_membrane {
+            return Err(ModelError::Invalid {
+                key: "checkpoint",
+                message: format!("checkpoint {}: its cell has {} particles, the scene's {}", dir.display(), ck.state.x.len(), solver.state.x.len()),
+            });
+        }
+        solver.state = ck.state;
+        solver.counters = ck.counters;
+        resumed = Some((ck.rows, ck.csv_bytes, dir.to_path_buf()));
+    }
     let mut files = Vec::new();
     let mut status = Status::Ok;
     let mut message = String::from("completed");
@@ -94,16 +147,25 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
             let protocol = StretchProtocol::from_spec(sp, &solver.model);
             levels_requested = protocol.levels.len();
             let csv_path = out.join("stretch.csv");
-            let mut csv = std::fs::File::create(&csv_path).map_err(|e| fail(e, "stretch.csv"))?;
-            writeln!(csv, "force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um,transverse_y_um,transverse_radial_um")
-                .map_err(|e| fail(e, "stretch.csv"))?;
+            let (mut csv, rows_done) = match resumed.take() {
+                Some((rows, bytes, dir)) => (continue_series(&csv_path, &dir, Continuation::of(&dir, out), bytes).map_err(|e| e.to_string())?, rows),
+                None => {
+                    let mut csv = std::fs::File::create(&csv_path).map_err(|e| fail(e, "stretch.csv"))?;
+                    writeln!(csv, "force_pN,axial_um,transverse_um,axial_sd_um,axial_drift_um,transverse_y_um,transverse_radial_um")
+                        .map_err(|e| fail(e, "stretch.csv"))?;
+                    (csv, Vec::new())
+                }
+            };
             files.push("stretch.csv".to_string());
-            let mut write_err = None;
+            let (mut write_err, mut ckpt_err) = (None, None);
             let total = protocol.levels.len();
-            let mut done = 0usize;
-            let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, |r, s| {
+            let mut done = rows_done.len();
+            let mut rows_so_far = rows_done.clone();
+            let mut level_start = solver.state.step;
+            let outcome = stretch::run(&mut solver, &protocol, units.length_m * 1e6, units.force_n * 1e12, rows_done, |r, s| {
                 observer.level(done, total, r, s);
                 done += 1;
+                rows_so_far.push(r.clone());
                 eprintln!(
                     "cell-proc: level {done:>2}/{total}: F = {:7.2} pN  D_A = {:6.3} um  D_T = {:6.3} um  ({:.1} s)",
                     r.force_pn,
@@ -120,9 +182,22 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
                 {
                     write_err.get_or_insert(e);
                 }
+                if write_err.is_none() && ckpt_err.is_none() && checkpoints.due_within(level_start, s.state.step) {
+                    let written = csv.metadata().and_then(|m| {
+                        let ck = CellRunCheckpoint { state: s.state.clone(), counters: s.counters.clone(), rows: rows_so_far.clone(), csv_bytes: m.len() };
+                        checkpoints.write(s.state.step, &ck)
+                    });
+                    if let Err(e) = written {
+                        ckpt_err.get_or_insert(e);
+                    }
+                }
+                level_start = s.state.step;
             });
             if let Some(e) = write_err {
                 return Err(fail(e, "stretch.csv"));
+            }
+            if let Some(e) = ckpt_err {
+                return Err(fail(e, "a checkpoint"));
             }
             levels_done = outcome.rows.len();
             let points = stretch::read_mills_csv(MILLS_2004_CSV).map_err(|e| format!("bundled Mills data: {e}"))?;
@@ -136,8 +211,21 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
                 );
             }
         } else {
-            let steps = solver.model.steps_for(scene.run_spec().duration.map(|d| d.si()).unwrap_or(0.0));
-            if let Err(e) = solver.advance(steps, |s| observer.step(s)) {
+            let mut write_err = None;
+            let left = total_steps - solver.state.step;
+            let advanced = solver.advance(left, |s| {
+                observer.step(s);
+                if write_err.is_none() && checkpoints.due(s.state.step) {
+                    let ck = CellRunCheckpoint { state: s.state.clone(), counters: s.counters.clone(), rows: Vec::new(), csv_bytes: 0 };
+                    if let Err(e) = checkpoints.write(s.state.step, &ck) {
+                        write_err.get_or_insert(e);
+                    }
+                }
+            });
+            if let Some(e) = write_err {
+                return Err(fail(e, "a checkpoint"));
+            }
+            if let Err(e) = advanced {
                 status = Status::Unstable;
                 message = format!("unstable: {e}; last good state in last_good_state.bin");
             }
@@ -167,6 +255,7 @@ pub fn run_cell_scene_observed(scene: &Scene, out: &Path, observer: &mut dyn Cel
         stable_time_step_s: stable * units.time_s,
         time_unit_s: units.time_s,
         network_moduli: solver.model.network_moduli_si(),
+        checkpoints: checkpoints.report(),
         files,
     };
     Ok(ParticipantReport {

@@ -8,7 +8,7 @@ use crate::geometry::Vec3;
 use crate::solver::{CellSolver, Instability};
 
 /// One force level of the curve.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct StretchRow {
     /// Total force on each side (pN).
     pub force_pn: f64,
@@ -208,19 +208,24 @@ pub fn loaded_vertices(x: &[Vec3], fraction: f64) -> (Vec<usize>, Vec<usize>) {
     (order[x.len() - n..].to_vec(), order[..n].to_vec())
 }
 
-/// Runs the protocol. `length_um` and `force_pn` convert model lengths and forces for the
-/// rows; `on_level` sees each finished row (for progress and incremental output).
+/// Runs the protocol, after the levels `done` (empty from the start; the rows a checkpoint
+/// kept when continuing, with the solver's state of their end). `length_um` and `force_pn`
+/// convert model lengths and forces for the rows; `on_level` sees each finished row (for
+/// progress and incremental output).
 pub fn run(
     solver: &mut CellSolver,
     protocol: &StretchProtocol,
     length_um: f64,
     force_pn: f64,
+    done: Vec<StretchRow>,
     mut on_level: impl FnMut(&StretchRow, &CellSolver),
 ) -> StretchOutcome {
+    // The loaded vertices of the rest mesh (the initial state), also when continuing.
+    let (plus, minus) = loaded_vertices(&solver.model.mesh.vertices, protocol.vertex_fraction);
     let nv = solver.state.n_membrane;
-    let (plus, minus) = loaded_vertices(&solver.state.x[..nv], protocol.vertex_fraction);
-    let mut rows = Vec::new();
-    for &force in &protocol.levels {
+    let first = done.len();
+    let mut rows = done;
+    for &force in &protocol.levels[first.min(protocol.levels.len())..] {
         solver.external.iter_mut().for_each(|f| *f = Vec3::zeros());
         let per = force / plus.len() as f64;
         for &i in &plus {

@@ -24,6 +24,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
+use scene::checkpoint::{continue_series, CheckpointError, Checkpoints, Continuation};
 use scene::{FluidBackend, FluidScheme, FluidSpec, InflowKind, InflowProfile, InflowSpec, ParticipantReport, Scene, SceneError, ShearSpec, Status};
 use serde::{Deserialize, Serialize};
 
@@ -312,10 +313,35 @@ fn profile_ratio(solver: &NavierStokes, backend: FluidBackend, u_peak: f64) -> O
     (mean > 1e-9 * u_peak).then(|| vals.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v)) / mean)
 }
 
-/// Runs a fluid-only scene and writes its outputs into `out`. Scene problems are `Err`
-/// (exit 2); I/O failures become a `failed` report and a failed stability check an
-/// `unstable` one (state kept at the last good step), never a panic.
-pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<ParticipantReport, SceneError> {
+/// What a fluid-only run accumulates besides the solver's state (a checkpoint keeps it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RunFigures {
+    max_div: f64,
+    max_courant: f64,
+    /// |Q − U L_y L_z| (periodic) or |Q_out − Q_in| (channel), over the peak flow rate.
+    max_q_err: f64,
+    /// (t, drive velocity, Δp) of the last good step.
+    last: (f64, f64, f64),
+}
+
+/// The checkpoint payload of a fluid-only run ([`scene::checkpoint`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct FluidRunCheckpoint {
+    ns: crate::ns::NsSnapshot,
+    figures: RunFigures,
+    /// Bytes of `series.csv` at the checkpoint.
+    series_bytes: u64,
+}
+
+/// This side's name in checkpoint folders.
+const SIDE: &str = "fluid";
+
+/// Runs a fluid-only scene and writes its outputs into `out`, from the start or continuing
+/// from the checkpoint folder `resume_from` (bit-identical to the run not interrupted).
+/// Scene problems and unusable checkpoints are `Err` (exit 2); I/O failures become a
+/// `failed` report and a failed stability check an `unstable` one (state kept at the last
+/// good step), never a panic.
+pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path, resume_from: Option<&Path>) -> Result<ParticipantReport, SceneError> {
     let start = Instant::now();
     let (drive, mut solver) = preflight(scene, scene_path)?;
     let f = fluid_spec(scene, scene_path)?;
@@ -329,18 +355,31 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
     let mut status = Status::Ok;
     let mut message = String::from("completed");
     let mut files = Vec::new();
-    let mut max_div = 0.0f64;
-    let mut max_courant = 0.0f64;
-    let mut max_q_err = 0.0f64; // |Q − U L_y L_z| (periodic) or |Q_out − Q_in| (channel), over the peak flow rate
-    let mut last = (0.0, 0.0, 0.0); // (t, drive velocity, Δp) of the last good step
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, steps, dt);
+    let series = out.join("series.csv");
+    let (first, mut figures, file) = match resume_from {
+        None => (0, RunFigures::default(), None),
+        Some(dir) => {
+            let (header, ck): (_, FluidRunCheckpoint) = checkpoints.open(dir)?;
+            solver.restore(ck.ns).map_err(|e| SceneError::Checkpoint(CheckpointError { path: dir.to_path_buf(), reason: e.to_string() }))?;
+            (header.step, ck.figures, Some(continue_series(&series, dir, Continuation::of(dir, out), ck.series_bytes)?))
+        }
+    };
     let [_, ly, _] = solver.layout.cells.extent();
     let q_peak = (drive.peak_velocity(lz) * ly * lz).max(f64::MIN_POSITIVE);
     let fail = |e: std::io::Error, what: &str| format!("cannot write {what} in {}: {e}", out.display());
     let io: Result<(), String> = (|| {
-        let mut csv = std::io::BufWriter::new(std::fs::File::create(out.join("series.csv")).map_err(|e| fail(e, "series.csv"))?);
-        writeln!(csv, "{SERIES_HEADER}").map_err(|e| fail(e, "series.csv"))?;
+        let RunFigures { max_div, max_courant, max_q_err, last } = &mut figures;
+        let file = match file {
+            Some(f) => f,
+            None => std::fs::File::create(&series).map_err(|e| fail(e, "series.csv"))?,
+        };
+        let mut csv = std::io::BufWriter::new(file);
+        if first == 0 {
+            writeln!(csv, "{SERIES_HEADER}").map_err(|e| fail(e, "series.csv"))?;
+        }
         files.push("series.csv".to_string());
-        for n in 1..=steps {
+        for n in first + 1..=steps {
             let t = n as f64 * dt;
             let (bv, q) = drive.boundary(t, &solver.layout);
             let info = match solver.step(&bv, q, None) {
@@ -356,16 +395,16 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
             };
             // Periodic x: face n_x is face 0.
             let [q_in, q_out] = solver.flow_rates_at([0, if periodic { 0 } else { nx }]);
-            max_div = max_div.max(info.max_divergence);
-            max_courant = max_courant.max(info.courant);
+            *max_div = max_div.max(info.max_divergence);
+            *max_courant = max_courant.max(info.courant);
             let q_err = match q {
                 Some(q) => (q_in - q).abs(),
                 None => (q_out - q_in).abs(),
             };
-            max_q_err = max_q_err.max(q_err / q_peak);
+            *max_q_err = max_q_err.max(q_err / q_peak);
             let dp = solver.pressure_drop(rho);
             let u_drive = drive.velocity(t, lz);
-            last = (t, u_drive, dp);
+            *last = (t, u_drive, dp);
             if n % every == 0 || n == steps {
                 writeln!(
                     csv,
@@ -375,6 +414,12 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
                     drive.shear_rate(t, lz)
                 )
                 .map_err(|e| fail(e, "series.csv"))?;
+            }
+            if checkpoints.due(n) {
+                csv.flush().map_err(|e| fail(e, "series.csv"))?;
+                let series_bytes = csv.get_ref().metadata().map_err(|e| fail(e, "series.csv"))?.len();
+                let figures = RunFigures { max_div: *max_div, max_courant: *max_courant, max_q_err: *max_q_err, last: *last };
+                checkpoints.write(n, &FluidRunCheckpoint { ns: solver.snapshot(), figures, series_bytes }).map_err(|e| fail(e, "a checkpoint"))?;
             }
         }
         csv.flush().map_err(|e| fail(e, "series.csv"))?;
@@ -399,6 +444,7 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
     }
     let grid = solver.layout.cells;
     let steps_done = solver.steps();
+    let RunFigures { max_div, max_courant, max_q_err, last } = figures;
     let results = serde_json::json!({
         "backend": f.backend.name(),
         "cells": grid.n,
@@ -414,6 +460,7 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path) -> Result<P
         "max_flow_rate_error_over_peak": max_q_err,
         "profile_u_max_over_u_mean": profile_ratio(&solver, f.backend, drive.peak_velocity(lz)),
         "length_m": lx,
+        "checkpoints": checkpoints.report(),
         "files": files,
     });
     Ok(ParticipantReport { participant: "fluid-proc".into(), status, message, steps: steps_done, wall_time_s: start.elapsed().as_secs_f64(), results })

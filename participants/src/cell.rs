@@ -15,9 +15,8 @@ use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
 use coupling::checkpoint::CellCheckpoint;
-use scene::checkpoint::{continue_series, Continuation};
+use scene::checkpoint::{continue_series, Checkpoints, Continuation};
 
-use crate::checkpoints::{checkpoint_error, Checkpoints};
 use crate::feed::{CoupledCellFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::progress::Progress;
@@ -43,7 +42,7 @@ pub fn run_cell_participant(
     eprintln!("cell-proc: {}", groups.line());
     let series = out.join("cell_series.csv");
     let mut observer = Observer::new(scene, &membrane);
-    let mut checkpoints = Checkpoints::new(scene, out, SIDE, &plan)?;
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, plan.steps, plan.dt_s);
     let (first, file) = match resume_from {
         None => {
             let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
@@ -51,7 +50,7 @@ pub fn run_cell_participant(
         }
         Some(dir) => {
             let (header, ck): (_, CellCheckpoint) = checkpoints.open(dir)?;
-            membrane.restore(ck.membrane).map_err(|e| checkpoint_error(dir, e))?;
+            membrane.restore(ck.membrane).map_err(|e| ParticipantError::Checkpoint(format!("checkpoint {}: {e}", dir.display())))?;
             observer.restore(ck.observer);
             (header.step, continue_series(&series, dir, Continuation::of(dir, out), ck.series_bytes)?)
         }

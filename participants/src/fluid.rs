@@ -13,9 +13,8 @@ use ipc::transport::{shm, Endpoint, Options};
 use scene::{ParticipantReport, Scene, Status};
 
 use coupling::checkpoint::FluidCheckpoint;
-use scene::checkpoint::{continue_series, Continuation};
+use scene::checkpoint::{continue_series, Checkpoints, Continuation};
 
-use crate::checkpoints::{checkpoint_error, Checkpoints};
 use crate::feed::{CoupledFluidFeed, EndedFeed, FeedError};
 use crate::link::{IpcLink, STEP_TIMEOUT};
 use crate::{frames_report, report, status_of, write_failure, ParticipantError};
@@ -51,7 +50,7 @@ pub fn run_fluid_participant(
     let plan = derive(scene)?.plan;
     let mut fluid = plan.plasma(scene, scene_path)?;
     let series = out.join("fluid_series.csv");
-    let mut checkpoints = Checkpoints::new(scene, out, SIDE, &plan)?;
+    let mut checkpoints = Checkpoints::new(scene, out, SIDE, plan.steps, plan.dt_s);
     let (first, file) = match resume_from {
         None => {
             let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
@@ -60,7 +59,7 @@ pub fn run_fluid_participant(
         Some(dir) => {
             let (header, ck): (_, FluidCheckpoint) = checkpoints.open(dir)?;
             let bytes = ck.series_bytes;
-            fluid.restore(ck).map_err(|e| checkpoint_error(dir, e))?;
+            fluid.restore(ck).map_err(|e| ParticipantError::Checkpoint(format!("checkpoint {}: {e}", dir.display())))?;
             (header.step, continue_series(&series, dir, Continuation::of(dir, out), bytes)?)
         }
     };

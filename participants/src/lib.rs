@@ -9,7 +9,6 @@
 //! Exit codes (every participant): 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
 pub mod cell;
-mod checkpoints;
 pub mod feed;
 pub mod fluid;
 pub mod link;
@@ -103,8 +102,8 @@ pub(crate) fn frames_report(asked: bool, stats: Option<ipc::frames::FrameStats>,
 /// What a participant binary runs: a coupled side (`scene, scene_path, out, run_id,
 /// frames, resume_from`) or a stand-alone scene (`scene, scene_path, out, frames_run`).
 type Coupled = fn(&Scene, &Path, &Path, &str, bool, Option<&Path>) -> Result<ParticipantReport, ParticipantError>;
-/// See [`Coupled`].
-type Alone = fn(&Scene, &Path, &Path, Option<&str>) -> Result<ParticipantReport, ParticipantError>;
+/// See [`Coupled`]; the last argument is `resume_from`.
+type Alone = fn(&Scene, &Path, &Path, Option<&str>, Option<&Path>) -> Result<ParticipantReport, ParticipantError>;
 
 /// The `main` of a participant binary: parses the shared arguments and runs the scene
 /// coupled (`[coupling]`, `--run-id` required) or stand-alone. Never returns.
@@ -121,29 +120,32 @@ pub fn participant_main(who: Participant, args: &ParticipantArgs, coupled: Coupl
             let id = run_id.as_deref().ok_or("a coupled scene needs --run-id (the same for both participants)")?;
             return coupled(scene, scene_path, out, id, frames, resume_from.as_deref()).map_err(named);
         }
-        if resume_from.is_some() {
-            return Err("--resume-from is for coupled scenes: stand-alone cell and fluid scenes do not checkpoint".into());
-        }
         if frames && run_id.is_none() {
             return Err("--frames needs --run-id (the recorder's run)".into());
         }
-        alone(scene, scene_path, out, run_id.as_deref().filter(|_| frames)).map_err(named)
+        alone(scene, scene_path, out, run_id.as_deref().filter(|_| frames), resume_from.as_deref()).map_err(named)
     })
 }
 
 /// A cell-only scene (free cell or stretching test), publishing recording frames into
 /// run `frames_run` when given ([`feed::StandaloneCellFeed`]).
-pub fn run_cell_alone(scene: &Scene, _scene_path: &Path, out: &Path, frames_run: Option<&str>) -> Result<ParticipantReport, ParticipantError> {
+pub fn run_cell_alone(
+    scene: &Scene,
+    _scene_path: &Path,
+    out: &Path,
+    frames_run: Option<&str>,
+    resume_from: Option<&Path>,
+) -> Result<ParticipantReport, ParticipantError> {
     let Some(run_id) = frames_run else {
-        return Ok(cell_proc::report::run_cell_scene(scene, out)?);
+        return Ok(cell_proc::report::run_cell_scene_observed(scene, out, &mut cell_proc::report::NoObserver, resume_from)?);
     };
     let (mut feed, feed_error) = match feed::StandaloneCellFeed::open(run_id, scene) {
         Ok(f) => (Some(f), None),
         Err(e) => (None, Some(e)),
     };
     let mut report = match feed.as_mut() {
-        Some(f) => cell_proc::report::run_cell_scene_observed(scene, out, f),
-        None => cell_proc::report::run_cell_scene(scene, out),
+        Some(f) => cell_proc::report::run_cell_scene_observed(scene, out, f, resume_from),
+        None => cell_proc::report::run_cell_scene_observed(scene, out, &mut cell_proc::report::NoObserver, resume_from),
     }?;
     if let serde_json::Value::Object(map) = &mut report.results {
         map.insert("frames".into(), frames_report(true, feed.as_ref().map(|f| f.stats()), feed_error));
@@ -152,6 +154,12 @@ pub fn run_cell_alone(scene: &Scene, _scene_path: &Path, out: &Path, frames_run:
 }
 
 /// A fluid-only scene.
-pub fn run_fluid_alone(scene: &Scene, scene_path: &Path, out: &Path, _frames_run: Option<&str>) -> Result<ParticipantReport, ParticipantError> {
-    Ok(fluid_proc::scene_run::run_fluid_scene(scene, scene_path, out)?)
+pub fn run_fluid_alone(
+    scene: &Scene,
+    scene_path: &Path,
+    out: &Path,
+    _frames_run: Option<&str>,
+    resume_from: Option<&Path>,
+) -> Result<ParticipantReport, ParticipantError> {
+    Ok(fluid_proc::scene_run::run_fluid_scene(scene, scene_path, out, resume_from)?)
 }

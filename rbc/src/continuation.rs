@@ -98,8 +98,7 @@ fn check_folder(scene: &Scene, dir: &Path) -> Result<u64, String> {
 /// resume or a branch may change, and steps left to run. The error names what differs.
 pub fn check(scene: &Scene, start: &Start) -> Result<(), String> {
     check_folder(scene, &start.checkpoint)?;
-    let plan = coupling::derive(scene).map_err(|e| e.to_string())?.plan;
-    let (dt_s, steps) = (plan.dt_s, plan.steps);
+    let (dt_s, steps) = extent(scene)?;
     if start.step >= steps {
         return Err(format!(
             "checkpoint {} is after step {}, and the scene's run has {steps} steps: nothing is left to run",
@@ -115,6 +114,23 @@ pub fn check(scene: &Scene, start: &Start) -> Result<(), String> {
         checkpoint::check_compatible(&header, &fingerprint, &code, dt_s, start.how).map_err(|e| format!("checkpoint {}: {e}", start.checkpoint.display()))?;
     }
     Ok(())
+}
+
+/// The step (s) and the number of steps of a run of `scene`: the coupling plan's, the
+/// fluid's or the cell solver's.
+fn extent(scene: &Scene) -> Result<(f64, u64), String> {
+    if scene.coupling.is_some() {
+        let plan = coupling::derive(scene).map_err(|e| e.to_string())?.plan;
+        return Ok((plan.dt_s, plan.steps));
+    }
+    if let Some(f) = &scene.fluid {
+        return Ok((f.time_step.si(), fluid_proc::scene_run::steps_of(f)));
+    }
+    let model = cell_proc::model::CellModel::from_scene(scene).map_err(|e| e.to_string())?;
+    let dt_s = model.dt * model.units.time_s;
+    let run = scene.run_spec();
+    let solver = cell_proc::solver::CellSolver::new(model, run.check_every.unwrap_or(1), run.max_volume_drift).map_err(|e| e.to_string())?;
+    Ok((dt_s, cell_proc::report::run_steps(scene, &solver)))
 }
 
 /// The overrides that send a continued run's recording to files of its own, beside the

@@ -369,6 +369,122 @@ pub fn continue_series(path: &Path, step_dir: &Path, how: Continuation, bytes: u
     Ok(file)
 }
 
+/// One side's checkpoints over a run: when they are due, writing them with their header,
+/// pruning the older ones, opening one to continue from with the compatibility checks, and
+/// what the side's report says of them.
+pub struct Checkpoints {
+    out: PathBuf,
+    side: &'static str,
+    cadence: Option<u64>,
+    steps: u64,
+    dt_s: f64,
+    scene: SceneFingerprint,
+    code_id: Option<String>,
+    /// The last step written (the one kept when the next is written).
+    last: Option<u64>,
+    written: u64,
+    last_bytes: u64,
+    write_s: (f64, f64),
+}
+
+impl Checkpoints {
+    /// The checkpoints of `side` for a run of `scene` of `steps` steps of `dt_s` (s)
+    /// writing into `out`, at the scene's cadence ([`crate::OutputSpec::checkpoint_cadence`]).
+    pub fn new(scene: &Scene, out: &Path, side: &'static str, steps: u64, dt_s: f64) -> Self {
+        Checkpoints {
+            out: out.to_path_buf(),
+            side,
+            cadence: scene.output.checkpoint_cadence(steps, dt_s),
+            steps,
+            dt_s,
+            scene: SceneFingerprint::of(scene),
+            code_id: None,
+            last: None,
+            written: 0,
+            last_bytes: 0,
+            write_s: (0.0, 0.0),
+        }
+    }
+
+    /// The running binary's code id (computed once: it reads the executable).
+    fn code_id(&mut self) -> std::io::Result<String> {
+        if self.code_id.is_none() {
+            self.code_id = Some(current_code_id()?);
+        }
+        Ok(self.code_id.clone().unwrap_or_default())
+    }
+
+    /// Whether a checkpoint is due once `done` steps are done: every cadence steps and
+    /// after the last (so a finished run can be branched from its end).
+    pub fn due(&self, done: u64) -> bool {
+        self.cadence.is_some_and(|c| done.is_multiple_of(c) || done == self.steps)
+    }
+
+    /// Whether a checkpoint is due at the end of a stretch of steps `(from, to]`: a
+    /// cadence multiple lies in it, or `to` is the last step (for runs that can only stop
+    /// at the end of a unit of work, as the stretching test's force levels).
+    pub fn due_within(&self, from: u64, to: u64) -> bool {
+        self.cadence.is_some_and(|c| to / c > from / c || to == self.steps)
+    }
+
+    /// Writes this side's checkpoint after `step` steps and removes its files older than the
+    /// previous one.
+    pub fn write<T: Serialize>(&mut self, step: u64, payload: &T) -> std::io::Result<()> {
+        let t0 = std::time::Instant::now();
+        let header = Header {
+            format: FORMAT_VERSION,
+            side: self.side.to_string(),
+            code_id: self.code_id()?,
+            scene: self.scene.clone(),
+            step,
+            time_s: step as f64 * self.dt_s,
+            dt_s: self.dt_s,
+        };
+        let path = side_file(&step_dir(&self.out, step), self.side);
+        write(&path, &header, payload)?;
+        if let Some(previous) = self.last {
+            prune(&self.out, self.side, previous);
+        }
+        self.last = Some(step);
+        self.written += 1;
+        self.last_bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+        let s = t0.elapsed().as_secs_f64();
+        self.write_s = (self.write_s.0 + s, self.write_s.1.max(s));
+        Ok(())
+    }
+
+    /// Reads this side's file of the checkpoint folder `dir` and checks that this run may
+    /// continue from it (the same code, Δt and scene, but for what a resume or a branch
+    /// may change; steps left to run): the header and the payload. The error names the
+    /// folder and what is wrong.
+    pub fn open<T: DeserializeOwned>(&mut self, dir: &Path) -> Result<(Header, T), CheckpointError> {
+        let (header, payload): (Header, T) = read(&side_file(dir, self.side))?;
+        let wrong = |reason: String| CheckpointError::new(dir, reason);
+        if header.side != self.side {
+            return Err(wrong(format!("its {}.ckpt was written by the {} side", self.side, header.side)));
+        }
+        if header.step >= self.steps {
+            return Err(wrong(format!("it is after step {}, and this run has {} steps: nothing is left to run", header.step, self.steps)));
+        }
+        let code = self.code_id().map_err(|e| wrong(format!("cannot read this binary to compare code ids: {e}")))?;
+        check_compatible(&header, &self.scene, &code, self.dt_s, Continuation::of(dir, &self.out)).map_err(wrong)?;
+        Ok((header, payload))
+    }
+
+    /// What the report says: the cadence (steps), how many were written, the last step, its
+    /// size, and the write times.
+    pub fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "every_steps": self.cadence,
+            "written": self.written,
+            "last_step": self.last,
+            "last_bytes": self.last_bytes,
+            "total_write_s": self.write_s.0,
+            "max_write_s": self.write_s.1,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,6 +21,9 @@ pub enum SceneError {
     /// A `--set KEY=VALUE` argument is malformed.
     #[error("override `{arg}`: {message}")]
     Override { arg: String, message: String },
+    /// A checkpoint to continue from cannot be used with this scene.
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint::CheckpointError),
 }
 
 impl SceneError {

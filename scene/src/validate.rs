@@ -210,14 +210,6 @@ fn validate_output(c: &Checker<'_>, scene: &Scene) -> Result<(), SceneError> {
     if let Some(t) = o.checkpoint_interval {
         c.positive_q("output.checkpoint_interval", t)?;
     }
-    if (o.checkpoint_every.is_some_and(|n| n > 0) || o.checkpoint_interval.is_some()) && scene.coupling.is_none() {
-        return Err(SceneError::Key {
-            path: path.into(),
-            key: if o.checkpoint_every.is_some() { "output.checkpoint_every" } else { "output.checkpoint_interval" }.into(),
-            message: "checkpoints are written by coupled runs (a [coupling] scene); stand-alone cell and fluid scenes run in minutes and do not checkpoint yet"
-                .into(),
-        });
-    }
     if let Some(h) = o.flow_spacing {
         c.positive_q("output.flow_spacing", h)?;
     }

@@ -113,3 +113,37 @@ fn canonical_variances_of_the_principal_lengths() {
         assert!(var > 0.0 && var.sqrt() < 0.01 * rest[k] && spread < var.sqrt());
     }
 }
+
+/// A free cell with its cytosol and membrane noise (the shipped scene's), run 300 steps
+/// with a checkpoint every 50, then continued from its checkpoint after step 250 in the
+/// same folder (a resume): the final state is bit-identical to the straight run's, and a
+/// checkpoint of a cell of another size is refused naming the counts.
+#[test]
+fn a_free_cell_continued_from_its_checkpoint_is_bit_identical() {
+    use cell_proc::report::{run_cell_scene_observed, NoObserver};
+    let mut s = common::scene("stretch/nv500.toml", &["run.duration=0.6 s", "output.checkpoint_every=50"]);
+    s.stretch = None;
+    let straight = common::out_dir("ckpt-free-straight");
+    let r = run_cell_scene_observed(&s, &straight, &mut NoObserver, None).unwrap();
+    assert_eq!((r.status, r.steps), (scene::Status::Ok, 300));
+    assert_eq!(r.results["checkpoints"]["written"], 6);
+    let resumed = common::out_dir("ckpt-free-resumed");
+    run_cell_scene_observed(&s, &resumed, &mut NoObserver, None).unwrap();
+    // The checkpoints kept: the last (300) and the one before (250).
+    let ckpt = scene::checkpoint::step_dir(&resumed, 250);
+    assert!(ckpt.join("cell.ckpt").exists());
+    std::fs::remove_file(resumed.join("final_state.bin")).unwrap();
+    let r = run_cell_scene_observed(&s, &resumed, &mut NoObserver, Some(&ckpt)).unwrap();
+    assert_eq!((r.status, r.steps), (scene::Status::Ok, 300));
+    assert!(std::fs::read(straight.join("final_state.bin")).unwrap() == std::fs::read(resumed.join("final_state.bin")).unwrap(), "the continued state differs");
+    // Nothing left to run from the last checkpoint; another mesh is refused.
+    let err = run_cell_scene_observed(&s, &resumed, &mut NoObserver, Some(&scene::checkpoint::step_dir(&resumed, 300))).unwrap_err().to_string();
+    assert!(err.contains("nothing is left"), "{err}");
+    let mut other = common::scene("stretch/nv500.toml", &["run.duration=0.6 s", "output.checkpoint_every=50", "cell.vertices=600"]);
+    other.stretch = None;
+    let err = run_cell_scene_observed(&other, &resumed, &mut NoObserver, Some(&ckpt)).unwrap_err().to_string();
+    assert!(err.contains("cell.vertices"), "{err}");
+    for d in [straight, resumed] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -39,7 +39,7 @@ fn a_short_backward_euler_run_writes_series_and_profile_with_the_steady_pressure
     let s = load(&["fluid.scheme=backward-euler", "fluid.duration=1 ms", "fluid.time_step=0.05 ms"]);
     let out = std::env::temp_dir().join(format!("fluid-scene-run-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
-    let r = run_fluid_scene(&s, &i0(), &out).unwrap();
+    let r = run_fluid_scene(&s, &i0(), &out, None).unwrap();
     assert_eq!(r.status, scene::Status::Ok, "{}", r.message);
     assert_eq!(r.steps, 20);
     let series = std::fs::read_to_string(out.join("series.csv")).unwrap();

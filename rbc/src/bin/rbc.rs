@@ -146,15 +146,13 @@ fn run(scene_path: Option<PathBuf>, out: Option<PathBuf>, mut overrides: Vec<Str
                     ),
                 );
             }
-            let step = scene::checkpoint::read_header(&scene::checkpoint::side_file(ckpt, "cell")).map(|h| h.step).unwrap_or_else(|e| fail(2, e));
+            let side = continuation::sides(&scene).first().copied().unwrap_or("cell");
+            let step = scene::checkpoint::read_header(&scene::checkpoint::side_file(ckpt, side)).map(|h| h.step).unwrap_or_else(|e| fail(2, e));
             Some(continuation::Start { checkpoint: ckpt.clone(), step, how })
         }
         (None, None) => None,
     };
     if let Some(s) = &start {
-        if scene.coupling.is_none() {
-            fail(2, format!("{}: only coupled scenes checkpoint, so only they can be resumed or branched", scene_path.display()));
-        }
         continuation::check(&scene, s).unwrap_or_else(|e| fail(2, e));
         // The continued run's recording goes beside the first segment's, not over it.
         let extra = continuation::recording_overrides(&scene, &out, s.step);

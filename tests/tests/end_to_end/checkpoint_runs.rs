@@ -55,10 +55,13 @@ fn results_without_timings(s: &serde_json::Value) -> serde_json::Value {
     let mut r = s["results"].clone();
     for side in ["cell-proc", "fluid-proc"] {
         if let Some(map) = r[side].as_object_mut() {
-            for key in ["run_id", "checkpoints"] {
+            for key in ["run_id", "checkpoints", "frames"] {
                 map.remove(key);
             }
         }
+    }
+    if let Some(map) = r.as_object_mut() {
+        map.remove("rbc-recorder");
     }
     r
 }
@@ -72,13 +75,16 @@ const CADENCE: u64 = 10;
 const KILL_AFTER: u64 = 30;
 
 /// Starts the run, waits until the checkpoint of step [`KILL_AFTER`] is complete, kills `victim`
-/// (`cell-proc` or `rbc`) with SIGKILL and waits for `rbc` to end.
-fn run_and_kill(out: &Path, victim: &str) {
-    let mut child = run_args(out, &FULL_STATE, &["--checkpoint-every", &CADENCE.to_string()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+/// (`cell-proc` or `rbc`) with SIGKILL and waits for `rbc` to end; recording into `record`
+/// if given.
+fn run_and_kill(out: &Path, victim: &str, record: Option<&Path>) {
+    let cadence = CADENCE.to_string();
+    let mut extra = vec!["--checkpoint-every", &cadence];
+    let rrd = record.map(|r| r.to_string_lossy().into_owned());
+    if let Some(r) = &rrd {
+        extra.extend(["--record", r]);
+    }
+    let mut child = run_args(out, &FULL_STATE, &extra).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
     let ckpt = out.join(format!("checkpoints/step-{KILL_AFTER:010}"));
     let t0 = Instant::now();
     while !(ckpt.join("cell.ckpt").exists() && ckpt.join("fluid.ckpt").exists()) {
@@ -95,11 +101,15 @@ fn run_and_kill(out: &Path, victim: &str) {
     assert!(!Command::new("pgrep").args(["-f", &format!("proc.*{o}")]).status().unwrap().success(), "a participant outlived the kill");
 }
 
-fn killed_then_resumed_is_identical(victim: &str) {
+/// The straight run and the killed and resumed one (recording, when `record`, into
+/// `run.rrd` in its folder: the recording takes no part in the physics).
+fn killed_then_resumed_is_identical(victim: &str, record: bool) {
     let straight = out_dir(&format!("ckpt-straight-{victim}"));
     assert_ok(&run_args(&straight, &FULL_STATE, &[]).output().unwrap());
     let out = out_dir(&format!("ckpt-killed-{victim}"));
-    run_and_kill(&out, victim);
+    std::fs::create_dir_all(&out).unwrap();
+    let rrd = out.join("run.rrd");
+    run_and_kill(&out, victim, record.then_some(rrd.as_path()));
     let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
     assert_ok(&r);
     for f in SAME_BYTES {
@@ -113,6 +123,14 @@ fn killed_then_resumed_is_identical(victim: &str) {
     let from = c["from_step"].as_u64().unwrap();
     assert!(from >= KILL_AFTER && from % CADENCE == 0 && from < b["steps"].as_u64().unwrap(), "resumed from step {from}");
     assert_eq!(c["resumed_from_steps"], serde_json::json!([from]));
+    if record {
+        // The first segment is kept; the resumed run records beside it.
+        let second = out.join(format!("run.from-step-{from}.rrd"));
+        assert!(rrd.exists() && second.exists(), "both segments' recordings");
+        let rec = &b["results"]["rbc-recorder"]["rrd"];
+        assert_eq!(rec["path"].as_str().map(Path::new), Some(second.as_path()));
+        assert!(rec["frames_written"].as_u64().unwrap() > 0);
+    }
     // Idempotent: a finished run is left alone.
     let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
     assert_ok(&r);
@@ -125,12 +143,12 @@ fn killed_then_resumed_is_identical(victim: &str) {
 
 #[test]
 fn a_run_whose_cell_side_is_killed_resumes_to_the_same_bytes() {
-    killed_then_resumed_is_identical("cell-proc");
+    killed_then_resumed_is_identical("cell-proc", false);
 }
 
 #[test]
-fn a_run_whose_supervisor_is_killed_resumes_to_the_same_bytes() {
-    killed_then_resumed_is_identical("rbc");
+fn a_recorded_run_whose_supervisor_is_killed_resumes_to_the_same_bytes_and_records_beside_the_first_segment() {
+    killed_then_resumed_is_identical("rbc", true);
 }
 
 #[test]
@@ -205,6 +223,83 @@ fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("code id"), "{err}");
     for d in [empty, out, killed] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// Runs `rbc run SCENE` with the overrides into `out`, kills `victim` once the checkpoint
+/// of step `kill_after` is complete (its file `side.ckpt` exists), then resumes; returns
+/// the resumed run's summary.
+fn stand_alone_killed_and_resumed(scene_rel: &str, overrides: &[&str], out: &Path, side: &str, victim: &str, kill_after: u64) -> serde_json::Value {
+    let mut c = rbc();
+    c.args(["run", &scene(scene_rel), "--out", &out.to_string_lossy()]);
+    for o in overrides {
+        c.args(["--set", o]);
+    }
+    let mut child = c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let file = out.join(format!("checkpoints/step-{kill_after:010}/{side}.ckpt"));
+    let t0 = Instant::now();
+    while !file.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint {}", file.display());
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before the kill");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(Command::new("pkill").args(["-KILL", "-f", &format!("{victim} .*{}", out.to_string_lossy())]).status().unwrap().success());
+    assert!(!child.wait().unwrap().success());
+    assert!(!out.join("final_state.bin").exists(), "the kill came too late to test anything");
+    let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
+    assert_ok(&r);
+    summary(out)
+}
+
+fn run_straight(scene_rel: &str, overrides: &[&str], out: &Path) {
+    let mut c = rbc();
+    c.args(["run", &scene(scene_rel), "--out", &out.to_string_lossy()]);
+    for o in overrides {
+        c.args(["--set", o]);
+    }
+    assert_ok(&c.output().unwrap());
+}
+
+#[test]
+fn a_fluid_only_channel_killed_and_resumed_gives_the_same_bytes() {
+    // Channel 1 with inflow and outflow, 86 400 cells, 200 steps, a checkpoint every 40.
+    let o = ["output.checkpoint_every=40"];
+    let straight = out_dir("ckpt-fluid-straight");
+    run_straight("channel/channel1-I1U1.toml", &o, &straight);
+    let out = out_dir("ckpt-fluid-killed");
+    let s = stand_alone_killed_and_resumed("channel/channel1-I1U1.toml", &o, &out, "fluid", "fluid-proc", 80);
+    assert_eq!(s["continued"]["how"], "resume");
+    for f in ["series.csv", "profile.csv", "centreline.csv", "final_state.bin"] {
+        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
+    }
+    let a = summary(&straight);
+    for key in ["max_divergence_1_s", "max_courant", "max_flow_rate_error_over_peak", "final_pressure_drop_pa", "steps"] {
+        assert_eq!(a["results"]["fluid-proc"][key], s["results"]["fluid-proc"][key], "{key}");
+    }
+    for d in [straight, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_stretching_test_with_cytosol_and_noise_killed_and_resumed_gives_the_same_bytes() {
+    // Three force levels of 2 250 steps; a checkpoint at the first level end past each
+    // 1 000 steps: 2 250, 4 500 and the last.
+    let o = ["stretch.levels=3", "output.checkpoint_every=1000"];
+    let straight = out_dir("ckpt-stretch-straight");
+    run_straight("stretch/nv500.toml", &o, &straight);
+    let out = out_dir("ckpt-stretch-killed");
+    let s = stand_alone_killed_and_resumed("stretch/nv500.toml", &o, &out, "cell", "cell-proc", 2250);
+    assert!(s["continued"]["from_step"].as_u64().unwrap() >= 2250);
+    for f in ["stretch.csv", "final_state.bin"] {
+        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
+    }
+    let a = summary(&straight);
+    for key in ["mills", "counters", "area_error", "volume_error", "levels_done"] {
+        assert_eq!(a["results"]["cell-proc"][key], s["results"]["cell-proc"][key], "{key}");
+    }
+    for d in [straight, out] {
         let _ = std::fs::remove_dir_all(d);
     }
 }
