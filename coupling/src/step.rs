@@ -125,6 +125,8 @@ pub struct FluidSide {
     accel: MacVelocity,
     /// What the steps measured so far.
     pub stats: FluidStats,
+    /// The figures before the last step, while it can be undone ([`FluidSide::undo_last_step`]).
+    stats_before_last: Option<FluidStats>,
 }
 
 /// What the fluid side measured over a run.
@@ -151,7 +153,7 @@ impl FluidSide {
     /// density (kg/m³), drive and optional viscosity contrast.
     pub fn new(ns: NavierStokes, markers: MarkerGrid, rho: f64, drive: Box<dyn Drive>, contrast: Option<ViscosityContrast>) -> Self {
         let accel = ns.layout.zero_velocity();
-        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default() }
+        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default(), stats_before_last: None }
     }
 
     /// The bulk velocity U(t) of the drive (m/s).
@@ -162,6 +164,8 @@ impl FluidSide {
     /// One fluid step k: spread the marker forces, advance, interpolate the velocities at
     /// the markers' positions into `velocities`.
     pub fn step(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        let before = self.stats;
+        self.stats_before_last = None;
         if let Some(marker) = self.markers.first_unsupported(positions) {
             return Err(CoupledError::MarkerNearBoundary { step: k, time_s: k as f64 * self.ns.dt(), marker, position: positions[marker] });
         }
@@ -184,7 +188,22 @@ impl FluidSide {
         stats.max_forcing = stats.max_forcing.max(self.ns.forcing().abs());
         self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, velocities);
         stats.steps = k + 1;
+        self.stats_before_last = Some(before);
         Ok(())
+    }
+
+    /// Takes back the last step, state and figures, bit for bit
+    /// ([`NavierStokes::undo_last_step`]): when the cell refused the step the plasma had
+    /// already made, so that both sides' last good states are of the same step. False
+    /// (nothing changed) when there is no step to take back.
+    pub fn undo_last_step(&mut self) -> bool {
+        match self.stats_before_last.take() {
+            Some(before) if self.ns.undo_last_step() => {
+                self.stats = before;
+                true
+            }
+            _ => false,
+        }
     }
 }
 

@@ -149,6 +149,14 @@ impl NsSnapshot {
     }
 }
 
+/// The scalars and flags of the state before the last step.
+struct Undo {
+    forcing: f64,
+    boundary: BoundaryValues,
+    had_previous: bool,
+    had_advection_previous: bool,
+}
+
 /// Names of the velocity components, for messages.
 const COMPONENT: [&str; 3] = ["u", "v", "w"];
 
@@ -182,6 +190,10 @@ pub struct NavierStokes {
     forcing: f64,
     variable: Option<VariableViscous>,
     steps: u64,
+    /// What [`NavierStokes::undo_last_step`] needs besides the work buffers, which hold the
+    /// previous state's arrays until the next step (`None` before a step and after a
+    /// failed one).
+    undo: Option<Undo>,
     pads: [Padded; 3],
     pressure_pad: Padded,
     work: Work,
@@ -275,6 +287,7 @@ impl NavierStokes {
             forcing: 0.0,
             variable: None,
             steps: 0,
+            undo: None,
             pads,
             pressure_pad: layout.padded_pressure(),
             work: Work::default(),
@@ -386,6 +399,7 @@ impl NavierStokes {
         self.advection_previous = s.advection_previous;
         self.forcing = s.forcing;
         self.steps = s.steps;
+        self.undo = None;
         Ok(())
     }
 
@@ -433,6 +447,7 @@ impl NavierStokes {
     /// If `flow_rate` is given on a layout that is not periodic in x, or `boundary` or
     /// `force` has the wrong sizes.
     pub fn step(&mut self, boundary: &BoundaryValues, flow_rate: Option<f64>, force: Option<&MacVelocity>) -> Result<StepInfo, Instability> {
+        self.undo = None;
         let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
         let slot = usize::from(bdf2);
         let dt = self.dt;
@@ -540,7 +555,14 @@ impl NavierStokes {
             }
         };
 
-        // Commit, recycling the buffers of the old state as the next step's scratch.
+        // Commit, recycling the buffers of the old state as the next step's scratch (they
+        // keep it until the next step: what undo_last_step puts back).
+        let undo = Undo {
+            forcing: self.forcing,
+            boundary: self.boundary.clone(),
+            had_previous: self.previous.is_some(),
+            had_advection_previous: self.advection_previous.is_some(),
+        };
         let old_vel = std::mem::replace(&mut self.vel, std::mem::take(&mut w.next));
         w.next = self.previous.replace(old_vel).unwrap_or_default();
         w.advection = self.advection_previous.replace(std::mem::take(&mut w.advection)).unwrap_or_default();
@@ -549,7 +571,38 @@ impl NavierStokes {
         self.boundary.clone_from(boundary);
         self.forcing = forcing;
         self.steps += 1;
+        self.undo = Some(undo);
         Ok(info)
+    }
+
+    /// Takes back the last step, bit for bit, if nothing has happened since: the state of
+    /// the previous step is still in the scratch buffers the step recycled (uⁿ⁻¹ is the
+    /// history, uⁿ⁻² and Nⁿ⁻¹ and pⁿ⁻¹ the scratch), so nothing is copied. Returns false
+    /// (and changes nothing) when there is no step to take back: none yet, a failed step
+    /// since, or an undo already. The coupled fluid side uses it to write a last good
+    /// state of the same step as the cell's when the cell refused the step the plasma made.
+    pub fn undo_last_step(&mut self) -> bool {
+        let Some(u) = self.undo.take() else { return false };
+        let Some(old_vel) = self.previous.take() else { return false };
+        let w = &mut self.work;
+        let new_vel = std::mem::replace(&mut self.vel, old_vel);
+        if u.had_previous {
+            self.previous = Some(std::mem::replace(&mut w.next, new_vel));
+        } else {
+            w.next = new_vel;
+        }
+        let n_now = self.advection_previous.take();
+        if u.had_advection_previous {
+            self.advection_previous = Some(std::mem::take(&mut w.advection));
+        }
+        if let Some(n) = n_now {
+            w.advection = n;
+        }
+        std::mem::swap(&mut self.pressure, &mut w.pressure);
+        self.forcing = u.forcing;
+        self.boundary = u.boundary;
+        self.steps -= 1;
+        true
     }
 
     /// Projects `w.next` (with boundary values `boundary`) onto divergence-free fields:

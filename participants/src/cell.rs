@@ -108,6 +108,17 @@ pub fn run_cell_participant(
         Ok(()) => (Status::Ok, "completed".to_string()),
         Err(e) => (status_of(e), e.to_string()),
     };
+    // The last good state (a failed check leaves the membrane as it was; a failed link
+    // stops it before its move), of the step the fluid side's is of (docs/checkpoints.md).
+    let step = membrane.solver().state.step;
+    if matches!(&outcome, Err(e) if !matches!(e, CoupledError::Setup(_))) && step > first {
+        let written = csv.get_ref().metadata().and_then(|md| {
+            checkpoints.write_last_good(step, &CellCheckpoint { membrane: membrane.snapshot(), observer: observer.state().clone(), series_bytes: md.len() })
+        });
+        if let Err(e) = written {
+            eprintln!("cell-proc: cannot write the last good state: {e}");
+        }
+    }
     // Dropped last (after the files and the report): it waits for the recorder.
     let ended_feed = feed.map(|f| f.end(&membrane, status, &message));
     let name = membrane_file(status == Status::Ok);

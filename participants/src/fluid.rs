@@ -32,6 +32,27 @@ fn row(plan: &CouplingPlan, fluid: &mut FluidSide, steps: u64, divergence: f64) 
     }
 }
 
+/// After a run that stopped (`e`), writes the plasma's last good state of the same step as
+/// the cell's: when the peer left after the plasma had made a step the cell then refused
+/// (the link failed), that step is undone first (and its series row dropped: `bytes` is
+/// (the series' bytes, before the last step's row)); when the plasma's own check failed,
+/// its state is the last good one already. Nothing for a set-up error or before a step.
+fn write_last_good(fluid: &mut FluidSide, checkpoints: &mut Checkpoints, e: &CoupledError, first: u64, bytes: (u64, u64)) {
+    if matches!(e, CoupledError::Setup(_)) {
+        return;
+    }
+    let mut series_bytes = bytes.0;
+    if matches!(e, CoupledError::Link(_)) && fluid.undo_last_step() {
+        series_bytes = bytes.1;
+    }
+    let step = fluid.ns.steps();
+    if step > first {
+        if let Err(e) = checkpoints.write_last_good(step, &fluid.checkpoint(series_bytes)) {
+            eprintln!("fluid-proc: cannot write the last good state: {e}");
+        }
+    }
+}
+
 /// This side's name in checkpoint folders.
 const SIDE: &str = "fluid";
 
@@ -51,18 +72,22 @@ pub fn run_fluid_participant(
     let mut fluid = plan.plasma(scene, scene_path)?;
     let series = out.join("fluid_series.csv");
     let mut checkpoints = Checkpoints::new(scene, out, SIDE, plan.steps, plan.dt_s);
-    let (first, file) = match resume_from {
+    let (first, file, mut written) = match resume_from {
         None => {
             let file = std::fs::File::create(&series).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
-            (0, file)
+            (0, file, 0)
         }
         Some(dir) => {
             let (header, ck): (_, FluidCheckpoint) = checkpoints.open(dir)?;
             let bytes = ck.series_bytes;
             fluid.restore(ck).map_err(|e| ParticipantError::Checkpoint(format!("checkpoint {}: {e}", dir.display())))?;
-            (header.step, continue_series(&series, dir, Continuation::of(dir, out), bytes)?)
+            (header.step, continue_series(&series, dir, Continuation::of(dir, out), bytes)?, bytes)
         }
     };
+    // `written`: the series' bytes so far (`before_last`: before the last step's row), so a
+    // checkpoint knows its length without a flush, and the last good state after an undone
+    // step knows where its series ends.
+    let mut before_last = written;
     let mut csv = std::io::BufWriter::new(file);
     if first == 0 {
         let initial = FluidRow {
@@ -73,9 +98,10 @@ pub fn run_fluid_participant(
             max_divergence: 0.0,
             force_residual: 0.0,
         };
-        writeln!(csv, "{FLUID_SERIES_HEADER}")
-            .and_then(|_| write_fluid_row(&mut csv, &initial))
-            .map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+        let mut lines = format!("{FLUID_SERIES_HEADER}\n").into_bytes();
+        write_fluid_row(&mut lines, &initial).and_then(|_| csv.write_all(&lines)).map_err(|e| ParticipantError::Write { path: series.clone(), source: e })?;
+        written = lines.len() as u64;
+        before_last = written;
     }
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
     // Dropped last (after the files and the report): it waits for the recorder.
@@ -98,14 +124,18 @@ pub fn run_fluid_participant(
             if let Some(f) = feed.as_mut() {
                 f.after_step(k, &fluid.ns, markers, fluid.bulk_velocity(plan.time_s(k + 1)), div);
             }
+            before_last = written;
             if plan.series_row_after(k) {
-                if let Err(e) = write_fluid_row(&mut csv, &row(&plan, fluid, k + 1, div)) {
-                    io_error.get_or_insert(e);
+                let mut line = Vec::new();
+                match write_fluid_row(&mut line, &row(&plan, fluid, k + 1, div)).and_then(|_| csv.write_all(&line)) {
+                    Ok(()) => written += line.len() as u64,
+                    Err(e) => {
+                        io_error.get_or_insert(e);
+                    }
                 }
             }
             if checkpoints.due(k + 1) && io_error.is_none() {
-                let written = csv.flush().and_then(|_| csv.get_ref().metadata()).and_then(|md| checkpoints.write(k + 1, &fluid.checkpoint(md.len())));
-                if let Err(e) = written {
+                if let Err(e) = csv.flush().and_then(|_| checkpoints.write(k + 1, &fluid.checkpoint(written))) {
                     io_error.get_or_insert(e);
                 }
             }
@@ -129,6 +159,9 @@ pub fn run_fluid_participant(
         Ok(_) => (Status::Ok, "completed".to_string()),
         Err(e) => (status_of(e), e.to_string()),
     };
+    if let Err(e) = &outcome {
+        write_last_good(&mut fluid, &mut checkpoints, e, first, (written, before_last));
+    }
     let stats = fluid.stats;
     let results = serde_json::json!({
         "run_id": run_id,

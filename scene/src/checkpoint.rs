@@ -43,6 +43,13 @@ pub fn step_dir(run_dir: &Path, step: u64) -> PathBuf {
     checkpoints_dir(run_dir).join(format!("step-{step:010}"))
 }
 
+/// The folder of a run's last good state after it stopped at `step` (written by each side
+/// that can, when a run ends `unstable` or its peer failed). Not a regular checkpoint:
+/// `--resume` does not take it; `--from` does (with what a branch may change).
+pub fn last_good_dir(run_dir: &Path, step: u64) -> PathBuf {
+    checkpoints_dir(run_dir).join(format!("last-good-step-{step:010}"))
+}
+
 /// The file of `side` (`cell`, `fluid`) in a checkpoint folder.
 pub fn side_file(step_dir: &Path, side: &str) -> PathBuf {
     step_dir.join(format!("{side}.ckpt"))
@@ -385,6 +392,8 @@ pub struct Checkpoints {
     written: u64,
     last_bytes: u64,
     write_s: (f64, f64),
+    /// The last good state's folder, once written.
+    last_good: Option<PathBuf>,
 }
 
 impl Checkpoints {
@@ -403,6 +412,7 @@ impl Checkpoints {
             written: 0,
             last_bytes: 0,
             write_s: (0.0, 0.0),
+            last_good: None,
         }
     }
 
@@ -427,19 +437,35 @@ impl Checkpoints {
         self.cadence.is_some_and(|c| to / c > from / c || to == self.steps)
     }
 
-    /// Writes this side's checkpoint after `step` steps and removes its files older than the
-    /// previous one.
-    pub fn write<T: Serialize>(&mut self, step: u64, payload: &T) -> std::io::Result<()> {
-        let t0 = std::time::Instant::now();
-        let header = Header {
+    /// The header of this side's checkpoint after `step` steps.
+    fn header(&mut self, step: u64) -> std::io::Result<Header> {
+        let code_id = self.code_id()?;
+        Ok(Header {
             format: FORMAT_VERSION,
             side: self.side.to_string(),
-            code_id: self.code_id()?,
+            code_id,
             scene: self.scene.clone(),
             step,
             time_s: step as f64 * self.dt_s,
             dt_s: self.dt_s,
-        };
+        })
+    }
+
+    /// Writes this side's last good state after `step` steps ([`last_good_dir`]), whatever
+    /// the cadence; returns its folder.
+    pub fn write_last_good<T: Serialize>(&mut self, step: u64, payload: &T) -> std::io::Result<PathBuf> {
+        let header = self.header(step)?;
+        let dir = last_good_dir(&self.out, step);
+        write(&side_file(&dir, self.side), &header, payload)?;
+        self.last_good = Some(dir.clone());
+        Ok(dir)
+    }
+
+    /// Writes this side's checkpoint after `step` steps and removes its files older than the
+    /// previous one.
+    pub fn write<T: Serialize>(&mut self, step: u64, payload: &T) -> std::io::Result<()> {
+        let t0 = std::time::Instant::now();
+        let header = self.header(step)?;
         let path = side_file(&step_dir(&self.out, step), self.side);
         write(&path, &header, payload)?;
         if let Some(previous) = self.last {
@@ -481,6 +507,7 @@ impl Checkpoints {
             "last_bytes": self.last_bytes,
             "total_write_s": self.write_s.0,
             "max_write_s": self.write_s.1,
+            "last_good": self.last_good.as_ref().map(|d| d.display().to_string()),
         })
     }
 }

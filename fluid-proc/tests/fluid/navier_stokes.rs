@@ -483,3 +483,58 @@ fn periodic_channel_with_a_viscosity_field_reaches_the_layered_steady_profile() 
     let too_viscous = vec![6.0 * NU; cells.len()];
     assert!(ns.set_viscosity_field(&too_viscous).unwrap_err().to_string().contains("splitting viscosity"));
 }
+
+/// The state after `ns`'s steps, as bytes (bitwise comparisons).
+fn state_bytes(ns: &NavierStokes) -> Vec<u8> {
+    bincode::serialize(&ns.snapshot()).unwrap()
+}
+
+/// A step taken back with `undo_last_step` leaves the state of the step before, bit for
+/// bit, and the step made again gives the same state as the first time — on the first
+/// step (backward Euler, no history), under BDF2 with a flow-rate constraint, a body force
+/// and a moving wall; a second undo, and an undo after a failed step, do nothing. A
+/// snapshot restored into a new solver continues bit-identically.
+#[test]
+fn an_undone_step_restores_the_previous_state_bit_for_bit() {
+    let (ly, lz) = (12e-6, 10e-6);
+    let new = || solver([8, 12, 10], [8e-6, ly, lz], PERIODIC_CHANNEL, 1e-5, TimeScheme::Bdf2);
+    let mut ns = new();
+    let mut bv = BoundaryValues::at_rest(&ns.layout);
+    bv.wall[1][1] = [2e-4, 0.0, 0.0];
+    let mut rng = Rng(7);
+    let force: MacVelocity = [0, 1, 2].map(|c| (0..ns.layout.component[c].len()).map(|_| 1e-2 * (rng.next_f64() - 0.5)).collect());
+    let q = 1e-3 * ly * lz;
+    let at_rest = state_bytes(&ns);
+    assert!(!ns.undo_last_step(), "nothing to undo before a step");
+    ns.step(&bv, Some(q), Some(&force)).unwrap();
+    let after_one = state_bytes(&ns);
+    assert!(ns.undo_last_step());
+    assert_eq!(state_bytes(&ns), at_rest, "the first (backward-Euler) step undone");
+    assert_eq!(ns.steps(), 0);
+    ns.step(&bv, Some(q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ns), after_one, "the first step made again");
+    for _ in 0..3 {
+        ns.step(&bv, Some(q), Some(&force)).unwrap();
+    }
+    let before = state_bytes(&ns);
+    ns.step(&bv, Some(1.3 * q), Some(&force)).unwrap();
+    let after = state_bytes(&ns);
+    assert!(ns.undo_last_step());
+    assert_eq!(state_bytes(&ns), before, "a BDF2 step undone");
+    assert!(!ns.undo_last_step(), "one step only");
+    ns.step(&bv, Some(1.3 * q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ns), after, "the BDF2 step made again");
+    // A snapshot restored into a new solver continues bit-identically.
+    let mut other = new();
+    other.restore(ns.snapshot()).unwrap();
+    ns.step(&bv, Some(q), Some(&force)).unwrap();
+    other.step(&bv, Some(q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ns), state_bytes(&other));
+    // A failed step leaves nothing to undo (the state is the last good one already).
+    let mut bad = force.clone();
+    bad[0][3] = f64::NAN;
+    let kept = state_bytes(&ns);
+    assert!(ns.step(&bv, Some(q), Some(&bad)).is_err());
+    assert!(!ns.undo_last_step());
+    assert_eq!(state_bytes(&ns), kept);
+}

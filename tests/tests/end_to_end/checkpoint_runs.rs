@@ -5,7 +5,8 @@
 //! grid, the DPD cytosol and the membrane's thermal noise on. A run branched from a
 //! finished run's last checkpoint with a longer duration ends where the longer run ends.
 //! Continuations that cannot be exact are refused before anything starts (exit 2), naming
-//! what differs.
+//! what differs. The fluid-only channel and the stand-alone stretching test (cytosol and
+//! noise) killed and resumed give the same bytes too.
 
 use std::path::Path;
 use std::process::Command;
@@ -213,6 +214,17 @@ fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
     let last = summary(&killed)["steps"].as_u64().unwrap();
     std::fs::remove_file(killed.join("summary.json")).unwrap();
     std::fs::remove_dir_all(killed.join(format!("checkpoints/step-{last:010}"))).unwrap();
+    // The scene changed since (an override added to the run record): refused, naming it.
+    let record_path = killed.join("run.json");
+    let record = std::fs::read_to_string(&record_path).unwrap();
+    let mut edited: serde_json::Value = serde_json::from_str(&record).unwrap();
+    edited["overrides"].as_array_mut().unwrap().push("cell.shear_modulus=7 uN/m".into());
+    std::fs::write(&record_path, edited.to_string()).unwrap();
+    let r = rbc().args(["run", "--resume", &killed.to_string_lossy()]).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("cell.shear_modulus"), "{err}");
+    std::fs::write(&record_path, record).unwrap();
     let other = killed.join("cell-proc-other");
     let mut bytes = std::fs::read(bin("cell-proc")).unwrap();
     bytes.push(0);
@@ -301,5 +313,50 @@ fn a_stretching_test_with_cytosol_and_noise_killed_and_resumed_gives_the_same_by
     }
     for d in [straight, out] {
         let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// A stop on either side leaves both sides' last good states of the same step (the plasma
+/// takes back the step the cell refused): branched from that folder with nothing changed,
+/// the run stops again at the same step with the same message and the same series bytes;
+/// branched with a gentler inflow (0.02 m/s), the cell's goes on past that step (measured:
+/// 52 more steps before its stretched edge reaches l_max again). The cell side's stop: an abrupt 0.1 m/s with
+/// l_max = 1.3 l0 (an edge at l_max after 54 steps); the fluid side's: an abrupt 0.5 m/s
+/// ramped over 0.05 ms (the CFL check after 16 steps).
+#[test]
+fn both_sides_last_good_states_are_of_one_step_and_continue_the_run() {
+    let cell_stop = ["fluid.inflow.velocity=0.1 m/s", "fluid.inflow.ramp_time=0 ms", "cell.max_extension_ratio=1.3", "fluid.duration=0.5 ms"];
+    let fluid_stop = ["fluid.inflow.velocity=0.5 m/s", "fluid.inflow.ramp_time=0.05 ms", "fluid.duration=0.2 ms"];
+    for (case, overrides, first) in [("cell", &cell_stop[..], "cell-proc:"), ("fluid", &fluid_stop[..], "fluid-proc:")] {
+        let out = out_dir(&format!("ckpt-last-good-{case}"));
+        let r = run_args(&out, overrides, &[]).output().unwrap();
+        assert_eq!(r.status.code(), Some(3), "{case}: {}", String::from_utf8_lossy(&r.stderr));
+        let s = summary(&out);
+        let message = s["message"].as_str().unwrap().to_string();
+        assert!(message.starts_with(first), "{case}: {message}");
+        let dir = s["results"]["cell-proc"]["checkpoints"]["last_good"].as_str().expect("the cell's last good state").to_string();
+        assert_eq!(s["results"]["fluid-proc"]["checkpoints"]["last_good"].as_str(), Some(dir.as_str()), "{case}: both sides' of one step");
+        let again = out_dir(&format!("ckpt-last-good-{case}-again"));
+        let r = run_args(&again, overrides, &["--from", &dir]).output().unwrap();
+        assert_eq!(r.status.code(), Some(3), "{case}: {}", String::from_utf8_lossy(&r.stderr));
+        let t = summary(&again);
+        assert_eq!(t["steps"], s["steps"], "{case}");
+        let (m, n) = (message.split("; ").next().unwrap(), t["message"].as_str().unwrap().split("; ").next().unwrap().to_string());
+        assert_eq!(m, n, "{case}: the same failure");
+        for f in ["cell_series.csv", "fluid_series.csv", "membrane_last_good.csv"] {
+            assert!(std::fs::read(out.join(f)).unwrap() == std::fs::read(again.join(f)).unwrap(), "{case}: {f} differs");
+        }
+        if case == "cell" {
+            let gentler = out_dir("ckpt-last-good-gentler");
+            let mut o: Vec<&str> = overrides.to_vec();
+            o.push("fluid.inflow.velocity=0.02 m/s");
+            run_args(&gentler, &o, &["--from", &dir]).output().unwrap();
+            let g = summary(&gentler);
+            assert!(g["steps"].as_u64() > s["steps"].as_u64(), "the gentler branch did not go on: {}", g["message"]);
+            let _ = std::fs::remove_dir_all(gentler);
+        }
+        for d in [out, again] {
+            let _ = std::fs::remove_dir_all(d);
+        }
     }
 }
