@@ -62,10 +62,13 @@ pub struct Start {
     pub how: Continuation,
 }
 
-/// The checkpoint a resume of `run_dir` starts from: its own latest complete one, else the
-/// one it branched from (a branch stopped before its first checkpoint starts over).
+/// The checkpoint a resume of `run_dir` starts from: its own latest complete one before
+/// the run's last step (a run killed after its last checkpoint but before its summary runs
+/// its last stretch again), else the one it branched from (a branch stopped before its
+/// first checkpoint starts over).
 pub fn resume_point(scene: &Scene, run_dir: &Path, record: &RunRecord) -> Result<Start, String> {
-    if let Some((step, dir)) = checkpoint::latest_complete(run_dir, &sides(scene)) {
+    let (_, steps) = extent(scene)?;
+    if let Some((step, dir)) = checkpoint::latest_complete(run_dir, &sides(scene), steps) {
         return Ok(Start { checkpoint: dir, step, how: Continuation::Resume });
     }
     if let Some(from) = &record.from {

@@ -312,10 +312,14 @@ fn step_dirs(run_dir: &Path) -> Vec<(u64, PathBuf)> {
     dirs
 }
 
-/// The latest checkpoint of `run_dir` that every one of `sides` has written, with a
-/// readable header of the folder's step: (step, folder).
-pub fn latest_complete(run_dir: &Path, sides: &[&str]) -> Option<(u64, PathBuf)> {
-    step_dirs(run_dir).into_iter().find(|(step, dir)| sides.iter().all(|s| read_header(&side_file(dir, s)).is_ok_and(|h| h.step == *step)))
+/// The latest checkpoint of `run_dir` before step `before` that every one of `sides` has
+/// written, with a readable header of the folder's step: (step, folder). (A run's last
+/// checkpoint is of its last step: to run anything again, resume from the one before.)
+pub fn latest_complete(run_dir: &Path, sides: &[&str], before: u64) -> Option<(u64, PathBuf)> {
+    step_dirs(run_dir)
+        .into_iter()
+        .filter(|(step, _)| *step < before)
+        .find(|(step, dir)| sides.iter().all(|s| read_header(&side_file(dir, s)).is_ok_and(|h| h.step == *step)))
 }
 
 /// Deletes `side`'s files (and temporary files) in the checkpoints of `run_dir` older than
@@ -564,15 +568,16 @@ mod tests {
         // Step 30: only the cell's file, and a temporary file of the fluid's.
         write(&side_file(&step_dir(&d, 30), "cell"), &header("cell", 30), &0u8).unwrap();
         std::fs::write(side_file(&step_dir(&d, 30), "fluid").with_extension("ckpt.tmp"), b"partial").unwrap();
-        assert_eq!(latest_complete(&d, &["cell", "fluid"]).map(|c| c.0), Some(20));
-        assert_eq!(latest_complete(&d, &["cell"]).map(|c| c.0), Some(30));
+        assert_eq!(latest_complete(&d, &["cell", "fluid"], u64::MAX).map(|c| c.0), Some(20));
+        assert_eq!(latest_complete(&d, &["cell"], u64::MAX).map(|c| c.0), Some(30));
+        assert_eq!(latest_complete(&d, &["cell"], 30).map(|c| c.0), Some(20));
         // The cell, having written 30, keeps its previous (20) and removes 10; the folder of
         // 10 goes once the fluid has removed its file too.
         prune(&d, "cell", 20);
         assert!(step_dir(&d, 10).exists());
         prune(&d, "fluid", 20);
         assert!(!step_dir(&d, 10).exists());
-        assert_eq!(latest_complete(&d, &["cell", "fluid"]).map(|c| c.0), Some(20));
+        assert_eq!(latest_complete(&d, &["cell", "fluid"], u64::MAX).map(|c| c.0), Some(20));
         let _ = std::fs::remove_dir_all(&d);
     }
 

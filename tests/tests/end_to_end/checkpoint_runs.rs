@@ -31,15 +31,21 @@ fn rbc() -> Command {
     c
 }
 
-/// `rbc run` of the coupled scene into `out` with the overrides and any further arguments.
-fn run_args(out: &Path, overrides: &[&str], extra: &[&str]) -> Command {
+/// `rbc run` of the shipped scene `rel` into `out` with the overrides and any further
+/// arguments.
+fn run_scene(rel: &str, out: &Path, overrides: &[&str], extra: &[&str]) -> Command {
     let mut c = rbc();
-    c.args(["run", &scene(COUPLED), "--out", &out.to_string_lossy()]);
+    c.args(["run", &scene(rel), "--out", &out.to_string_lossy()]);
     for o in overrides {
         c.args(["--set", o]);
     }
     c.args(extra);
     c
+}
+
+/// [`run_scene`] of the coupled harness scene.
+fn run_args(out: &Path, overrides: &[&str], extra: &[&str]) -> Command {
+    run_scene(COUPLED, out, overrides, extra)
 }
 
 fn summary(out: &Path) -> serde_json::Value {
@@ -191,7 +197,7 @@ fn a_branch_from_the_end_of_a_run_with_a_longer_duration_ends_where_the_longer_r
 }
 
 #[test]
-fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
+fn a_resume_with_other_code_or_without_a_checkpoint_is_refused_and_one_killed_at_its_end_runs_its_last_stretch_again() {
     // No run record.
     let empty = out_dir("ckpt-empty");
     std::fs::create_dir_all(&empty).unwrap();
@@ -210,10 +216,11 @@ fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
     let killed = out_dir("ckpt-other-code");
     let r = run_args(&killed, &["fluid.duration=0.2 ms"], &["--checkpoint-every", "40"]).output().unwrap();
     assert_ok(&r);
-    // As if killed before the end: no summary, no checkpoint of the last step.
+    // As if killed after its last checkpoint but before its summary: a resume runs the
+    // last stretch again from the checkpoint before (below, after the refusals).
     let last = summary(&killed)["steps"].as_u64().unwrap();
+    let membrane = std::fs::read(killed.join("membrane_final.csv")).unwrap();
     std::fs::remove_file(killed.join("summary.json")).unwrap();
-    std::fs::remove_dir_all(killed.join(format!("checkpoints/step-{last:010}"))).unwrap();
     // The scene changed since (an override added to the run record): refused, naming it.
     let record_path = killed.join("run.json");
     let record = std::fs::read_to_string(&record_path).unwrap();
@@ -234,21 +241,33 @@ fn a_resume_with_other_code_or_without_a_checkpoint_is_refused() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("code id"), "{err}");
+    let r = rbc().args(["run", "--resume", &killed.to_string_lossy()]).output().unwrap();
+    assert_ok(&r);
+    let s = summary(&killed);
+    assert_eq!(s["steps"].as_u64(), Some(last));
+    assert!(s["continued"]["from_step"].as_u64().unwrap() < last);
+    assert!(std::fs::read(killed.join("membrane_final.csv")).unwrap() == membrane, "the last stretch run again ends elsewhere");
     for d in [empty, out, killed] {
         let _ = std::fs::remove_dir_all(d);
     }
 }
 
-/// Runs `rbc run SCENE` with the overrides into `out`, kills `victim` once the checkpoint
-/// of step `kill_after` is complete (its file `side.ckpt` exists), then resumes; returns
-/// the resumed run's summary.
-fn stand_alone_killed_and_resumed(scene_rel: &str, overrides: &[&str], out: &Path, side: &str, victim: &str, kill_after: u64) -> serde_json::Value {
-    let mut c = rbc();
-    c.args(["run", &scene(scene_rel), "--out", &out.to_string_lossy()]);
-    for o in overrides {
-        c.args(["--set", o]);
-    }
-    let mut child = c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+/// A stand-alone run of the shipped scene `rel` with the overrides, once straight and once
+/// killed (`victim`, with SIGKILL) after `side`'s checkpoint of step `kill_after` and
+/// resumed: `files` byte-identical, the results' `keys` equal; returns the resumed summary.
+fn stand_alone_killed_and_resumed_is_identical(
+    rel: &str,
+    overrides: &[&str],
+    side: &str,
+    victim: &str,
+    kill_after: u64,
+    files: &[&str],
+    keys: &[&str],
+) -> serde_json::Value {
+    let straight = out_dir(&format!("ckpt-{side}-straight"));
+    assert_ok(&run_scene(rel, &straight, overrides, &[]).output().unwrap());
+    let out = out_dir(&format!("ckpt-{side}-killed"));
+    let mut child = run_scene(rel, &out, overrides, &[]).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
     let file = out.join(format!("checkpoints/step-{kill_after:010}/{side}.ckpt"));
     let t0 = Instant::now();
     while !file.exists() {
@@ -259,39 +278,29 @@ fn stand_alone_killed_and_resumed(scene_rel: &str, overrides: &[&str], out: &Pat
     assert!(Command::new("pkill").args(["-KILL", "-f", &format!("{victim} .*{}", out.to_string_lossy())]).status().unwrap().success());
     assert!(!child.wait().unwrap().success());
     assert!(!out.join("final_state.bin").exists(), "the kill came too late to test anything");
-    let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
-    assert_ok(&r);
-    summary(out)
-}
-
-fn run_straight(scene_rel: &str, overrides: &[&str], out: &Path) {
-    let mut c = rbc();
-    c.args(["run", &scene(scene_rel), "--out", &out.to_string_lossy()]);
-    for o in overrides {
-        c.args(["--set", o]);
+    assert_ok(&rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap());
+    let (a, b) = (summary(&straight), summary(&out));
+    assert_eq!(b["continued"]["how"], "resume");
+    assert!(b["continued"]["from_step"].as_u64().unwrap() >= kill_after);
+    for f in files {
+        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
     }
-    assert_ok(&c.output().unwrap());
+    let who = format!("{side}-proc");
+    for key in keys {
+        assert_eq!(a["results"][&who][key], b["results"][&who][key], "{key}");
+    }
+    for d in [straight, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    b
 }
 
 #[test]
 fn a_fluid_only_channel_killed_and_resumed_gives_the_same_bytes() {
     // Channel 1 with inflow and outflow, 86 400 cells, 200 steps, a checkpoint every 40.
-    let o = ["output.checkpoint_every=40"];
-    let straight = out_dir("ckpt-fluid-straight");
-    run_straight("channel/channel1-I1U1.toml", &o, &straight);
-    let out = out_dir("ckpt-fluid-killed");
-    let s = stand_alone_killed_and_resumed("channel/channel1-I1U1.toml", &o, &out, "fluid", "fluid-proc", 80);
-    assert_eq!(s["continued"]["how"], "resume");
-    for f in ["series.csv", "profile.csv", "centreline.csv", "final_state.bin"] {
-        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
-    }
-    let a = summary(&straight);
-    for key in ["max_divergence_1_s", "max_courant", "max_flow_rate_error_over_peak", "final_pressure_drop_pa", "steps"] {
-        assert_eq!(a["results"]["fluid-proc"][key], s["results"]["fluid-proc"][key], "{key}");
-    }
-    for d in [straight, out] {
-        let _ = std::fs::remove_dir_all(d);
-    }
+    let files = ["series.csv", "profile.csv", "centreline.csv", "final_state.bin"];
+    let keys = ["max_divergence_1_s", "max_courant", "max_flow_rate_error_over_peak", "final_pressure_drop_pa", "steps"];
+    stand_alone_killed_and_resumed_is_identical("channel/channel1-I1U1.toml", &["output.checkpoint_every=40"], "fluid", "fluid-proc", 80, &files, &keys);
 }
 
 #[test]
@@ -299,21 +308,8 @@ fn a_stretching_test_with_cytosol_and_noise_killed_and_resumed_gives_the_same_by
     // Three force levels of 2 250 steps; a checkpoint at the first level end past each
     // 1 000 steps: 2 250, 4 500 and the last.
     let o = ["stretch.levels=3", "output.checkpoint_every=1000"];
-    let straight = out_dir("ckpt-stretch-straight");
-    run_straight("stretch/nv500.toml", &o, &straight);
-    let out = out_dir("ckpt-stretch-killed");
-    let s = stand_alone_killed_and_resumed("stretch/nv500.toml", &o, &out, "cell", "cell-proc", 2250);
-    assert!(s["continued"]["from_step"].as_u64().unwrap() >= 2250);
-    for f in ["stretch.csv", "final_state.bin"] {
-        assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
-    }
-    let a = summary(&straight);
-    for key in ["mills", "counters", "area_error", "volume_error", "levels_done"] {
-        assert_eq!(a["results"]["cell-proc"][key], s["results"]["cell-proc"][key], "{key}");
-    }
-    for d in [straight, out] {
-        let _ = std::fs::remove_dir_all(d);
-    }
+    let keys = ["mills", "counters", "area_error", "volume_error", "levels_done"];
+    stand_alone_killed_and_resumed_is_identical("stretch/nv500.toml", &o, "cell", "cell-proc", 2250, &["stretch.csv", "final_state.bin"], &keys);
 }
 
 /// A stop on either side leaves both sides' last good states of the same step (the plasma
