@@ -7,4 +7,5 @@
 
 pub mod check;
 pub mod continuation;
+pub mod study;
 pub mod supervisor;

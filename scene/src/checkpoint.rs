@@ -145,8 +145,13 @@ pub struct SceneFingerprint {
 impl SceneFingerprint {
     /// The fingerprint of `scene` (its SI form, as `summary.json` has it).
     pub fn of(scene: &Scene) -> Self {
+        Self::of_json(&serde_json::to_value(scene).unwrap_or_default())
+    }
+
+    /// The fingerprint of a resolved scene in its JSON form (`summary.json`'s `scene`).
+    pub fn of_json(scene: &serde_json::Value) -> Self {
         let mut keys = BTreeMap::new();
-        flatten("", &serde_json::to_value(scene).unwrap_or_default(), &mut keys);
+        flatten("", scene, &mut keys);
         let h = keys.iter().fold(FNV_OFFSET, |h, (k, v)| fnv1a(format!("{k}={v}\n").into_bytes(), h));
         SceneFingerprint { hash: format!("{h:016x}"), keys }
     }

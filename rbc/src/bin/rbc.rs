@@ -61,6 +61,22 @@ enum Cmd {
         #[arg(long, value_name = "CHECKPOINT", conflicts_with = "resume")]
         from: Option<PathBuf>,
     },
+    /// Run a parameter sweep of one scene (docs/studies.md): each case into DIR/<case>,
+    /// the table in DIR/study.csv and DIR/study.md. Re-running skips the cases done.
+    Study {
+        /// Study file (TOML).
+        study: PathBuf,
+        /// Output directory of the study (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Cases at a time (default: this machine's cores over two, at least one).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Rerun the cases that ended `unstable` or `failed` (they are reported and left
+        /// alone otherwise).
+        #[arg(long)]
+        retry_failed: bool,
+    },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
         /// A run's output directory (series.csv, stretch.csv or work_precision.csv).
@@ -106,6 +122,31 @@ fn main() {
             }
         }
         Cmd::Run { scene, out, overrides, resume, from, .. } => run(scene, out, overrides, resume, from),
+        Cmd::Study { study, out, jobs, retry_failed } => {
+            let s = rbc::study::Study::load(&study).unwrap_or_else(|e| fail(2, e));
+            let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));
+            let jobs = jobs.unwrap_or_else(rbc::study::default_jobs);
+            match rbc::study::run(&s, &out, &me, jobs, retry_failed) {
+                Ok(o) => {
+                    println!(
+                        "rbc study: {} cases: {} run now ({} resumed), {} done before, {} stopped before and left alone; {} not ok",
+                        s.cases.len(),
+                        o.ran,
+                        o.resumed,
+                        o.skipped,
+                        o.stopped,
+                        o.not_ok
+                    );
+                    println!("rbc study: table in {} (study.csv, study.md)", out.display());
+                    if o.interrupted {
+                        println!("rbc study: interrupted; run the same command again to go on");
+                        std::process::exit(130);
+                    }
+                    std::process::exit(if o.not_ok == 0 { 0 } else { 1 });
+                }
+                Err(e) => fail(1, format!("study {}: {e}", out.display())),
+            }
+        }
     }
 }
 

@@ -8,3 +8,4 @@ mod coupled;
 mod coupled_runs;
 mod fluid_runs;
 mod stretch_runs;
+mod study_runs;

@@ -1,0 +1,170 @@
+//! End-to-end: `rbc study` runs a sweep of a fluid-only scene case by case, writes the
+//! table, skips on a second run what is done, leaves a stopped case alone unless asked,
+//! gives the same numbers with two cases at a time, and refuses bad study files (exit 2)
+//! naming the key.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use workspace_tests::{bin, out_dir, scene};
+
+fn rbc() -> Command {
+    let mut c = Command::new(bin("rbc"));
+    c.env("RBC_FLUID_PROC", bin("fluid-proc")).env("RBC_CELL_PROC", bin("cell-proc"));
+    c
+}
+
+/// A study file in `dir` over the shipped periodic channel: `axes` and `extra` TOML after the
+/// `[study]` table's own keys.
+fn study_file(dir: &Path, study_keys: &str, axes: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join("study.toml");
+    let text = format!("[study]\nscene = \"{}\"\n{study_keys}\n{axes}", scene("channel/periodic-channel1-I1U1.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const KEYS: &str = "case_name = \"U{amp}-n{grid}\"\noverrides = [\"fluid.duration=5 ms\"]\nmetrics = [\"results.fluid-proc.final_pressure_drop_pa\", \"results.fluid-proc.max_divergence_1_s\"]";
+const AXES: &str = "[[axis]]\nkey = \"fluid.inflow.amplitude\"\nlabel = \"amp\"\nvalues = [\"1 mm/s\", \"2 mm/s\"]\nnames = [\"1\", \"2\"]\n\n[[axis]]\nkey = \"fluid.cells\"\nlabel = \"grid\"\nvalues = [[8, 24, 20], [8, 48, 40]]\nnames = [\"24\", \"48\"]\n";
+
+fn study(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    rbc().args(["study", &file.to_string_lossy(), "--out", &out.to_string_lossy()]).args(extra).output().unwrap()
+}
+
+/// `study.csv` as rows of fields (quoted fields, with their commas, unquoted).
+fn table(out: &Path) -> Vec<Vec<String>> {
+    let split = |line: &str| {
+        let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+        for ch in line.chars() {
+            match ch {
+                '"' => quoted = !quoted,
+                ',' if !quoted => fields.push(std::mem::take(&mut field)),
+                c => field.push(c),
+            }
+        }
+        fields.push(field);
+        fields
+    };
+    std::fs::read_to_string(out.join("study.csv")).unwrap().lines().map(split).collect()
+}
+
+#[test]
+fn a_study_runs_every_case_writes_its_table_and_a_second_run_skips_what_is_done() {
+    let dir = out_dir("study-basic");
+    let file = study_file(&dir, KEYS, AXES);
+    let out = dir.join("out");
+    let r = study(&file, &out, &["--jobs", "1"]);
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    let t = table(&out);
+    assert_eq!(
+        t[0],
+        [
+            "case",
+            "fluid.inflow.amplitude",
+            "fluid.cells",
+            "status",
+            "stop_time_s",
+            "wall_time_s",
+            "steps",
+            "results.fluid-proc.final_pressure_drop_pa",
+            "results.fluid-proc.max_divergence_1_s"
+        ]
+    );
+    let names: Vec<&str> = t[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["U1-n24", "U1-n48", "U2-n24", "U2-n48"], "product order: the first axis slowest");
+    for r in &t[1..] {
+        assert_eq!(r[3], "ok", "{r:?}");
+        assert_eq!(r[6], "10", "{r:?}");
+        assert!((r[4].parse::<f64>().unwrap() - 5e-3).abs() < 1e-12, "{r:?}");
+        assert!(r[7].parse::<f64>().is_ok() && r[8].parse::<f64>().is_ok(), "{r:?}");
+    }
+    // The case's own scene has the axis values.
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U2-n48/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["scene"]["fluid"]["cells"], serde_json::json!([8, 48, 40]));
+    assert!(std::fs::read_to_string(out.join("study.md")).unwrap().contains("| U2-n48 | 2 mm/s |"));
+    // Again: nothing runs, the summaries stay as they were.
+    let before = std::fs::metadata(out.join("U1-n24/summary.json")).unwrap().modified().unwrap();
+    let r = study(&file, &out, &[]);
+    assert_eq!(r.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("0 run now (0 resumed), 4 done before"), "{}", String::from_utf8_lossy(&r.stdout));
+    assert_eq!(std::fs::metadata(out.join("U1-n24/summary.json")).unwrap().modified().unwrap(), before);
+    // A case that ended failed is reported and left alone, unless asked.
+    let path = out.join("U2-n24/summary.json");
+    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    s["status"] = "failed".into();
+    std::fs::write(&path, s.to_string()).unwrap();
+    let r = study(&file, &out, &[]);
+    assert_eq!(r.status.code(), Some(1), "a study with a case not ok exits 1");
+    assert!(String::from_utf8_lossy(&r.stdout).contains("1 stopped before and left alone"), "{}", String::from_utf8_lossy(&r.stdout));
+    assert_eq!(table(&out)[3][3], "failed");
+    let r = study(&file, &out, &["--retry-failed"]);
+    assert_eq!(r.status.code(), Some(0));
+    assert_eq!(table(&out)[3][3], "ok");
+    // Two cases at a time: the same numbers.
+    let out2 = dir.join("out2");
+    assert_eq!(study(&file, &out2, &["--jobs", "2"]).status.code(), Some(0));
+    let (a, b) = (table(&out), table(&out2));
+    for (ra, rb) in a.iter().zip(&b) {
+        let drop_wall = |r: &Vec<String>| r.iter().enumerate().filter(|(i, _)| *i != 5).map(|(_, v)| v.clone()).collect::<Vec<_>>();
+        assert_eq!(drop_wall(ra), drop_wall(rb));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_study_files_exit_2_naming_the_key() {
+    let dir = out_dir("study-bad");
+    let cases: [(&str, &str, &str); 6] = [
+        ("case_name = \"U{amp}-n{grid}\"\ncolour = 1", AXES, "colour"),
+        (KEYS, "[[axis]]\nkey = \"fluid.inflow.amplitude\"\nlabel = \"amp\"\nvalues = []\n", "axis[0].values"),
+        (
+            "case_name = \"U{amp}-n{grid}\"\ncombine = \"zip\"",
+            &AXES.replace("[8, 48, 40]]", "[8, 48, 40], [8, 12, 10]]").replace("names = [\"24\", \"48\"]", ""),
+            "study.combine",
+        ),
+        ("case_name = \"U{amp}\"", AXES, "study.case_name"),
+        ("case_name = \"U{amp}-n{grid}\"", &AXES.replace("names = [\"24\", \"48\"]", "names = [\"x\", \"x\"]"), "study.case_name"),
+        (KEYS, &AXES.replace("\"2 mm/s\"", "\"2 mm\""), "fluid.inflow.amplitude"),
+    ];
+    for (n, (keys, axes, named)) in cases.iter().enumerate() {
+        let file = study_file(&dir.join(n.to_string()), keys, axes);
+        let r = study(&file, &dir.join(format!("out{n}")), &[]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "case {n}: {err}");
+        assert!(err.contains(named) && err.contains("study.toml"), "case {n}: {err}");
+        assert!(!dir.join(format!("out{n}")).exists(), "case {n}: nothing may run");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Ctrl-C stops the running case cleanly (its `rbc run` writes an "interrupted" summary),
+/// writes the table and exits 130; the same command then resumes that case from its
+/// checkpoint and runs the rest.
+#[test]
+fn an_interrupted_study_goes_on_from_the_interrupted_cases_checkpoint() {
+    let dir = out_dir("study-interrupt");
+    let keys = "case_name = \"U{amp}\"\noverrides = [\"fluid.duration=0.5 s\", \"fluid.cells=[8, 48, 40]\", \"output.checkpoint_every=200\"]";
+    let axes = "[[axis]]\nkey = \"fluid.inflow.amplitude\"\nlabel = \"amp\"\nvalues = [\"1 mm/s\", \"2 mm/s\"]\nnames = [\"1\", \"2\"]\n";
+    let file = study_file(&dir, keys, axes);
+    let out = dir.join("out");
+    let mut child = rbc().args(["study", &file.to_string_lossy(), "--out", &out.to_string_lossy(), "--jobs", "1"]).spawn().unwrap();
+    let ckpt = out.join("U1/checkpoints/step-0000000400/fluid.ckpt");
+    let t0 = std::time::Instant::now();
+    while !ckpt.exists() {
+        assert!(t0.elapsed() < std::time::Duration::from_secs(120), "no checkpoint");
+        assert!(child.try_wait().unwrap().is_none(), "the study ended before the interrupt");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let t = table(&out);
+    assert_eq!((t[1][2].as_str(), t[2][2].as_str()), ("failed", "not run"), "{t:?}");
+    let r = study(&file, &out, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("2 run now (1 resumed)"), "{}", String::from_utf8_lossy(&r.stdout));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U1/summary.json")).unwrap()).unwrap();
+    assert_eq!((s["status"].as_str(), s["continued"]["how"].as_str()), (Some("ok"), Some("resume")));
+    assert!(s["continued"]["from_step"].as_u64().unwrap() >= 400);
+    assert!(table(&out)[1..].iter().all(|r| r[2] == "ok"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
