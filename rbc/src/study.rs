@@ -419,6 +419,148 @@ pub fn run(study: &Study, out: &Path, rbc: &Path, jobs: usize, retry: bool) -> s
     }
     eprintln!();
     write_table(study, out)?;
-    outcome.not_ok = study.cases.iter().filter(|c| summary(&out.join(&c.name)).is_none_or(|s| s["status"] != "ok")).count();
+    outcome.not_ok = not_ok(study, out);
     Ok(outcome)
+}
+
+/// Runs case `n` of the study into `out` as one unit of work (a Slurm array task): nothing
+/// if it is `ok` already, `rbc run --resume` if it has a checkpoint to continue from (a
+/// requeued or preempted task), else `rbc run`. Returns the case run's exit code (0 for a
+/// case already done).
+pub fn run_case(study: &Study, out: &Path, rbc: &Path, n: usize) -> std::io::Result<i32> {
+    let case = study.cases.get(n).ok_or_else(|| std::io::Error::other(format!("the study has {} cases, no case {n}", study.cases.len())))?;
+    let dir = out.join(&case.name);
+    std::fs::create_dir_all(&dir)?;
+    let mut cmd = Command::new(rbc);
+    match before(study, case, &dir) {
+        Before::Done => return Ok(0),
+        Before::Resumable => {
+            cmd.args(["run", "--resume"]).arg(&dir);
+        }
+        Before::New | Before::Stopped => {
+            cmd.arg("run").arg(&study.scene).arg("--out").arg(&dir);
+            for o in &case.overrides {
+                cmd.arg("--set").arg(o);
+            }
+        }
+    }
+    let status = cmd.status()?;
+    Ok(status.code().unwrap_or(1))
+}
+
+/// The cases a study run would start now: not done, and not stopped (unless `retry`).
+pub fn to_run(study: &Study, out: &Path, retry: bool) -> Vec<usize> {
+    (0..study.cases.len())
+        .filter(|&n| match before(study, &study.cases[n], &out.join(&study.cases[n].name)) {
+            Before::Done => false,
+            Before::Stopped => retry,
+            Before::New | Before::Resumable => true,
+        })
+        .collect()
+}
+
+/// How a study is submitted to Slurm (`rbc study --slurm`).
+#[derive(Clone, Debug, Default)]
+pub struct SlurmOptions {
+    /// `--partition`, if any.
+    pub partition: Option<String>,
+    /// `--time` of each task; default [`wall_time_estimate`].
+    pub time: Option<String>,
+    /// Tasks at a time (`%M` of the array).
+    pub array_limit: usize,
+    /// Cores of each task (`--cpus-per-task`); default 2 for a coupled scene (two
+    /// processes), 1 otherwise.
+    pub cpus: Option<usize>,
+}
+
+/// The resources one case of `scene` needs: (cores, memory in MB, wall time in minutes).
+/// Memory: 512 MB + 2 kB per grid cell (the fluid's state is 79 bytes a cell, its solvers'
+/// work arrays about ten times that; the cell's mesh and cytosol are small). Time: twice a
+/// cost model of the coupled step on this 2-core machine, 20 ms + 0.55 µs per grid cell per
+/// step (the full croissant measured 83 ms a step at 116 640 cells, Nv = 1000, λ = 5:
+/// docs/coupling.md), times the steps, plus 5 min; an overestimate for fluid-only scenes.
+pub fn resources(scene: &scene::Scene) -> (usize, u64, u64) {
+    let cells = scene.fluid.as_ref().map_or(0, |f| f.cells.iter().product::<usize>()) as f64;
+    let steps = if scene.coupling.is_some() {
+        coupling::derive(scene).map(|d| d.plan.steps).unwrap_or(0)
+    } else {
+        scene.fluid.as_ref().map_or(0, fluid_proc::scene_run::steps_of)
+    } as f64;
+    let cpus = if scene.coupling.is_some() { 2 } else { 1 };
+    let mem = (512.0 + 2e-3 * cells).ceil() as u64;
+    let minutes = (2.0 * steps * (20e-3 + 0.55e-6 * cells) / 60.0).ceil() as u64 + 5;
+    (cpus, mem, minutes)
+}
+
+/// The wall-time estimate of one task, as Slurm's `--time` (`HH:MM:00`).
+pub fn wall_time_estimate(scene: &scene::Scene) -> String {
+    let m = resources(scene).2;
+    format!("{:02}:{:02}:00", m / 60, m % 60)
+}
+
+/// The `sbatch` array script of the cases `cases` of `study` (its file `study_file`), run
+/// by the binary `rbc` into `out`: one array task per case (the task id is the case's
+/// index), requeueable, each task `rbc study … --case $SLURM_ARRAY_TASK_ID`, so that a
+/// requeued task resumes its case from its checkpoint.
+pub fn sbatch_script(study: &Study, study_file: &Path, out: &Path, rbc: &Path, cases: &[usize], o: &SlurmOptions) -> String {
+    let base = scene::load_scene(&study.scene, &study.cases[0].overrides).ok();
+    let (cpus, mem, _) = base.as_ref().map_or((1, 1024, 60), resources);
+    let cpus = o.cpus.unwrap_or(cpus);
+    let time = o.time.clone().or_else(|| base.as_ref().map(wall_time_estimate)).unwrap_or_else(|| "01:00:00".into());
+    let list = cases.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(",");
+    let logs = out.join("slurm");
+    let name = study_file.file_stem().map_or("study".into(), |s| s.to_string_lossy().into_owned());
+    let mut s = String::from("#!/bin/bash\n");
+    s += &format!("#SBATCH --job-name=rbc-{name}\n#SBATCH --array={list}%{}\n", o.array_limit.max(1));
+    s += &format!("#SBATCH --cpus-per-task={cpus}\n#SBATCH --mem={mem}M\n#SBATCH --time={time}\n#SBATCH --requeue\n");
+    s += &format!("#SBATCH --output={}/%A_%a.out\n", logs.display());
+    if let Some(p) = &o.partition {
+        s += &format!("#SBATCH --partition={p}\n");
+    }
+    s += "# One case of the study per array task (the task id is the case's index); a requeued\n";
+    s += "# task resumes its case from its checkpoint. Written by `rbc study --slurm`.\n";
+    s += "export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}\n";
+    s += &format!("exec '{}' study '{}' --out '{}' --case \"$SLURM_ARRAY_TASK_ID\"\n", rbc.display(), study_file.display(), out.display());
+    s
+}
+
+/// Submits `script` (written to `DIR/slurm/study-<n>.sbatch`) with `sbatch --parsable`;
+/// returns the job id.
+pub fn submit(out: &Path, script: &str) -> std::io::Result<String> {
+    let dir = out.join("slurm");
+    std::fs::create_dir_all(&dir)?;
+    let n = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".sbatch")).count();
+    let path = dir.join(format!("study-{n}.sbatch"));
+    std::fs::write(&path, script)?;
+    let r = Command::new("sbatch").arg("--parsable").arg(&path).output().map_err(|e| std::io::Error::other(format!("cannot run sbatch: {e}")))?;
+    if !r.status.success() {
+        return Err(std::io::Error::other(format!("sbatch {}: {}", path.display(), String::from_utf8_lossy(&r.stderr).trim())));
+    }
+    Ok(String::from_utf8_lossy(&r.stdout).trim().split(';').next().unwrap_or_default().to_string())
+}
+
+/// The job's tasks not yet ended (pending, running, requeued, completing), from `squeue`.
+pub fn tasks_left(job: &str) -> std::io::Result<usize> {
+    let r = Command::new("squeue").args(["-h", "-j", job, "-t", "PD,R,CG,CF,RQ,S,RS", "-o", "%i"]).output()?;
+    Ok(String::from_utf8_lossy(&r.stdout).lines().filter(|l| !l.trim().is_empty()).count())
+}
+
+/// Waits for Slurm job `job`, rewriting the table every poll.
+pub fn wait(study: &Study, out: &Path, job: &str) -> std::io::Result<()> {
+    let start = Instant::now();
+    loop {
+        let left = tasks_left(job)?;
+        write_table(study, out)?;
+        eprint!("\rrbc study: Slurm job {job}: {left} tasks pending or running, {:.0} s   ", start.elapsed().as_secs_f64());
+        if left == 0 {
+            eprintln!();
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_secs(1));
+    }
+}
+
+/// Cases of the study whose summary is not `ok`.
+pub fn not_ok(study: &Study, out: &Path) -> usize {
+    study.cases.iter().filter(|c| summary(&out.join(&c.name)).is_none_or(|s| s["status"] != "ok")).count()
 }

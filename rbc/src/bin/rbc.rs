@@ -76,6 +76,34 @@ enum Cmd {
         /// alone otherwise).
         #[arg(long)]
         retry_failed: bool,
+        /// Submit the cases not done as a Slurm job array (one task per case) and wait for
+        /// it (unless --no-wait), rewriting the table as tasks finish.
+        #[arg(long)]
+        slurm: bool,
+        /// With --slurm: print the sbatch script and submit nothing.
+        #[arg(long, requires = "slurm")]
+        dry_run: bool,
+        /// With --slurm: return once the job is submitted.
+        #[arg(long, requires = "slurm")]
+        no_wait: bool,
+        /// With --slurm: the partition.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// With --slurm: each task's wall-time limit (default: an estimate from the steps).
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// With --slurm: tasks at a time (default: the number of cases).
+        #[arg(long, requires = "slurm")]
+        array_limit: Option<usize>,
+        /// With --slurm: cores per task (default 2 for a coupled scene, 1 otherwise).
+        #[arg(long, requires = "slurm")]
+        cpus: Option<usize>,
+        /// Rebuild the table from whatever has finished, run nothing.
+        #[arg(long, conflicts_with = "slurm")]
+        collect: bool,
+        /// Run case N of the study only (what a Slurm array task runs).
+        #[arg(long, value_name = "N", hide = true)]
+        case: Option<usize>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -122,9 +150,45 @@ fn main() {
             }
         }
         Cmd::Run { scene, out, overrides, resume, from, .. } => run(scene, out, overrides, resume, from),
-        Cmd::Study { study, out, jobs, retry_failed } => {
+        Cmd::Study { study, out, jobs, retry_failed, slurm, dry_run, no_wait, partition, time, array_limit, cpus, collect, case } => {
             let s = rbc::study::Study::load(&study).unwrap_or_else(|e| fail(2, e));
             let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));
+            let failed = |e: std::io::Error| -> ! { fail(1, format!("study {}: {e}", out.display())) };
+            if let Some(n) = case {
+                std::process::exit(rbc::study::run_case(&s, &out, &me, n).unwrap_or_else(|e| failed(e)));
+            }
+            if collect {
+                rbc::study::write_table(&s, &out).unwrap_or_else(|e| failed(e));
+                let bad = rbc::study::not_ok(&s, &out);
+                println!("rbc study: {} cases, {bad} not ok (yet); table in {}", s.cases.len(), out.display());
+                std::process::exit(if bad == 0 { 0 } else { 1 });
+            }
+            if slurm {
+                std::fs::create_dir_all(&out).unwrap_or_else(|e| failed(e));
+                let cases = rbc::study::to_run(&s, &out, retry_failed);
+                let file = std::fs::canonicalize(&study).unwrap_or(study.clone());
+                let out_abs = std::fs::canonicalize(&out).unwrap_or(out.clone());
+                let o = rbc::study::SlurmOptions { partition, time, array_limit: array_limit.unwrap_or(cases.len()), cpus };
+                if cases.is_empty() {
+                    println!("rbc study: nothing to submit: every case is done (or stopped: --retry-failed)");
+                    rbc::study::write_table(&s, &out).unwrap_or_else(|e| failed(e));
+                    return;
+                }
+                let script = rbc::study::sbatch_script(&s, &file, &out_abs, &me, &cases, &o);
+                if dry_run {
+                    print!("{script}");
+                    return;
+                }
+                let job = rbc::study::submit(&out, &script).unwrap_or_else(|e| failed(e));
+                println!("rbc study: submitted Slurm job {job}: {} tasks", cases.len());
+                if no_wait {
+                    return;
+                }
+                rbc::study::wait(&s, &out, &job).unwrap_or_else(|e| failed(e));
+                let bad = rbc::study::not_ok(&s, &out);
+                println!("rbc study: Slurm job {job} ended: {} cases, {bad} not ok; table in {}", s.cases.len(), out.display());
+                std::process::exit(if bad == 0 { 0 } else { 1 });
+            }
             let jobs = jobs.unwrap_or_else(rbc::study::default_jobs);
             match rbc::study::run(&s, &out, &me, jobs, retry_failed) {
                 Ok(o) => {
@@ -144,7 +208,7 @@ fn main() {
                     }
                     std::process::exit(if o.not_ok == 0 { 0 } else { 1 });
                 }
-                Err(e) => fail(1, format!("study {}: {e}", out.display())),
+                Err(e) => failed(e),
             }
         }
     }
