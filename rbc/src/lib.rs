@@ -7,5 +7,6 @@
 
 pub mod check;
 pub mod continuation;
+pub mod converge;
 pub mod study;
 pub mod supervisor;

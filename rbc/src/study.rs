@@ -321,6 +321,21 @@ pub fn default_jobs() -> usize {
     (std::thread::available_parallelism().map_or(1, |n| n.get()) / 2).max(1)
 }
 
+/// The `rbc run` of a case into `dir`: `--resume` it, or run the base scene with the case's
+/// overrides.
+fn case_command(study: &Study, case: &Case, dir: &Path, rbc: &Path, resume: bool) -> Command {
+    let mut cmd = Command::new(rbc);
+    if resume {
+        cmd.args(["run", "--resume"]).arg(dir);
+    } else {
+        cmd.arg("run").arg(&study.scene).arg("--out").arg(dir);
+        for o in &case.overrides {
+            cmd.arg("--set").arg(o);
+        }
+    }
+    cmd
+}
+
 /// Set by the study's SIGINT/SIGTERM handler.
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -365,6 +380,8 @@ pub fn run(study: &Study, out: &Path, rbc: &Path, jobs: usize, retry: bool) -> s
     let mut times: Vec<f64> = Vec::new();
     let mut next = 0;
     let start = Instant::now();
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut last_line = String::new();
     loop {
         if STOP.load(Ordering::SeqCst) && !outcome.interrupted {
             outcome.interrupted = true;
@@ -379,16 +396,8 @@ pub fn run(study: &Study, out: &Path, rbc: &Path, jobs: usize, retry: bool) -> s
             next += 1;
             let case = &study.cases[n];
             let dir = out.join(&case.name);
-            let mut cmd = Command::new(rbc);
-            if resume {
-                cmd.args(["run", "--resume"]).arg(&dir);
-                outcome.resumed += 1;
-            } else {
-                cmd.arg("run").arg(&study.scene).arg("--out").arg(&dir);
-                for o in &case.overrides {
-                    cmd.arg("--set").arg(o);
-                }
-            }
+            let mut cmd = case_command(study, case, &dir, rbc, resume);
+            outcome.resumed += usize::from(resume);
             std::fs::create_dir_all(&dir)?;
             let log = std::fs::File::create(dir.join("rbc.log"))?;
             cmd.env("RAYON_NUM_THREADS", threads.to_string()).stdout(log.try_clone()?).stderr(log);
@@ -411,13 +420,22 @@ pub fn run(study: &Study, out: &Path, rbc: &Path, jobs: usize, retry: bool) -> s
         } else {
             format!(", about {:.0} s left", times.iter().sum::<f64>() / times.len() as f64 * left as f64 / jobs as f64)
         };
-        eprint!("\rrbc study: {}/{total} run, {} running, {:.0} s{eta}   ", outcome.ran, running.len(), start.elapsed().as_secs_f64());
+        let line = format!("rbc study: {}/{total} run, {} running", outcome.ran, running.len());
+        if terminal {
+            eprint!("\r{line}, {:.0} s{eta}   ", start.elapsed().as_secs_f64());
+        } else if line != last_line {
+            // Not a terminal (a log file): a line only when the counts change.
+            eprintln!("{line}, {:.0} s{eta}", start.elapsed().as_secs_f64());
+            last_line = line;
+        }
         if running.is_empty() && (next >= queue.len() || outcome.interrupted) {
             break;
         }
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(10));
     }
-    eprintln!();
+    if terminal {
+        eprintln!();
+    }
     write_table(study, out)?;
     outcome.not_ok = not_ok(study, out);
     Ok(outcome)
@@ -431,20 +449,12 @@ pub fn run_case(study: &Study, out: &Path, rbc: &Path, n: usize) -> std::io::Res
     let case = study.cases.get(n).ok_or_else(|| std::io::Error::other(format!("the study has {} cases, no case {n}", study.cases.len())))?;
     let dir = out.join(&case.name);
     std::fs::create_dir_all(&dir)?;
-    let mut cmd = Command::new(rbc);
-    match before(study, case, &dir) {
+    let resume = match before(study, case, &dir) {
         Before::Done => return Ok(0),
-        Before::Resumable => {
-            cmd.args(["run", "--resume"]).arg(&dir);
-        }
-        Before::New | Before::Stopped => {
-            cmd.arg("run").arg(&study.scene).arg("--out").arg(&dir);
-            for o in &case.overrides {
-                cmd.arg("--set").arg(o);
-            }
-        }
-    }
-    let status = cmd.status()?;
+        Before::Resumable => true,
+        Before::New | Before::Stopped => false,
+    };
+    let status = case_command(study, case, &dir, rbc, resume).status()?;
     Ok(status.code().unwrap_or(1))
 }
 

@@ -105,6 +105,36 @@ enum Cmd {
         #[arg(long, value_name = "N", hide = true)]
         case: Option<usize>,
     },
+    /// Run a resolution ladder of one scene as a study and write its work–precision table
+    /// (DIR/work_precision.csv and .md; `rbc plot DIR` draws it).
+    Converge {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory (each rung in DIR/rung-N).
+        #[arg(long)]
+        out: PathBuf,
+        /// KEY=V1,V2,... (values in order from coarse to fine; several --ladder go together,
+        /// rung i taking the i-th value of each).
+        #[arg(long, required = true)]
+        ladder: Vec<String>,
+        /// Override a scene key for every rung, repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// A quantity (dotted path into summary.json) whose error is its distance to the
+        /// finest rung; repeatable (default: by scene kind, docs/studies.md).
+        #[arg(long)]
+        quantity: Vec<String>,
+        /// A quantity whose value already is an error against a reference (e.g.
+        /// results.cell-proc.mills.rms_um); repeatable.
+        #[arg(long)]
+        error: Vec<String>,
+        /// Name the cheapest rung whose first quantity's error is within this.
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Rungs at a time (default: cores over two).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
         /// A run's output directory (series.csv, stretch.csv or work_precision.csv).
@@ -150,6 +180,37 @@ fn main() {
             }
         }
         Cmd::Run { scene, out, overrides, resume, from, .. } => run(scene, out, overrides, resume, from),
+        Cmd::Converge { scene: scene_path, out, ladder, overrides, quantity, error, tolerance, jobs } => {
+            let ladders: Vec<(String, Vec<String>)> = ladder.iter().map(|l| rbc::converge::parse_ladder(l).unwrap_or_else(|e| fail(2, e))).collect();
+            let study = rbc::converge::ladder_study(&scene_path, &ladders, &overrides).unwrap_or_else(|e| fail(2, e));
+            let mut quantities: Vec<rbc::converge::Quantity> = quantity.into_iter().map(|path| rbc::converge::Quantity { path, is_error: false }).collect();
+            quantities.extend(error.into_iter().map(|path| rbc::converge::Quantity { path, is_error: true }));
+            if quantities.is_empty() {
+                let scene = scene::load_scene(&study.scene, &study.cases[0].overrides).unwrap_or_else(|e| fail(2, e));
+                quantities = rbc::converge::default_quantities(&scene);
+            }
+            let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));
+            let o = rbc::study::run(&study, &out, &me, jobs.unwrap_or_else(rbc::study::default_jobs), false).unwrap_or_else(|e| fail(1, e));
+            let rungs = rbc::converge::table(&study, &out, &quantities);
+            let cheapest = rbc::converge::write(&study, &out, &quantities, &rungs, tolerance).unwrap_or_else(|e| fail(1, e));
+            for r in &rungs {
+                let orders: Vec<String> = r.orders.iter().map(|p| p.map_or("-".into(), |p| format!("{p:.2}"))).collect();
+                println!(
+                    "rbc converge: {} [{}] {} in {:.1} s: errors {:?}, orders {}",
+                    r.name,
+                    r.values.join("; "),
+                    r.status,
+                    r.wall_time_s,
+                    r.errors,
+                    orders.join(" ")
+                );
+            }
+            if let Some(t) = tolerance {
+                println!("rbc converge: the cheapest rung within {t:e}: {}", cheapest.as_deref().unwrap_or("none"));
+            }
+            println!("rbc converge: table in {} (work_precision.csv, work_precision.md)", out.display());
+            std::process::exit(if o.not_ok == 0 && !o.interrupted { 0 } else { 1 });
+        }
         Cmd::Study { study, out, jobs, retry_failed, slurm, dry_run, no_wait, partition, time, array_limit, cpus, collect, case } => {
             let s = rbc::study::Study::load(&study).unwrap_or_else(|e| fail(2, e));
             let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));

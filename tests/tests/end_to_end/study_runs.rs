@@ -168,3 +168,79 @@ fn an_interrupted_study_goes_on_from_the_interrupted_cases_checkpoint() {
     assert!(table(&out)[1..].iter().all(|r| r[2] == "ok"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The summary of rung `n` of a ladder in `out`.
+fn rung_summary(out: &Path, n: usize) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join(format!("rung-{n}/summary.json"))).unwrap()).unwrap()
+}
+
+/// `work_precision.csv` as (label, wall, error, value_0, error_0, order_0) rows.
+fn work_precision(out: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(out.join("work_precision.csv")).unwrap().lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect()
+}
+
+/// The duct: the periodic channel's developed pressure drop on grids h, h/2, h/4 (y-z)
+/// converges at second order (the observed order from three rungs, ≥ 1.8; measured 1.94);
+/// the reported errors are those of the rungs' own summaries against the finest rung; the
+/// table plots; the cheapest rung within a tolerance is named.
+#[test]
+fn rbc_converge_on_the_duct_ladder_observes_second_order() {
+    let out = out_dir("converge-duct");
+    let r = rbc()
+        .args(["converge", &scene("channel/periodic-channel1-I0U3.toml"), "--out", &out.to_string_lossy()])
+        .args(["--ladder", "fluid.cells=[4, 12, 10],[4, 24, 20],[4, 48, 40]", "--tolerance", "0.2"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{said}{}", String::from_utf8_lossy(&r.stderr));
+    let dp: Vec<f64> = (0..3).map(|n| rung_summary(&out, n)["results"]["fluid-proc"]["final_pressure_drop_pa"].as_f64().unwrap()).collect();
+    let rows = work_precision(&out);
+    assert_eq!(rows.len(), 2, "the finest rung (the reference) is left out of the plotted table");
+    for (n, row) in rows.iter().enumerate() {
+        let e: f64 = row[2].parse().unwrap();
+        assert!((e - (dp[n] - dp[2]).abs()).abs() <= 1e-6 * e, "rung {n}: {e} against {}", (dp[n] - dp[2]).abs());
+    }
+    let order: f64 = rows[0][5].parse().unwrap();
+    let expected = ((dp[0] - dp[1]).abs() / (dp[1] - dp[2]).abs()).ln() / 2f64.ln();
+    assert!((order - expected).abs() < 1e-5, "order {order} against {expected}");
+    assert!((1.8..=2.2).contains(&order), "observed order {order}");
+    assert!(said.contains("the cheapest rung within 2e-1: rung-1"), "{said}");
+    let md = std::fs::read_to_string(out.join("work_precision.md")).unwrap();
+    assert!(md.contains("Richardson estimate"));
+    assert_eq!(rbc().args(["plot", &out.to_string_lossy()]).output().unwrap().status.code(), Some(0));
+    assert!(out.join("plots/work_precision.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A coupled ladder of three rungs (the harness cell, the coupled step halved twice through
+/// `coupling.safety`, 0.1 ms): each rung `ok`, the centroid's errors against the finest
+/// rung those of the summaries, an observed order reported; bad ladders exit 2.
+#[test]
+fn rbc_converge_runs_a_coupled_ladder_and_refuses_bad_ladders() {
+    let out = out_dir("converge-coupled");
+    let r = rbc()
+        .args(["converge", &scene("coupled/rbc-periodic-channel1-U3.toml"), "--out", &out.to_string_lossy()])
+        .args(["--ladder", "coupling.safety=0.5,0.25,0.125", "--set", "fluid.duration=0.1 ms"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    let x: Vec<f64> = (0..3).map(|n| rung_summary(&out, n)["results"]["cell-proc"]["final_centroid_m"][0].as_f64().unwrap()).collect();
+    let rows = work_precision(&out);
+    for (n, row) in rows.iter().enumerate() {
+        let e: f64 = row[2].parse().unwrap();
+        assert!((e - (x[n] - x[2]).abs()).abs() <= 1e-6 * e.max(1e-30), "rung {n}");
+    }
+    let order: f64 = rows[0][5].parse().unwrap();
+    println!("coupled ladder: centroid x {x:?}, observed order in the step {order:.2}");
+    assert!(order.is_finite());
+    for bad in [
+        vec!["--ladder", "coupling.safety=0.5"],
+        vec!["--ladder", "coupling.safety=0.5,0.25", "--ladder", "fluid.duration=1 ms,2 ms,3 ms"],
+        vec!["--ladder", "coupling.safety=0.5,7"],
+    ] {
+        let r =
+            rbc().args(["converge", &scene("coupled/rbc-periodic-channel1-U3.toml"), "--out", &out.join("bad").to_string_lossy()]).args(&bad).output().unwrap();
+        assert_eq!(r.status.code(), Some(2), "{bad:?}: {}", String::from_utf8_lossy(&r.stderr));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
