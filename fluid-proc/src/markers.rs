@@ -81,7 +81,9 @@ impl MarkerGrid {
             } else {
                 out.copy_from_slice(&field);
             }
-            grid[c] = out.par_iter().sum::<f64>() * dv;
+            // Fixed chunks summed in order: the same bits for any thread count (a rayon
+            // `sum` over `par_iter` splits as the threads steal, and its rounding with it).
+            grid[c] = out.par_chunks(1 << 14).map(|chunk| chunk.iter().sum::<f64>()).collect::<Vec<f64>>().iter().sum::<f64>() * dv;
             out.par_iter_mut().for_each(|a| *a /= rho);
         }
         let residual = (0..3).map(|c| (grid[c] - marker[c]).abs()).fold(0.0, f64::max);

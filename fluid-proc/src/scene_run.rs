@@ -301,6 +301,18 @@ fn state_of(solver: &NavierStokes, backend: FluidBackend, t: f64, rho: f64) -> F
     }
 }
 
+/// The developed duct flow's pressure drop over L_x at the bulk velocity `u` (Pa), from the
+/// duct series ([`crate::reference::Duct`]): the reference of a periodic channel driven at a
+/// constant velocity once it is developed (`None` for the other backends and inflows; with
+/// inflow and outflow the entrance adds to it).
+fn duct_series_pressure_drop(f: &FluidSpec, u: f64) -> Option<f64> {
+    let constant = f.inflow.as_ref().is_some_and(|i| i.kind == InflowKind::Constant);
+    (f.backend == FluidBackend::PeriodicChannel && constant && u != 0.0).then(|| {
+        let duct = crate::reference::Duct { a: 0.5 * f.width.si(), b: 0.5 * f.height.si(), gradient: 1.0, mu: f.viscosity.si() }.with_mean_velocity(u);
+        duct.gradient * f.length.si()
+    })
+}
+
 /// u_max / u_mean on the mid cross-section (u_mean: the section's mean); `None` when the
 /// mean is below 1e-9 of `u_peak` (the flow is at rest or reversing) or for shear.
 fn profile_ratio(solver: &NavierStokes, backend: FluidBackend, u_peak: f64) -> Option<f64> {
@@ -459,6 +471,7 @@ pub fn run_fluid_scene(scene: &Scene, scene_path: &Path, out: &Path, resume_from
         "max_courant": max_courant,
         "max_flow_rate_error_over_peak": max_q_err,
         "profile_u_max_over_u_mean": profile_ratio(&solver, f.backend, drive.peak_velocity(lz)),
+        "duct_series_pressure_drop_pa": duct_series_pressure_drop(f, last.1),
         "length_m": lx,
         "checkpoints": checkpoints.report(),
         "files": files,

@@ -12,28 +12,74 @@ use std::path::Path;
 use crate::study::{Case, Study};
 
 /// A quantity of the ladder: its dotted path into `summary.json` (numeric segments index
-/// arrays: `results.cell-proc.final_centroid_m.0`) and whether its value is already an
-/// error against a reference.
+/// arrays: `results.cell-proc.final_centroid_m.0`) and what its error is measured against.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Quantity {
     /// The path.
     pub path: String,
     /// The value is an error against an independent reference (not against the finest rung).
     pub is_error: bool,
+    /// The path of a reference value in the same summary (an analytic solution the run
+    /// reports, e.g. the duct series' pressure drop): the error is |value − reference|.
+    pub reference: Option<String>,
+}
+
+impl Quantity {
+    /// A quantity measured against the finest rung (`PATH`) or against a reference value of
+    /// the same summary (`PATH:REFERENCE_PATH`).
+    pub fn parse(arg: &str) -> Quantity {
+        match arg.split_once(':') {
+            Some((p, r)) => Quantity { path: p.into(), is_error: false, reference: Some(r.into()) },
+            None => Quantity { path: arg.into(), is_error: false, reference: None },
+        }
+    }
+
+    /// Whether the error is against something independent of the ladder (its order can be
+    /// taken from two rungs).
+    fn has_reference(&self) -> bool {
+        self.is_error || self.reference.is_some()
+    }
 }
 
 /// The default quantities of a scene kind: the stretch's RMS against Mills et al. (2004);
-/// a fluid-only run's final pressure drop; a coupled run's final centroid x.
+/// a periodic channel at constant inflow: its pressure drop against the duct series; other
+/// fluid-only runs: the pressure drop against the finest rung; a coupled run: its final
+/// centroid x against the finest rung.
 pub fn default_quantities(scene: &scene::Scene) -> Vec<Quantity> {
+    let q = |path: &str, is_error: bool, reference: Option<&str>| Quantity { path: path.into(), is_error, reference: reference.map(String::from) };
     if scene.stretch.is_some() {
-        vec![Quantity { path: "results.cell-proc.mills.rms_um".into(), is_error: true }]
+        vec![q("results.cell-proc.mills.rms_um", true, None)]
     } else if scene.coupling.is_some() {
-        vec![Quantity { path: "results.cell-proc.final_centroid_m.0".into(), is_error: false }]
-    } else if scene.fluid.is_some() {
-        vec![Quantity { path: "results.fluid-proc.final_pressure_drop_pa".into(), is_error: false }]
+        vec![q("results.cell-proc.final_centroid_m.0", false, None)]
+    } else if let Some(f) = &scene.fluid {
+        let duct = f.backend == scene::FluidBackend::PeriodicChannel && f.inflow.as_ref().is_some_and(|i| i.kind == scene::InflowKind::Constant);
+        vec![q("results.fluid-proc.final_pressure_drop_pa", false, duct.then_some("results.fluid-proc.duct_series_pressure_drop_pa"))]
     } else {
-        vec![Quantity { path: "results.cell-proc.final_volume_rel_err".into(), is_error: true }]
+        vec![q("results.cell-proc.final_volume_rel_err", true, None)]
     }
+}
+
+/// The default ladder of a scene kind (documented in docs/studies.md): the stretch over
+/// Nv = 500, 1000, 3000; a coupled run over the coupled step (`coupling.safety` S, S/2,
+/// S/4); a fluid-only run over the grid (the cross-section halved and doubled for the
+/// periodic channel, whose developed flow does not depend on x; every direction for the
+/// others).
+pub fn default_ladder(scene: &scene::Scene) -> Result<Vec<(String, Vec<String>)>, String> {
+    if scene.stretch.is_some() {
+        return Ok(vec![("cell.vertices".into(), ["500", "1000", "3000"].map(String::from).to_vec())]);
+    }
+    if let Some(cp) = &scene.coupling {
+        let s = cp.safety.unwrap_or(coupling::plan::DEFAULT_SAFETY);
+        return Ok(vec![("coupling.safety".into(), [s, s / 2.0, s / 4.0].map(|x| format!("{x}")).to_vec())]);
+    }
+    let Some(f) = &scene.fluid else { return Err("this scene has no default ladder: give --ladder".into()) };
+    let [nx, ny, nz] = f.cells;
+    let along = f.backend != scene::FluidBackend::PeriodicChannel;
+    let grid = |num: usize, den: usize| -> String {
+        let g = |n: usize| (n * num / den).max(2);
+        format!("[{}, {}, {}]", if along { g(nx) } else { nx }, g(ny), g(nz))
+    };
+    Ok(vec![("fluid.cells".into(), vec![grid(1, 2), grid(1, 1), grid(2, 1)])])
 }
 
 /// Splits `KEY=V1,V2,...` at the commas outside brackets and quotes (`fluid.cells=[8, 24,
@@ -150,14 +196,16 @@ pub fn table(study: &Study, out: &Path, quantities: &[Quantity]) -> Vec<Rung> {
         .enumerate()
         .map(|(i, c)| {
             let s = summaries[i].as_ref();
-            let errors = quantities
-                .iter()
-                .enumerate()
-                .map(|(k, qn)| if qn.is_error { q[i][k].map(f64::abs) } else { q[i][k].zip(q[n - 1][k]).map(|(a, b)| (a - b).abs()) })
-                .collect();
-            // From three successive rungs: p = ln(|q_i − q_{i+1}| / |q_{i+1} − q_{i+2}|) / ln r.
+            let errors: Vec<Option<f64>> = quantities.iter().enumerate().map(|(k, qn)| error_of(qn, &q, &summaries, i, k)).collect();
+            // Against a reference, from two rungs: p = ln(e_i / e_{i+1}) / ln r; against the
+            // finest rung, from three: p = ln(|q_i − q_{i+1}| / |q_{i+1} − q_{i+2}|) / ln r.
             let orders = (0..quantities.len())
                 .map(|k| {
+                    if quantities[k].has_reference() {
+                        let (a, b) = (errors[k]?, error_of(&quantities[k], &q, &summaries, i + 1, k)?);
+                        let r = ratio(i)?;
+                        return (a > 0.0 && b > 0.0).then(|| (a / b).ln() / r.ln());
+                    }
                     if i + 2 >= n {
                         return None;
                     }
@@ -179,6 +227,22 @@ pub fn table(study: &Study, out: &Path, quantities: &[Quantity]) -> Vec<Rung> {
             }
         })
         .collect()
+}
+
+/// The error of quantity `k` on rung `i`: the value itself (an error already), its distance
+/// to its reference in the same summary, or to the finest rung.
+fn error_of(qn: &Quantity, q: &[Vec<Option<f64>>], summaries: &[Option<serde_json::Value>], i: usize, k: usize) -> Option<f64> {
+    let n = q.len();
+    if i >= n {
+        return None;
+    }
+    if qn.is_error {
+        return q[i][k].map(f64::abs);
+    }
+    match &qn.reference {
+        Some(r) => q[i][k].zip(summaries[i].as_ref().and_then(|s| number_at(s, r))).map(|(a, b)| (a - b).abs()),
+        None => q[i][k].zip(q[n - 1][k]).map(|(a, b)| (a - b).abs()),
+    }
 }
 
 /// The Richardson estimate of each quantity from the last three rungs (None with fewer or a
@@ -212,7 +276,7 @@ pub fn write(study: &Study, out: &Path, quantities: &[Quantity], rungs: &[Rung],
     // The label without commas (the plot's CSV reader splits on every one).
     let label = |r: &Rung| format!("{} {}", r.name, r.values.join(" ")).replace(',', "");
     // The finest rung is left out when the first error is measured against it (it is 0).
-    let plotted = if quantities.first().is_some_and(|q| !q.is_error) { &rungs[..rungs.len().saturating_sub(1)] } else { rungs };
+    let plotted = if quantities.first().is_some_and(|q| !q.has_reference()) { &rungs[..rungs.len().saturating_sub(1)] } else { rungs };
     for r in plotted {
         csv += &format!("{},{:.6},{}", label(r), r.wall_time_s, num(r.errors.first().copied().flatten()));
         for k in 0..quantities.len() {
@@ -227,14 +291,18 @@ pub fn write(study: &Study, out: &Path, quantities: &[Quantity], rungs: &[Rung],
                 r.status == "ok"
                     && r.errors.first().copied().flatten().is_some_and(|e| e <= t)
                     // The finest rung is the reference of errors against it, not a candidate.
-                    && (quantities[0].is_error || r.name != rungs[rungs.len() - 1].name)
+                    && (quantities[0].has_reference() || r.name != rungs[rungs.len() - 1].name)
             })
             .min_by(|a, b| a.wall_time_s.total_cmp(&b.wall_time_s))
             .map(|r| r.name.clone())
     });
     let mut md = format!("# Work–precision of `{}`\n\nLadder: {}.\n\n", study.scene.display(), study.keys.join(", "));
     for (k, q) in quantities.iter().enumerate() {
-        let against = if q.is_error { "the value is an error against its reference" } else { "error against the finest rung" };
+        let against = match (&q.reference, q.is_error) {
+            (_, true) => "the value is an error against its reference".to_string(),
+            (Some(r), _) => format!("error against `{r}`"),
+            (None, _) => "error against the finest rung".to_string(),
+        };
         md += &format!("- quantity {k}: `{}` ({against}); Richardson estimate: {}\n", q.path, fmt(richardson(study, rungs, k)));
     }
     md += &format!("\n| rung | {} | status | wall (s) | steps |", study.keys.join(" | "));

@@ -114,14 +114,16 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         /// KEY=V1,V2,... (values in order from coarse to fine; several --ladder go together,
-        /// rung i taking the i-th value of each).
-        #[arg(long, required = true)]
+        /// rung i taking the i-th value of each). Default: the scene kind's ladder
+        /// (docs/studies.md).
+        #[arg(long)]
         ladder: Vec<String>,
         /// Override a scene key for every rung, repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
         /// A quantity (dotted path into summary.json) whose error is its distance to the
-        /// finest rung; repeatable (default: by scene kind, docs/studies.md).
+        /// finest rung, or PATH:REFERENCE_PATH to a reference value in the same summary;
+        /// repeatable (default: by scene kind, docs/studies.md).
         #[arg(long)]
         quantity: Vec<String>,
         /// A quantity whose value already is an error against a reference (e.g.
@@ -181,13 +183,17 @@ fn main() {
         }
         Cmd::Run { scene, out, overrides, resume, from, .. } => run(scene, out, overrides, resume, from),
         Cmd::Converge { scene: scene_path, out, ladder, overrides, quantity, error, tolerance, jobs } => {
-            let ladders: Vec<(String, Vec<String>)> = ladder.iter().map(|l| rbc::converge::parse_ladder(l).unwrap_or_else(|e| fail(2, e))).collect();
+            let base = scene::load_scene(&scene_path, &overrides).unwrap_or_else(|e| fail(2, e));
+            let ladders: Vec<(String, Vec<String>)> = if ladder.is_empty() {
+                rbc::converge::default_ladder(&base).unwrap_or_else(|e| fail(2, e))
+            } else {
+                ladder.iter().map(|l| rbc::converge::parse_ladder(l).unwrap_or_else(|e| fail(2, e))).collect()
+            };
             let study = rbc::converge::ladder_study(&scene_path, &ladders, &overrides).unwrap_or_else(|e| fail(2, e));
-            let mut quantities: Vec<rbc::converge::Quantity> = quantity.into_iter().map(|path| rbc::converge::Quantity { path, is_error: false }).collect();
-            quantities.extend(error.into_iter().map(|path| rbc::converge::Quantity { path, is_error: true }));
+            let mut quantities: Vec<rbc::converge::Quantity> = quantity.iter().map(|q| rbc::converge::Quantity::parse(q)).collect();
+            quantities.extend(error.into_iter().map(|path| rbc::converge::Quantity { path, is_error: true, reference: None }));
             if quantities.is_empty() {
-                let scene = scene::load_scene(&study.scene, &study.cases[0].overrides).unwrap_or_else(|e| fail(2, e));
-                quantities = rbc::converge::default_quantities(&scene);
+                quantities = rbc::converge::default_quantities(&base);
             }
             let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));
             let o = rbc::study::run(&study, &out, &me, jobs.unwrap_or_else(rbc::study::default_jobs), false).unwrap_or_else(|e| fail(1, e));

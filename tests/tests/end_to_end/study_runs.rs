@@ -179,34 +179,36 @@ fn work_precision(out: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(out.join("work_precision.csv")).unwrap().lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect()
 }
 
-/// The duct: the periodic channel's developed pressure drop on grids h, h/2, h/4 (y-z)
-/// converges at second order (the observed order from three rungs, ≥ 1.8; measured 1.94);
-/// the reported errors are those of the rungs' own summaries against the finest rung; the
-/// table plots; the cheapest rung within a tolerance is named.
+/// The duct: the periodic channel's developed pressure drop on its default ladder (the
+/// cross-section halved, as shipped, doubled) against the duct series each run reports
+/// (an independent, analytic reference): the reported errors are |Δp − Δp_series| of the
+/// rungs' own summaries, the observed orders ln(e_i/e_{i+1})/ln 2 lie in [1.8, 2.2]
+/// (measured 1.95, 1.99); every rung is plotted; the cheapest rung within 0.2 Pa is named.
 #[test]
-fn rbc_converge_on_the_duct_ladder_observes_second_order() {
+fn rbc_converge_on_the_duct_ladder_observes_second_order_against_the_duct_series() {
     let out = out_dir("converge-duct");
-    let r = rbc()
-        .args(["converge", &scene("channel/periodic-channel1-I0U3.toml"), "--out", &out.to_string_lossy()])
-        .args(["--ladder", "fluid.cells=[4, 12, 10],[4, 24, 20],[4, 48, 40]", "--tolerance", "0.2"])
-        .output()
-        .unwrap();
+    let r = rbc().args(["converge", &scene("channel/periodic-channel1-I0U3.toml"), "--out", &out.to_string_lossy(), "--tolerance", "0.2"]).output().unwrap();
     let said = String::from_utf8_lossy(&r.stdout);
     assert_eq!(r.status.code(), Some(0), "{said}{}", String::from_utf8_lossy(&r.stderr));
-    let dp: Vec<f64> = (0..3).map(|n| rung_summary(&out, n)["results"]["fluid-proc"]["final_pressure_drop_pa"].as_f64().unwrap()).collect();
+    let errors: Vec<f64> = (0..3)
+        .map(|n| {
+            let f = &rung_summary(&out, n)["results"]["fluid-proc"];
+            (f["final_pressure_drop_pa"].as_f64().unwrap() - f["duct_series_pressure_drop_pa"].as_f64().unwrap()).abs()
+        })
+        .collect();
     let rows = work_precision(&out);
-    assert_eq!(rows.len(), 2, "the finest rung (the reference) is left out of the plotted table");
+    assert_eq!(rows.len(), 3, "every rung: the errors are against the series, not the finest rung");
     for (n, row) in rows.iter().enumerate() {
         let e: f64 = row[2].parse().unwrap();
-        assert!((e - (dp[n] - dp[2]).abs()).abs() <= 1e-6 * e, "rung {n}: {e} against {}", (dp[n] - dp[2]).abs());
+        assert!((e - errors[n]).abs() <= 1e-6 * e, "rung {n}: {e} against {}", errors[n]);
     }
-    let order: f64 = rows[0][5].parse().unwrap();
-    let expected = ((dp[0] - dp[1]).abs() / (dp[1] - dp[2]).abs()).ln() / 2f64.ln();
-    assert!((order - expected).abs() < 1e-5, "order {order} against {expected}");
-    assert!((1.8..=2.2).contains(&order), "observed order {order}");
+    for n in 0..2 {
+        let order: f64 = rows[n][5].parse().unwrap();
+        assert!((order - (errors[n] / errors[n + 1]).ln() / 2f64.ln()).abs() < 1e-5);
+        assert!((1.8..=2.2).contains(&order), "observed order {order} between rungs {n} and {}", n + 1);
+    }
     assert!(said.contains("the cheapest rung within 2e-1: rung-1"), "{said}");
-    let md = std::fs::read_to_string(out.join("work_precision.md")).unwrap();
-    assert!(md.contains("Richardson estimate"));
+    assert!(std::fs::read_to_string(out.join("work_precision.md")).unwrap().contains("duct_series_pressure_drop_pa"));
     assert_eq!(rbc().args(["plot", &out.to_string_lossy()]).output().unwrap().status.code(), Some(0));
     assert!(out.join("plots/work_precision.png").exists());
     let _ = std::fs::remove_dir_all(&out);
@@ -214,7 +216,8 @@ fn rbc_converge_on_the_duct_ladder_observes_second_order() {
 
 /// A coupled ladder of three rungs (the harness cell, the coupled step halved twice through
 /// `coupling.safety`, 0.1 ms): each rung `ok`, the centroid's errors against the finest
-/// rung those of the summaries, an observed order reported; bad ladders exit 2.
+/// rung those of the summaries, the finest left out of the plotted table, an observed order
+/// from the three; bad ladders exit 2.
 #[test]
 fn rbc_converge_runs_a_coupled_ladder_and_refuses_bad_ladders() {
     let out = out_dir("converge-coupled");
@@ -226,6 +229,7 @@ fn rbc_converge_runs_a_coupled_ladder_and_refuses_bad_ladders() {
     assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
     let x: Vec<f64> = (0..3).map(|n| rung_summary(&out, n)["results"]["cell-proc"]["final_centroid_m"][0].as_f64().unwrap()).collect();
     let rows = work_precision(&out);
+    assert_eq!(rows.len(), 2, "the finest rung (the reference) is left out of the plotted table");
     for (n, row) in rows.iter().enumerate() {
         let e: f64 = row[2].parse().unwrap();
         assert!((e - (x[n] - x[2]).abs()).abs() <= 1e-6 * e.max(1e-30), "rung {n}");
