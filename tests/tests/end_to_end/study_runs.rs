@@ -248,3 +248,27 @@ fn rbc_converge_runs_a_coupled_ladder_and_refuses_bad_ladders() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The stretch ladder over Nv (500, 1000) with a shortened protocol (3 levels, 0.3 s + 0.1 s
+/// a level: the machinery, not the validation, which is `stretch_mills`): each rung's error
+/// is its own RMS against Mills et al. (2004), an independent reference, so both rungs are
+/// plotted and the order comes from the two.
+#[test]
+fn rbc_converge_runs_the_stretch_ladder_over_nv_against_mills() {
+    let out = out_dir("converge-stretch");
+    let r = rbc()
+        .args(["converge", &scene("stretch/nv500.toml"), "--out", &out.to_string_lossy(), "--ladder", "cell.vertices=500,1000"])
+        .args(["--set", "stretch.levels=3", "--set", "stretch.relax_time=0.3 s", "--set", "stretch.average_time=0.1 s"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    let rms: Vec<f64> = (0..2).map(|n| rung_summary(&out, n)["results"]["cell-proc"]["mills"]["rms_um"].as_f64().unwrap()).collect();
+    let rows = work_precision(&out);
+    assert_eq!(rows.len(), 2);
+    for (n, row) in rows.iter().enumerate() {
+        assert!((row[2].parse::<f64>().unwrap() - rms[n]).abs() <= 1e-6 * rms[n], "rung {n}");
+    }
+    let order: f64 = rows[0][5].parse().unwrap();
+    assert!((order - (rms[0] / rms[1]).ln() / 2f64.ln()).abs() < 1e-5, "order {order}");
+    let _ = std::fs::remove_dir_all(&out);
+}
