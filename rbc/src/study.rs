@@ -321,9 +321,13 @@ pub fn default_jobs() -> usize {
     (std::thread::available_parallelism().map_or(1, |n| n.get()) / 2).max(1)
 }
 
-/// The `rbc run` of a case into `dir`: `--resume` it, or run the base scene with the case's
-/// overrides.
-fn case_command(study: &Study, case: &Case, dir: &Path, rbc: &Path, resume: bool) -> Command {
+/// Prepares case `case` in its folder `dir` (created, with its resolved scene in
+/// `scene.json`, SI, as `summary.json` will have it) and returns its `rbc run`: `--resume`
+/// it, or run the base scene with the case's overrides.
+fn prepare_case(study: &Study, case: &Case, dir: &Path, rbc: &Path, resume: bool) -> std::io::Result<Command> {
+    std::fs::create_dir_all(dir)?;
+    let scene = scene::load_scene(&study.scene, &case.overrides).map_err(|e| std::io::Error::other(e.to_string()))?;
+    scene::write_json_atomic(&dir.join("scene.json"), &scene)?;
     let mut cmd = Command::new(rbc);
     if resume {
         cmd.args(["run", "--resume"]).arg(dir);
@@ -333,7 +337,7 @@ fn case_command(study: &Study, case: &Case, dir: &Path, rbc: &Path, resume: bool
             cmd.arg("--set").arg(o);
         }
     }
-    cmd
+    Ok(cmd)
 }
 
 /// Set by the study's SIGINT/SIGTERM handler.
@@ -396,9 +400,8 @@ pub fn run(study: &Study, out: &Path, rbc: &Path, jobs: usize, retry: bool) -> s
             next += 1;
             let case = &study.cases[n];
             let dir = out.join(&case.name);
-            let mut cmd = case_command(study, case, &dir, rbc, resume);
+            let mut cmd = prepare_case(study, case, &dir, rbc, resume)?;
             outcome.resumed += usize::from(resume);
-            std::fs::create_dir_all(&dir)?;
             let log = std::fs::File::create(dir.join("rbc.log"))?;
             cmd.env("RAYON_NUM_THREADS", threads.to_string()).stdout(log.try_clone()?).stderr(log);
             running.push((n, cmd.spawn()?, Instant::now()));
@@ -454,7 +457,7 @@ pub fn run_case(study: &Study, out: &Path, rbc: &Path, n: usize) -> std::io::Res
         Before::Resumable => true,
         Before::New | Before::Stopped => false,
     };
-    let status = case_command(study, case, &dir, rbc, resume).status()?;
+    let status = prepare_case(study, case, &dir, rbc, resume)?.status()?;
     Ok(status.code().unwrap_or(1))
 }
 

@@ -78,9 +78,12 @@ fn a_study_runs_every_case_writes_its_table_and_a_second_run_skips_what_is_done(
         assert!((r[4].parse::<f64>().unwrap() - 5e-3).abs() < 1e-12, "{r:?}");
         assert!(r[7].parse::<f64>().is_ok() && r[8].parse::<f64>().is_ok(), "{r:?}");
     }
-    // The case's own scene has the axis values.
+    // The case's own scene has the axis values, in its folder (written before it runs) and
+    // in its summary.
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U2-n48/summary.json")).unwrap()).unwrap();
     assert_eq!(s["scene"]["fluid"]["cells"], serde_json::json!([8, 48, 40]));
+    let resolved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U2-n48/scene.json")).unwrap()).unwrap();
+    assert_eq!(resolved, s["scene"]);
     assert!(std::fs::read_to_string(out.join("study.md")).unwrap().contains("| U2-n48 | 2 mm/s |"));
     // Again: nothing runs, the summaries stay as they were.
     let before = std::fs::metadata(out.join("U1-n24/summary.json")).unwrap().modified().unwrap();
