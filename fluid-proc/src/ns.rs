@@ -150,7 +150,10 @@ impl NsSnapshot {
 }
 
 /// The scalars and flags of the state before the last step.
+/// Kept between steps so that the per-step copy of the boundary values reuses its
+/// allocation (`valid` is false before a step, after a failed one and after an undo).
 struct Undo {
+    valid: bool,
     forcing: f64,
     boundary: BoundaryValues,
     had_previous: bool,
@@ -191,9 +194,8 @@ pub struct NavierStokes {
     variable: Option<VariableViscous>,
     steps: u64,
     /// What [`NavierStokes::undo_last_step`] needs besides the work buffers, which hold the
-    /// previous state's arrays until the next step (`None` before a step and after a
-    /// failed one).
-    undo: Option<Undo>,
+    /// previous state's arrays until the next step.
+    undo: Undo,
     pads: [Padded; 3],
     pressure_pad: Padded,
     work: Work,
@@ -287,7 +289,7 @@ impl NavierStokes {
             forcing: 0.0,
             variable: None,
             steps: 0,
-            undo: None,
+            undo: Undo { valid: false, forcing: 0.0, boundary: BoundaryValues::at_rest(&layout), had_previous: false, had_advection_previous: false },
             pads,
             pressure_pad: layout.padded_pressure(),
             work: Work::default(),
@@ -399,7 +401,7 @@ impl NavierStokes {
         self.advection_previous = s.advection_previous;
         self.forcing = s.forcing;
         self.steps = s.steps;
-        self.undo = None;
+        self.undo.valid = false;
         Ok(())
     }
 
@@ -447,7 +449,7 @@ impl NavierStokes {
     /// If `flow_rate` is given on a layout that is not periodic in x, or `boundary` or
     /// `force` has the wrong sizes.
     pub fn step(&mut self, boundary: &BoundaryValues, flow_rate: Option<f64>, force: Option<&MacVelocity>) -> Result<StepInfo, Instability> {
-        self.undo = None;
+        self.undo.valid = false;
         let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
         let slot = usize::from(bdf2);
         let dt = self.dt;
@@ -557,12 +559,10 @@ impl NavierStokes {
 
         // Commit, recycling the buffers of the old state as the next step's scratch (they
         // keep it until the next step: what undo_last_step puts back).
-        let undo = Undo {
-            forcing: self.forcing,
-            boundary: self.boundary.clone(),
-            had_previous: self.previous.is_some(),
-            had_advection_previous: self.advection_previous.is_some(),
-        };
+        let u = &mut self.undo;
+        (u.valid, u.forcing, u.had_previous, u.had_advection_previous) = (true, self.forcing, self.previous.is_some(), self.advection_previous.is_some());
+        // The old boundary values into the undo's buffer, the new ones into the old one's.
+        std::mem::swap(&mut u.boundary, &mut self.boundary);
         let old_vel = std::mem::replace(&mut self.vel, std::mem::take(&mut w.next));
         w.next = self.previous.replace(old_vel).unwrap_or_default();
         w.advection = self.advection_previous.replace(std::mem::take(&mut w.advection)).unwrap_or_default();
@@ -571,7 +571,6 @@ impl NavierStokes {
         self.boundary.clone_from(boundary);
         self.forcing = forcing;
         self.steps += 1;
-        self.undo = Some(undo);
         Ok(info)
     }
 
@@ -582,8 +581,12 @@ impl NavierStokes {
     /// since, or an undo already. The coupled fluid side uses it to write a last good
     /// state of the same step as the cell's when the cell refused the step the plasma made.
     pub fn undo_last_step(&mut self) -> bool {
-        let Some(u) = self.undo.take() else { return false };
+        if !self.undo.valid {
+            return false;
+        }
         let Some(old_vel) = self.previous.take() else { return false };
+        self.undo.valid = false;
+        let u = &mut self.undo;
         let w = &mut self.work;
         let new_vel = std::mem::replace(&mut self.vel, old_vel);
         if u.had_previous {
@@ -600,7 +603,7 @@ impl NavierStokes {
         }
         std::mem::swap(&mut self.pressure, &mut w.pressure);
         self.forcing = u.forcing;
-        self.boundary = u.boundary;
+        std::mem::swap(&mut self.boundary, &mut u.boundary);
         self.steps -= 1;
         true
     }

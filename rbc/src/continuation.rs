@@ -66,8 +66,8 @@ pub struct Start {
 /// the run's last step (a run killed after its last checkpoint but before its summary runs
 /// its last stretch again), else the one it branched from (a branch stopped before its
 /// first checkpoint starts over).
-pub fn resume_point(scene: &Scene, run_dir: &Path, record: &RunRecord) -> Result<Start, String> {
-    let (_, steps) = extent(scene)?;
+/// `steps` is the run's number of steps ([`extent`]).
+pub fn resume_point(scene: &Scene, run_dir: &Path, record: &RunRecord, steps: u64) -> Result<Start, String> {
     if let Some((step, dir)) = checkpoint::latest_complete(run_dir, &sides(scene), steps) {
         return Ok(Start { checkpoint: dir, step, how: Continuation::Resume });
     }
@@ -84,7 +84,7 @@ pub fn resume_point(scene: &Scene, run_dir: &Path, record: &RunRecord) -> Result
 }
 
 /// The step of the checkpoint folder `dir`, which every solver of `scene` has written.
-fn check_folder(scene: &Scene, dir: &Path) -> Result<u64, String> {
+pub fn check_folder(scene: &Scene, dir: &Path) -> Result<u64, String> {
     let mut step = None;
     for side in sides(scene) {
         let h = checkpoint::read_header(&checkpoint::side_file(dir, side)).map_err(|e| e.to_string())?;
@@ -98,10 +98,10 @@ fn check_folder(scene: &Scene, dir: &Path) -> Result<u64, String> {
 
 /// Checks before anything starts that the participants of `scene` (the binaries `rbc run`
 /// would start) may continue from `start`: the same code, Δt and scene but for what a
-/// resume or a branch may change, and steps left to run. The error names what differs.
-pub fn check(scene: &Scene, start: &Start) -> Result<(), String> {
+/// resume or a branch may change, and steps left to run (`extent`: the run's step and
+/// steps, [`extent`]). The error names what differs.
+pub fn check(scene: &Scene, start: &Start, (dt_s, steps): (f64, u64)) -> Result<(), String> {
     check_folder(scene, &start.checkpoint)?;
-    let (dt_s, steps) = extent(scene)?;
     if start.step >= steps {
         return Err(format!(
             "checkpoint {} is after step {}, and the scene's run has {steps} steps: nothing is left to run",
@@ -120,8 +120,8 @@ pub fn check(scene: &Scene, start: &Start) -> Result<(), String> {
 }
 
 /// The step (s) and the number of steps of a run of `scene`: the coupling plan's, the
-/// fluid's or the cell solver's.
-fn extent(scene: &Scene) -> Result<(f64, u64), String> {
+/// fluid's or the cell solver's (a coupled scene derives its plan: mesh and estimate).
+pub fn extent(scene: &Scene) -> Result<(f64, u64), String> {
     if scene.coupling.is_some() {
         let plan = coupling::derive(scene).map_err(|e| e.to_string())?.plan;
         return Ok((plan.dt_s, plan.steps));

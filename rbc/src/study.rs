@@ -231,7 +231,8 @@ pub fn before(study: &Study, case: &Case, dir: &Path) -> Before {
     let Ok(scene) = scene::load_scene(&study.scene, &case.overrides) else { return Before::New };
     let resumable = || {
         let Ok(record) = crate::continuation::RunRecord::read(dir) else { return false };
-        record.overrides == case.overrides && crate::continuation::resume_point(&scene, dir, &record).is_ok()
+        record.overrides == case.overrides
+            && crate::continuation::extent(&scene).is_ok_and(|(_, steps)| crate::continuation::resume_point(&scene, dir, &record, steps).is_ok())
     };
     match summary(dir) {
         Some(s) => {

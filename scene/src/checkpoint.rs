@@ -403,6 +403,8 @@ pub struct Checkpoints {
     write_s: (f64, f64),
     /// The last good state's folder, once written.
     last_good: Option<PathBuf>,
+    /// The step of the checkpoint this run continued from, once opened.
+    opened: Option<u64>,
 }
 
 impl Checkpoints {
@@ -422,6 +424,7 @@ impl Checkpoints {
             last_bytes: 0,
             write_s: (0.0, 0.0),
             last_good: None,
+            opened: None,
         }
     }
 
@@ -503,11 +506,13 @@ impl Checkpoints {
         }
         let code = self.code_id().map_err(|e| wrong(format!("cannot read this binary to compare code ids: {e}")))?;
         check_compatible(&header, &self.scene, &code, self.dt_s, Continuation::of(dir, &self.out)).map_err(wrong)?;
+        self.opened = Some(header.step);
         Ok((header, payload))
     }
 
     /// What the report says: the cadence (steps), how many were written, the last step, its
-    /// size, and the write times.
+    /// size, the write times, the last good state's folder, and the step this side's state
+    /// was read back from (`continued_from_step`: the evidence that it did continue).
     pub fn report(&self) -> serde_json::Value {
         serde_json::json!({
             "every_steps": self.cadence,
@@ -517,6 +522,7 @@ impl Checkpoints {
             "total_write_s": self.write_s.0,
             "max_write_s": self.write_s.1,
             "last_good": self.last_good.as_ref().map(|d| d.display().to_string()),
+            "continued_from_step": self.opened,
         })
     }
 }

@@ -135,6 +135,10 @@ fn a_free_cell_continued_from_its_checkpoint_is_bit_identical() {
     std::fs::remove_file(resumed.join("final_state.bin")).unwrap();
     let r = run_cell_scene_observed(&s, &resumed, &mut NoObserver, Some(&ckpt)).unwrap();
     assert_eq!((r.status, r.steps), (scene::Status::Ok, 300));
+    // It read its state back and ran the last 50 steps only (a run from the start gives the
+    // same bytes): one checkpoint written, after step 300.
+    assert_eq!(r.results["checkpoints"]["continued_from_step"], 250);
+    assert_eq!(r.results["checkpoints"]["written"], 1);
     assert!(std::fs::read(straight.join("final_state.bin")).unwrap() == std::fs::read(resumed.join("final_state.bin")).unwrap(), "the continued state differs");
     // Nothing left to run from the last checkpoint; another mesh is refused.
     let err = run_cell_scene_observed(&s, &resumed, &mut NoObserver, Some(&scene::checkpoint::step_dir(&resumed, 300))).unwrap_err().to_string();

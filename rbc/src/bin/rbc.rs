@@ -303,8 +303,11 @@ fn run(scene_path: Option<PathBuf>, out: Option<PathBuf>, mut overrides: Vec<Str
         }
     };
     let mut scene = scene::load_scene(&scene_path, &overrides).unwrap_or_else(|e| fail(2, e));
+    // The run's step and steps (a coupled scene derives its plan): once, for both checks.
+    let extent = || continuation::extent(&scene).unwrap_or_else(|e| fail(2, e));
+    let extent = (resume.is_some() || from.is_some()).then(extent);
     let start = match (&resume, &from) {
-        (Some(dir), _) => Some(continuation::resume_point(&scene, dir, &record).unwrap_or_else(|e| fail(2, e))),
+        (Some(dir), _) => Some(continuation::resume_point(&scene, dir, &record, extent.map_or(0, |e| e.1)).unwrap_or_else(|e| fail(2, e))),
         (None, Some(ckpt)) => {
             let how = scene::checkpoint::Continuation::of(ckpt, &out);
             if how == scene::checkpoint::Continuation::Resume {
@@ -318,14 +321,13 @@ fn run(scene_path: Option<PathBuf>, out: Option<PathBuf>, mut overrides: Vec<Str
                     ),
                 );
             }
-            let side = continuation::sides(&scene).first().copied().unwrap_or("cell");
-            let step = scene::checkpoint::read_header(&scene::checkpoint::side_file(ckpt, side)).map(|h| h.step).unwrap_or_else(|e| fail(2, e));
+            let step = continuation::check_folder(&scene, ckpt).unwrap_or_else(|e| fail(2, e));
             Some(continuation::Start { checkpoint: ckpt.clone(), step, how })
         }
         (None, None) => None,
     };
-    if let Some(s) = &start {
-        continuation::check(&scene, s).unwrap_or_else(|e| fail(2, e));
+    if let (Some(s), Some(extent)) = (&start, extent) {
+        continuation::check(&scene, s, extent).unwrap_or_else(|e| fail(2, e));
         // The continued run's recording goes beside the first segment's, not over it.
         let extra = continuation::recording_overrides(&scene, &out, s.step);
         if !extra.is_empty() {

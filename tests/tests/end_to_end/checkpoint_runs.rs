@@ -129,6 +129,12 @@ fn killed_then_resumed_is_identical(victim: &str, record: bool) {
     assert_eq!(c["how"], "resume");
     let from = c["from_step"].as_u64().unwrap();
     assert!(from >= KILL_AFTER && from % CADENCE == 0 && from < b["steps"].as_u64().unwrap(), "resumed from step {from}");
+    // Each side read its state back from that checkpoint (not a run from the start, which
+    // would give the same bytes too).
+    for side in ["cell-proc", "fluid-proc"] {
+        assert_eq!(b["results"][side]["checkpoints"]["continued_from_step"].as_u64(), Some(from), "{side}");
+        assert!(a["results"][side]["checkpoints"]["continued_from_step"].is_null());
+    }
     assert_eq!(c["resumed_from_steps"], serde_json::json!([from]));
     if record {
         // The first segment is kept; the resumed run records beside it.
@@ -175,6 +181,7 @@ fn a_branch_from_the_end_of_a_run_with_a_longer_duration_ends_where_the_longer_r
     assert!(std::fs::read(longer.join("membrane_final.csv")).unwrap() == std::fs::read(child.join("membrane_final.csv")).unwrap(), "the branch ends elsewhere");
     let c = summary(&child);
     assert_eq!(c["continued"]["how"], "branch");
+    assert_eq!(c["results"]["cell-proc"]["checkpoints"]["continued_from_step"].as_u64(), Some(last));
     assert_eq!(c["continued"]["from_step"].as_u64(), Some(last));
     assert_eq!(c["steps"], summary(&longer)["steps"]);
     // The branch's series starts with the parent's history.
@@ -281,11 +288,13 @@ fn stand_alone_killed_and_resumed_is_identical(
     assert_ok(&rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap());
     let (a, b) = (summary(&straight), summary(&out));
     assert_eq!(b["continued"]["how"], "resume");
-    assert!(b["continued"]["from_step"].as_u64().unwrap() >= kill_after);
+    let from = b["continued"]["from_step"].as_u64().unwrap();
+    assert!(from >= kill_after);
     for f in files {
         assert!(std::fs::read(straight.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(), "{f} differs after the resume");
     }
     let who = format!("{side}-proc");
+    assert_eq!(b["results"][&who]["checkpoints"]["continued_from_step"].as_u64(), Some(from), "the state was read back");
     for key in keys {
         assert_eq!(a["results"][&who][key], b["results"][&who][key], "{key}");
     }

@@ -128,7 +128,9 @@ fn a_study_through_slurm_equals_it_run_locally_and_survives_a_requeue_and_a_canc
     let u1 = summary(&out.join("U1mms"));
     assert_eq!(u1["status"], "ok", "{u1}");
     assert_eq!(u1["continued"]["how"], "resume", "the requeued task resumed its case: {}", u1["continued"]);
-    assert!(u1["continued"]["from_step"].as_u64().unwrap() >= 400);
+    let from = u1["continued"]["from_step"].as_u64().unwrap();
+    assert!(from >= 400);
+    assert_eq!(u1["results"]["fluid-proc"]["checkpoints"]["continued_from_step"].as_u64(), Some(from), "the requeued task read its state back");
     let r = cluster.cmd(rbc.to_str().unwrap()).args(&args).arg("--collect").output().unwrap();
     assert_eq!(r.status.code(), Some(1), "the cancelled case is not ok");
     assert_ne!(table(&out)[2][2], "ok");

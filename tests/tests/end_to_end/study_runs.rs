@@ -167,7 +167,9 @@ fn an_interrupted_study_goes_on_from_the_interrupted_cases_checkpoint() {
     assert!(String::from_utf8_lossy(&r.stdout).contains("2 run now (1 resumed)"), "{}", String::from_utf8_lossy(&r.stdout));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U1/summary.json")).unwrap()).unwrap();
     assert_eq!((s["status"].as_str(), s["continued"]["how"].as_str()), (Some("ok"), Some("resume")));
-    assert!(s["continued"]["from_step"].as_u64().unwrap() >= 400);
+    let from = s["continued"]["from_step"].as_u64().unwrap();
+    assert!(from >= 400);
+    assert_eq!(s["results"]["fluid-proc"]["checkpoints"]["continued_from_step"].as_u64(), Some(from), "the state was read back");
     assert!(table(&out)[1..].iter().all(|r| r[2] == "ok"));
     let _ = std::fs::remove_dir_all(&dir);
 }
