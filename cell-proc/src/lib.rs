@@ -23,7 +23,8 @@ pub mod geometry;
 pub mod mesh;
 pub mod model;
 pub mod moduli;
-pub mod noise;
+/// The counter-based random streams of the thermal noise (the `streams` crate, shared with the plasma).
+pub use streams as noise;
 pub mod report;
 pub mod shape;
 pub mod solver;

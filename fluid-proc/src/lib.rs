@@ -11,6 +11,9 @@
 //!   Verified: residual ≤ 1e-12 for every BC and mixed boxes, 1-D eigenvalues against
 //!   the dense stencil matrix, duct flow against the series solution at second order
 //!   (NUMERICS §4).
+//! - [`fluctuations`]: the plasma's Landau–Lifshitz random stress on the MAC grid, in
+//!   discrete fluctuation–dissipation balance with the step's viscous operator
+//!   (fluctuating hydrodynamics for the fluctuating immersed-boundary method).
 //! - [`ib`]: immersed-boundary kernels ([`ib::Kernel`]: Peskin 4-point, Roma 3-point),
 //!   [`ib::spread`] / [`ib::interpolate`] on a MAC component field ([`ib::FieldLayout`]:
 //!   staggering, periodic or bounded ends); force-conserving, linear-exact, adjoint.
@@ -48,6 +51,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod fluctuations;
 pub mod grid;
 pub mod ib;
 pub mod indicator;

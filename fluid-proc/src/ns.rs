@@ -41,6 +41,7 @@
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity, Padded};
 use rayon::prelude::*;
 
+use crate::fluctuations::{StressViscosity, ThermalFluctuations};
 use crate::transforms::apply_operator;
 use crate::transforms::HelmholtzSolver;
 use crate::variable_viscosity::{EdgeAverage, StressOperator, ViscosityField};
@@ -192,6 +193,8 @@ pub struct NavierStokes {
     unit_response: Option<[(Vec<f64>, f64); 2]>,
     forcing: f64,
     variable: Option<VariableViscous>,
+    /// The plasma's random stress, if the run has thermal fluctuations.
+    fluctuations: Option<ThermalFluctuations>,
     steps: u64,
     /// What [`NavierStokes::undo_last_step`] needs besides the work buffers, which hold the
     /// previous state's arrays until the next step.
@@ -288,6 +291,7 @@ impl NavierStokes {
             unit_response,
             forcing: 0.0,
             variable: None,
+            fluctuations: None,
             steps: 0,
             undo: Undo { valid: false, forcing: 0.0, boundary: BoundaryValues::at_rest(&layout), had_previous: false, had_advection_previous: false },
             pads,
@@ -339,6 +343,22 @@ impl NavierStokes {
             }
         }
         Ok(())
+    }
+
+    /// Switches the plasma's thermal fluctuations on (`Some`) or off for the following
+    /// steps: every step adds the divergence of a random stress drawn from (seed, step)
+    /// ([`crate::fluctuations`]). An inflow/outflow layout is refused.
+    pub fn set_thermal_fluctuations(&mut self, fluctuations: Option<ThermalFluctuations>) -> Result<(), FluidError> {
+        if fluctuations.is_some() {
+            ThermalFluctuations::check_layout(&self.layout)?;
+        }
+        self.fluctuations = fluctuations;
+        Ok(())
+    }
+
+    /// The plasma's thermal fluctuations, if on.
+    pub fn thermal_fluctuations(&self) -> Option<ThermalFluctuations> {
+        self.fluctuations
     }
 
     /// The solver's dynamic state ([`NsSnapshot`]).
@@ -489,6 +509,13 @@ impl NavierStokes {
                 r.par_iter_mut().for_each(|r| *r += c_prev);
             }
             self.layout.add_boundary_data(c, boundary, self.nu, r);
+        }
+        if let Some(fl) = &self.fluctuations {
+            let viscosity = match &self.variable {
+                Some(var) => StressViscosity::Field(var.op.viscosity()),
+                None => StressViscosity::Uniform(self.nu),
+            };
+            fl.add_stress_divergence(&self.layout, viscosity, dt, self.steps, &mut w.rhs);
         }
         self.layout.pad(None, &self.pressure, boundary, &mut self.pressure_pad);
         self.layout.subtract_gradient(&self.pressure_pad, 1.0, &mut w.rhs);

@@ -5,6 +5,7 @@
 
 mod common;
 mod duct;
+mod fluctuations;
 mod ib;
 mod markers;
 mod navier_stokes;

@@ -1,7 +1,10 @@
-//! Counter-based random numbers: every random force is a pure function of
-//! (seed, step, pair, component). Results therefore do not depend on the number of
-//! threads or on the order in which pairs are visited, and both members of a pair draw
-//! the same sample (equal and opposite random forces) without sharing state.
+//! Counter-based random numbers: every random number of a run is a pure function of
+//! (seed, step, index or pair, stream, draw). Results therefore do not depend on the number
+//! of threads or on the order in which pairs are visited, both members of a pair draw the
+//! same sample (equal and opposite random forces) without sharing state, and the step count
+//! is the streams' whole state (a checkpoint needs nothing else). One home for the cell's
+//! DPD and membrane noise (`cell_proc::noise`) and the plasma's fluctuating stress
+//! (`fluid_proc::fluctuations`); each user names its own stream tags.
 
 /// SplitMix64 finaliser: a bijective 64-bit mixer with good avalanche.
 #[inline]
