@@ -21,6 +21,7 @@ use cell_proc::coupled::{CoupledMembrane, StableStep};
 use cell_proc::model::{CellModel, ModelError};
 use fluid_proc::ib::Kernel;
 use fluid_proc::indicator::ViscosityContrast;
+use fluid_proc::fluctuations::ThermalFluctuations;
 use fluid_proc::markers::MarkerGrid;
 use scene::{CellSpec, CouplingSpec, FluidSpec, IbKernel, Scene, SceneError};
 
@@ -206,6 +207,13 @@ impl CouplingPlan {
                 Some(c)
             }
         };
+        let mut ns = ns;
+        if cp.thermal_noise == scene::ThermalNoise::Fluid {
+            let (cell, _, _) = parts(scene)?;
+            let fl = ThermalFluctuations::new(cell.temperature.si(), f.density.si(), scene.run_spec().seed)
+                .map_err(|e| PlanError::Key { key: "coupling.thermal_noise", message: e.to_string() })?;
+            ns.set_thermal_fluctuations(Some(fl)).map_err(|e| PlanError::Key { key: "coupling.thermal_noise", message: e.to_string() })?;
+        }
         let drive = SceneDrive { layout: ns.layout.clone(), height_m: f.height.si(), drive };
         Ok(FluidSide::new(ns, markers, self.plasma_density_kg_m3, Box::new(drive), contrast))
     }

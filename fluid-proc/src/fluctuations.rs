@@ -48,9 +48,7 @@ use rayon::prelude::*;
 use crate::mac::{AxisKind, MacLayout, MacVelocity};
 use crate::variable_viscosity::ViscosityField;
 use crate::FluidError;
-
-/// Boltzmann's constant (J/K).
-pub const BOLTZMANN: f64 = 1.380_649e-23;
+use scene::units::BOLTZMANN;
 
 /// Stream tags of the six stress arrays (the cell side's tags are below 16).
 const STREAM_BASE: u64 = 0x5F10_0000;

@@ -363,6 +363,11 @@ pub enum IbKernel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum ThermalNoise {
+    /// Fluctuating hydrodynamics: the plasma's Landau–Lifshitz random stress at
+    /// `cell.temperature` (fluid_proc::fluctuations), carried to the membrane by the
+    /// interpolated velocity (the fluctuating immersed-boundary method). The membrane
+    /// viscosity's own dissipation carries no noise.
+    Fluid,
     /// The membrane random force paired with the coupled membrane viscosity (the paper's
     /// DPD membrane at `cell.temperature`). Experimental: in today's split coupling it
     /// heats and swells a cell at rest (docs/coupling.md, "Thermal noise").
@@ -412,8 +417,9 @@ pub struct CouplingSpec {
     /// force, semi-implicit with the local mobility 1/(6πμh); default true.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub membrane_viscosity: Option<bool>,
-    /// Thermal noise: `"off"` (default) or `"membrane"`; `"membrane"` needs the membrane
-    /// viscosity it is paired with.
+    /// Thermal noise: `"off"` (default), `"fluid"` (fluctuating hydrodynamics) or
+    /// `"membrane"`; `"membrane"` needs the membrane viscosity it is paired with, `"fluid"`
+    /// a periodic backend.
     #[serde(default)]
     pub thermal_noise: ThermalNoise,
     /// `"none"` (default) or `"projection"`.

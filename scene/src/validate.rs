@@ -273,6 +273,14 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             "\"off\" when coupling.membrane_viscosity = false: the membrane random force is paired with the membrane viscosity's dissipation",
         ));
     }
+    if cp.thermal_noise == crate::ThermalNoise::Fluid && fluid.backend == FluidBackend::Channel {
+        return Err(SceneError::invalid(
+            path,
+            "coupling.thermal_noise",
+            "\"fluid\"",
+            "\"off\" or \"membrane\" with backend = \"channel\": the plasma's random stress is implemented for periodic and walled axes, not the inflow/outflow (use backend = \"periodic-channel\" or \"shear\")",
+        ));
+    }
     if let Some(f) = cp.viscous_mobility_factor {
         c.range("coupling.viscous_mobility_factor", f, 1e-3, 1e3, "a factor in [0.001, 1000]")?;
     }

@@ -36,6 +36,20 @@
 //! Boussinesq number there is η_m/(μ Δs) ≈ 46). m is the Stokes mobility of a sphere of
 //! the grid spacing, 1/(6πμh), above a kernel's self-mobility: the split's analogue of
 //! taking ν_ref ≥ max ν (over-damping the local part is the stable side).
+//!
+//! # The local correction carries no volume flux
+//! The correction V − U of the local solve (membrane viscosity and the cytosol's friction)
+//! stands for internal forces of the cell that, in the exact IB step, would move the
+//! markers through the incompressible plasma, so it could not change the enclosed volume.
+//! The local mobility m short-circuits the plasma and is not divergence-free, so each step
+//! removes from V − U its component along ∂V/∂x (the minimal change that makes
+//! Σ ∂V/∂x_i · (V_i − U_i) = 0): the volume then changes only with the plasma's
+//! velocity. With smooth flows the removed part is second order; with the plasma's
+//! thermal fluctuations it is what keeps the volume: a cell at rest with
+//! `coupling.thermal_noise = "fluid"` swelled by +0.38 %/ms without it (Nv = 500,
+//! h = 0.5 µm; linear in the temperature, so a drift of second order in the noise: the
+//! correction's dampers act along edges that the last random step turned), and by
+//! +2.8e-3 %/ms with the membrane viscosity off (docs/notes/2026-12-18-thermal-noise.md).
 
 use crate::forces::area_volume::volume_gradients;
 use crate::forces::viscosity::MembraneViscosity;
@@ -74,6 +88,17 @@ impl MembraneSnapshot {
 /// that its volume is `v0` to first order; returns the relative change (V0 − V)/V0.
 fn project_volume(x: &mut [Vec3], triangles: &[[usize; 3]], v0: f64) -> f64 {
     let (_, v) = area_and_volume(x, triangles);
+    let grad = volume_gradient(x, triangles);
+    let norm: f64 = grad.iter().map(|g| g.norm_squared()).sum();
+    let lambda = (v0 - v) / norm;
+    for (xi, g) in x.iter_mut().zip(&grad) {
+        *xi += lambda * g;
+    }
+    (v0 - v) / v0
+}
+
+/// ∂V/∂x_i of the enclosed volume at every vertex.
+fn volume_gradient(x: &[Vec3], triangles: &[[usize; 3]]) -> Vec<Vec3> {
     let mut grad = vec![Vec3::zeros(); x.len()];
     for t in triangles {
         let g = volume_gradients(&x[t[0]], &x[t[1]], &x[t[2]]);
@@ -81,12 +106,22 @@ fn project_volume(x: &mut [Vec3], triangles: &[[usize; 3]], v0: f64) -> f64 {
             grad[*k] += gk;
         }
     }
+    grad
+}
+
+/// Removes from the local implicit correction `moved − u` its volume flux Σ ∂V/∂x_i · (V_i −
+/// U_i), so that the enclosed volume changes only with the plasma's velocity U (module
+/// docs, "The local correction carries no volume flux"). Returns the flux removed
+/// (model volume per model time).
+fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &mut [Vec3]) -> f64 {
+    let grad = volume_gradient(x, triangles);
     let norm: f64 = grad.iter().map(|g| g.norm_squared()).sum();
-    let lambda = (v0 - v) / norm;
-    for (xi, g) in x.iter_mut().zip(&grad) {
-        *xi += lambda * g;
+    let flux: f64 = grad.iter().zip(moved.iter().zip(u)).map(|(g, (m, u))| g.dot(&(m - u))).sum();
+    let lambda = flux / norm;
+    for (m, g) in moved.iter_mut().zip(&grad) {
+        *m -= lambda * g;
     }
-    (v0 - v) / v0
+    flux
 }
 
 /// The coupled membrane: a [`CellSolver`] whose vertices are IB markers.
@@ -473,7 +508,9 @@ impl CoupledMembrane {
                 if let Some(cy) = &self.cytosol {
                     vc.friction = cy.friction_blocks(x);
                 }
-                vc.solve(x, &u, step)?
+                let mut moved = vc.solve(x, &u, step)?;
+                remove_volume_flux(x, &self.solver.model.mesh.triangles[..], &u, &mut moved);
+                moved
             }
         };
         let saved_cytosol = self.cytosol.clone();

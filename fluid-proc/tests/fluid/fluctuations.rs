@@ -4,12 +4,13 @@
 //! projector computed densely), and a sphere's Brownian motion against its mobility and
 //! Stokes–Einstein with Hasimoto's periodic correction.
 
-use fluid_proc::fluctuations::{ThermalFluctuations, BOLTZMANN};
+use fluid_proc::fluctuations::ThermalFluctuations;
 use fluid_proc::ib::Kernel;
 use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::ns::{NavierStokes, TimeScheme};
 use fluid_proc::Grid;
+use scene::units::BOLTZMANN;
 
 const NU: f64 = 1.2e-6;
 const RHO: f64 = 1000.0;
