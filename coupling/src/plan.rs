@@ -19,9 +19,9 @@ use std::path::Path;
 
 use cell_proc::coupled::{CoupledMembrane, StableStep};
 use cell_proc::model::{CellModel, ModelError};
+use fluid_proc::fluctuations::ThermalFluctuations;
 use fluid_proc::ib::Kernel;
 use fluid_proc::indicator::ViscosityContrast;
-use fluid_proc::fluctuations::ThermalFluctuations;
 use fluid_proc::markers::MarkerGrid;
 use scene::{CellSpec, CouplingSpec, FluidSpec, IbKernel, Scene, SceneError};
 

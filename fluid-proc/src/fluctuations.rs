@@ -46,6 +46,7 @@
 use rayon::prelude::*;
 
 use crate::mac::{AxisKind, MacLayout, MacVelocity};
+use crate::stress::{edge_dims, walls_at, StressArrays};
 use crate::variable_viscosity::ViscosityField;
 use crate::FluidError;
 use scene::units::BOLTZMANN;
@@ -70,35 +71,6 @@ pub enum StressViscosity<'a> {
     Uniform(f64),
     /// The step's variable field (kinematic values).
     Field(&'a ViscosityField),
-}
-
-/// The pairs (c, d), c < d, of the shear stresses, and the third axis.
-const PAIRS: [(usize, usize, usize); 3] = [(0, 1, 2), (0, 2, 1), (1, 2, 0)];
-
-/// Faces per axis of a stress array: n along a periodic axis (face n is face 0), n + 1
-/// along a walled one (both walls).
-fn faces(layout: &MacLayout, a: usize) -> usize {
-    let n = layout.cells.n[a];
-    if layout.kinds[a] == AxisKind::Periodic {
-        n
-    } else {
-        n + 1
-    }
-}
-
-/// Dimensions of the shear-stress array of pair `p`: faces along c and d, cells along e.
-fn edge_dims(layout: &MacLayout, p: usize) -> [usize; 3] {
-    let (c, d, e) = PAIRS[p];
-    let mut dims = [0; 3];
-    dims[c] = faces(layout, c);
-    dims[d] = faces(layout, d);
-    dims[e] = layout.cells.n[e];
-    dims
-}
-
-#[inline(always)]
-fn flat(dims: [usize; 3], p: [usize; 3]) -> usize {
-    p[0] + dims[0] * (p[1] + dims[1] * p[2])
 }
 
 impl ThermalFluctuations {
@@ -133,80 +105,39 @@ impl ThermalFluctuations {
         let cells = layout.cells;
         let dv: f64 = cells.h.iter().product();
         let base = self.kt_over_rho / (dv * dt);
-        let n = cells.n;
         // Normal stresses Σ_cc at the cell centres.
-        let normal: [Vec<f64>; 3] = [0, 1, 2].map(|c| {
+        let normal = [0, 1, 2].map(|c| {
             let nu = |m: usize| match viscosity {
                 StressViscosity::Uniform(nu) => nu,
                 StressViscosity::Field(f) => f.cell()[m],
             };
-            self.draw(step, c as u64, n, |m, _| (4.0 * base * nu(m)).sqrt())
+            self.draw(step, c as u64, cells.n, |m, _| (4.0 * base * nu(m)).sqrt())
         });
         // Shear stresses Σ_cd on the edges.
-        let shear: [Vec<f64>; 3] = [0, 1, 2].map(|p| {
-            let (c, d, _) = PAIRS[p];
+        let shear = [0, 1, 2].map(|p| {
             let dims = edge_dims(layout, p);
             let field_edges = match viscosity {
                 StressViscosity::Uniform(_) => None,
                 StressViscosity::Field(f) => {
-                    let e = [f.edge_xy(), f.edge_xz(), f.edge_yz()][p];
+                    let e = f.edges()[p];
                     assert_eq!(e.len(), dims.iter().product::<usize>(), "the viscosity field's edges do not match the layout");
                     Some(e)
                 }
             };
-            let on_wall = |a: usize, q: usize| layout.kinds[a] == AxisKind::Walls && (q == 0 || q == n[a]);
             self.draw(step, 3 + p as u64, dims, |m, q| {
-                let walls = usize::from(on_wall(c, q[c])) + usize::from(on_wall(d, q[d]));
                 let nu = match (field_edges, viscosity) {
                     (Some(e), _) => e[m],
                     (None, StressViscosity::Uniform(nu)) => nu,
                     (None, StressViscosity::Field(_)) => unreachable!(),
                 };
-                match walls {
+                match walls_at(layout, p, q) {
                     0 => (2.0 * base * nu).sqrt(),
                     1 => (4.0 * base * nu).sqrt(),
                     _ => 0.0,
                 }
             })
         });
-        for (c, res) in out.iter_mut().enumerate() {
-            let g = layout.component[c];
-            assert_eq!(res.len(), g.len(), "fluctuations: component {c} has the wrong length");
-            let oc = layout.offset(c, c);
-            let ih = cells.h.map(|h| 1.0 / h);
-            let sigma_cc = &normal[c];
-            let cross: Vec<(usize, &Vec<f64>, [usize; 3])> = (0..3)
-                .filter(|&d| d != c)
-                .map(|d| {
-                    let p = PAIRS.iter().position(|&(a, b, _)| (a, b) == (c.min(d), c.max(d))).expect("a pair");
-                    (d, &shear[p], edge_dims(layout, p))
-                })
-                .collect();
-            res.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
-                for (j, row) in slab.chunks_exact_mut(g.n[0]).enumerate() {
-                    for (i, r) in row.iter_mut().enumerate() {
-                        let mut q = [i, j, k];
-                        q[c] += oc; // physical face index along c
-                                    // Normal stress: the cell above the face minus the cell below.
-                        let mut below = q;
-                        below[c] = (q[c] + n[c] - 1) % n[c];
-                        let mut above = q;
-                        above[c] = q[c] % n[c];
-                        let mut f = (sigma_cc[cells.idx(above[0], above[1], above[2])] - sigma_cc[cells.idx(below[0], below[1], below[2])]) * ih[c];
-                        // Shear stresses: the edge above minus the edge below along d (the
-                        // edges at d-faces q_d + 1 and q_d; c-face index as the unknown's).
-                        for &(d, sigma, dims) in &cross {
-                            let mut lo = q;
-                            lo[c] %= dims[c];
-                            let mut hi = lo;
-                            hi[d] = (q[d] + 1) % dims[d];
-                            f += (sigma[flat(dims, hi)] - sigma[flat(dims, lo)]) * ih[d];
-                        }
-                        *r += f;
-                    }
-                }
-            });
-        }
+        StressArrays { normal, shear }.add_divergence(layout, 1.0, out);
     }
 
     /// One stress array of `dims` (x fastest) with the amplitude `amp(flat index, point)`

@@ -17,8 +17,8 @@
 //!
 //! Periodic x: the membrane's positions are unwrapped (a continuous cell that may straddle
 //! x = L_x); each cell centre is tested at its image inside the membrane's x-range, which
-//! must be shorter than L_x. The y and z axes must be bounded (walls or inflow/outflow
-//! ends), which every coupled backend with a viscosity contrast is.
+//! must be shorter than L_x. The z axis must be bounded (walls); a periodic y axis (the
+//! shear box) is accepted while the membrane lies inside 0 ≤ y ≤ L_y (no wrapped image in y).
 
 use crate::mac::{AxisKind, MacLayout};
 use crate::Grid;
@@ -37,9 +37,19 @@ pub enum ContrastError {
 /// Why an indicator could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IndicatorError {
-    /// The layout is periodic in y or z.
-    #[error("the interior indicator needs bounded y and z axes; the layout has kinds {0:?}")]
+    /// The layout is periodic in z.
+    #[error("the interior indicator needs a bounded z axis; the layout has kinds {0:?}")]
     Layout([AxisKind; 3]),
+    /// On a periodic y axis, the membrane crosses y = 0 or y = L_y.
+    #[error("position {index} at y = {y_m:e} m is outside the periodic y range [0, {length_m:e}] m; the indicator does not wrap in y")]
+    CrossesPeriodicY {
+        /// The position.
+        index: usize,
+        /// Its y (m).
+        y_m: f64,
+        /// L_y (m).
+        length_m: f64,
+    },
     /// A triangle names a vertex that does not exist.
     #[error("triangle {triangle} names vertex {vertex}, but there are {count} positions")]
     Topology {
@@ -69,6 +79,7 @@ pub enum IndicatorError {
 pub struct InteriorIndicator {
     cells: Grid,
     periodic_x: bool,
+    periodic_y: bool,
     /// Crossings (x, ±1) per (j, k) line, j fastest.
     crossings: Vec<Vec<(f64, i32)>>,
 }
@@ -88,11 +99,16 @@ fn owns_edge(a: [f64; 2], b: [f64; 2]) -> bool {
 impl InteriorIndicator {
     /// The indicator on `layout`'s cells.
     pub fn new(layout: &MacLayout) -> Result<Self, IndicatorError> {
-        if layout.kinds[1] == AxisKind::Periodic || layout.kinds[2] == AxisKind::Periodic {
+        if layout.kinds[2] == AxisKind::Periodic {
             return Err(IndicatorError::Layout(layout.kinds));
         }
         let [_, ny, nz] = layout.cells.n;
-        Ok(InteriorIndicator { cells: layout.cells, periodic_x: layout.kinds[0] == AxisKind::Periodic, crossings: vec![Vec::new(); ny * nz] })
+        Ok(InteriorIndicator {
+            cells: layout.cells,
+            periodic_x: layout.kinds[0] == AxisKind::Periodic,
+            periodic_y: layout.kinds[1] == AxisKind::Periodic,
+            crossings: vec![Vec::new(); ny * nz],
+        })
     }
 
     /// Writes I (1 inside, 0 outside) at every cell centre into `out` (resized to the
@@ -104,6 +120,12 @@ impl InteriorIndicator {
         let [hx, hy, hz] = g.h;
         if let Some(p) = positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
             return Err(IndicatorError::NotFinite(p));
+        }
+        let ly = g.extent()[1];
+        if self.periodic_y {
+            if let Some(index) = positions.iter().position(|p| !(0.0..=ly).contains(&p[1])) {
+                return Err(IndicatorError::CrossesPeriodicY { index, y_m: positions[index][1], length_m: ly });
+            }
         }
         for line in &mut self.crossings {
             line.clear();
@@ -362,7 +384,13 @@ mod tests {
         let long = [[0.0, 2.0, 2.0], [9.0, 3.0, 2.0], [0.0, 2.0, 3.0]];
         let e = ind.compute(&long, &[[0, 1, 2]], &mut out).unwrap_err();
         assert!(matches!(e, IndicatorError::TooLong { .. }), "{e}");
+        let periodic_z = MacLayout::new(Grid::new([4, 4, 4], [1.0; 3]).unwrap(), [AxisKind::Periodic, AxisKind::Walls, AxisKind::Periodic]).unwrap();
+        assert!(matches!(InteriorIndicator::new(&periodic_z), Err(IndicatorError::Layout(_))));
+        // The shear box: accepted while the membrane stays inside 0 ≤ y ≤ L_y.
         let shear = MacLayout::new(Grid::new([4, 4, 4], [1.0; 3]).unwrap(), [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls]).unwrap();
-        assert!(matches!(InteriorIndicator::new(&shear), Err(IndicatorError::Layout(_))));
+        let mut ind = InteriorIndicator::new(&shear).unwrap();
+        let e = ind.compute(&[[1.0, -0.1, 1.0], [2.0, 1.0, 1.0], [1.0, 1.0, 2.0]], &[[0, 1, 2]], &mut out).unwrap_err();
+        assert!(matches!(e, IndicatorError::CrossesPeriodicY { index: 0, .. }), "{e}");
+        assert!(ind.compute(&[[1.0, 0.1, 1.0], [2.0, 1.0, 1.0], [1.0, 1.0, 2.0]], &[[0, 1, 2]], &mut out).is_ok());
     }
 }

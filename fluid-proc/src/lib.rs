@@ -3,6 +3,9 @@
 //! What exists:
 //! - [`grid`]: the uniform box [`Grid`] (cell counts, spacing in metres) and flat-index
 //!   helpers (x fastest).
+//! - [`stress`]: normal and shear stresses on the MAC grid of periodic and walled
+//!   layouts and their divergence into the velocity rows (shared by the stress form and
+//!   the random stress).
 //! - [`transforms`]: [`HelmholtzSolver`], the exact fast solver of `(α I − β L_h) φ = f`
 //!   for the 7-point Laplacian with a boundary condition per axis ([`Bc`]: Dirichlet at
 //!   nodes or faces, Neumann at faces, the mixed Dirichlet/Neumann pairs, periodic), by
@@ -60,6 +63,7 @@ pub mod markers;
 pub mod ns;
 pub mod reference;
 pub mod scene_run;
+pub mod stress;
 pub mod transforms;
 pub mod variable_viscosity;
 pub mod waveform;

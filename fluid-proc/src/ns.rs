@@ -16,7 +16,7 @@
 //! x-independent, along x, divergence-free and zero on the walls) with δc chosen so that
 //! the flow rate is Q to round-off; c = c_prev + δc.
 //!
-//! **Variable viscosity** ([`NavierStokes::set_viscosity_field`], periodic channel only):
+//! **Variable viscosity** ([`NavierStokes::set_viscosity_field`], periodic and walled axes):
 //! step 1 becomes (α + A_ν) ũ = … with the stress form A_ν = −∇·[ν(x)(∇ + ∇ᵀ)] of
 //! [`crate::variable_viscosity`] (kinematic ν(x) at the cell centres), split as
 //! A_ref + (A_ν − A_ref) with the constant ν_ref = max ν solved by the transforms and the
@@ -314,10 +314,12 @@ impl NavierStokes {
     /// and exact at steady state. ν_ref ≥ max ν keeps the explicit part dissipative
     /// (their stability condition is ν_ref ≥ max ν / 2). The splitting viscosity is fixed
     /// by the first call (later calls, a moving cell every step, swap the field only) and
-    /// must bound every later field. Supported on the periodic channel with walls at rest.
+    /// must bound every later field. Supported on layouts with periodic and walled axes (the
+    /// periodic channel, the shear box with its moving walls: a wall's data enters with the
+    /// plasma's ν, the viscosity next to the walls).
     pub fn set_viscosity_field(&mut self, nu_cells: &[f64]) -> Result<(), FluidError> {
         let bad = |e: crate::variable_viscosity::ViscousError| FluidError::InvalidCoefficients(e.to_string());
-        let field = ViscosityField::new(self.layout.cells, nu_cells.to_vec(), EdgeAverage::Arithmetic).map_err(bad)?;
+        let field = ViscosityField::with_kinds(self.layout.cells, self.layout.kinds, nu_cells.to_vec(), EdgeAverage::Arithmetic).map_err(bad)?;
         let max = field.max();
         match self.variable.as_mut() {
             Some(var) => {
@@ -330,12 +332,6 @@ impl NavierStokes {
                 var.op.set_viscosity(field).map_err(bad)?;
             }
             None => {
-                if self.layout.kinds != [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls] {
-                    return Err(FluidError::InvalidCoefficients(format!(
-                        "variable viscosity is implemented for the periodic channel (periodic x, walls in y and z), not for axis kinds {:?}",
-                        self.layout.kinds
-                    )));
-                }
                 let layout = &self.layout;
                 let solvers = velocity_solvers(layout, self.dt, max)?;
                 let op = StressOperator::new(field).map_err(bad)?;

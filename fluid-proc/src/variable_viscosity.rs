@@ -115,7 +115,8 @@
 use krylov::KrylovVector;
 use rayon::prelude::*;
 
-use crate::mac::{AxisKind, MacLayout};
+use crate::mac::{AxisKind, BoundaryValues, MacLayout, Padded};
+use crate::stress::{edge_dims, point, StressArrays, PAIRS};
 use crate::transforms::{Bc, HelmholtzSolver};
 use crate::{FluidError, Grid};
 
@@ -215,14 +216,19 @@ impl EdgeAverage {
     }
 }
 
-/// A viscosity field: μ at cell centres (Pa s) and the edge values the stress form needs.
+/// A viscosity field: μ at cell centres (Pa s) and the edge values the stress form needs,
+/// for a layout whose axes are periodic or walled.
 ///
-/// Edge arrays (x fastest): `xy` on (i h_x, j h_y, (k+½) h_z), n_x × (n_y+1) × n_z;
-/// `xz` on (i h_x, (j+½) h_y, k h_z), n_x × n_y × (n_z+1); `yz` on ((i+½) h_x, j h_y, k h_z),
-/// n_x × (n_y+1) × (n_z+1). Wall and corner edges average the available cells (mirror ghost).
+/// Edge arrays ([`crate::stress`]'s layout, x fastest): `xy` on (i h_x, j h_y, (k+½) h_z),
+/// `xz` on (i h_x, (j+½) h_y, k h_z), `yz` on ((i+½) h_x, j h_y, k h_z), with n faces along a
+/// periodic axis and n + 1 along a walled one; the periodic channel's `xy` is
+/// n_x × (n_y+1) × n_z. An edge averages its 4 cells: across a periodic axis the wrapped
+/// neighbour, beyond a wall the mirror cell (the one inside), so wall and corner edges
+/// average the available cells.
 #[derive(Clone, Debug)]
 pub struct ViscosityField {
     cells: Grid,
+    kinds: [AxisKind; 3],
     average: EdgeAverage,
     cell: Vec<f64>,
     xy: Vec<f64>,
@@ -234,54 +240,57 @@ pub struct ViscosityField {
 }
 
 impl ViscosityField {
-    /// μ given at the cell centres (`mu.len() == cells.len()`, every value finite and > 0).
+    /// μ given at the cell centres of the periodic channel (periodic x, walls in y and z;
+    /// `mu.len() == cells.len()`, every value finite and > 0).
     pub fn new(cells: Grid, mu: Vec<f64>, average: EdgeAverage) -> Result<Self, ViscousError> {
+        Self::with_kinds(cells, [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls], mu, average)
+    }
+
+    /// μ given at the cell centres of a box with axis `kinds` (periodic or walls).
+    pub fn with_kinds(cells: Grid, kinds: [AxisKind; 3], mu: Vec<f64>, average: EdgeAverage) -> Result<Self, ViscousError> {
         let cells = Grid::new(cells.n, cells.h)?;
+        if kinds.contains(&AxisKind::InflowOutflow) {
+            return Err(ViscousError::InvalidViscosity(format!("a viscosity field needs periodic or walled axes, not {kinds:?}")));
+        }
         if mu.len() != cells.len() {
             return Err(ViscousError::InvalidViscosity(format!("{} cell values for a grid of {} cells", mu.len(), cells.len())));
         }
         if let Some(p) = mu.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
             return Err(ViscousError::InvalidViscosity(format!("μ = {} at cell {:?}: must be finite and > 0", mu[p], cells.ijk(p))));
         }
-        let [nx, ny, nz] = cells.n;
-        let c = |i: usize, j: usize, k: usize| mu[cells.idx(i, j, k)];
-        let im = |i: usize| (i + nx - 1) % nx;
-        // Cells below/above an edge at node index m (0..=n) along a walled axis; beyond
-        // a wall the mirror cell is the one inside.
-        let lo = |m: usize| m.saturating_sub(1);
-        let hi = |m: usize, n: usize| m.min(n - 1);
-        let mut xy = vec![0.0; nx * (ny + 1) * nz];
-        for k in 0..nz {
-            for j in 0..=ny {
-                for i in 0..nx {
-                    let (jl, jh) = (lo(j), hi(j, ny));
-                    xy[i + nx * (j + (ny + 1) * k)] = average.mean4(c(im(i), jl, k), c(i, jl, k), c(im(i), jh, k), c(i, jh, k));
-                }
+        let layout = MacLayout::new(cells, kinds)?;
+        let n = cells.n;
+        // The two cells on either side of face q along axis a: wrapped, or mirrored at a wall.
+        let sides = |a: usize, q: usize| -> [usize; 2] {
+            if kinds[a] == AxisKind::Periodic {
+                [(q + n[a] - 1) % n[a], q % n[a]]
+            } else {
+                [q.saturating_sub(1), q.min(n[a] - 1)]
             }
-        }
-        let mut xz = vec![0.0; nx * ny * (nz + 1)];
-        for k in 0..=nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let (kl, kh) = (lo(k), hi(k, nz));
-                    xz[i + nx * (j + ny * k)] = average.mean4(c(im(i), j, kl), c(i, j, kl), c(im(i), j, kh), c(i, j, kh));
-                }
-            }
-        }
-        let mut yz = vec![0.0; nx * (ny + 1) * (nz + 1)];
-        for k in 0..=nz {
-            for j in 0..=ny {
-                for i in 0..nx {
-                    let (jl, jh, kl, kh) = (lo(j), hi(j, ny), lo(k), hi(k, nz));
-                    yz[i + nx * (j + (ny + 1) * k)] = average.mean4(c(i, jl, kl), c(i, jh, kl), c(i, jl, kh), c(i, jh, kh));
-                }
-            }
-        }
+        };
+        let edges = [0, 1, 2].map(|p| {
+            let (c, d, _) = PAIRS[p];
+            let dims = edge_dims(&layout, p);
+            let mut out = vec![0.0; dims.iter().product()];
+            out.par_iter_mut().enumerate().for_each(|(m, v)| {
+                let q = point(dims, m);
+                let (sc, sd) = (sides(c, q[c]), sides(d, q[d]));
+                let at = |a: usize, b: usize| {
+                    let mut r = q;
+                    r[c] = sc[a];
+                    r[d] = sd[b];
+                    mu[cells.idx(r[0], r[1], r[2])]
+                };
+                *v = average.mean4(at(0, 0), at(1, 0), at(0, 1), at(1, 1));
+            });
+            out
+        });
+        let [xy, xz, yz] = edges;
         let min = mu.iter().copied().fold(f64::INFINITY, f64::min);
         let max = mu.iter().copied().fold(0.0, f64::max);
         // Clamped into [min, max] (a uniform field's mean is then exactly its value).
         let mean = (mu.iter().sum::<f64>() / mu.len() as f64).clamp(min, max);
-        Ok(Self { cells, average, cell: mu, xy, xz, yz, min, max, mean })
+        Ok(Self { cells, kinds, average, cell: mu, xy, xz, yz, min, max, mean })
     }
 
     /// A uniform viscosity μ.
@@ -320,19 +329,29 @@ impl ViscosityField {
         &self.cell
     }
 
-    /// μ on the xy-edges (n_x × (n_y+1) × n_z).
+    /// μ on the xy-edges (n_x × (n_y+1) × n_z on the periodic channel).
     pub fn edge_xy(&self) -> &[f64] {
         &self.xy
     }
 
-    /// μ on the xz-edges (n_x × n_y × (n_z+1)).
+    /// μ on the xz-edges (n_x × n_y × (n_z+1) on the periodic channel).
     pub fn edge_xz(&self) -> &[f64] {
         &self.xz
     }
 
-    /// μ on the yz-edges (n_x × (n_y+1) × (n_z+1)).
+    /// μ on the yz-edges (n_x × (n_y+1) × (n_z+1) on the periodic channel).
     pub fn edge_yz(&self) -> &[f64] {
         &self.yz
+    }
+
+    /// The edge arrays in [`PAIRS`] order: xy, xz, yz.
+    pub fn edges(&self) -> [&[f64]; 3] {
+        [&self.xy, &self.xz, &self.yz]
+    }
+
+    /// The axis kinds the field was built for.
+    pub fn kinds(&self) -> [AxisKind; 3] {
+        self.kinds
     }
 
     /// Smallest cell value.
@@ -351,30 +370,35 @@ impl ViscosityField {
     }
 }
 
-/// The discrete stress-form operator `out = αρ u + A(u)`, `A(u) = −∇·[μ(∇u + ∇uᵀ)]`, with
-/// its stress scratch (allocated once).
+/// The discrete stress-form operator `out = αρ u + A(u)`, `A(u) = −∇·[μ(∇u + ∇uᵀ)]`, on the
+/// MAC layout of its viscosity field's kinds (periodic or walled axes), with its scratch
+/// (allocated once). The strains come from ghost-padded velocities with the homogeneous
+/// no-slip ghosts of [`MacLayout::pad`] (walls at rest: the operator is linear; a moving
+/// wall's data enters the step's right-hand side), which gives exactly the wall rules of
+/// the module docs: ∂_n u_t = 2u₀/h on a wall edge (ghost −u₀), ∂_t u_n = 0 there (the wall
+/// face carries u_n = 0), no stress on a corner edge.
 #[derive(Clone, Debug)]
 pub struct StressOperator {
-    comps: ChannelComponents,
+    layout: MacLayout,
     mu: ViscosityField,
-    /// τ_xx, τ_yy, τ_zz at cell centres.
-    normal: [Vec<f64>; 3],
-    /// τ_xy, τ_xz, τ_yz on the edges (layouts of [`ViscosityField`]).
-    shear: [Vec<f64>; 3],
+    stress: StressArrays,
+    pads: [Padded; 3],
+    at_rest: BoundaryValues,
 }
 
 impl StressOperator {
-    /// The operator for a viscosity field (its grid gives the channel).
+    /// The operator for a viscosity field (its grid and kinds give the layout).
     pub fn new(mu: ViscosityField) -> Result<Self, ViscousError> {
-        let comps = ChannelComponents::new(mu.cells)?;
-        let n = comps.cells.len();
-        let shear = [mu.xy.len(), mu.xz.len(), mu.yz.len()].map(|m| vec![0.0; m]);
-        Ok(Self { comps, mu, normal: [vec![0.0; n], vec![0.0; n], vec![0.0; n]], shear })
+        let layout = MacLayout::new(mu.cells, mu.kinds)?;
+        let stress = StressArrays::zeros(&layout);
+        let pads = [0, 1, 2].map(|c| layout.padded_component(c));
+        let at_rest = BoundaryValues::at_rest(&layout);
+        Ok(Self { layout, mu, stress, pads, at_rest })
     }
 
-    /// The channel grids.
-    pub fn components(&self) -> &ChannelComponents {
-        &self.comps
+    /// The layout.
+    pub fn layout(&self) -> &MacLayout {
+        &self.layout
     }
 
     /// The viscosity field.
@@ -382,10 +406,13 @@ impl StressOperator {
         &self.mu
     }
 
-    /// Replaces the viscosity (same cell grid).
+    /// Replaces the viscosity (same cell grid and kinds).
     pub fn set_viscosity(&mut self, mu: ViscosityField) -> Result<(), ViscousError> {
-        if mu.cells != self.comps.cells {
-            return Err(ViscousError::InvalidViscosity(format!("viscosity grid {:?} differs from the operator's {:?}", mu.cells, self.comps.cells)));
+        if mu.cells != self.layout.cells || mu.kinds != self.layout.kinds {
+            return Err(ViscousError::InvalidViscosity(format!(
+                "viscosity grid {:?} ({:?}) differs from the operator's {:?} ({:?})",
+                mu.cells, mu.kinds, self.layout.cells, self.layout.kinds
+            )));
         }
         self.mu = mu;
         Ok(())
@@ -396,167 +423,64 @@ impl StressOperator {
     /// # Panics
     /// If a component of `u` or `out` has the wrong length.
     pub fn apply(&mut self, alpha_rho: f64, u: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
-        let lens = self.comps.lens();
         for c in 0..3 {
-            assert_eq!(u[c].len(), lens[c], "StressOperator::apply: component {c} of u has the wrong length");
-            assert_eq!(out[c].len(), lens[c], "StressOperator::apply: component {c} of out has the wrong length");
+            let n = self.layout.component[c].len();
+            assert_eq!(u[c].len(), n, "StressOperator::apply: component {c} of u has the wrong length");
+            assert_eq!(out[c].len(), n, "StressOperator::apply: component {c} of out has the wrong length");
         }
         self.stresses(u);
-        self.divergence(alpha_rho, u, out);
+        for c in 0..3 {
+            out[c].par_iter_mut().zip(&u[c]).for_each(|(o, u)| *o = alpha_rho * u);
+        }
+        self.stress.add_divergence(&self.layout, -1.0, out);
     }
 
-    /// Fills the six stress arrays from the velocity.
+    /// Fills the stress arrays from the velocity: τ_cc = 2μ_c ∂_c u_c at the cell centres,
+    /// τ_cd = μ_e (∂_d u_c + ∂_c u_d) on the edges.
     fn stresses(&mut self, vel: &[Vec<f64>; 3]) {
-        let [nx, ny, nz] = self.comps.cells.n;
-        let [hx, hy, hz] = self.comps.cells.h;
-        let (u, v, w) = (&vel[0][..], &vel[1][..], &vel[2][..]);
-        let iu = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
-        let iv = |i: usize, j: usize, k: usize| i + nx * (j + (ny - 1) * k);
-        let iw = iu;
-        let im = |i: usize| (i + nx - 1) % nx;
-        let ip = |i: usize| (i + 1) % nx;
+        let lay = &self.layout;
+        for c in 0..3 {
+            lay.pad(Some(c), &vel[c], &self.at_rest, &mut self.pads[c]);
+        }
+        let pads = &self.pads;
+        let cells = lay.cells;
+        let h = cells.h;
         let mu = &self.mu;
-        let [txx, tyy, tzz] = &mut self.normal;
-        let [txy, txz, tyz] = &mut self.shear;
-
-        txx.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let m = mu.cell[iu(i, j, k)];
-                    s[i + nx * j] = 2.0 * m * (u[iu(ip(i), j, k)] - u[iu(i, j, k)]) / hx;
+        for (c, tau) in self.stress.normal.iter_mut().enumerate() {
+            let pc = &pads[c];
+            let step = pc.stride(c);
+            tau.par_chunks_mut(cells.n[0]).enumerate().for_each(|(row, out)| {
+                let (j, k) = (row % cells.n[1], row / cells.n[1]);
+                let base = pc.index([0, j as isize, k as isize]);
+                for (i, t) in out.iter_mut().enumerate() {
+                    // Cell (i, j, k): its low face has the cell's index along c.
+                    let m = base + i * pc.stride(0);
+                    let lo = pc.data[m];
+                    let hi = pc.data[m + step];
+                    *t = 2.0 * mu.cell[cells.idx(i, j, k)] * (hi - lo) / h[c];
                 }
-            }
-        });
-        tyy.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let top = if j + 1 < ny { v[iv(i, j, k)] } else { 0.0 };
-                    let bot = if j > 0 { v[iv(i, j - 1, k)] } else { 0.0 };
-                    s[i + nx * j] = 2.0 * mu.cell[iu(i, j, k)] * (top - bot) / hy;
+            });
+        }
+        for (p, tau) in self.stress.shear.iter_mut().enumerate() {
+            let (c, d, _) = PAIRS[p];
+            let dims = edge_dims(lay, p);
+            let edges = mu.edges()[p];
+            let (pc, pd) = (&pads[c], &pads[d]);
+            let (sc_d, sd_c) = (pc.stride(d), pd.stride(c));
+            tau.par_chunks_mut(dims[0]).enumerate().for_each(|(row, out)| {
+                for (i, t) in out.iter_mut().enumerate() {
+                    let m = i + dims[0] * row;
+                    let q = point(dims, m).map(|x| x as isize);
+                    // u_c at (face q_c, cell q_d) minus the cell below along d; u_d at
+                    // (face q_d, cell q_c) minus the cell below along c.
+                    let a = pc.index(q);
+                    let b = pd.index(q);
+                    let dcu = (pc.data[a] - pc.data[a - sc_d]) / h[d];
+                    let ddu = (pd.data[b] - pd.data[b - sd_c]) / h[c];
+                    *t = edges[m] * (dcu + ddu);
                 }
-            }
-        });
-        tzz.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let top = if k + 1 < nz { w[iw(i, j, k)] } else { 0.0 };
-                    let bot = if k > 0 { w[iw(i, j, k - 1)] } else { 0.0 };
-                    s[i + nx * j] = 2.0 * mu.cell[iu(i, j, k)] * (top - bot) / hz;
-                }
-            }
-        });
-        // τ_xy on (i, j, k+½), j = 0..=n_y.
-        txy.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, s)| {
-            for j in 0..=ny {
-                for i in 0..nx {
-                    let (dyu, dxv) = if j == 0 {
-                        (2.0 * u[iu(i, 0, k)] / hy, 0.0)
-                    } else if j == ny {
-                        (-2.0 * u[iu(i, ny - 1, k)] / hy, 0.0)
-                    } else {
-                        ((u[iu(i, j, k)] - u[iu(i, j - 1, k)]) / hy, (v[iv(i, j - 1, k)] - v[iv(im(i), j - 1, k)]) / hx)
-                    };
-                    let e = i + nx * j;
-                    s[e] = mu.xy[e + nx * (ny + 1) * k] * (dyu + dxv);
-                }
-            }
-        });
-        // τ_xz on (i, j+½, k), k = 0..=n_z.
-        txz.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let (dzu, dxw) = if k == 0 {
-                        (2.0 * u[iu(i, j, 0)] / hz, 0.0)
-                    } else if k == nz {
-                        (-2.0 * u[iu(i, j, nz - 1)] / hz, 0.0)
-                    } else {
-                        ((u[iu(i, j, k)] - u[iu(i, j, k - 1)]) / hz, (w[iw(i, j, k - 1)] - w[iw(im(i), j, k - 1)]) / hx)
-                    };
-                    let e = i + nx * j;
-                    s[e] = mu.xz[e + nx * ny * k] * (dzu + dxw);
-                }
-            }
-        });
-        // τ_yz on (i+½, j, k), j = 0..=n_y, k = 0..=n_z.
-        tyz.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, s)| {
-            for j in 0..=ny {
-                for i in 0..nx {
-                    // ∂_z v: v lives on interior y-nodes only (zero on the y-walls).
-                    let dzv = if j == 0 || j == ny {
-                        0.0
-                    } else if k == 0 {
-                        2.0 * v[iv(i, j - 1, 0)] / hz
-                    } else if k == nz {
-                        -2.0 * v[iv(i, j - 1, nz - 1)] / hz
-                    } else {
-                        (v[iv(i, j - 1, k)] - v[iv(i, j - 1, k - 1)]) / hz
-                    };
-                    let dyw = if k == 0 || k == nz {
-                        0.0
-                    } else if j == 0 {
-                        2.0 * w[iw(i, 0, k - 1)] / hy
-                    } else if j == ny {
-                        -2.0 * w[iw(i, ny - 1, k - 1)] / hy
-                    } else {
-                        (w[iw(i, j, k - 1)] - w[iw(i, j - 1, k - 1)]) / hy
-                    };
-                    let e = i + nx * j;
-                    s[e] = mu.yz[e + nx * (ny + 1) * k] * (dzv + dyw);
-                }
-            }
-        });
-    }
-
-    /// Rows: `out = αρ u − div τ` per component.
-    fn divergence(&self, alpha_rho: f64, vel: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) {
-        let [nx, ny, _] = self.comps.cells.n;
-        let [hx, hy, hz] = self.comps.cells.h;
-        let (ihx, ihy, ihz) = (1.0 / hx, 1.0 / hy, 1.0 / hz);
-        let [txx, tyy, tzz] = &self.normal;
-        let [txy, txz, tyz] = &self.shear;
-        let c = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
-        let exy = |i: usize, j: usize, k: usize| i + nx * (j + (ny + 1) * k);
-        let exz = c;
-        let eyz = exy;
-        let im = |i: usize| (i + nx - 1) % nx;
-        let ip = |i: usize| (i + 1) % nx;
-        let [ou, ov, ow] = out;
-
-        ou.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let div = (txx[c(i, j, k)] - txx[c(im(i), j, k)]) * ihx
-                        + (txy[exy(i, j + 1, k)] - txy[exy(i, j, k)]) * ihy
-                        + (txz[exz(i, j, k + 1)] - txz[exz(i, j, k)]) * ihz;
-                    let p = i + nx * j;
-                    s[p] = alpha_rho * vel[0][p + nx * ny * k] - div;
-                }
-            }
-        });
-        // v row (i, j, k) sits on y-node j+1 between cells j and j+1.
-        ov.par_chunks_mut(nx * (ny - 1)).enumerate().for_each(|(k, s)| {
-            for j in 0..ny - 1 {
-                for i in 0..nx {
-                    let div = (txy[exy(ip(i), j + 1, k)] - txy[exy(i, j + 1, k)]) * ihx
-                        + (tyy[c(i, j + 1, k)] - tyy[c(i, j, k)]) * ihy
-                        + (tyz[eyz(i, j + 1, k + 1)] - tyz[eyz(i, j + 1, k)]) * ihz;
-                    let p = i + nx * j;
-                    s[p] = alpha_rho * vel[1][p + nx * (ny - 1) * k] - div;
-                }
-            }
-        });
-        // w row (i, j, k) sits on z-node k+1 between cells k and k+1.
-        ow.par_chunks_mut(nx * ny).enumerate().for_each(|(k, s)| {
-            for j in 0..ny {
-                for i in 0..nx {
-                    let div = (txz[exz(ip(i), j, k + 1)] - txz[exz(i, j, k + 1)]) * ihx
-                        + (tyz[eyz(i, j + 1, k + 1)] - tyz[eyz(i, j, k + 1)]) * ihy
-                        + (tzz[c(i, j, k + 1)] - tzz[c(i, j, k)]) * ihz;
-                    let p = i + nx * j;
-                    s[p] = alpha_rho * vel[2][p + nx * ny * k] - div;
-                }
-            }
-        });
+            });
+        }
     }
 }
 
@@ -639,6 +563,7 @@ pub struct SolveStats {
 /// Solver of `(αρ I + A) u = f` for the three components coupled, by PCG with the
 /// per-component exact transform solve at μ_ref as preconditioner (see the module docs).
 pub struct VariableViscositySolver {
+    comps: ChannelComponents,
     op: StressOperator,
     alpha: f64,
     rho: f64,
@@ -737,17 +662,21 @@ impl VariableViscositySolver {
     /// (BDF2), 0 for steady Stokes; `rho` the density (kg/m³).
     pub fn new(mu: ViscosityField, alpha: f64, rho: f64, options: PcgOptions) -> Result<Self, ViscousError> {
         check_parameters(alpha, rho, &options)?;
+        if mu.kinds != [AxisKind::Periodic, AxisKind::Walls, AxisKind::Walls] {
+            return Err(ViscousError::InvalidViscosity(format!("the PCG solver is for the periodic channel, not axis kinds {:?}", mu.kinds)));
+        }
+        let comps = ChannelComponents::new(mu.cells)?;
         let op = StressOperator::new(mu)?;
         let mu_ref = options.reference.value(&op.mu);
-        let pre = preconditioners(&op.comps, alpha * rho, mu_ref)?;
-        let scale = scaling(&op.comps, &op.mu, mu_ref, options.scaling);
-        let zero = op.comps.zero_velocity();
-        Ok(Self { op, alpha, rho, options, mu_ref, pre, scale, scaled: zero.clone(), cg: krylov::ConjugateGradient::new(zero) })
+        let pre = preconditioners(&comps, alpha * rho, mu_ref)?;
+        let scale = scaling(&comps, &op.mu, mu_ref, options.scaling);
+        let zero = comps.zero_velocity();
+        Ok(Self { comps, op, alpha, rho, options, mu_ref, pre, scale, scaled: zero.clone(), cg: krylov::ConjugateGradient::new(zero) })
     }
 
     /// The channel grids.
     pub fn components(&self) -> &ChannelComponents {
-        &self.op.comps
+        &self.comps
     }
 
     /// The viscosity field.
@@ -774,7 +703,7 @@ impl VariableViscositySolver {
     /// preconditioner.
     pub fn set_alpha(&mut self, alpha: f64) -> Result<(), ViscousError> {
         check_parameters(alpha, self.rho, &self.options)?;
-        self.pre = preconditioners(&self.op.comps, alpha * self.rho, self.mu_ref)?;
+        self.pre = preconditioners(&self.comps, alpha * self.rho, self.mu_ref)?;
         self.alpha = alpha;
         Ok(())
     }
@@ -784,10 +713,10 @@ impl VariableViscositySolver {
     pub fn set_viscosity(&mut self, mu: ViscosityField) -> Result<(), ViscousError> {
         let mu_ref = self.options.reference.value(&mu);
         if mu_ref != self.mu_ref {
-            self.pre = preconditioners(&self.op.comps, self.alpha * self.rho, mu_ref)?;
+            self.pre = preconditioners(&self.comps, self.alpha * self.rho, mu_ref)?;
             self.mu_ref = mu_ref;
         }
-        self.scale = scaling(&self.op.comps, &mu, mu_ref, self.options.scaling);
+        self.scale = scaling(&self.comps, &mu, mu_ref, self.options.scaling);
         self.op.set_viscosity(mu)
     }
 
@@ -803,7 +732,7 @@ impl VariableViscositySolver {
     /// # Panics
     /// If a component of `f` or `u` has the wrong length.
     pub fn solve(&mut self, f: &[Vec<f64>; 3], u: &mut [Vec<f64>; 3]) -> Result<SolveStats, ViscousError> {
-        let lens = self.op.comps.lens();
+        let lens = self.comps.lens();
         for c in 0..3 {
             assert_eq!(f[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of f has the wrong length");
             assert_eq!(u[c].len(), lens[c], "VariableViscositySolver::solve: component {c} of u has the wrong length");

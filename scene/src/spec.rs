@@ -410,7 +410,7 @@ pub struct CouplingSpec {
     pub safety: Option<f64>,
     /// Viscosity of the fluid inside the membrane, carried by the plasma grid through the
     /// interior indicator (μ(x) = μ_o + (μ_i − μ_o) I(x)); absent: the plasma's (λ = 1).
-    /// The cytosol's 6 mPa s gives the paper's λ = 5. Backend `periodic-channel` only.
+    /// The cytosol's 6 mPa s gives the paper's λ = 5. Backends `periodic-channel` and `shear`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interior_viscosity: Option<crate::units::Viscosity>,
     /// Whether the membrane viscosity (`cell.membrane_viscosity`) is part of the coupled

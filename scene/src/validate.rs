@@ -286,13 +286,13 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     }
     if let Some(mu) = cp.interior_viscosity {
         c.positive_q("coupling.interior_viscosity", mu)?;
-        if fluid.backend != crate::FluidBackend::PeriodicChannel {
+        if fluid.backend == crate::FluidBackend::Channel {
             return Err(SceneError::invalid(
                 path,
                 "coupling.interior_viscosity",
                 mu,
                 &format!(
-                    "a viscosity contrast with backend = \"periodic-channel\" only (this scene's backend is \"{}\"); remove the key for λ = 1",
+                    "a viscosity contrast with backend = \"periodic-channel\" or \"shear\" only (this scene's backend is \"{}\"); remove the key for λ = 1",
                     fluid.backend.name()
                 ),
             ));

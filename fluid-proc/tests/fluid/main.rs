@@ -7,6 +7,7 @@ mod common;
 mod duct;
 mod fluctuations;
 mod ib;
+mod inclusion;
 mod markers;
 mod navier_stokes;
 mod scene_run;

@@ -13,6 +13,7 @@ use cell_proc::coupled::CoupledMembrane;
 use cell_proc::model::CellModel;
 use coupling::step::{run_cell_side, serve, FluidSide, FluidStats, InProcess, SteadyDrive};
 use fluid_proc::ib::Kernel;
+use fluid_proc::indicator::ViscosityContrast;
 use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout};
 use fluid_proc::markers::MarkerGrid;
 use fluid_proc::ns::{developed_profile, NavierStokes, TimeScheme};
@@ -167,6 +168,13 @@ fn taylor_per_ca(k: f64, g: f64) -> f64 {
 }
 
 fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> Capsule {
+    capsule_deformation_at(cells, ca, 1.0, extra)
+}
+
+/// [`capsule_deformation`] with an interior of viscosity λμ on the grid (the interior
+/// indicator, as the coupled runs' `coupling.interior_viscosity`), run for 30 relaxation
+/// times of the slower capsule, (1 + λ)/2 × μa/G_s.
+fn capsule_deformation_at(cells: usize, ca: f64, lambda: f64, extra: &[&str]) -> Capsule {
     let a = 2e-6;
     let l = 16e-6;
     let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
@@ -186,7 +194,7 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> Capsule {
     let rate = ca * g / (MU * a);
     let theory = taylor_per_ca(model.membrane.area_compression_modulus, model.membrane.mu0);
     let mut cell = CoupledMembrane::new(model, centre, 0.05).unwrap();
-    let dt = cell.stable_step_s(MU, 1.0, 0.5).step_s;
+    let dt = cell.stable_step_s(MU, lambda, 0.5).step_s;
     let h = l / cells as f64;
     let grid = Grid::new([cells; 3], [h; 3]).unwrap();
     let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls]).unwrap();
@@ -202,9 +210,13 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> Capsule {
     boundary.wall[2][0][0] = -wall;
     boundary.wall[2][1][0] = wall;
     let drive = SteadyDrive { boundary, flow_rate: None, bulk_velocity: wall };
-    let relax = MU * a / g; // membrane relaxation time, 0.8 ms
+    let relax = 0.5 * (1.0 + lambda) * MU * a / g; // membrane relaxation time, 0.8 ms at λ = 1
     let steps = scene::steps_for(30.0 * relax, dt);
-    let fluid = &mut FluidSide::new(ns, markers, RHO, Box::new(drive), None);
+    let contrast = (lambda != 1.0).then(|| {
+        let triangles = cell.triangles().iter().map(|t| t.map(|i| i as u32)).collect();
+        ViscosityContrast::new(&layout, triangles, MU / RHO, lambda * MU / RHO).unwrap()
+    });
+    let fluid = &mut FluidSide::new(ns, markers, RHO, Box::new(drive), contrast);
     // D of the shear-plane cross-section (radii fitted with R0 + R2 cos 2θ): the
     // gyration-tensor estimate weighs the vertices by where they crowd and reads 20–30 %
     // low on a tank-treading capsule.
@@ -245,6 +257,26 @@ fn a_capsule_in_shear_approaches_the_small_deformation_value_as_the_grid_is_refi
     assert!(coarse.error(ca) > 0.0 && fine.error(ca) > 0.0, "errors {} {}", coarse.error(ca), fine.error(ca));
     assert!(fine.error(ca) < coarse.error(ca), "the error does not fall with refinement: {} -> {}", coarse.error(ca), fine.error(ca));
     assert!(coarse.error(ca) < 0.15 && fine.error(ca) < 0.12, "errors {} {}", coarse.error(ca), fine.error(ca));
+}
+
+/// The viscosity contrast coupled: the same capsule with an interior 5× as viscous (the
+/// paper's λ, on the grid through the interior indicator) on both grids of the λ = 1
+/// check. Small-deformation theory (Barthès-Biesel & Rallison 1981) gives the same steady
+/// D = 35/16 Ca at leading order for any λ (λ sets the approach time, (1 + λ)/2 × μa/G_s
+/// here, and enters the inclination at higher order): D must be steady and within 3 % of
+/// 35/16 Ca (O(Ca²) and the grid). Measured: −1.0 % (a/h = 4) and +1.9 % (a/h = 5.5),
+/// where λ = 1 reads +11.3 % and +8.5 %: the viscous interior takes away most of the
+/// diffuse interface's excess.
+#[test]
+fn a_capsule_with_the_papers_viscosity_contrast_keeps_the_small_deformation_value() {
+    let ca = 0.025;
+    let coarse = capsule_deformation_at(32, ca, 5.0, &["cell.bending_modulus=0 J"]);
+    let fine = capsule_deformation_at(44, ca, 5.0, &["cell.bending_modulus=0 J", "cell.vertices=1000"]);
+    for (name, c) in [("a/h = 4", &coarse), ("a/h = 5.5", &fine)] {
+        println!("λ = 5, {name}: D/Ca = {:.4} against 35/16 = {:.4}: {:+.1} %", c.d / ca, c.theory, 100.0 * c.error(ca));
+        assert!((c.d - c.d_before).abs() < 0.02 * c.d, "λ = 5, {name}: not steady: {} -> {}", c.d_before, c.d);
+        assert!(c.error(ca).abs() < 0.03, "λ = 5, {name}: D/Ca {} against {}", c.d / ca, c.theory);
+    }
 }
 
 #[test]
