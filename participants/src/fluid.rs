@@ -170,6 +170,7 @@ pub fn run_fluid_participant(
         "max_force_residual": stats.max_force_residual,
         "max_divergence_1_s": stats.max_divergence,
         "viscosity_ratio": plan.viscosity_ratio,
+        "thermal_fluctuations": fluid.ns.thermal_fluctuations().is_some(),
         "max_forcing_m_s2": stats.max_forcing,
         "max_forcing_change_m_s2": stats.max_forcing_change,
         "frames": frames_report(frames, ended_feed.as_ref().map(|e| e.stats), feed_error),
