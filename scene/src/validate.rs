@@ -227,6 +227,12 @@ fn validate_output(c: &Checker<'_>, scene: &Scene) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// Largest accepted `coupling.safety`: 64 times the stability estimate. The measured limit
+/// of the explicit coupling is 16–32× the estimate on the paper scenes
+/// (docs/notes/2026-12-18-stability-map.md), so doubling up to 64 finds it; a larger value
+/// is refused as a typo.
+pub const MAX_SAFETY: f64 = 64.0;
+
 fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -> Result<(), SceneError> {
     let path = c.path;
     let (Some(cell), Some(fluid)) = (&scene.cell, &scene.fluid) else { return Ok(()) };
@@ -263,7 +269,13 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
         c.non_negative("coupling.radial_shift", r.si())?;
     }
     if let Some(f) = cp.safety {
-        c.range("coupling.safety", f, f64::MIN_POSITIVE, 1.0, "a factor in (0, 1]")?;
+        c.range(
+            "coupling.safety",
+            f,
+            f64::MIN_POSITIVE,
+            MAX_SAFETY,
+            "a factor in (0, 64] (above 1 the step exceeds the stability estimate: for probing the real limit; the run's checks stop it with a named failure)",
+        )?;
     }
     if cp.thermal_noise == crate::ThermalNoise::Membrane && cp.membrane_viscosity == Some(false) {
         return Err(SceneError::invalid(

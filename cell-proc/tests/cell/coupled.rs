@@ -186,7 +186,10 @@ fn membrane_viscosity_smooths_relative_motion_and_is_consistent_at_a_fixed_point
     );
     assert!(differences[0] > 0.1 * norm_u, "the first step should damp the relative motion");
     assert!(differences[799] < 1e-9 * norm_u, "the split does not converge to U: {:e}", differences[799] / norm_u);
-    assert!(differences.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "monotone convergence");
+    // Monotone up to the viscous solve's tolerance: each lagged step is V − U ← P A (V − U)
+    // with A = (I + mK)⁻¹mK a contraction and P the orthogonal removal of the volume flux.
+    let worst = differences.windows(2).map(|w| w[1] / w[0] - 1.0).fold(f64::NEG_INFINITY, f64::max);
+    assert!(worst < 1e-6, "monotone convergence: a step grew |V − U| by {worst:e}");
     // The viscous force of V: internal (sums to zero) and dissipative.
     let (f1, _) = m.forces_n();
     let fv: Vec<[f64; 3]> = f1.iter().zip(&f0).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();

@@ -141,6 +141,32 @@ fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check()
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A coupled step forced 64× above the membrane's stability estimate (`coupling.safety =
+/// 64`, 221 µs on the harness scene; the measured limit is 16–32× the estimate,
+/// docs/notes/2026-12-18-stability-map.md) stops `unstable` (exit 3) on a named check of the
+/// cell side, with the step and the time, and the last good state is kept.
+#[test]
+fn a_step_forced_far_above_the_limit_stops_unstable_naming_the_check() {
+    let out = out_dir("coupled-forced-step");
+    let o = out.to_string_lossy().to_string();
+    let r = rbc()
+        .args(["run", &scene(COUPLED), "--out", &o, "--set", "coupling.safety=64", "--set", "fluid.time_step=1 ms", "--set", "fluid.duration=6 ms"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(3), "stderr: {}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["status"], "unstable", "{s}");
+    let message = s["message"].as_str().unwrap();
+    let first = message.split("; ").next().unwrap();
+    assert!(first.starts_with("cell-proc: cell side, step ") && first.contains("t = "), "{message}");
+    assert!(["inverted triangle", "l/l_max", "step too large", "volume"].iter().any(|c| first.contains(c)), "no named check: {first}");
+    assert!(
+        out.join("checkpoints").read_dir().is_ok_and(|mut d| d.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().starts_with("last-good-step-")))),
+        "no last good state"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// Every membrane modulus ×100 (shear, bending, global and local area, volume): a stiff
 /// cell. Each limit of the explicit-coupling estimate scales with 1/modulus (NUMERICS §3),
 /// so the plan's step falls 100× exactly; the run then completes `ok` within its checks
@@ -215,7 +241,7 @@ fn bad_coupled_scenes_exit_2_naming_the_key() {
     for (set, key) in [
         ("coupling.cytosol_relaxation_time=1 ms", "coupling.cytosol_relaxation_time"),
         ("coupling.initial_x=30 um", "coupling.initial_x"),
-        ("coupling.safety=2", "coupling.safety"),
+        ("coupling.safety=100", "coupling.safety"),
         ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"),
         ("coupling.radial_shift=3 um", "coupling.radial_shift"),
         ("coupling.thermal_noise=loud", "coupling.thermal_noise"),

@@ -245,7 +245,7 @@ fn rbc_converge_runs_a_coupled_ladder_and_refuses_bad_ladders() {
     for bad in [
         vec!["--ladder", "coupling.safety=0.5"],
         vec!["--ladder", "coupling.safety=0.5,0.25", "--ladder", "fluid.duration=1 ms,2 ms,3 ms"],
-        vec!["--ladder", "coupling.safety=0.5,7"],
+        vec!["--ladder", "coupling.safety=0.5,100"],
     ] {
         let r =
             rbc().args(["converge", &scene("coupled/rbc-periodic-channel1-U3.toml"), "--out", &out.join("bad").to_string_lossy()]).args(&bad).output().unwrap();
