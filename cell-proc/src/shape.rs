@@ -195,16 +195,7 @@ mod tests {
     /// A Fibonacci lattice on the unit sphere (nearly uniform), stretched to semi-axes
     /// (a, b, c) along x, y, z.
     fn ellipsoid(a: f64, b: f64, c: f64) -> Vec<Vec3> {
-        let n = 4000;
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        (0..n)
-            .map(|i| {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-                let r = (1.0 - z * z).sqrt();
-                let ph = golden * i as f64;
-                Vec3::new(a * r * ph.cos(), b * r * ph.sin(), c * z)
-            })
-            .collect()
+        crate::mesh::fibonacci_sphere(4000).into_iter().map(|p| Vec3::new(a * p.x, b * p.y, c * p.z)).collect()
     }
 
     #[test]

@@ -93,8 +93,9 @@ pub(super) fn generate(nv: usize, map: &SurfaceMap) -> Result<Mesh, MeshError> {
     Mesh::from_triangles(vertices, triangles)
 }
 
-/// Near-uniform starting points on the unit sphere (golden-angle spiral).
-fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
+/// `n` near-uniform points on the unit sphere (golden-angle spiral): the mesh generator's
+/// starting points, and the tests' sphere and ellipsoid samples.
+pub fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..n)
         .map(|i| {

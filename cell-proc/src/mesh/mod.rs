@@ -12,7 +12,7 @@ mod tests;
 use crate::geometry::{area_and_volume, Vec3};
 use std::collections::{BTreeMap, HashMap};
 
-pub use generate::{evans_fung_height, EVANS_FUNG_A0, EVANS_FUNG_A1, EVANS_FUNG_A2};
+pub use generate::{evans_fung_height, fibonacci_sphere, EVANS_FUNG_A0, EVANS_FUNG_A1, EVANS_FUNG_A2};
 
 /// Fewest vertices accepted by [`Mesh::evans_fung`]: coarser meshes cannot resolve the dimple.
 pub const EVANS_FUNG_MIN_VERTICES: usize = 100;

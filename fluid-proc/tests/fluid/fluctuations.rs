@@ -173,17 +173,9 @@ fn between_walls_every_unknown_holds_equipartition_in_the_divergence_free_space(
     }
 }
 
-/// Points on a sphere (Fibonacci lattice), centred at `c` (m).
+/// Points on a sphere (the mesh generator's golden-angle spiral), centred at `c` (m).
 fn sphere(c: [f64; 3], r: f64, n: usize) -> Vec<[f64; 3]> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let s = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            [c[0] + r * s * phi.cos(), c[1] + r * s * phi.sin(), c[2] + r * z]
-        })
-        .collect()
+    cell_proc::mesh::fibonacci_sphere(n).into_iter().map(|p| [c[0] + r * p.x, c[1] + r * p.y, c[2] + r * p.z]).collect()
 }
 
 /// Hasimoto's (1959) mobility factor of a sphere of radius R in a periodic cubic box of
