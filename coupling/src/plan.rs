@@ -161,9 +161,6 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     if cp.volume_correction == scene::VolumeCorrection::Projection {
         membrane.enable_volume_projection();
     }
-    if cp.marker_update == scene::MarkerUpdateSpec::Ab2 {
-        membrane.set_marker_update(cell_proc::coupled::MarkerUpdate::AdamsBashforth2);
-    }
     let cell_estimate = membrane.stable_step_s(mu, lambda, 1.0);
     let safety = cp.safety.unwrap_or(DEFAULT_SAFETY);
     let cell_max_dt_s = safety * cell_estimate.step_s;

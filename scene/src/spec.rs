@@ -378,17 +378,6 @@ pub enum ThermalNoise {
     Off,
 }
 
-/// How the markers of a coupled run move with their velocities.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum MarkerUpdateSpec {
-    /// Explicit Euler, X += Δt V (first order; the default).
-    #[default]
-    Euler,
-    /// Adams–Bashforth 2, X += Δt (3/2 Vⁿ − 1/2 Vⁿ⁻¹) (second order in the marker motion).
-    Ab2,
-}
-
 /// How a coupled run keeps the enclosed volume.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -436,9 +425,6 @@ pub struct CouplingSpec {
     /// `"none"` (default) or `"projection"`.
     #[serde(default)]
     pub volume_correction: VolumeCorrection,
-    /// `"euler"` (default) or `"ab2"`: how the markers move with their velocities.
-    #[serde(default)]
-    pub marker_update: MarkerUpdateSpec,
     /// Factor on the semi-implicit membrane viscosity's local mobility (docs/coupling.md);
     /// default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -124,20 +124,6 @@ fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &
     flux
 }
 
-/// How the markers move with the velocity V_n of step n (the plasma's, after the local
-/// implicit terms).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum MarkerUpdate {
-    /// X_{n+1} = X_n + Δt V_n: first order in Δt (the default; what the paper scenes were
-    /// validated with).
-    #[default]
-    Euler,
-    /// X_{n+1} = X_n + Δt (3/2 V_n − 1/2 V_{n−1}) (Euler on the first step): second order
-    /// for the marker motion, with half Euler's stability interval on the real axis
-    /// (docs/notes/2026-12-18-stability-map.md measures what it buys).
-    AdamsBashforth2,
-}
-
 /// The coupled membrane: a [`CellSolver`] whose vertices are IB markers.
 pub struct CoupledMembrane {
     solver: CellSolver,
@@ -147,8 +133,6 @@ pub struct CoupledMembrane {
     cytosol: Option<CoupledCytosol>,
     /// Whether each step ends with the volume projection ([`Self::enable_volume_projection`]).
     volume_projection: bool,
-    /// How the markers move with their velocities ([`MarkerUpdate`]).
-    marker_update: MarkerUpdate,
     /// Σ |ΔV|/V0 and the largest |ΔV|/V0 the projection has removed (accepted steps).
     volume_corrected: (f64, f64),
 }
@@ -270,15 +254,7 @@ impl CoupledMembrane {
         let mut solver = CellSolver::new(model, 1, max_volume_drift)?;
         solver.disable_membrane_noise();
         let origin_m = Vec3::from(centre_m) - c * length;
-        Ok(CoupledMembrane {
-            solver,
-            origin_m,
-            viscous: None,
-            cytosol,
-            volume_projection: false,
-            marker_update: MarkerUpdate::Euler,
-            volume_corrected: (0.0, 0.0),
-        })
+        Ok(CoupledMembrane { solver, origin_m, viscous: None, cytosol, volume_projection: false, volume_corrected: (0.0, 0.0) })
     }
 
     /// Sets the coupled step (s) the membrane's time-dependent terms use (the membrane
@@ -426,16 +402,6 @@ impl CoupledMembrane {
         self.volume_projection = true;
     }
 
-    /// Sets how the markers move with their velocities ([`MarkerUpdate`]).
-    pub fn set_marker_update(&mut self, update: MarkerUpdate) {
-        self.marker_update = update;
-    }
-
-    /// How the markers move with their velocities.
-    pub fn marker_update(&self) -> MarkerUpdate {
-        self.marker_update
-    }
-
     /// (Σ |ΔV|/V0, max |ΔV|/V0) over the accepted steps: what the volume projection
     /// removed (zeros without it).
     pub fn volume_corrected(&self) -> (f64, f64) {
@@ -554,13 +520,9 @@ impl CoupledMembrane {
                 return Err(e);
             }
         }
-        // Adams–Bashforth 2 needs the last step's velocity, which the state carries from
-        // step 1 on (a continued run too: it is part of the snapshot).
-        let ab2 = self.marker_update == MarkerUpdate::AdamsBashforth2 && step > 0;
         for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
-            let displacement = if ab2 { 1.5 * *m - 0.5 * *v } else { *m };
             *v = *m;
-            *x += displacement * dt;
+            *x += *v * dt;
         }
         self.solver.state.step += 1;
         self.solver.state.time += dt;
