@@ -107,24 +107,47 @@ impl StressArrays {
                     (d, &self.shear[p], dims)
                 })
                 .collect();
+            // Row by row along x: along y and z the neighbours are other rows (contiguous
+            // slices); only the x direction of a periodic box wraps, at the row's end.
             res.par_chunks_mut(g.n[0] * g.n[1]).enumerate().for_each(|(k, slab)| {
                 for (j, row) in slab.chunks_exact_mut(g.n[0]).enumerate() {
-                    for (i, r) in row.iter_mut().enumerate() {
-                        let mut q = [i, j, k];
-                        q[c] += oc; // physical face index along c
-                        let mut below = q;
-                        below[c] = (q[c] + n[c] - 1) % n[c];
-                        let mut above = q;
+                    let mut q = [0, j, k];
+                    q[c] += oc; // physical face index along c (x: the row's first)
+                    if c == 0 {
+                        let base = cells.idx(0, j, k);
+                        let cells_row = &normal[base..base + n[0]];
+                        for (i, r) in row.iter_mut().enumerate() {
+                            let p = i + oc;
+                            let (above, below) = (p % n[0], (p + n[0] - 1) % n[0]);
+                            *r += (cells_row[above] - cells_row[below]) * ih[0];
+                        }
+                    } else {
+                        let (mut above, mut below) = (q, q);
                         above[c] = q[c] % n[c];
-                        let mut f = (normal[cells.idx(above[0], above[1], above[2])] - normal[cells.idx(below[0], below[1], below[2])]) * ih[c];
-                        for &(d, sigma, dims) in &cross {
-                            let mut lo = q;
-                            lo[c] %= dims[c];
+                        below[c] = (q[c] + n[c] - 1) % n[c];
+                        let (a, b) = (cells.idx(0, above[1], above[2]), cells.idx(0, below[1], below[2]));
+                        for (i, r) in row.iter_mut().enumerate() {
+                            *r += (normal[a + i] - normal[b + i]) * ih[c];
+                        }
+                    }
+                    for &(d, sigma, dims) in &cross {
+                        let mut lo = q;
+                        lo[c] %= dims[c];
+                        if d == 0 {
+                            // Edges at x-faces i and i + 1 of the same row.
+                            let base = flat(dims, [0, lo[1], lo[2]]);
+                            for (i, r) in row.iter_mut().enumerate() {
+                                let next = if i + 1 == dims[0] { 0 } else { i + 1 };
+                                *r += (sigma[base + next] - sigma[base + i]) * ih[0];
+                            }
+                        } else {
                             let mut hi = lo;
                             hi[d] = (q[d] + 1) % dims[d];
-                            f += (sigma[flat(dims, hi)] - sigma[flat(dims, lo)]) * ih[d];
+                            let (l, h) = (flat(dims, lo), flat(dims, hi));
+                            for (i, r) in row.iter_mut().enumerate() {
+                                *r += (sigma[h + i] - sigma[l + i]) * ih[d];
+                            }
                         }
-                        *r += f;
                     }
                 }
             });

@@ -468,13 +468,14 @@ impl StressOperator {
             let (pc, pd) = (&pads[c], &pads[d]);
             let (sc_d, sd_c) = (pc.stride(d), pd.stride(c));
             tau.par_chunks_mut(dims[0]).enumerate().for_each(|(row, out)| {
+                // The row's first edge; along x the padded arrays are contiguous.
+                let q = point(dims, dims[0] * row).map(|x| x as isize);
+                let (a0, b0) = (pc.index(q), pd.index(q));
                 for (i, t) in out.iter_mut().enumerate() {
                     let m = i + dims[0] * row;
-                    let q = point(dims, m).map(|x| x as isize);
                     // u_c at (face q_c, cell q_d) minus the cell below along d; u_d at
                     // (face q_d, cell q_c) minus the cell below along c.
-                    let a = pc.index(q);
-                    let b = pd.index(q);
+                    let (a, b) = (a0 + i, b0 + i);
                     let dcu = (pc.data[a] - pc.data[a - sc_d]) / h[d];
                     let ddu = (pd.data[b] - pd.data[b - sd_c]) / h[c];
                     *t = edges[m] * (dcu + ddu);
