@@ -22,7 +22,7 @@
 //! inverts. With a constant μ, A differs from −μ L_h by the grad-div term, which the
 //! projection removes, so the same holds for the transform solvers' Laplacian.
 //!
-//! **What that gives, tested** (`fluid-proc/tests/fluctuations.rs`):
+//! **What that gives, tested** (`fluid-proc/tests/fluid/fluctuations.rs`):
 //! - at rest in a periodic box with backward Euler, every divergence-free Fourier mode of
 //!   discrete decay rate λ_k holds ⟨|û|²⟩ = k_BT/(ρ ΔV) / (1 + λ_k Δt/2) per velocity
 //!   unknown, the exact stationary variance of the scheme (→ equipartition as Δt → 0);
@@ -105,31 +105,20 @@ impl ThermalFluctuations {
         let cells = layout.cells;
         let dv: f64 = cells.h.iter().product();
         let base = self.kt_over_rho / (dv * dt);
+        // ν at flat index m of the cells (`None`) or of the edges of pair p.
+        let nu = |array: Option<usize>, m: usize| match viscosity {
+            StressViscosity::Uniform(nu) => nu,
+            StressViscosity::Field(f) => array.map_or(f.cell(), |p| f.edges()[p])[m],
+        };
+        if let StressViscosity::Field(f) = viscosity {
+            assert_eq!(f.kinds(), layout.kinds, "the viscosity field's kinds do not match the layout");
+        }
         // Normal stresses Σ_cc at the cell centres.
-        let normal = [0, 1, 2].map(|c| {
-            let nu = |m: usize| match viscosity {
-                StressViscosity::Uniform(nu) => nu,
-                StressViscosity::Field(f) => f.cell()[m],
-            };
-            self.draw(step, c as u64, cells.n, |m, _| (4.0 * base * nu(m)).sqrt())
-        });
+        let normal = [0, 1, 2].map(|c| self.draw(step, c as u64, cells.n, |m, _| (4.0 * base * nu(None, m)).sqrt()));
         // Shear stresses Σ_cd on the edges.
         let shear = [0, 1, 2].map(|p| {
-            let dims = edge_dims(layout, p);
-            let field_edges = match viscosity {
-                StressViscosity::Uniform(_) => None,
-                StressViscosity::Field(f) => {
-                    let e = f.edges()[p];
-                    assert_eq!(e.len(), dims.iter().product::<usize>(), "the viscosity field's edges do not match the layout");
-                    Some(e)
-                }
-            };
-            self.draw(step, 3 + p as u64, dims, |m, q| {
-                let nu = match (field_edges, viscosity) {
-                    (Some(e), _) => e[m],
-                    (None, StressViscosity::Uniform(nu)) => nu,
-                    (None, StressViscosity::Field(_)) => unreachable!(),
-                };
+            self.draw(step, 3 + p as u64, edge_dims(layout, p), |m, q| {
+                let nu = nu(Some(p), m);
                 match walls_at(layout, p, q) {
                     0 => (2.0 * base * nu).sqrt(),
                     1 => (4.0 * base * nu).sqrt(),

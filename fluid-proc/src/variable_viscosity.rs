@@ -5,7 +5,10 @@
 //! bullet): μ(x) = μ_o + (μ_i − μ_o) I(x) for an indicator I ∈ [0, 1], λ = μ_i/μ_o = 5.
 //!
 //! # Domain and unknowns
-//! The periodic channel: cells n = [n_x, n_y, n_z], spacing h, periodic in x, no-slip walls
+//! The operator ([`StressOperator`], [`ViscosityField::with_kinds`]) works on any layout of
+//! periodic and walled axes (the periodic channel, the shear box, a periodic box), with the
+//! stresses of [`crate::stress`]; the PCG solver and the figures below are for the periodic
+//! channel: cells n = [n_x, n_y, n_z], spacing h, periodic in x, no-slip walls
 //! at rest at y = 0, L_y and z = 0, L_z. Arrays are flat, x fastest ([`Grid::idx`]):
 //! - u: n_x × n_y × n_z, at (i h_x, (j+½) h_y, (k+½) h_z); transform BCs
 //!   (`Periodic`, `DirichletFace`, `DirichletFace`) (antisymmetric ghost at the walls);

@@ -370,7 +370,7 @@ pub enum ThermalNoise {
     Fluid,
     /// The membrane random force paired with the coupled membrane viscosity (the paper's
     /// DPD membrane at `cell.temperature`). Experimental: in today's split coupling it
-    /// heats and swells a cell at rest (docs/coupling.md, "Thermal noise").
+    /// heats a cell at rest (docs/coupling.md, "Thermal noise").
     Membrane,
     /// No random force: a deterministic run (the default until the coupling carries the
     /// noise consistently).

@@ -18,7 +18,8 @@
 //! the random force paired with that central friction, F^R_ij = √(2k_BT γ^C/Δt) ξ_ij ê_ij
 //! (PHYSICS §3 with γ^T = 0), is added to the force the markers carry. Experimental: the
 //! split step lags −K Vⁿ⁻¹, which is right for smooth motion and wrong for a white random
-//! velocity, and a cell at rest heats and swells (docs/coupling.md, "Thermal noise"). A model with a DPD
+//! velocity, and a cell at rest heats (docs/coupling.md, "Thermal noise"; the swelling it
+//! also caused is gone since the local correction carries no volume flux). A model with a DPD
 //! cytosol gets a [`cytosol::CoupledCytosol`], sub-stepped inside the moving markers; its
 //! reaction on the membrane is part of the force the markers carry.
 //!
@@ -111,9 +112,8 @@ fn volume_gradient(x: &[Vec3], triangles: &[[usize; 3]]) -> Vec<Vec3> {
 
 /// Removes from the local implicit correction `moved − u` its volume flux Σ ∂V/∂x_i · (V_i −
 /// U_i), so that the enclosed volume changes only with the plasma's velocity U (module
-/// docs, "The local correction carries no volume flux"). Returns the flux removed
-/// (model volume per model time).
-fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &mut [Vec3]) -> f64 {
+/// docs, "The local correction carries no volume flux").
+fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &mut [Vec3]) {
     let grad = volume_gradient(x, triangles);
     let norm: f64 = grad.iter().map(|g| g.norm_squared()).sum();
     let flux: f64 = grad.iter().zip(moved.iter().zip(u)).map(|(g, (m, u))| g.dot(&(m - u))).sum();
@@ -121,7 +121,6 @@ fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &
     for (m, g) in moved.iter_mut().zip(&grad) {
         *m -= lambda * g;
     }
-    flux
 }
 
 /// The coupled membrane: a [`CellSolver`] whose vertices are IB markers.
@@ -509,7 +508,7 @@ impl CoupledMembrane {
                     vc.friction = cy.friction_blocks(x);
                 }
                 let mut moved = vc.solve(x, &u, step)?;
-                remove_volume_flux(x, &self.solver.model.mesh.triangles[..], &u, &mut moved);
+                remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut moved);
                 moved
             }
         };

@@ -212,9 +212,9 @@ fn shell_mobility(lay: &MacLayout, markers: &[[f64; 3]]) -> f64 {
 ///   extrapolation of the two meets Stokes–Hasimoto within 1 %.
 /// - Its diffusion coefficient from the mean square displacement over 4 000 steps of
 ///   Δt = 500/λ_min (increments uncorrelated to 0.4 %) against k_BT M (the discrete
-///   fluctuation–dissipation theorem; tolerance 6 %, 4.5 standard errors of the estimate)
-///   and against Stokes–Einstein with the periodic correction times the grid's mobility
-///   ratio (tolerance 6 %).
+///   fluctuation–dissipation theorem; tolerance 6 %, 4.5 standard errors of the estimate).
+///   Its ratio to Stokes–Einstein with the periodic correction is printed, not asserted: it
+///   is the mobility's ratio again (the discretisation error checked above).
 #[test]
 fn a_sphere_diffuses_at_kt_times_its_mobility_and_its_mobility_approaches_stokes_with_the_periodic_correction() {
     let (radius, side) = (2e-6, 16e-6);
@@ -269,5 +269,4 @@ fn a_sphere_diffuses_at_kt_times_its_mobility_and_its_mobility_approaches_stokes
     let se = diffusion / (kt * stokes);
     println!("D / (k_BT M) = {fdt:.4}; D / Stokes–Einstein–Hasimoto = {se:.4} (standard error of D ≈ {:.1} %)", 100.0 * (2.0 / (3.0 * steps as f64)).sqrt());
     assert!((fdt - 1.0).abs() < 0.06, "D / (k_BT M) = {fdt}");
-    assert!((se - (1.0 - errors[0])).abs() < 0.06, "D / Stokes–Einstein (periodic) = {se}, the grid's mobility {}", 1.0 - errors[0]);
 }
