@@ -39,6 +39,13 @@ fn watch(children: &mut [Child]) -> Watched {
                 match child.try_wait() {
                     Ok(Some(status)) => {
                         *exit = Some(status);
+                        if stopped_from_outside(status) {
+                            // SIGTERM/SIGINT reach the whole process group (Ctrl-C,
+                            // `scancel`), often before this process's own handler has
+                            // run: the run was interrupted, it did not fail.
+                            kill_running(children);
+                            return Watched::Interrupted;
+                        }
                         if !status.success() && failed_at.is_none() {
                             failed_at = Some(Instant::now());
                         }
@@ -68,6 +75,13 @@ enum Watched {
     Killed,
     /// SIGINT/SIGTERM: every participant was stopped.
     Interrupted,
+}
+
+/// Whether a participant ended on SIGINT or SIGTERM, which the supervisor never sends to a
+/// solver (it kills with SIGKILL): someone stopped the run.
+fn stopped_from_outside(status: std::process::ExitStatus) -> bool {
+    use std::os::unix::process::ExitStatusExt;
+    matches!(status.signal(), Some(libc::SIGINT) | Some(libc::SIGTERM))
 }
 
 fn kill_running(children: &mut [Child]) {

@@ -276,6 +276,24 @@ fn an_interrupt_stops_both_participants_and_still_writes_the_summary() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `scancel` and a terminal's Ctrl-C signal the whole process group, and the participants
+/// may die of it before `rbc`'s own handler runs. Here only the participants get SIGTERM
+/// (`rbc` never does): the run still reads "interrupted", which a study resumes or reruns,
+/// and not a failure of the run, which it would keep.
+#[test]
+fn participants_stopped_by_sigterm_make_the_run_interrupted_not_failed() {
+    let (out, o, mut run) = start_long_run("coupled-sigterm");
+    let pattern = format!("proc.*{o}");
+    assert!(Command::new("pkill").args(["-TERM", "-f", &pattern]).status().unwrap().success());
+    let status = run.wait().unwrap();
+    assert_eq!(status.code(), Some(1));
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    assert!(s["message"].as_str().unwrap().contains("interrupted"), "{}", s["message"]);
+    assert!(!Command::new("pgrep").args(["-f", &pattern]).status().unwrap().success(), "a participant is still running");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// The reduced paper croissant (I0 U3 r1 χ1 at Nv = 1000, h = 0.4 µm, λ = 5, membrane
 /// viscosity, 25 ms): the cell stays on the channel axis and mirror-symmetric about both
 /// mid-planes while it deforms (its thinnest principal length grows as it folds: +11 %
