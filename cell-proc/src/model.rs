@@ -137,6 +137,8 @@ pub struct MembraneParams {
     pub kb: f64,
     /// Bending rigidity k_c = √3/2 k_b.
     pub kc: f64,
+    /// The dihedral energy's profile (`cell.bending_energy`).
+    pub bending_energy: scene::BendingEnergy,
     /// Spontaneous angle θ0 (rad): min/mean/max over the dihedrals.
     pub theta0: Spread,
     /// Global area modulus k_a.
@@ -331,6 +333,7 @@ impl MembraneParams {
             k_p: Spread::of(springs.iter().map(|s| s.k_p)),
             kb,
             kc: 3f64.sqrt() / 2.0 * kb,
+            bending_energy: cell.bending_energy,
             theta0: Spread::of(theta0.iter().copied()),
             ka,
             kd,

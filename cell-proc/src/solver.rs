@@ -133,7 +133,7 @@ impl CellSolver {
         let springs = WlcPow { edges: mesh.edges.clone(), springs: model.springs.clone(), kbt: mb.kbt, m: mb.m };
         let terms: Vec<Box<dyn ForceTerm>> = vec![
             Box::new(springs.clone()),
-            Box::new(KantorBending::new(mesh.dihedrals.clone(), mb.kb, &model.dihedral_theta0)),
+            Box::new(KantorBending::new(mesh.dihedrals.clone(), mb.kb, mb.bending_energy, &model.dihedral_theta0)),
             Box::new(GlobalArea { triangles: mesh.triangles.clone(), ka: mb.ka, a0: mb.a0 }),
             Box::new(LocalArea { triangles: mesh.triangles.clone(), kd: mb.kd, a0: model.triangle_areas.clone() }),
             Box::new(Volume { triangles: mesh.triangles.clone(), kv: mb.kv, v0: mb.v0 }),

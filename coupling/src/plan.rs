@@ -155,7 +155,7 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let membrane_viscosity = cp.membrane_viscosity.unwrap_or(true);
     membrane.enable_local_implicit(viscous, friction, membrane_viscosity);
     // Validation refuses "membrane" noise without the membrane viscosity it pairs with.
-    if cp.thermal_noise == scene::ThermalNoise::Membrane {
+    if cp.thermal_noise.in_membrane() {
         membrane.enable_thermal_noise();
     }
     if cp.volume_correction == scene::VolumeCorrection::Projection {
@@ -208,7 +208,7 @@ impl CouplingPlan {
             }
         };
         let mut ns = ns;
-        if cp.thermal_noise == scene::ThermalNoise::Fluid {
+        if cp.thermal_noise.in_plasma() {
             let (cell, _, _) = parts(scene)?;
             let fl = ThermalFluctuations::new(cell.temperature.si(), f.density.si(), scene.run_spec().seed)
                 .map_err(|e| PlanError::Key { key: "coupling.thermal_noise", message: e.to_string() })?;

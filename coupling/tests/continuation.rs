@@ -59,18 +59,20 @@ fn a_coupled_run_continued_from_its_state_is_bit_identical() {
 }
 
 #[test]
-fn a_coupled_run_with_contrast_cytosol_and_noise_continued_from_its_state_is_bit_identical() {
+fn a_coupled_run_with_contrast_cytosol_and_both_noises_continued_from_its_state_is_bit_identical() {
     let overrides = [
         "fluid.duration=0.06 ms",
         "cell.cytosol.enabled=true",
         "cell.cytosol.viscosity=4.8 mPa s",
         "coupling.interior_viscosity=6 mPa s",
-        "coupling.thermal_noise=membrane",
+        "coupling.thermal_noise=both",
     ];
     let scene = scene::load_scene(&scene_path(), &overrides.map(String::from)).unwrap();
     let Derived { plan, membrane } = derive(&scene).unwrap();
     assert!(membrane.has_thermal_noise() && membrane.cytosol().is_some(), "the case must have noise and a cytosol");
-    assert!(plan.plasma(&scene, &scene_path()).unwrap().contrast.is_some(), "the case must have the grid's contrast");
+    let fluid = plan.plasma(&scene, &scene_path()).unwrap();
+    assert!(fluid.contrast.is_some(), "the case must have the grid's contrast");
+    assert!(fluid.ns.thermal_fluctuations().is_some(), "\"both\" must put the random stress into the plasma");
     let (straight, continued, at_split) = straight_and_continued(&overrides);
     assert_ne!(straight, at_split, "the second half must change the state");
     assert!(straight.0 == continued.0, "membrane state differs");

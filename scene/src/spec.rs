@@ -243,6 +243,10 @@ pub struct CellSpec {
     pub bending_modulus: Energy,
     /// Spontaneous angle θ0: "sphere", "initial" (per dihedral, stress-free) or an angle ("0 deg").
     pub spontaneous_angle: SpontaneousAngle,
+    /// The dihedral energy's profile: "cosine" (the paper's k_b[1 − cos(θ − θ0)], default) or
+    /// "harmonic" (k_b(θ − θ0)²/2: the same at small angles, but its torque does not saturate).
+    #[serde(default, skip_serializing_if = "BendingEnergy::is_default")]
+    pub bending_energy: BendingEnergy,
     /// l_max / l0 (2.2 in the paper: x0 = 1/2.2).
     pub max_extension_ratio: f64,
     /// POW exponent m (2).
@@ -348,6 +352,26 @@ impl CellShape {
     }
 }
 
+/// The profile of the dihedral bending energy in the bend δ = θ − θ0 of a hinge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BendingEnergy {
+    /// k_b[1 − cos δ] (Kantor–Nelson, the paper's and Fedosov's): its torque k_b sin δ
+    /// peaks at δ = 90° and falls to zero as a hinge folds flat.
+    #[default]
+    Cosine,
+    /// k_b δ²/2: equal to the cosine to O(δ⁴), so the same bending rigidity, but its torque
+    /// k_b δ grows until the hinge folds (δ = 180°).
+    Harmonic,
+}
+
+impl BendingEnergy {
+    /// True for the default (so resolved scenes omit it and keep their fingerprint).
+    pub fn is_default(&self) -> bool {
+        *self == BendingEnergy::Cosine
+    }
+}
+
 /// The immersed-boundary kernel of a coupled run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -372,10 +396,27 @@ pub enum ThermalNoise {
     /// DPD membrane at `cell.temperature`). Experimental: in today's split coupling it
     /// heats a cell at rest (docs/coupling.md, "Thermal noise").
     Membrane,
+    /// Both: the plasma's random stress and the membrane random force. In the split step
+    /// the plasma's noise pairs with the plasma's dissipation and the membrane's with the
+    /// membrane viscosity; a linear model of the split samples k_BT only with both
+    /// (docs/coupling.md, "Thermal noise"). Experimental, measured there.
+    Both,
     /// No random force: a deterministic run (the default until the coupling carries the
     /// noise consistently).
     #[default]
     Off,
+}
+
+impl ThermalNoise {
+    /// Whether the plasma carries its random stress.
+    pub fn in_plasma(self) -> bool {
+        matches!(self, ThermalNoise::Fluid | ThermalNoise::Both)
+    }
+
+    /// Whether the membrane carries the random force of its viscosity.
+    pub fn in_membrane(self) -> bool {
+        matches!(self, ThermalNoise::Membrane | ThermalNoise::Both)
+    }
 }
 
 /// How a coupled run keeps the enclosed volume.

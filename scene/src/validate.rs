@@ -277,20 +277,21 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             "a factor in (0, 64] (above 1 the step exceeds the stability estimate: for probing the real limit; the run's checks stop it with a named failure)",
         )?;
     }
-    if cp.thermal_noise == crate::ThermalNoise::Membrane && cp.membrane_viscosity == Some(false) {
+    let noise = serde_json::to_value(cp.thermal_noise).unwrap_or_default();
+    if cp.thermal_noise.in_membrane() && cp.membrane_viscosity == Some(false) {
         return Err(SceneError::invalid(
             path,
             "coupling.thermal_noise",
-            "\"membrane\"",
+            &noise,
             "\"off\" when coupling.membrane_viscosity = false: the membrane random force is paired with the membrane viscosity's dissipation",
         ));
     }
-    if cp.thermal_noise == crate::ThermalNoise::Fluid && fluid.backend == FluidBackend::Channel {
+    if cp.thermal_noise.in_plasma() && fluid.backend == FluidBackend::Channel {
         return Err(SceneError::invalid(
             path,
             "coupling.thermal_noise",
-            "\"fluid\"",
-            "\"off\" or \"membrane\" with backend = \"channel\": the plasma's random stress is implemented for periodic and walled axes, not the inflow/outflow (use backend = \"periodic-channel\" or \"shear\")",
+            &noise,
+            "\"off\" or \"membrane\" with backend = \"channel\" (\"fluid\" and \"both\" need the plasma's noise): the plasma's random stress is implemented for periodic and walled axes, not the inflow/outflow (use backend = \"periodic-channel\" or \"shear\")",
         ));
     }
     if let Some(f) = cp.viscous_mobility_factor {

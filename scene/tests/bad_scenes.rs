@@ -213,4 +213,11 @@ fn thermal_noise_needs_the_membrane_viscosity() {
     assert!(e.contains("bad.toml") && e.contains("coupling.thermal_noise") && e.contains("\"off\""), "{e}");
     let e = error_of(&coupled, &["coupling.thermal_noise=loud"]);
     assert!(e.contains("coupling.thermal_noise") && e.contains("loud"), "{e}");
+    // "both" carries the membrane's noise too, and the plasma's, which the inflow/outflow
+    // channel does not have; each refusal names the value asked for.
+    assert!(scene::parse_scene(&coupled, Path::new("ok.toml"), &["coupling.thermal_noise=both".into()]).is_ok());
+    let e = error_of(&coupled, &["coupling.thermal_noise=both", "coupling.membrane_viscosity=false"]);
+    assert!(e.contains("coupling.thermal_noise") && e.contains("\"both\"") && e.contains("\"off\""), "{e}");
+    let e = error_of(&coupled, &["coupling.thermal_noise=both", "fluid.backend=channel"]);
+    assert!(e.contains("coupling.thermal_noise") && e.contains("\"both\"") && e.contains("periodic-channel"), "{e}");
 }

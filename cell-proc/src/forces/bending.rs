@@ -1,10 +1,19 @@
-//! Kantor–Nelson dihedral bending, E = Σ k_b [1 − cos(θ − θ0)] (the Fedosov 2010 energy),
-//! with forces −k_b sin(θ−θ0) ∂θ/∂x from the non-singular hinge gradients. The cos θ
-//! chain-rule form of PHYSICS.md §2.2 divides by sin θ; the gradient test showed it off
-//! by up to 77 % of the largest force on nearly flat hinges when θ0 ≠ 0, so it is not used.
+//! Dihedral bending, E = Σ e(θ − θ0) over the hinges, with forces −e'(θ−θ0) ∂θ/∂x from the
+//! non-singular hinge gradients. The profile e is the scene's `cell.bending_energy`:
+//! - `cosine`, Kantor–Nelson e(δ) = k_b [1 − cos δ] (the paper's and Fedosov 2010's), whose
+//!   torque k_b sin δ peaks at δ = 90° and vanishes as a hinge folds flat;
+//! - `harmonic`, e(δ) = k_b δ²/2, equal to the cosine to O(δ⁴) (the same bending rigidity
+//!   k_c = √3/2 k_b in the small-deformation limit), whose torque k_b δ keeps growing.
+//!
+//! δ is the wrapped angle atan2(sin δ, cos δ) ∈ (−π, π]; the harmonic energy has its cusp at
+//! δ = ±π, a hinge folded completely back, which the fold check (150°) stops before.
+//! The cos θ chain-rule form of PHYSICS.md §2.2 divides by sin θ; the gradient test showed
+//! it off by up to 77 % of the largest force on nearly flat hinges when θ0 ≠ 0, so it is
+//! not used.
 
 use super::ForceTerm;
 use crate::geometry::Vec3;
+pub use scene::BendingEnergy;
 
 /// Dihedral bending on every interior edge of the mesh.
 #[derive(Clone, Debug)]
@@ -13,16 +22,19 @@ pub struct KantorBending {
     pub dihedrals: Vec<[usize; 4]>,
     /// Bending coefficient k_b (model energy units). k_c = (√3/2) k_b.
     pub kb: f64,
+    /// The profile e(δ) of each hinge's energy.
+    pub energy: BendingEnergy,
     /// (sin θ0, cos θ0) of each dihedral, θ0 in radians (> 0 bends outward, like a sphere):
     /// one value for all (the Fedosov model) or each dihedral's initial angle (stress-free).
     rest: Vec<(f64, f64)>,
 }
 
 impl KantorBending {
-    /// Bending on `dihedrals` with coefficient `kb` and one spontaneous angle per dihedral.
-    pub fn new(dihedrals: Vec<[usize; 4]>, kb: f64, theta0: &[f64]) -> Self {
+    /// Bending on `dihedrals` with coefficient `kb`, profile `energy` and one spontaneous
+    /// angle per dihedral.
+    pub fn new(dihedrals: Vec<[usize; 4]>, kb: f64, energy: BendingEnergy, theta0: &[f64]) -> Self {
         assert_eq!(dihedrals.len(), theta0.len(), "one θ0 per dihedral");
-        KantorBending { dihedrals, kb, rest: theta0.iter().map(|t| t.sin_cos()).collect() }
+        KantorBending { dihedrals, kb, energy, rest: theta0.iter().map(|t| t.sin_cos()).collect() }
     }
 }
 
@@ -66,9 +78,16 @@ impl ForceTerm for KantorBending {
             // sin(θ−θ0) and cos(θ−θ0) by the addition formulas.
             let s = st * c0 - ct * s0;
             let c = ct * c0 + st * s0;
-            energy += self.kb * (1.0 - c);
-            // F_k = −k_b sin(θ−θ0) ∂θ/∂x_k, with ∂θ/∂x_k = −g_k (hinge gradients below).
-            let c = self.kb * s;
+            // e(δ) and e'(δ); F_k = −e'(δ) ∂θ/∂x_k, with ∂θ/∂x_k = −g_k (hinge gradients below).
+            let (e, de) = match self.energy {
+                BendingEnergy::Cosine => (1.0 - c, s),
+                BendingEnergy::Harmonic => {
+                    let delta = s.atan2(c);
+                    (0.5 * delta * delta, delta)
+                }
+            };
+            energy += self.kb * e;
+            let c = self.kb * de;
             let g = hinge_gradients(x1, x2, x3, x4, &xi, &zeta);
             for (k, gk) in g.iter().enumerate() {
                 f[d[k]] += c * gk;

@@ -25,7 +25,7 @@ pub mod viscosity;
 pub mod wlc_pow;
 
 pub use area_volume::{GlobalArea, LocalArea, Volume};
-pub use bending::KantorBending;
+pub use bending::{BendingEnergy, KantorBending};
 pub use contact::BilayerContact;
 pub use viscosity::MembraneViscosity;
 pub use wlc_pow::{SpringParams, WlcPow};

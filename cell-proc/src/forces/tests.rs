@@ -37,8 +37,9 @@ fn all_terms(rest: &Mesh) -> Vec<Box<dyn ForceTerm>> {
         rest.triangles.iter().map(|t| 1.03 * crate::geometry::triangle_area(&rest.vertices[t[0]], &rest.vertices[t[1]], &rest.vertices[t[2]])).collect();
     vec![
         Box::new(WlcPow { edges: rest.edges.clone(), springs, kbt, m: 2.0 }),
-        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, &vec![0.12; rest.dihedrals.len()])),
-        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, &vec![0.0; rest.dihedrals.len()])),
+        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, BendingEnergy::Cosine, &vec![0.12; rest.dihedrals.len()])),
+        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, BendingEnergy::Cosine, &vec![0.0; rest.dihedrals.len()])),
+        Box::new(KantorBending::new(rest.dihedrals.clone(), 6.117, BendingEnergy::Harmonic, &vec![0.12; rest.dihedrals.len()])),
         Box::new(GlobalArea { triangles: rest.triangles.clone(), ka: 4900.0, a0: 0.97 * a0 }),
         Box::new(LocalArea { triangles: rest.triangles.clone(), kd: 100.0, a0: local_a0 }),
         Box::new(Volume { triangles: rest.triangles.clone(), kv: 5000.0, v0: 1.05 * v0 }),
@@ -191,13 +192,42 @@ fn stress_free_bending_has_no_force_at_the_rest_shape() {
     let mesh = Mesh::evans_fung(500, 8.0).unwrap();
     let x = &mesh.vertices;
     let theta0: Vec<f64> = mesh.dihedrals.iter().map(|d| bending::dihedral_angle(&x[d[0]], &x[d[1]], &x[d[2]], &x[d[3]])).collect();
-    let term = KantorBending::new(mesh.dihedrals.clone(), 6.117, &theta0);
+    let term = KantorBending::new(mesh.dihedrals.clone(), 6.117, BendingEnergy::Cosine, &theta0);
     let mut f = vec![Vec3::zeros(); x.len()];
     let e = term.add_forces(x, &mut f);
     assert!(e.abs() < 1e-12 && f.iter().all(|v| v.norm() < 1e-10), "energy {e}");
     // …and the uniform-θ0 model does load the rest shape.
-    let uniform = KantorBending::new(mesh.dihedrals.clone(), 6.117, &vec![0.12; mesh.dihedrals.len()]);
+    let uniform = KantorBending::new(mesh.dihedrals.clone(), 6.117, BendingEnergy::Cosine, &vec![0.12; mesh.dihedrals.len()]);
     let mut f = vec![Vec3::zeros(); x.len()];
     uniform.add_forces(x, &mut f);
     assert!(f.iter().map(|v| v.norm()).fold(0.0, f64::max) > 0.1);
+}
+
+/// One hinge (edge along x through the origin) opened by rotating its fourth vertex about
+/// the edge: the energy and the torque on that vertex follow each profile's closed form,
+/// k_b(1 − cos δ) with torque k_b sin δ, and k_b δ²/2 with torque k_b δ, up to a fold of
+/// 170°. At 150° the harmonic hinge pushes back 2.6/0.5 = 5.2× harder than the cosine one.
+#[test]
+fn a_single_hinge_has_each_profiles_energy_and_torque_up_to_a_fold() {
+    let kb = 2.0;
+    let hinge = [[0usize, 1, 2, 3]];
+    let (x1, x2, x3) = (Vec3::new(0.3, 1.0, 0.0), Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0));
+    for deg in [10.0f64, 60.0, 90.0, 150.0, 170.0] {
+        let phi = deg.to_radians();
+        let x4 = Vec3::new(0.6, -phi.cos(), phi.sin());
+        let x = [x1, x2, x3, x4];
+        let theta = bending::dihedral_angle(&x1, &x2, &x3, &x4);
+        assert!((theta.abs() - phi).abs() < 1e-12, "the rotation opens the hinge by φ: θ = {theta}");
+        for (profile, energy, torque) in
+            [(BendingEnergy::Cosine, kb * (1.0 - phi.cos()), kb * phi.sin()), (BendingEnergy::Harmonic, 0.5 * kb * phi * phi, kb * phi)]
+        {
+            let term = KantorBending::new(hinge.to_vec(), kb, profile, &[0.0]);
+            let mut f = vec![Vec3::zeros(); 4];
+            let e = term.add_forces(&x, &mut f);
+            assert!((e - energy).abs() < 1e-12 * energy, "{profile:?} at {deg}°: E = {e}, closed form {energy}");
+            // Torque about the edge (the x axis) on vertex 4, which restores the hinge.
+            let tau = x4.cross(&f[3]).x;
+            assert!((tau.abs() - torque).abs() < 1e-9 * torque, "{profile:?} at {deg}°: torque {tau}, closed form {torque}");
+        }
+    }
 }
