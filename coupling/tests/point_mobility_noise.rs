@@ -17,7 +17,7 @@
 
 use std::path::PathBuf;
 
-use cell_proc::forces::area_volume::volume_gradients;
+use cell_proc::coupled::remove_volume_flux;
 use cell_proc::geometry::Vec3;
 
 use cell_proc::noise;
@@ -50,7 +50,7 @@ fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibri
     let (mut widths, mut smallest_area, mut worst_volume) = (Vec::new(), f64::INFINITY, 0.0f64);
     for step in 0..steps {
         let (f, _) = membrane.forces_n();
-        let mut u: Vec<[f64; 3]> = f
+        let u: Vec<[f64; 3]> = f
             .iter()
             .enumerate()
             .map(|(i, f)| {
@@ -58,7 +58,10 @@ fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibri
                 std::array::from_fn(|c| mu * f[c] + amplitude * noise::gaussian(key, c as u64))
             })
             .collect();
-        remove_volume_flux(&membrane.positions_m(), membrane.triangles(), &mut u);
+        let x: Vec<Vec3> = membrane.positions_m().into_iter().map(Vec3::from).collect();
+        let mut v: Vec<Vec3> = u.iter().map(|u| Vec3::from(*u)).collect();
+        remove_volume_flux(&x, membrane.triangles(), &vec![Vec3::zeros(); v.len()], &mut v);
+        let u: Vec<[f64; 3]> = v.into_iter().map(Into::into).collect();
         membrane.advance(&u, dt).unwrap_or_else(|e| panic!("unstable at {:.2} ms: {e}", step as f64 * dt * 1e3));
         if (step + 1) % every == 0 {
             let t = (step + 1) as f64 * dt;
@@ -91,24 +94,4 @@ fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibri
     assert!((mean - 4.121).abs() < 0.03, "W {mean:.3} µm: the split heats (or cools) the membrane");
     assert!(smallest_area > 0.9, "a triangle fell to {smallest_area:.3} of its area");
     assert!(worst_volume < 1e-3, "volume error {worst_volume:.1e}");
-}
-
-/// Removes from `u` its component along ∂V/∂x: the point mobility's stand-in for the
-/// plasma's incompressibility (which the IB velocity has, up to the kernel's error).
-fn remove_volume_flux(x: &[[f64; 3]], triangles: &[[usize; 3]], u: &mut [[f64; 3]]) {
-    let x: Vec<Vec3> = x.iter().map(|p| Vec3::from(*p)).collect();
-    let mut g = vec![Vec3::zeros(); x.len()];
-    for t in triangles {
-        let d = volume_gradients(&x[t[0]], &x[t[1]], &x[t[2]]);
-        for k in 0..3 {
-            g[t[k]] += d[k];
-        }
-    }
-    let flux: f64 = g.iter().zip(u.iter()).map(|(g, u)| g.dot(&Vec3::from(*u))).sum();
-    let norm: f64 = g.iter().map(|g| g.norm_squared()).sum();
-    for (u, g) in u.iter_mut().zip(&g) {
-        for c in 0..3 {
-            u[c] -= flux / norm * g[c];
-        }
-    }
 }

@@ -112,8 +112,9 @@ fn volume_gradient(x: &[Vec3], triangles: &[[usize; 3]]) -> Vec<Vec3> {
 
 /// Removes from the local implicit correction `moved − u` its volume flux Σ ∂V/∂x_i · (V_i −
 /// U_i), so that the enclosed volume changes only with the plasma's velocity U (module
-/// docs, "The local correction carries no volume flux").
-fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &mut [Vec3]) {
+/// docs, "The local correction carries no volume flux"). With `u` zero it removes the whole
+/// flux of `moved`. Any consistent units: the result does not depend on the length unit.
+pub fn remove_volume_flux(x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], moved: &mut [Vec3]) {
     let grad = volume_gradient(x, triangles);
     let norm: f64 = grad.iter().map(|g| g.norm_squared()).sum();
     let flux: f64 = grad.iter().zip(moved.iter().zip(u)).map(|(g, (m, u))| g.dot(&(m - u))).sum();
