@@ -9,9 +9,11 @@
 //!
 //! with ω^R = (1 − r/r_c)^k, ω^D = (ω^R)², σ² = 2 γ k_BT and ϑ_ij = ϑ_ji a zero-mean,
 //! unit-variance sample drawn from the counter-based generator [`crate::noise`]
-//! (`key(seed, step, i, j, stream)` is symmetric in i, j). All forces are gathered per
-//! particle in parallel (each particle sums over its own neighbours in a fixed order),
-//! so results are bitwise independent of the number of threads.
+//! (`key(seed, step, i, j, stream)` is symmetric in i, j). Within one set each pair is
+//! evaluated once, by tasks over fixed cell ranges whose results are summed in cell order
+//! ([`add_pair_forces`]); between two sets the forces are gathered from one side
+//! ([`add_cross_forces`]). Either way the order of every sum is fixed by the particles, so
+//! results are bitwise independent of the number of threads.
 //!
 //! Every pair interaction goes through the single kernel [`PairKernel::force`].
 //!
@@ -433,6 +435,40 @@ impl CellList {
     }
 }
 
+impl CellList {
+    /// Calls `f(l, shift, min_image)` for the sorted slot l of every particle that forms a
+    /// pair with slot `k` (in cell `c`) counted once: the particles after k in its own cell
+    /// and every particle of the stencil's cells with a larger index than c. Over all k this
+    /// visits each pair of neighbouring particles exactly once, also on short periodic axes
+    /// where the stencil folds onto itself (its cells are distinct there).
+    #[inline]
+    fn for_each_forward<F: FnMut(usize, &Vec3, &[bool; 3])>(&self, c: usize, k: usize, mut f: F) {
+        let cx = c % self.n[0];
+        let cy = (c / self.n[0]) % self.n[1];
+        let cz = c / (self.n[0] * self.n[1]);
+        let (sx, mx) = self.axis_stencil(0, cx);
+        let (sy, my) = self.axis_stencil(1, cy);
+        let (sz, mz) = self.axis_stencil(2, cz);
+        for z in &sz[..mz] {
+            for y in &sy[..my] {
+                let row = (z.cell * self.n[1] + y.cell) * self.n[0];
+                for x in &sx[..mx] {
+                    let cell = row + x.cell;
+                    if cell < c {
+                        continue;
+                    }
+                    let from = if cell == c { k + 1 } else { self.start[cell] };
+                    let shift = Vec3::new(x.shift, y.shift, z.shift);
+                    let mi = [x.min_image, y.min_image, z.min_image];
+                    for l in from..self.start[cell + 1] {
+                        f(l, &shift, &mi);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Separation x_i − x_j of wrapped positions with the stencil's image shift (or the
 /// minimum image on short periodic axes). Exactly odd under i ↔ j.
 #[inline]
@@ -458,8 +494,10 @@ fn sorted_copies(cl: &CellList, space: &Space, x: &[Vec3], v: &[Vec3]) -> (Vec<V
 
 /// Adds the DPD forces of all pairs among `x` within r_c into `f` (`v` the velocities) and
 /// returns the number of interacting pairs (each counted once) and their conservative
-/// energy. Per-particle gather in parallel: deterministic and independent of thread count.
-/// Random samples use `key(seed, step, i, j, PAIR_STREAM)`.
+/// energy. Each pair is evaluated once (Newton's third law: +F on one, −F on the other),
+/// by tasks over fixed ranges of cells that run in parallel and are summed in cell order
+/// afterwards: deterministic and independent of the thread count. Random samples use
+/// `key(seed, step, i, j, PAIR_STREAM)`.
 #[allow(clippy::too_many_arguments)]
 pub fn add_pair_forces(params: &DpdParams, x: &[Vec3], v: &[Vec3], f: &mut [Vec3], space: &Space, seed: u64, step: u64, dt: f64) -> PairStats {
     assert_eq!(x.len(), v.len());
@@ -468,43 +506,67 @@ pub fn add_pair_forces(params: &DpdParams, x: &[Vec3], v: &[Vec3], f: &mut [Vec3
     let cl = CellList::new(x, space, params.rc);
     let (xs, vs) = sorted_copies(&cl, space, x, v);
     let len = space.lengths();
-    let per: Vec<(Vec3, usize, f64)> = (0..xs.len())
+    let cells = cl.start.len() - 1;
+    // Cells per task: about PARALLEL_CHUNK particles (fixed by the set, not the threads).
+    let per_task = (PARALLEL_CHUNK * cells).div_ceil(x.len().max(1)).clamp(1, cells);
+    let tasks: Vec<HalfStencilTask> = (0..cells.div_ceil(per_task))
         .into_par_iter()
-        .with_min_len(PARALLEL_CHUNK)
-        .map(|k| {
-            let i = cl.order[k];
-            let (xi, vi) = (xs[k], vs[k]);
-            let mut fi = Vec3::zeros();
-            let mut pairs = 0usize;
-            let mut energy = 0.0;
-            cl.for_each_in_stencil(cl.cell_of_sorted[k], |l, shift, mi| {
-                if l == k {
-                    return;
+        .map(|t| {
+            let (c0, c1) = (t * per_task, ((t + 1) * per_task).min(cells));
+            let (base, end) = (cl.start[c0], cl.start[c1]);
+            let mut task = HalfStencilTask { base, own: vec![Vec3::zeros(); end - base], others: Vec::new(), stats: PairStats::default() };
+            for c in c0..c1 {
+                for k in cl.start[c]..cl.start[c + 1] {
+                    let (xk, vk, i) = (xs[k], vs[k], cl.order[k]);
+                    let mut fk = Vec3::zeros();
+                    cl.for_each_forward(c, k, |l, shift, mi| {
+                        let dx = separation(&xk, &xs[l], shift, mi, &len);
+                        if dx.norm_squared() >= kernel.rc2 {
+                            return;
+                        }
+                        let theta = unit_uniform(key(seed, step, i, cl.order[l], PAIR_STREAM), 0);
+                        if let Some((fkl, e)) = kernel.force(&dx, &(vk - vs[l]), theta) {
+                            fk += fkl;
+                            task.stats.pairs += 1;
+                            task.stats.energy += e;
+                            if l < end {
+                                task.own[l - base] -= fkl;
+                            } else {
+                                task.others.push((l, fkl));
+                            }
+                        }
+                    });
+                    task.own[k - base] += fk;
                 }
-                let dx = separation(&xi, &xs[l], shift, mi, &len);
-                if dx.norm_squared() >= kernel.rc2 {
-                    return;
-                }
-                let j = cl.order[l];
-                let theta = unit_uniform(key(seed, step, i, j, PAIR_STREAM), 0);
-                if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
-                    fi += fij;
-                    if j > i {
-                        pairs += 1;
-                        energy += e;
-                    }
-                }
-            });
-            (fi, pairs, energy)
+            }
+            task
         })
         .collect();
+    let mut sorted = vec![Vec3::zeros(); x.len()];
     let mut stats = PairStats::default();
-    for (k, (fi, p, e)) in per.into_iter().enumerate() {
-        f[cl.order[k]] += fi;
-        stats.pairs += p;
-        stats.energy += e;
+    for task in tasks {
+        for (s, o) in sorted[task.base..].iter_mut().zip(&task.own) {
+            *s += o;
+        }
+        for (l, fkl) in task.others {
+            sorted[l] -= fkl;
+        }
+        stats.pairs += task.stats.pairs;
+        stats.energy += task.stats.energy;
+    }
+    for (k, fk) in sorted.into_iter().enumerate() {
+        f[cl.order[k]] += fk;
     }
     stats
+}
+
+/// What one task of [`add_pair_forces`] computed: the forces on its own particles (sorted
+/// slots from `base`), the reactions on particles of later cells, and its pairs.
+struct HalfStencilTask {
+    base: usize,
+    own: Vec<Vec3>,
+    others: Vec<(usize, Vec3)>,
+    stats: PairStats,
 }
 
 /// What one particle of set a gathers from set b: its force, every pair's (index in b,
