@@ -413,36 +413,37 @@ impl CellList {
     /// stencil of cell `c`, the image shift per axis and the per-axis minimum-image flags.
     #[inline]
     fn for_each_in_stencil<F: FnMut(usize, &Vec3, &[bool; 3])>(&self, c: usize, mut f: F) {
-        let cx = c % self.n[0];
-        let cy = (c / self.n[0]) % self.n[1];
-        let cz = c / (self.n[0] * self.n[1]);
-        let (sx, mx) = self.axis_stencil(0, cx);
-        let (sy, my) = self.axis_stencil(1, cy);
-        let (sz, mz) = self.axis_stencil(2, cz);
-        for z in &sz[..mz] {
-            for y in &sy[..my] {
-                let row = (z.cell * self.n[1] + y.cell) * self.n[0];
-                for x in &sx[..mx] {
-                    let cell = row + x.cell;
-                    let shift = Vec3::new(x.shift, y.shift, z.shift);
-                    let mi = [x.min_image, y.min_image, z.min_image];
-                    for k in self.start[cell]..self.start[cell + 1] {
-                        f(k, &shift, &mi);
-                    }
-                }
+        self.for_each_stencil_cell(c, |cell, shift, mi| {
+            for k in self.start[cell]..self.start[cell + 1] {
+                f(k, shift, mi);
             }
-        }
+        });
     }
-}
 
-impl CellList {
     /// Calls `f(l, shift, min_image)` for the sorted slot l of every particle that forms a
     /// pair with slot `k` (in cell `c`) counted once: the particles after k in its own cell
     /// and every particle of the stencil's cells with a larger index than c. Over all k this
     /// visits each pair of neighbouring particles exactly once, also on short periodic axes
     /// where the stencil folds onto itself (its cells are distinct there).
-    #[inline]
+    #[inline(always)]
     fn for_each_forward<F: FnMut(usize, &Vec3, &[bool; 3])>(&self, c: usize, k: usize, mut f: F) {
+        self.for_each_stencil_cell(c, |cell, shift, mi| {
+            if cell < c {
+                return;
+            }
+            let from = if cell == c { k + 1 } else { self.start[cell] };
+            for l in from..self.start[cell + 1] {
+                f(l, shift, mi);
+            }
+        });
+    }
+
+    /// Calls `f(cell, shift, min_image)` for each distinct cell of the stencil of cell `c`,
+    /// in a fixed order, with the image shift per axis and the per-axis minimum-image flags.
+    /// Always inlined: its callers' pair loops run inside its closure (the pair forces were
+    /// 30 % slower when the compiler kept it out of line).
+    #[inline(always)]
+    fn for_each_stencil_cell<F: FnMut(usize, &Vec3, &[bool; 3])>(&self, c: usize, mut f: F) {
         let cx = c % self.n[0];
         let cy = (c / self.n[0]) % self.n[1];
         let cz = c / (self.n[0] * self.n[1]);
@@ -453,16 +454,7 @@ impl CellList {
             for y in &sy[..my] {
                 let row = (z.cell * self.n[1] + y.cell) * self.n[0];
                 for x in &sx[..mx] {
-                    let cell = row + x.cell;
-                    if cell < c {
-                        continue;
-                    }
-                    let from = if cell == c { k + 1 } else { self.start[cell] };
-                    let shift = Vec3::new(x.shift, y.shift, z.shift);
-                    let mi = [x.min_image, y.min_image, z.min_image];
-                    for l in from..self.start[cell + 1] {
-                        f(l, &shift, &mi);
-                    }
+                    f(row + x.cell, &Vec3::new(x.shift, y.shift, z.shift), &[x.min_image, y.min_image, z.min_image]);
                 }
             }
         }
