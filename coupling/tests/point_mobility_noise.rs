@@ -24,12 +24,16 @@ use cell_proc::noise;
 use coupling::observe::Observer;
 use coupling::{derive, Derived};
 
-/// With both noises and a point mobility the membrane at rest stays at equilibrium: over
-/// 10 ms its mean W after 2 ms is within 0.03 µm of the canonical 4.121 µm (the IB-coupled
-/// cell under the same split and noises heats to 4.25 ± 0.12 µm and folds at 9.3 ms), no
-/// triangle falls below 0.9 of its area, and the volume holds to 1e-3.
+/// With both noises and a point mobility the membrane at rest stays at equilibrium over
+/// 10 ms. After 2 ms its mean energy above the rest shape is equipartition within 10 %,
+/// (3N − 7)/2 k_BT for N markers less the rigid motions and the volume mode the velocity may
+/// not carry (measured 1.05; with the point noise alone 0.41, the membrane noise alone 0.63,
+/// none 0: each source alone is cold, as the linear model says). Its mean W is within
+/// 0.03 µm of the canonical 4.121 µm (the IB-coupled cell under the same split and noises
+/// heats to 4.25 ± 0.12 µm and folds at 9.3 ms), no triangle falls below 0.9 of its area,
+/// and the volume holds to 1e-3.
 #[test]
-fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibrium() {
+fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_holds_equipartition() {
     let which = std::env::var("POINT_NOISE").unwrap_or_else(|_| "both".into());
     let safety: f64 = std::env::var("POINT_SAFETY").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
     let factor: f64 = std::env::var("POINT_MOBILITY").ok().and_then(|s| s.parse().ok()).unwrap_or(0.1);
@@ -48,8 +52,15 @@ fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibri
     let every = steps / 50;
     println!("noise {which}, dt = {dt:.3e} s, mu = {mu:.3e} m/(N s) ({factor} m), {steps} steps");
     let (mut widths, mut smallest_area, mut worst_volume) = (Vec::new(), f64::INFINITY, 0.0f64);
+    // The membrane energy above its rest value (the first evaluation, at the rest shape).
+    let (mut rest_energy, mut energy_sum, mut energy_samples) = (None, 0.0, 0usize);
     for step in 0..steps {
-        let (f, _) = membrane.forces_n();
+        let (f, energy) = membrane.forces_n();
+        let rest = *rest_energy.get_or_insert(energy);
+        if step as f64 * dt >= 2e-3 {
+            energy_sum += energy - rest;
+            energy_samples += 1;
+        }
         let u: Vec<[f64; 3]> = f
             .iter()
             .enumerate()
@@ -90,8 +101,12 @@ fn a_membrane_at_rest_under_a_point_mobility_with_both_noises_stays_at_equilibri
     let n = widths.len() as f64;
     let mean = widths.iter().sum::<f64>() / n;
     let sd = (widths.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let equipartition = (3.0 * membrane.marker_count() as f64 - 7.0) / 2.0;
+    let energy_kt = energy_sum / energy_samples as f64 / kt;
+    println!("energy above rest after 2 ms: {energy_kt:.1} k_BT against (3N − 7)/2 = {equipartition:.1}: {:.3}", energy_kt / equipartition);
     println!("W after 2 ms: {mean:.3} ± {sd:.3} µm (canonical 4.121 ± 0.011); smallest A/A0 {smallest_area:.3}; |ΔV/V0| ≤ {worst_volume:.1e}");
-    assert!((mean - 4.121).abs() < 0.03, "W {mean:.3} µm: the split heats (or cools) the membrane");
+    assert!((energy_kt / equipartition - 1.0).abs() < 0.1, "energy {energy_kt:.1} k_BT against {equipartition:.1}: the split heats or cools the membrane");
+    assert!((mean - 4.121).abs() < 0.03, "W {mean:.3} µm: the split heats the membrane's shape");
     assert!(smallest_area > 0.9, "a triangle fell to {smallest_area:.3} of its area");
     assert!(worst_volume < 1e-3, "volume error {worst_volume:.1e}");
 }
