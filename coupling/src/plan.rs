@@ -154,6 +154,11 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let friction = CYTOSOL_FRICTION_MOBILITY * grid_sphere;
     let membrane_viscosity = cp.membrane_viscosity.unwrap_or(true);
     membrane.enable_local_implicit(viscous, friction, membrane_viscosity);
+    if let Some(patches) = cp.viscous_patches {
+        // The coarse level sees the mean of the two viscosities (cell_proc::coupled::coarse_mobility).
+        let mu_eff = 0.5 * (1.0 + lambda) * mu;
+        membrane.enable_coarse_mobility(patches, mu_eff).map_err(|message| PlanError::Key { key: "coupling.viscous_patches", message })?;
+    }
     // Validation refuses "membrane" noise without the membrane viscosity it pairs with.
     if cp.thermal_noise.in_membrane() {
         membrane.enable_thermal_noise();

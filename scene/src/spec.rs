@@ -470,6 +470,10 @@ pub struct CouplingSpec {
     /// default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscous_mobility_factor: Option<f64>,
+    /// Patches of the two-level membrane viscosity's coarse mobility (docs/coupling.md,
+    /// "Two-level membrane viscosity"); absent: the local mobility alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscous_patches: Option<usize>,
     /// Viscous relaxation time t_ν = ρ_eff R_v²/μ_c of the DPD cytosol (`[cell.cytosol]`)
     /// in a coupled run, which sets its particle mass (the physical cytosol's is ≈ 1 µs,
     /// unaffordable; docs/coupling.md); default 0.2 ms. Only with an enabled cytosol.

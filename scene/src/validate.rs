@@ -297,6 +297,13 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     if let Some(f) = cp.viscous_mobility_factor {
         c.range("coupling.viscous_mobility_factor", f, 1e-3, 1e3, "a factor in [0.001, 1000]")?;
     }
+    if let Some(p) = cp.viscous_patches {
+        let accepted = "an integer from 2 to cell.vertices, with coupling.membrane_viscosity = true and no enabled [cell.cytosol] (the two-level step relaxes the membrane viscosity alone)";
+        let cytosol = cell.cytosol.as_ref().is_some_and(|cy| cy.enabled);
+        if p < 2 || p > cell.vertices || cp.membrane_viscosity == Some(false) || cytosol {
+            return Err(SceneError::invalid(path, "coupling.viscous_patches", p, accepted));
+        }
+    }
     if let Some(mu) = cp.interior_viscosity {
         c.positive_q("coupling.interior_viscosity", mu)?;
         if fluid.backend == crate::FluidBackend::Channel {

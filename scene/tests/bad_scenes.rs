@@ -221,3 +221,24 @@ fn thermal_noise_needs_the_membrane_viscosity() {
     let e = error_of(&coupled, &["coupling.thermal_noise=both", "fluid.backend=channel"]);
     assert!(e.contains("coupling.thermal_noise") && e.contains("\"both\"") && e.contains("periodic-channel"), "{e}");
 }
+
+/// The two-level membrane viscosity's patch count: from 2 to the vertex count, with the
+/// membrane viscosity on and no cytosol; each refusal names the key, the value and what is
+/// accepted.
+#[test]
+fn viscous_patches_are_an_integer_up_to_the_vertices_with_the_membrane_viscosity() {
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs");
+    let coupled = std::fs::read_to_string(dir.join("coupled/rbc-periodic-channel1-U3.toml")).unwrap();
+    assert!(scene::parse_scene(&coupled, Path::new("ok.toml"), &["coupling.viscous_patches=64".into()]).is_ok());
+    for bad in [
+        vec!["coupling.viscous_patches=1"],
+        vec!["coupling.viscous_patches=501"],
+        vec!["coupling.viscous_patches=64", "coupling.membrane_viscosity=false"],
+        vec!["coupling.viscous_patches=64", "cell.cytosol.enabled=true"],
+    ] {
+        let e = error_of(&coupled, &bad);
+        assert!(e.contains("bad.toml") && e.contains("coupling.viscous_patches") && e.contains("an integer from 2 to cell.vertices"), "{bad:?}: {e}");
+    }
+    let e = error_of(&coupled, &["coupling.viscous_patches=-3"]);
+    assert!(e.contains("coupling.viscous_patches"), "{e}");
+}

@@ -38,6 +38,20 @@
 //! the grid spacing, 1/(6πμh), above a kernel's self-mobility: the split's analogue of
 //! taking ν_ref ≥ max ν (over-damping the local part is the stable side).
 //!
+//! # Two levels (`coupling.viscous_patches`, experimental)
+//! The split is stable for a mode when (M_k − 2m) K_k < 1. The cell-scale shape modes have a
+//! plasma mobility M_k far above the local m and M_k K_k ≈ Bq ≈ 5: they are outside the
+//! bound, held only by the plasma's inertia, and thermal noise heats them
+//! (docs/notes/2026-12-23-coupled-noise-both.md). With
+//! [`CoupledMembrane::enable_coarse_mobility`] the implicit part is M_a = m I + B W Bᵀ, the
+//! local mobility plus an approximate plasma mobility of patches of vertices
+//! ([`coarse_mobility`]): (I + M_a K) V = U + M_a K Vⁿ⁻¹, solved as the SPD system
+//! (M_a⁻¹ + K) V = M_a⁻¹ U + K Vⁿ⁻¹ by CG preconditioned with M_a. The steady state is still
+//! V = U. With M_a equal to the plasma's mobility this is the exact implicit step, and a
+//! membrane under a known Rotne–Prager mobility then samples equilibrium with both noises
+//! (`coupling/tests/point_mobility_noise.rs`); the patch approximation of M_a runs hot
+//! (docs/notes/2026-12-23-two-level-viscosity.md). Not with a DPD cytosol.
+//!
 //! # The local correction carries no volume flux
 //! The correction V − U of the local solve (membrane viscosity and the cytosol's friction)
 //! stands for internal forces of the cell that, in the exact IB step, would move the
@@ -58,7 +72,9 @@ use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
 use crate::solver::{CellSolver, CellState, Counters, Instability};
 
+pub mod coarse_mobility;
 pub mod cytosol;
+use coarse_mobility::CoarseMobility;
 use cytosol::{CoupledCytosol, CytosolSnapshot};
 
 /// Everything of a [`CoupledMembrane`] that changes during a run (model units): the
@@ -157,6 +173,9 @@ struct ViscousCoupling {
     cg: krylov::ConjugateGradient<Vec<Vec3>>,
     /// Largest CG iteration count so far.
     max_iterations: usize,
+    /// The coarse level of the two-level step (module docs, "Two levels"), if enabled:
+    /// the membrane viscosity relaxed with M_a = m I + B W Bᵀ instead of m I.
+    coarse: Option<CoarseMobility>,
 }
 
 /// Coupled steps between two containment checks of the cytosol (every particle against
@@ -201,10 +220,77 @@ impl krylov::LinearOperator<Vec<Vec3>> for ViscousOperator<'_> {
     }
 }
 
+/// The two-level operator `V ↦ (M_a⁻¹ + K) V` (SPD), preconditioned by M_a.
+struct TwoLevelOperator<'a> {
+    term: &'a MembraneViscosity,
+    coarse: &'a CoarseMobility,
+    x: &'a [Vec3],
+}
+
+impl TwoLevelOperator<'_> {
+    /// out = K v (= −F^D(v)).
+    fn apply_k(&self, v: &[Vec3], out: &mut [Vec3]) {
+        out.iter_mut().for_each(|o| *o = Vec3::zeros());
+        self.term.add_forces(self.x, v, out, 0, 0, 0.0);
+        out.iter_mut().for_each(|o| *o = -*o);
+    }
+}
+
+impl krylov::LinearOperator<Vec<Vec3>> for TwoLevelOperator<'_> {
+    fn apply(&mut self, v: &Vec<Vec3>, out: &mut Vec<Vec3>) {
+        self.apply_k(v, out);
+        let mut inv = vec![Vec3::zeros(); v.len()];
+        self.coarse.apply_inverse(v, &mut inv);
+        out.iter_mut().zip(&inv).for_each(|(o, i)| *o += i);
+    }
+}
+
+/// z = M_a r.
+struct TwoLevelPreconditioner<'a>(&'a CoarseMobility);
+
+impl krylov::Preconditioner<Vec<Vec3>> for TwoLevelPreconditioner<'_> {
+    fn precondition(&mut self, r: &Vec<Vec3>, z: &mut Vec<Vec3>) {
+        self.0.apply(r, z);
+    }
+}
+
 impl ViscousCoupling {
+    /// The two-level step (module docs, "Two levels"): (I + M_a K) V = U + M_a K Vⁿ⁻¹,
+    /// solved as (M_a⁻¹ + K) V = M_a⁻¹ U + K Vⁿ⁻¹ by CG preconditioned with M_a, from
+    /// Vⁿ⁻¹; stops at a relative residual [`VISCOUS_TOLERANCE`] of that right-hand side.
+    fn solve_two_level(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<Vec<Vec3>, Instability> {
+        let (Some(term), Some(coarse)) = (self.term.as_ref(), self.coarse.as_mut()) else { unreachable!("two-level step without its terms") };
+        if !coarse.refresh(x) {
+            return Err(Instability::ViscousSolve { residual: f64::NAN, iterations: 0, step });
+        }
+        let coarse = &*coarse;
+        let mut op = TwoLevelOperator { term, coarse, x };
+        let n = u.len();
+        let mut inv_u = vec![Vec3::zeros(); n];
+        coarse.apply_inverse(u, &mut inv_u);
+        let mut k_prev = vec![Vec3::zeros(); n];
+        op.apply_k(&self.velocity, &mut k_prev);
+        let b_norm = inv_u.iter().zip(&k_prev).map(|(a, b)| (a + b).norm_squared()).sum::<f64>().sqrt();
+        // From Vⁿ⁻¹ the residual is M_a⁻¹ (U − Vⁿ⁻¹).
+        let diff: Vec<Vec3> = u.iter().zip(&self.velocity).map(|(u, v)| u - v).collect();
+        coarse.apply_inverse(&diff, self.cg.residual_mut());
+        let mut v = self.velocity.clone();
+        let options = krylov::CgOptions { tolerance: VISCOUS_TOLERANCE, max_iterations: VISCOUS_MAX_ITERATIONS };
+        match self.cg.solve(&mut op, &mut TwoLevelPreconditioner(coarse), &mut v, b_norm, &options) {
+            Ok(stats) => {
+                self.max_iterations = self.max_iterations.max(stats.iterations);
+                Ok(v)
+            }
+            Err(e) => Err(Instability::ViscousSolve { residual: e.relative_residual(), iterations: e.iterations(), step }),
+        }
+    }
+
     /// Solves (I + A) V = U + A Vⁿ⁻¹ for V by CG ([`krylov`]) from Vⁿ⁻¹; stops at a
     /// relative residual [`VISCOUS_TOLERANCE`] of ‖U + A Vⁿ⁻¹‖.
     fn solve(&mut self, x: &[Vec3], u: &[Vec3], step: u64) -> Result<Vec<Vec3>, Instability> {
+        if self.coarse.is_some() {
+            return self.solve_two_level(x, u, step);
+        }
         let mut op =
             ViscousOperator { term: self.term.as_ref(), friction: &self.friction, mobility: self.mobility, friction_mobility: self.friction_mobility, x };
         let cg = &mut self.cg;
@@ -367,7 +453,53 @@ impl CoupledMembrane {
             velocity: vec![Vec3::zeros(); nv],
             cg: krylov::ConjugateGradient::new(vec![Vec3::zeros(); nv]),
             max_iterations: 0,
+            coarse: None,
         });
+    }
+
+    /// Makes the membrane viscosity's implicit step two-level (module docs, "Two
+    /// levels"): the local mobility plus the coarse mobility of `patches` patches in a
+    /// fluid of viscosity `mu_eff_pa_s` (Pa s; (μ_o + μ_i)/2). Needs the membrane viscosity
+    /// on ([`Self::enable_local_implicit`] first) and no cytosol; the error says which.
+    pub fn enable_coarse_mobility(&mut self, patches: usize, mu_eff_pa_s: f64) -> Result<(), String> {
+        if self.cytosol.is_some() {
+            return Err("the two-level membrane viscosity is not available with a DPD cytosol (its friction has its own mobility)".into());
+        }
+        let m = &self.solver.model;
+        let units = m.units;
+        let (rest, area) = (m.mesh.vertices.clone(), m.membrane.a0);
+        let Some(vc) = self.viscous.as_mut().filter(|vc| vc.term.is_some()) else {
+            return Err("the two-level step needs the membrane viscosity in the coupled force".into());
+        };
+        if patches < 2 || patches > rest.len() {
+            return Err(format!("{patches} patches for {} vertices; accepted: 2 to the vertex count", rest.len()));
+        }
+        // 1/μ in model units: a mobility geometry factor (1/length, model) times this is
+        // velocity/force in model units.
+        let inverse_viscosity = units.force_n * units.time_s / (units.length_m * units.length_m * mu_eff_pa_s);
+        vc.coarse = Some(CoarseMobility::new(&rest, area, patches, inverse_viscosity, vc.mobility));
+        Ok(())
+    }
+
+    /// Makes the membrane viscosity's implicit step use the given mobility `coarse` (model
+    /// units; e.g. [`CoarseMobility::frozen`]), for checks of the split. The same
+    /// conditions as [`Self::enable_coarse_mobility`].
+    pub fn set_coarse_mobility(&mut self, coarse: CoarseMobility) -> Result<(), String> {
+        if self.cytosol.is_some() {
+            return Err("the two-level membrane viscosity is not available with a DPD cytosol".into());
+        }
+        match self.viscous.as_mut().filter(|vc| vc.term.is_some()) {
+            Some(vc) => {
+                vc.coarse = Some(coarse);
+                Ok(())
+            }
+            None => Err("the two-level step needs the membrane viscosity in the coupled force".into()),
+        }
+    }
+
+    /// The coarse level of the two-level step, if enabled.
+    pub fn coarse_mobility(&self) -> Option<&CoarseMobility> {
+        self.viscous.as_ref().and_then(|vc| vc.coarse.as_ref())
     }
 
     /// Pairs the coupled membrane viscosity with its thermal random force at the model's

@@ -75,19 +75,17 @@ fn inclusion(n: usize, side: f64, a: f64, lambda: f64, wall: f64) -> (f64, f64) 
     (strain / count as f64 / (0.5 * shear_rate), rotation / count as f64 / (0.5 * shear_rate))
 }
 
-/// λ = 0.2 and 5 (the paper's contrast) on two grids, a sphere of a = L/8: the interior
-/// strain rate against 5/(2λ + 3) of the applied one, and the interior rotation against
-/// the applied vorticity. Tolerance 3 % on the fine grid (a = 8h) for the strain, the error
-/// not larger than on the coarse grid (a = 4h); 1 % for the rotation. The finite box (volume
-/// fraction 0.8 %, walls 4a away) shifts the reference by O(1 %).
 /// λ = 5 (the paper's contrast) and λ = 0.2, a sphere of radius a = 4h in boxes of side
 /// L = 8a and 16a: the interior strain rate against 5/(2λ + 3) of the applied one, and
 /// the interior rotation against the applied vorticity (within 1 %).
 /// - λ = 5: the error falls with the box (the images and walls: 1.0 % at L = 8a, 0.0 % at
 ///   16a, measured); asserted: below 0.5 % at L = 16a and smaller than at 8a.
-/// - λ = 0.2: 2.5 % below the theory at L = 16a (3.1 % at 8a; 3.7 % at a = 8h, L = 8a: it
-///   does not fall with h). Unexplained, likely the arithmetic edge average at the interface
-///   weighting the outer viscosity; a regression guard (< 4 %), not a validation.
+/// - λ = 0.2: 2.5 % below the theory at L = 16a; a regression guard (< 4 %), not a
+///   validation. Not the box (L = 8a, 16a, 32a: −3.1, −2.5, −2.4 %), not the edge mean
+///   (harmonic −3.4 % against arithmetic −3.7 % at a = 8h, L = 8a), not the resolution
+///   (a = 8h is no closer than 4h); the interior strain is not uniform (−6.2 % within 0.3a
+///   against −2.4 % within 0.6a at L = 32a), where the theory's is
+///   (docs/notes/2026-12-23-two-level-viscosity.md, "Eshelby at λ = 0.2").
 #[test]
 fn a_viscous_sphere_in_the_shear_box_deforms_at_eshelbys_rate() {
     let (side, wall) = (16e-6, 1e-5);
