@@ -11,6 +11,12 @@
 //!    the finest run, with wall times; the velocity errors also go to
 //!    `RBC_BENCH_OUT/work_precision.csv` (default: the working directory) for `rbc plot`.
 //!
+//! 3. **Cost slopes** (`RBC_BENCH_SLOPES=1`): the wall per coupled step against the grid's
+//!    cells (Nv = 1000; five grids of the croissant's box, in process, from the difference of
+//!    a 10-step and a 40-step run so that the set-up drops out), and the cell side's wall per
+//!    step against Nv (500 to 4000: `forces_n` + `advance` in a shear flow u = γ̇ z x̂ of
+//!    600 1/s, the membrane viscosity's solve included), each with its log–log exponent.
+//!
 //! Run: `cargo bench -p rbc --bench coupled_bench` (build the binaries first:
 //! `cargo build --release`). Figures: docs/coupling.md.
 
@@ -123,9 +129,86 @@ fn ladder(path: &Path) {
     }
 }
 
+/// Least-squares slope of ln y against ln x.
+fn loglog_slope(x: &[f64], y: &[f64]) -> f64 {
+    let (lx, ly): (Vec<f64>, Vec<f64>) = (x.iter().map(|v| v.ln()).collect(), y.iter().map(|v| v.ln()).collect());
+    let n = lx.len() as f64;
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Wall (s) of an in-process run of `steps` coupled steps of the scene with `sets`.
+fn wall_of_steps(path: &Path, sets: &[String], steps: u64) -> f64 {
+    let dt = coupling::derive(&load(path, sets)).unwrap().plan.dt_s;
+    let mut sets = sets.to_vec();
+    sets.push(format!("fluid.duration={:e} s", dt * steps as f64));
+    let t = Instant::now();
+    let run = run_in_process(&load(path, &sets), path).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    run.outcome.as_ref().unwrap();
+    assert_eq!(run.plan.steps, steps, "the duration rounds to the asked steps");
+    wall
+}
+
+fn slopes(path: &Path) {
+    let base = vec!["fluid.inflow.relax_time=0 ms".to_string(), "fluid.inflow.ramp_time=1 ms".to_string()];
+    println!("| grid | cells | wall per coupled step (ms) | per cell (ns) |");
+    println!("|---|---|---|---|");
+    let (mut cells, mut per_step) = (Vec::new(), Vec::new());
+    for grid in [[48, 24, 20], [72, 36, 30], [96, 48, 40], [120, 60, 50], [144, 72, 60]] {
+        let mut sets = base.clone();
+        sets.push(format!("fluid.cells=[{}, {}, {}]", grid[0], grid[1], grid[2]));
+        let (short, long) = (wall_of_steps(path, &sets, 10), wall_of_steps(path, &sets, 40));
+        let n = (grid[0] * grid[1] * grid[2]) as f64;
+        let step = (long - short) / 30.0;
+        println!("| {grid:?} | {n} | {:.2} | {:.1} |", step * 1e3, step / n * 1e9);
+        cells.push(n);
+        per_step.push(step);
+    }
+    println!("wall per step against cells: exponent {:.3} (N log N over this range: {:.3})", loglog_slope(&cells, &per_step), {
+        let nlogn: Vec<f64> = cells.iter().map(|n| n * n.ln()).collect();
+        loglog_slope(&cells, &nlogn)
+    });
+    println!("| Nv | cell side per step (ms) | viscous CG iterations (max) |");
+    println!("|---|---|---|");
+    let (mut nvs, mut cell_step) = (Vec::new(), Vec::new());
+    for nv in [500usize, 1000, 2000, 4000] {
+        let mut sets = base.clone();
+        sets.push(format!("cell.vertices={nv}"));
+        let scene = load(path, &sets);
+        let coupling::Derived { plan, mut membrane } = coupling::derive(&scene).unwrap();
+        let centre = membrane.summary().centroid_m;
+        let shear = 600.0;
+        let step = |m: &mut cell_proc::coupled::CoupledMembrane| {
+            let _ = m.forces_n();
+            let u: Vec<[f64; 3]> = m.positions_m().iter().map(|x| [shear * (x[2] - centre[2]), 0.0, 0.0]).collect();
+            m.advance(&u, plan.dt_s).unwrap();
+        };
+        for _ in 0..5 {
+            step(&mut membrane);
+        }
+        let steps = 40;
+        let t = Instant::now();
+        for _ in 0..steps {
+            step(&mut membrane);
+        }
+        let wall = t.elapsed().as_secs_f64() / steps as f64;
+        println!("| {nv} | {:.2} | {} |", wall * 1e3, membrane.max_viscous_iterations());
+        nvs.push(nv as f64);
+        cell_step.push(wall);
+    }
+    println!("cell side per step against Nv: exponent {:.3}", loglog_slope(&nvs, &cell_step));
+}
+
 fn main() {
     let path = repo().join("configs/paper/croissant-I0U3r1-ci.toml");
     if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    if std::env::var("RBC_BENCH_SLOPES").is_ok_and(|v| v == "1") {
+        slopes(&path);
         return;
     }
     overhead(&path);
