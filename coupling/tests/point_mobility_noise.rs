@@ -27,10 +27,10 @@
 
 use std::path::PathBuf;
 
-use cell_proc::coupled::coarse_mobility::CoarseMobility;
+use cell_proc::coupled::coarse_mobility::{rpy_tensor, CoarseMobility};
 use cell_proc::coupled::{remove_volume_flux, CoupledMembrane};
 use cell_proc::geometry::Vec3;
-use nalgebra::{DMatrix, DVector, Matrix3};
+use nalgebra::{DMatrix, DVector};
 
 use cell_proc::noise;
 use coupling::observe::Observer;
@@ -55,22 +55,6 @@ struct AtRest {
     worst_volume: f64,
 }
 
-/// The RPY tensor of two spheres of radius `a` at separation `r` in viscosity `mu`.
-fn rpy(r: &Vec3, a: f64, mu: f64) -> Matrix3<f64> {
-    let pi = std::f64::consts::PI;
-    let (d, id) = (r.norm(), Matrix3::identity());
-    if d == 0.0 {
-        return id / (6.0 * pi * mu * a);
-    }
-    let rr = (r / d) * (r / d).transpose();
-    if d >= 2.0 * a {
-        let s = a * a / (d * d);
-        ((1.0 + 2.0 * s / 3.0) * id + (1.0 - 2.0 * s) * rr) / (8.0 * pi * mu * d)
-    } else {
-        ((1.0 - 9.0 * d / (32.0 * a)) * id + (3.0 * d / (32.0 * a)) * rr) / (6.0 * pi * mu * a)
-    }
-}
-
 /// The dense RPY mobility (m/(N s)) among the markers of `membrane`, radius a such that
 /// the self-mobility is `mu_self`.
 fn rpy_mobility(membrane: &CoupledMembrane, mu_plasma: f64, mu_self: f64) -> DMatrix<f64> {
@@ -80,7 +64,7 @@ fn rpy_mobility(membrane: &CoupledMembrane, mu_plasma: f64, mu_self: f64) -> DMa
     let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
     for i in 0..n {
         for j in 0..n {
-            let b = rpy(&(x[i] - x[j]), a, mu_plasma);
+            let b = rpy_tensor(&(x[i] - x[j]), a) / mu_plasma;
             m.view_mut((3 * i, 3 * j), (3, 3)).copy_from(&b);
         }
     }

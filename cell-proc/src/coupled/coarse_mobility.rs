@@ -131,10 +131,9 @@ impl CoarseMobility {
         }
         centres.iter_mut().zip(&self.counts).for_each(|(c, n)| *c /= *n);
         let a = self.radius;
-        let pi = std::f64::consts::PI;
         for p in 0..np {
             for q in 0..=p {
-                let block = rpy(&(centres[p] - centres[q]), a, pi) * self.inverse_viscosity;
+                let block = rpy_tensor(&(centres[p] - centres[q]), a) * self.inverse_viscosity;
                 for r in 0..3 {
                     for c in 0..3 {
                         self.w[(3 * p + r, 3 * q + c)] = block[(r, c)];
@@ -195,8 +194,9 @@ impl CoarseMobility {
 }
 
 /// The Rotne–Prager–Yamakawa tensor of two spheres of radius `a` at separation `r`, times
-/// the viscosity: 1/(6π a) I on the diagonal, the overlapping form for |r| < 2a.
-fn rpy(r: &Vec3, a: f64, pi: f64) -> nalgebra::Matrix3<f64> {
+/// the viscosity: 1/(6π a) I at r = 0, the overlapping form for |r| < 2a.
+pub fn rpy_tensor(r: &Vec3, a: f64) -> nalgebra::Matrix3<f64> {
+    let pi = std::f64::consts::PI;
     let d = r.norm();
     let id = nalgebra::Matrix3::identity();
     if d == 0.0 {
