@@ -79,6 +79,22 @@ fn a_coupled_run_with_contrast_cytosol_and_both_noises_continued_from_its_state_
     assert!(straight.1 == continued.1, "fluid state differs");
 }
 
+/// The two-level membrane viscosity (`coupling.viscous_patches`) keeps no state beyond the
+/// positions (its coarse mobility is rebuilt from them every step), so a continued run ends
+/// bit-identical too; and the patches change the run (the step is taken).
+#[test]
+fn a_coupled_run_with_the_two_level_viscosity_and_noise_continued_from_its_state_is_bit_identical() {
+    let overrides = ["fluid.duration=0.06 ms", "coupling.viscous_patches=32", "coupling.thermal_noise=both"];
+    let scene = scene::load_scene(&scene_path(), &overrides.map(String::from)).unwrap();
+    assert!(derive(&scene).unwrap().membrane.coarse_mobility().is_some_and(|c| c.patches() == 32), "the case must have the two-level step");
+    let (straight, continued, at_split) = straight_and_continued(&overrides);
+    assert_ne!(straight, at_split, "the second half must change the state");
+    assert!(straight.0 == continued.0, "membrane state differs");
+    assert!(straight.1 == continued.1, "fluid state differs");
+    let (local, _, _) = straight_and_continued(&overrides[..1].iter().chain(&overrides[2..]).copied().collect::<Vec<_>>());
+    assert_ne!(local.0, straight.0, "the patches must change the membrane's course");
+}
+
 #[test]
 fn a_state_of_another_scene_is_refused_naming_what_differs() {
     let path = scene_path();

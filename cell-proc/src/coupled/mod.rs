@@ -196,14 +196,20 @@ struct ViscousOperator<'a> {
     x: &'a [Vec3],
 }
 
+/// out = scale · K v = −scale · F^D(v), the membrane viscosity's dissipative force (noise
+/// off) at the positions `x`.
+fn scaled_k(term: &MembraneViscosity, x: &[Vec3], v: &[Vec3], out: &mut [Vec3], scale: f64) {
+    out.iter_mut().for_each(|o| *o = Vec3::zeros());
+    term.add_forces(x, v, out, 0, 0, 0.0);
+    out.iter_mut().for_each(|o| *o *= -scale);
+}
+
 impl ViscousOperator<'_> {
     /// out = A v = m K v + m_Γ Γ v (K v = −F^D(v)).
     fn apply_a(&self, v: &[Vec3], out: &mut [Vec3]) {
-        out.iter_mut().for_each(|o| *o = Vec3::zeros());
-        if let Some(term) = self.term {
-            term.add_forces(self.x, v, out, 0, 0, 0.0);
-            let m = self.mobility;
-            out.iter_mut().for_each(|o| *o *= -m);
+        match self.term {
+            Some(term) => scaled_k(term, self.x, v, out, self.mobility),
+            None => out.iter_mut().for_each(|o| *o = Vec3::zeros()),
         }
         for ((o, g), v) in out.iter_mut().zip(self.friction).zip(v) {
             *o += g * v * self.friction_mobility;
@@ -225,23 +231,15 @@ struct TwoLevelOperator<'a> {
     term: &'a MembraneViscosity,
     coarse: &'a CoarseMobility,
     x: &'a [Vec3],
-}
-
-impl TwoLevelOperator<'_> {
-    /// out = K v (= −F^D(v)).
-    fn apply_k(&self, v: &[Vec3], out: &mut [Vec3]) {
-        out.iter_mut().for_each(|o| *o = Vec3::zeros());
-        self.term.add_forces(self.x, v, out, 0, 0, 0.0);
-        out.iter_mut().for_each(|o| *o = -*o);
-    }
+    /// M_a⁻¹ v of the current application (reused across CG iterations).
+    inverse: Vec<Vec3>,
 }
 
 impl krylov::LinearOperator<Vec<Vec3>> for TwoLevelOperator<'_> {
     fn apply(&mut self, v: &Vec<Vec3>, out: &mut Vec<Vec3>) {
-        self.apply_k(v, out);
-        let mut inv = vec![Vec3::zeros(); v.len()];
-        self.coarse.apply_inverse(v, &mut inv);
-        out.iter_mut().zip(&inv).for_each(|(o, i)| *o += i);
+        scaled_k(self.term, self.x, v, out, 1.0);
+        self.coarse.apply_inverse(v, &mut self.inverse);
+        out.iter_mut().zip(&self.inverse).for_each(|(o, i)| *o += i);
     }
 }
 
@@ -264,12 +262,12 @@ impl ViscousCoupling {
             return Err(Instability::ViscousSolve { residual: f64::NAN, iterations: 0, step });
         }
         let coarse = &*coarse;
-        let mut op = TwoLevelOperator { term, coarse, x };
         let n = u.len();
+        let mut op = TwoLevelOperator { term, coarse, x, inverse: vec![Vec3::zeros(); n] };
         let mut inv_u = vec![Vec3::zeros(); n];
         coarse.apply_inverse(u, &mut inv_u);
         let mut k_prev = vec![Vec3::zeros(); n];
-        op.apply_k(&self.velocity, &mut k_prev);
+        scaled_k(term, x, &self.velocity, &mut k_prev, 1.0);
         let b_norm = inv_u.iter().zip(&k_prev).map(|(a, b)| (a + b).norm_squared()).sum::<f64>().sqrt();
         // From Vⁿ⁻¹ the residual is M_a⁻¹ (U − Vⁿ⁻¹).
         let diff: Vec<Vec3> = u.iter().zip(&self.velocity).map(|(u, v)| u - v).collect();
@@ -462,23 +460,19 @@ impl CoupledMembrane {
     /// fluid of viscosity `mu_eff_pa_s` (Pa s; (μ_o + μ_i)/2). Needs the membrane viscosity
     /// on ([`Self::enable_local_implicit`] first) and no cytosol; the error says which.
     pub fn enable_coarse_mobility(&mut self, patches: usize, mu_eff_pa_s: f64) -> Result<(), String> {
-        if self.cytosol.is_some() {
-            return Err("the two-level membrane viscosity is not available with a DPD cytosol (its friction has its own mobility)".into());
-        }
         let m = &self.solver.model;
-        let units = m.units;
-        let (rest, area) = (m.mesh.vertices.clone(), m.membrane.a0);
-        let Some(vc) = self.viscous.as_mut().filter(|vc| vc.term.is_some()) else {
-            return Err("the two-level step needs the membrane viscosity in the coupled force".into());
-        };
+        let (units, rest) = (m.units, &m.mesh.vertices);
         if patches < 2 || patches > rest.len() {
             return Err(format!("{patches} patches for {} vertices; accepted: 2 to the vertex count", rest.len()));
         }
+        let Some(local) = self.viscous.as_ref().filter(|vc| vc.term.is_some()).map(|vc| vc.mobility) else {
+            return Err("the two-level step needs the membrane viscosity in the coupled force".into());
+        };
         // 1/μ in model units: a mobility geometry factor (1/length, model) times this is
         // velocity/force in model units.
         let inverse_viscosity = units.force_n * units.time_s / (units.length_m * units.length_m * mu_eff_pa_s);
-        vc.coarse = Some(CoarseMobility::new(&rest, area, patches, inverse_viscosity, vc.mobility));
-        Ok(())
+        let coarse = CoarseMobility::new(rest, m.membrane.a0, patches, inverse_viscosity, local);
+        self.set_coarse_mobility(coarse)
     }
 
     /// Makes the membrane viscosity's implicit step use the given mobility `coarse` (model
@@ -486,7 +480,7 @@ impl CoupledMembrane {
     /// conditions as [`Self::enable_coarse_mobility`].
     pub fn set_coarse_mobility(&mut self, coarse: CoarseMobility) -> Result<(), String> {
         if self.cytosol.is_some() {
-            return Err("the two-level membrane viscosity is not available with a DPD cytosol".into());
+            return Err("the two-level membrane viscosity is not available with a DPD cytosol (its friction has its own mobility)".into());
         }
         match self.viscous.as_mut().filter(|vc| vc.term.is_some()) {
             Some(vc) => {
