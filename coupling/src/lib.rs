@@ -44,7 +44,7 @@ pub struct InProcessRun {
 /// same plan, the same loop and the same bits as `rbc run` across two processes; the
 /// overhead baseline of the transport and the runner of benchmarks.
 pub fn run_in_process(scene: &scene::Scene, scene_path: &Path) -> Result<InProcessRun, PlanError> {
-    let Derived { plan, mut membrane } = derive(scene)?;
+    let Derived { plan, mut membrane } = derive(scene, scene_path)?;
     let mut fluid = plan.plasma(scene, scene_path)?;
     let outcome = step::run_cell_side(&mut step::InProcess { fluid: &mut fluid }, &mut membrane, plan.dt_s, 0..plan.steps, |_, _, _| {});
     Ok(InProcessRun { stats: fluid.stats, plan, membrane, outcome })

@@ -6,9 +6,10 @@
 //! The plan fixes:
 //! - the interface: the scene's membrane mesh (marker count, triangles) placed at
 //!   [`initial_centroid_m`];
-//! - Δt and why: the smaller of `coupling.safety` × the membrane's explicit-coupling
-//!   estimate ([`CoupledMembrane::stable_step_s`], NUMERICS §3, at the grid's viscosity
-//!   ratio) and `fluid.time_step` (the plasma's largest step) — [`StepLimit`];
+//! - Δt and why, the step rule: the smallest of `coupling.safety` × the membrane's
+//!   explicit-coupling estimate ([`CoupledMembrane::stable_step_s`], NUMERICS §3, at the
+//!   grid's viscosity ratio), `coupling.strain_per_step` over the drive's peak shear rate
+//!   (the flow's limit) and `fluid.time_step` (the plasma's largest step) — [`StepLimit`];
 //! - the number of steps ([`scene::steps_for`] of `fluid.duration`);
 //! - the IB kernel, the local mobilities of the semi-implicit membrane viscosity and of
 //!   the DPD cytosol's friction, and the viscosity contrast;
@@ -54,6 +55,8 @@ pub enum PlanError {
 pub enum StepLimit {
     /// `coupling.safety` × the membrane's explicit-coupling estimate (the cell side).
     Cell,
+    /// `coupling.strain_per_step` over the drive's peak shear rate (the flow).
+    Flow,
     /// `fluid.time_step` (the plasma's largest step).
     Fluid,
 }
@@ -63,6 +66,7 @@ impl StepLimit {
     pub fn name(self) -> &'static str {
         match self {
             StepLimit::Cell => "cell",
+            StepLimit::Flow => "flow",
             StepLimit::Fluid => "fluid",
         }
     }
@@ -87,6 +91,12 @@ pub struct CouplingPlan {
     pub cell_max_dt_s: f64,
     /// `fluid.time_step` (s): the plasma's largest step.
     pub fluid_max_dt_s: f64,
+    /// `coupling.strain_per_step` ([`DEFAULT_STRAIN_PER_STEP`] when the scene does not set it).
+    pub strain_per_step: f64,
+    /// The drive's peak shear rate γ̇ (1/s, [`fluid_proc::scene_run::Drive::peak_shear_rate`]).
+    pub peak_shear_rate_1_s: f64,
+    /// `strain_per_step`/γ̇ (s): the flow's largest step (infinite without flow).
+    pub flow_max_dt_s: f64,
     /// Steps of the run ([`scene::steps_for`] of `fluid.duration` and Δt).
     pub steps: u64,
     /// The IB kernel.
@@ -126,12 +136,31 @@ pub(crate) fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSp
     }
 }
 
-/// `coupling.safety` of a scene that does not set it: the cell's largest step is half its
-/// explicit-coupling estimate (NUMERICS.md §3).
-pub const DEFAULT_SAFETY: f64 = 0.5;
+/// `coupling.safety` of a scene that does not set it, the step rule: the cell's largest
+/// step is 4× its explicit-coupling estimate (NUMERICS.md §3). Measured (docs/notes/
+/// 2026-12-24-step-rule.md): the flows of the paper's scenes are stable to at least 8× (the
+/// slipper at U4 and the I1 pilot fail at 16×, the I4 pilot and the croissant hold 16× and
+/// more), so 4 keeps a margin of 2. The error of this first-order step at 4× is no larger
+/// than the spatial error of the one resolution (Nv = 1000, h = 1/3 µm) on the I4 pilot's
+/// centroid and lengths after a period (0.3–1× of it), at an eighth of the default 0.5's
+/// cost. The estimate itself is an order of magnitude conservative (the IB kernel filters
+/// the mesh-scale modes it takes as the stiffest).
+pub const DEFAULT_SAFETY: f64 = 4.0;
 
-/// Derives the plan of a coupled scene, with the membrane it was derived from.
-pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
+/// `coupling.strain_per_step` of a scene that does not set it, the step rule's flow limit:
+/// Δt ≤ 0.006/γ̇ with γ̇ the drive's peak shear rate. A calibration from the measured
+/// stability map (docs/notes/2026-12-24-step-rule.md): the coupled step failed at γ̇Δt =
+/// 0.0176 (the reduced slipper, U4, γ̇ = 600/s, safety 4) and 0.0235 (the I1 pilot, U3,
+/// γ̇ = 200/s, safety 16), and held at 0.0132 and 0.0117; 0.006 keeps a margin of about 3
+/// below the lowest failure and 2 below the largest step that held. At U3 (30 µs) the
+/// membrane's 4× (29.3 µs) still sets the step; at U4 this does (10 µs), where 4× the
+/// membrane's estimate fails. It is a stability limit: at U4 the step's error on the
+/// slipper's shape is large even at 3.67 µs (the note), so the slipper scenes set 0.0022.
+pub const DEFAULT_STRAIN_PER_STEP: f64 = 0.006;
+
+/// Derives the plan of a coupled scene loaded from `scene_path` (the drive's waveform file
+/// is relative to it), with the membrane it was derived from.
+pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
     let (cell, f, cp) = parts(scene)?;
     let centre = initial_centroid_m(scene)?;
     let mut model = CellModel::from_scene(scene)?;
@@ -170,7 +199,13 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
     let safety = cp.safety.unwrap_or(DEFAULT_SAFETY);
     let cell_max_dt_s = safety * cell_estimate.step_s;
     let fluid_max_dt_s = f.time_step.si();
-    let (dt_s, dt_limit) = if cell_max_dt_s <= fluid_max_dt_s { (cell_max_dt_s, StepLimit::Cell) } else { (fluid_max_dt_s, StepLimit::Fluid) };
+    let strain_per_step = cp.strain_per_step.unwrap_or(DEFAULT_STRAIN_PER_STEP);
+    let peak_shear_rate_1_s = fluid_proc::scene_run::drive(scene, scene_path)?.peak_shear_rate(f.height.si());
+    let flow_max_dt_s = if peak_shear_rate_1_s > 0.0 { strain_per_step / peak_shear_rate_1_s } else { f64::INFINITY };
+    // The smallest of the three limits; on a tie the cell, then the flow, names it.
+    let (dt_s, dt_limit) = [(cell_max_dt_s, StepLimit::Cell), (flow_max_dt_s, StepLimit::Flow), (fluid_max_dt_s, StepLimit::Fluid)]
+        .into_iter()
+        .fold((f64::INFINITY, StepLimit::Fluid), |best, c| if c.0 < best.0 { c } else { best });
     membrane.set_step_s(dt_s);
     let plan = CouplingPlan {
         markers: membrane.marker_count(),
@@ -181,6 +216,9 @@ pub fn derive(scene: &Scene) -> Result<Derived, PlanError> {
         safety,
         cell_max_dt_s,
         fluid_max_dt_s,
+        strain_per_step,
+        peak_shear_rate_1_s,
+        flow_max_dt_s,
         steps: scene::steps_for(f.duration.si(), dt_s),
         kernel: kernel(cp.kernel),
         viscous_mobility_m_per_n_s: viscous,

@@ -29,20 +29,20 @@ fn straight_and_continued(overrides: &[&str]) -> (States, States, States) {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let path = scene_path();
     let scene = scene::load_scene(&path, &overrides).unwrap();
-    let Derived { plan, mut membrane } = derive(&scene).unwrap();
+    let Derived { plan, mut membrane } = derive(&scene, &scene_path()).unwrap();
     let mut fluid = plan.plasma(&scene, &path).unwrap();
     let (n, dt) = (plan.steps, plan.dt_s);
     run_cell_side(&mut InProcess { fluid: &mut fluid }, &mut membrane, dt, 0..n, |_, _, _| {}).unwrap();
     let straight = states(&membrane, &fluid);
 
-    let Derived { plan, mut membrane } = derive(&scene).unwrap();
+    let Derived { plan, mut membrane } = derive(&scene, &scene_path()).unwrap();
     let mut fluid = plan.plasma(&scene, &path).unwrap();
     let split = n / 2;
     run_cell_side(&mut InProcess { fluid: &mut fluid }, &mut membrane, dt, 0..split, |_, _, _| {}).unwrap();
     let at_split = states(&membrane, &fluid);
     drop((membrane, fluid));
 
-    let Derived { plan, mut membrane } = derive(&scene).unwrap();
+    let Derived { plan, mut membrane } = derive(&scene, &scene_path()).unwrap();
     let mut fluid = plan.plasma(&scene, &path).unwrap();
     membrane.restore(bincode::deserialize(&at_split.0).unwrap()).unwrap();
     fluid.restore(bincode::deserialize::<FluidCheckpoint>(&at_split.1).unwrap()).unwrap();
@@ -68,7 +68,7 @@ fn a_coupled_run_with_contrast_cytosol_and_both_noises_continued_from_its_state_
         "coupling.thermal_noise=both",
     ];
     let scene = scene::load_scene(&scene_path(), &overrides.map(String::from)).unwrap();
-    let Derived { plan, membrane } = derive(&scene).unwrap();
+    let Derived { plan, membrane } = derive(&scene, &scene_path()).unwrap();
     assert!(membrane.has_thermal_noise() && membrane.cytosol().is_some(), "the case must have noise and a cytosol");
     let fluid = plan.plasma(&scene, &scene_path()).unwrap();
     assert!(fluid.contrast.is_some(), "the case must have the grid's contrast");
@@ -86,7 +86,7 @@ fn a_coupled_run_with_contrast_cytosol_and_both_noises_continued_from_its_state_
 fn a_coupled_run_with_the_two_level_viscosity_and_noise_continued_from_its_state_is_bit_identical() {
     let overrides = ["fluid.duration=0.06 ms", "coupling.viscous_patches=32", "coupling.thermal_noise=both"];
     let scene = scene::load_scene(&scene_path(), &overrides.map(String::from)).unwrap();
-    assert!(derive(&scene).unwrap().membrane.coarse_mobility().is_some_and(|c| c.patches() == 32), "the case must have the two-level step");
+    assert!(derive(&scene, &scene_path()).unwrap().membrane.coarse_mobility().is_some_and(|c| c.patches() == 32), "the case must have the two-level step");
     let (straight, continued, at_split) = straight_and_continued(&overrides);
     assert_ne!(straight, at_split, "the second half must change the state");
     assert!(straight.0 == continued.0, "membrane state differs");
@@ -100,8 +100,8 @@ fn a_state_of_another_scene_is_refused_naming_what_differs() {
     let path = scene_path();
     let small = scene::load_scene(&path, &[]).unwrap();
     let with_cytosol = scene::load_scene(&path, &["cell.cytosol.enabled=true".to_string()]).unwrap();
-    let a = derive(&small).unwrap();
-    let mut b = derive(&with_cytosol).unwrap();
+    let a = derive(&small, &path).unwrap();
+    let mut b = derive(&with_cytosol, &path).unwrap();
     let err = b.membrane.restore(a.membrane.snapshot()).unwrap_err();
     assert!(err.contains("cytosol"), "{err}");
 }

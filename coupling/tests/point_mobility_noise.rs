@@ -85,7 +85,7 @@ fn membrane_at_rest(plasma: Plasma) -> AtRest {
         overrides.push(format!("coupling.viscous_patches={p}"));
     }
     let scene = scene::load_scene(&path, &overrides).unwrap();
-    let Derived { plan, mut membrane } = derive(&scene).unwrap();
+    let Derived { plan, mut membrane } = derive(&scene, &path).unwrap();
     let dt = plan.dt_s * safety;
     membrane.set_step_s(dt);
     let mu = plan.viscous_mobility_m_per_n_s * factor;

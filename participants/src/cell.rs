@@ -37,7 +37,7 @@ pub fn run_cell_participant(
     resume_from: Option<&Path>,
 ) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
-    let Derived { plan, mut membrane } = derive(scene)?;
+    let Derived { plan, mut membrane } = derive(scene, scene_path)?;
     let groups = coupling::groups::of_scene(scene, scene_path, &plan, &membrane)?;
     eprintln!("cell-proc: {}", groups.line());
     let series = out.join("cell_series.csv");
@@ -133,6 +133,8 @@ pub fn run_cell_participant(
         "dt_s": plan.dt_s,
         "dt_limited_by": plan.dt_limit.name(),
         "cell_max_stable_dt_s": plan.cell_max_dt_s,
+        "flow_max_dt_s": plan.flow_max_dt_s.is_finite().then_some(plan.flow_max_dt_s),
+        "peak_shear_rate_1_s": plan.peak_shear_rate_1_s,
         "stable_step_estimate_s": { "shear": est.shear_s, "area": est.area_s, "bending": est.bending_s, "mean_edge_m": est.mean_edge_m },
         "markers": membrane.marker_count(),
         "membrane_viscosity": membrane.has_membrane_viscosity(),

@@ -68,7 +68,7 @@ pub fn run_fluid_participant(
     resume_from: Option<&Path>,
 ) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
-    let plan = derive(scene)?.plan;
+    let plan = derive(scene, scene_path)?.plan;
     let mut fluid = plan.plasma(scene, scene_path)?;
     let series = out.join("fluid_series.csv");
     let mut checkpoints = Checkpoints::new(scene, out, SIDE, plan.steps, plan.dt_s);

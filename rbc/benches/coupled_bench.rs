@@ -141,7 +141,7 @@ fn loglog_slope(x: &[f64], y: &[f64]) -> f64 {
 
 /// Wall (s) of an in-process run of `steps` coupled steps of the scene with `sets`.
 fn wall_of_steps(path: &Path, sets: &[String], steps: u64) -> f64 {
-    let dt = coupling::derive(&load(path, sets)).unwrap().plan.dt_s;
+    let dt = coupling::derive(&load(path, sets), path).unwrap().plan.dt_s;
     let mut sets = sets.to_vec();
     sets.push(format!("fluid.duration={:e} s", dt * steps as f64));
     let t = Instant::now();
@@ -178,7 +178,7 @@ fn slopes(path: &Path) {
         let mut sets = base.clone();
         sets.push(format!("cell.vertices={nv}"));
         let scene = load(path, &sets);
-        let coupling::Derived { plan, mut membrane } = coupling::derive(&scene).unwrap();
+        let coupling::Derived { plan, mut membrane } = coupling::derive(&scene, path).unwrap();
         let centre = membrane.summary().centroid_m;
         let shear = 600.0;
         let step = |m: &mut cell_proc::coupled::CoupledMembrane| {

@@ -50,7 +50,7 @@ pub fn preflight(scene: &Scene, path: &Path) -> Result<(), CheckError> {
     }
     if let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) {
         // The cell must clear the walls by the kernel support before any process starts.
-        let Derived { plan, membrane } = coupling::derive(scene).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
+        let Derived { plan, membrane } = coupling::derive(scene, path).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
         let grid = fluid_proc::scene_run::grid_of(f);
         let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend))
             .map_err(|source| CheckError::Grid { path: path.to_path_buf(), source })?;
@@ -206,7 +206,7 @@ pub fn describe(scene: &Scene, path: &Path) -> Result<String, CheckError> {
 /// run will use, the kernel, where the cell starts and whether it clears the walls.
 fn describe_coupling(scene: &Scene, path: &Path, s: &mut String) -> Result<(), CheckError> {
     let (Some(cp), Some(f)) = (&scene.coupling, &scene.fluid) else { return Ok(()) };
-    let Derived { plan, membrane } = coupling::derive(scene).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
+    let Derived { plan, membrane } = coupling::derive(scene, path).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
     let safety = plan.safety;
     let lambda = plan.viscosity_ratio;
     let grid_lambda = plan.grid_viscosity_ratio;
@@ -245,8 +245,11 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
     );
     let _ = writeln!(
         s,
-        "  cell's largest step = {safety} x the smallest = {} us; fluid.time_step = {} us; coupled step = {} us, set by the {} ({} steps for {} ms)",
+        "  cell's largest step = {safety} x the smallest = {} us; flow's = strain_per_step {} / peak shear rate {} 1/s = {} us; fluid.time_step = {} us; coupled step = {} us, set by the {} ({} steps for {} ms)",
         sig(plan.cell_max_dt_s * 1e6),
+        sig(plan.strain_per_step),
+        sig(plan.peak_shear_rate_1_s),
+        if plan.flow_max_dt_s.is_finite() { sig(plan.flow_max_dt_s * 1e6) } else { "none (no flow)".into() },
         sig(plan.fluid_max_dt_s * 1e6),
         sig(dt * 1e6),
         plan.dt_limit.name(),

@@ -119,11 +119,12 @@ pub fn check(scene: &Scene, start: &Start, (dt_s, steps): (f64, u64)) -> Result<
     Ok(())
 }
 
-/// The step (s) and the number of steps of a run of `scene`: the coupling plan's, the
-/// fluid's or the cell solver's (a coupled scene derives its plan: mesh and estimate).
-pub fn extent(scene: &Scene) -> Result<(f64, u64), String> {
+/// The step (s) and the number of steps of a run of `scene` (loaded from `scene_path`):
+/// the coupling plan's, the fluid's or the cell solver's (a coupled scene derives its plan:
+/// mesh, estimate and the drive's shear rate).
+pub fn extent(scene: &Scene, scene_path: &Path) -> Result<(f64, u64), String> {
     if scene.coupling.is_some() {
-        let plan = coupling::derive(scene).map_err(|e| e.to_string())?.plan;
+        let plan = coupling::derive(scene, scene_path).map_err(|e| e.to_string())?.plan;
         return Ok((plan.dt_s, plan.steps));
     }
     if let Some(f) = &scene.fluid {

@@ -61,7 +61,7 @@ pub fn default_quantities(scene: &scene::Scene) -> Vec<Quantity> {
 
 /// The default ladder of a scene kind (documented in docs/studies.md): the stretch over
 /// Nv = 500, 1000, 3000; a coupled run over the coupled step (`coupling.safety` S, S/2,
-/// S/4); a fluid-only run over the grid (the cross-section halved and doubled for the
+/// S/4 with `coupling.strain_per_step` ε, ε/2, ε/4: the step rule's two factors together); a fluid-only run over the grid (the cross-section halved and doubled for the
 /// periodic channel, whose developed flow does not depend on x; every direction for the
 /// others).
 pub fn default_ladder(scene: &scene::Scene) -> Result<Vec<(String, Vec<String>)>, String> {
@@ -69,8 +69,11 @@ pub fn default_ladder(scene: &scene::Scene) -> Result<Vec<(String, Vec<String>)>
         return Ok(vec![("cell.vertices".into(), ["500", "1000", "3000"].map(String::from).to_vec())]);
     }
     if let Some(cp) = &scene.coupling {
+        // Both of the step rule's factors together, so the rungs halve Δt whichever binds.
         let s = cp.safety.unwrap_or(coupling::plan::DEFAULT_SAFETY);
-        return Ok(vec![("coupling.safety".into(), [s, s / 2.0, s / 4.0].map(|x| format!("{x}")).to_vec())]);
+        let e = cp.strain_per_step.unwrap_or(coupling::plan::DEFAULT_STRAIN_PER_STEP);
+        let halved = |x: f64| [x, x / 2.0, x / 4.0].map(|x| format!("{x}")).to_vec();
+        return Ok(vec![("coupling.safety".into(), halved(s)), ("coupling.strain_per_step".into(), halved(e))]);
     }
     let Some(f) = &scene.fluid else { return Err("this scene has no default ladder: give --ladder".into()) };
     let [nx, ny, nz] = f.cells;

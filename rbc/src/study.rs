@@ -232,7 +232,7 @@ pub fn before(study: &Study, case: &Case, dir: &Path) -> Before {
     let resumable = || {
         let Ok(record) = crate::continuation::RunRecord::read(dir) else { return false };
         record.overrides == case.overrides
-            && crate::continuation::extent(&scene).is_ok_and(|(_, steps)| crate::continuation::resume_point(&scene, dir, &record, steps).is_ok())
+            && crate::continuation::extent(&scene, &study.scene).is_ok_and(|(_, steps)| crate::continuation::resume_point(&scene, dir, &record, steps).is_ok())
     };
     match summary(dir) {
         Some(s) => {
@@ -493,10 +493,11 @@ pub struct SlurmOptions {
 /// cost model of the coupled step on this 2-core machine, 20 ms + 0.55 µs per grid cell per
 /// step (the full croissant measured 83 ms a step at 116 640 cells, Nv = 1000, λ = 5:
 /// docs/coupling.md), times the steps, plus 5 min; an overestimate for fluid-only scenes.
-pub fn resources(scene: &scene::Scene) -> (usize, u64, u64) {
+/// `scene_path`: the file `scene` was loaded from (a coupled plan reads its drive).
+pub fn resources(scene: &scene::Scene, scene_path: &Path) -> (usize, u64, u64) {
     let cells = scene.fluid.as_ref().map_or(0, |f| f.cells.iter().product::<usize>()) as f64;
     let steps = if scene.coupling.is_some() {
-        coupling::derive(scene).map(|d| d.plan.steps).unwrap_or(0)
+        coupling::derive(scene, scene_path).map(|d| d.plan.steps).unwrap_or(0)
     } else {
         scene.fluid.as_ref().map_or(0, fluid_proc::scene_run::steps_of)
     } as f64;
@@ -506,9 +507,10 @@ pub fn resources(scene: &scene::Scene) -> (usize, u64, u64) {
     (cpus, mem, minutes)
 }
 
-/// The wall-time estimate of one task, as Slurm's `--time` (`HH:MM:00`).
-pub fn wall_time_estimate(scene: &scene::Scene) -> String {
-    let m = resources(scene).2;
+/// The wall-time estimate of one task of `scene` (loaded from `scene_path`), as Slurm's
+/// `--time` (`HH:MM:00`).
+pub fn wall_time_estimate(scene: &scene::Scene, scene_path: &Path) -> String {
+    let m = resources(scene, scene_path).2;
     format!("{:02}:{:02}:00", m / 60, m % 60)
 }
 
@@ -518,9 +520,9 @@ pub fn wall_time_estimate(scene: &scene::Scene) -> String {
 /// requeued task resumes its case from its checkpoint.
 pub fn sbatch_script(study: &Study, study_file: &Path, out: &Path, rbc: &Path, cases: &[usize], o: &SlurmOptions) -> String {
     let base = scene::load_scene(&study.scene, &study.cases[0].overrides).ok();
-    let (cpus, mem, _) = base.as_ref().map_or((1, 1024, 60), resources);
+    let (cpus, mem, _) = base.as_ref().map_or((1, 1024, 60), |s| resources(s, &study.scene));
     let cpus = o.cpus.unwrap_or(cpus);
-    let time = o.time.clone().or_else(|| base.as_ref().map(wall_time_estimate)).unwrap_or_else(|| "01:00:00".into());
+    let time = o.time.clone().or_else(|| base.as_ref().map(|s| wall_time_estimate(s, &study.scene))).unwrap_or_else(|| "01:00:00".into());
     let list = cases.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(",");
     let logs = out.join("slurm");
     let name = study_file.file_stem().map_or("study".into(), |s| s.to_string_lossy().into_owned());

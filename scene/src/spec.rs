@@ -431,9 +431,9 @@ pub enum VolumeCorrection {
     None,
 }
 
-/// `[coupling]`: a coupled run of the cell in the plasma. The coupled step is the smaller
-/// of `fluid.time_step` and `safety` × the membrane's explicit-coupling estimate
-/// (NUMERICS §3); the run lasts `fluid.duration`.
+/// `[coupling]`: a coupled run of the cell in the plasma. The coupled step is the smallest
+/// of `fluid.time_step`, `safety` × the membrane's explicit-coupling estimate (NUMERICS §3)
+/// and `strain_per_step` over the drive's peak shear rate; the run lasts `fluid.duration`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CouplingSpec {
@@ -446,9 +446,15 @@ pub struct CouplingSpec {
     /// y–z plane (the paper's r); default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radial_shift: Option<Length>,
-    /// Factor on the stable-step estimate, in (0, 1]; default 0.5.
+    /// Factor on the membrane's stable-step estimate, in (0, 64]; default 4 (the step
+    /// rule, `coupling::plan::DEFAULT_SAFETY`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub safety: Option<f64>,
+    /// The flow's limit on the coupled step: the largest strain the drive's peak shear rate
+    /// γ̇ makes in one step, Δt ≤ `strain_per_step`/γ̇; in (0, 1], default 0.006 (the step
+    /// rule, `coupling::plan::DEFAULT_STRAIN_PER_STEP`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_per_step: Option<f64>,
     /// Viscosity of the fluid inside the membrane, carried by the plasma grid through the
     /// interior indicator (μ(x) = μ_o + (μ_i − μ_o) I(x)); absent: the plasma's (λ = 1).
     /// The cytosol's 6 mPa s gives the paper's λ = 5. Backends `periodic-channel` and `shear`.

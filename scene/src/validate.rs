@@ -67,7 +67,8 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             path: path.into(),
             key: "coupling".into(),
             message: if coupled {
-                "missing: a scene with both [cell] and [fluid] is a coupled run and needs [coupling] (initial_x, radial_shift, kernel, safety)".into()
+                "missing: a scene with both [cell] and [fluid] is a coupled run and needs [coupling] (initial_x, radial_shift, kernel, safety, strain_per_step)"
+                    .into()
             } else {
                 "[coupling] needs both a [cell] and a [fluid] table".into()
             },
@@ -91,7 +92,7 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
         });
     }
     if let Some(r) = &scene.run {
-        let unused = "the coupling plan sets a coupled run's step (the smaller of coupling.safety x the membrane's stability estimate and fluid.time_step)";
+        let unused = "the coupling plan sets a coupled run's step (the smallest of coupling.safety x the membrane's stability estimate, coupling.strain_per_step over the flow's peak shear rate and fluid.time_step)";
         if let Some(dt) = cell_only_key(path, "run.time_step", r.time_step, coupled, "the cell solver's time step, e.g. \"0.1 us\"", unused)? {
             c.positive("run.time_step", dt.si())?;
         }
@@ -275,6 +276,15 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             f64::MIN_POSITIVE,
             MAX_SAFETY,
             "a factor in (0, 64] (above 1 the step exceeds the stability estimate: for probing the real limit; the run's checks stop it with a named failure)",
+        )?;
+    }
+    if let Some(e) = cp.strain_per_step {
+        c.range(
+            "coupling.strain_per_step",
+            e,
+            f64::MIN_POSITIVE,
+            1.0,
+            "a strain in (0, 1]: the coupled step is at most this over the drive's peak shear rate (the step rule's 0.006 keeps a margin of 3 on the measured limit)",
         )?;
     }
     let noise = serde_json::to_value(cp.thermal_noise).unwrap_or_default();

@@ -304,7 +304,7 @@ fn run(scene_path: Option<PathBuf>, out: Option<PathBuf>, mut overrides: Vec<Str
     };
     let mut scene = scene::load_scene(&scene_path, &overrides).unwrap_or_else(|e| fail(2, e));
     // The run's step and steps (a coupled scene derives its plan): once, for both checks.
-    let extent = || continuation::extent(&scene).unwrap_or_else(|e| fail(2, e));
+    let extent = || continuation::extent(&scene, &scene_path).unwrap_or_else(|e| fail(2, e));
     let extent = (resume.is_some() || from.is_some()).then(extent);
     let start = match (&resume, &from) {
         (Some(dir), _) => Some(continuation::resume_point(&scene, dir, &record, extent.map_or(0, |e| e.1)).unwrap_or_else(|e| fail(2, e))),

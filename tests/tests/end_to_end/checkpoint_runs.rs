@@ -330,8 +330,11 @@ fn a_stretching_test_with_cytosol_and_noise_killed_and_resumed_gives_the_same_by
 /// ramped over 0.05 ms (the CFL check after 16 steps).
 #[test]
 fn both_sides_last_good_states_are_of_one_step_and_continue_the_run() {
-    let cell_stop = ["fluid.inflow.velocity=0.1 m/s", "fluid.inflow.ramp_time=0 ms", "cell.max_extension_ratio=1.3", "fluid.duration=0.5 ms"];
-    let fluid_stop = ["fluid.inflow.velocity=0.5 m/s", "fluid.inflow.ramp_time=0.05 ms", "fluid.duration=0.2 ms"];
+    // The step rule's flow limit is lifted (`strain_per_step = 1`): the membrane's estimate
+    // sets Δt, the same for the gentler branch (a branch must keep the step).
+    let cell_stop =
+        ["fluid.inflow.velocity=0.1 m/s", "fluid.inflow.ramp_time=0 ms", "cell.max_extension_ratio=1.3", "fluid.duration=0.5 ms", "coupling.strain_per_step=1"];
+    let fluid_stop = ["fluid.inflow.velocity=0.5 m/s", "fluid.inflow.ramp_time=0.05 ms", "fluid.duration=0.2 ms", "coupling.strain_per_step=1"];
     for (case, overrides, first) in [("cell", &cell_stop[..], "cell-proc:"), ("fluid", &fluid_stop[..], "fluid-proc:")] {
         let out = out_dir(&format!("ckpt-last-good-{case}"));
         let r = run_args(&out, overrides, &[]).output().unwrap();

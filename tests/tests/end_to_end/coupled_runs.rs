@@ -105,9 +105,10 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// A flow 250 times the scene's (0.5 m/s, switched on abruptly) breaks the fluid's
-/// advective limit at the first step: the fluid side stops on its CFL check and the cell
-/// side then sees its peer leave. The run is `unstable` (exit 3), not `failed`, and the
+/// A flow 250 times the scene's (0.5 m/s, switched on abruptly, with the step rule's flow
+/// limit lifted by `strain_per_step = 1` so that the membrane's step applies) breaks the
+/// fluid's advective limit at the first step: the fluid side stops on its CFL check and the
+/// cell side then sees its peer leave. The run is `unstable` (exit 3), not `failed`, and the
 /// summary names the fluid's check first.
 #[test]
 fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check() {
@@ -125,6 +126,8 @@ fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check()
             "fluid.inflow.velocity=0.5 m/s",
             "--set",
             "fluid.inflow.ramp_time=0 ms",
+            "--set",
+            "coupling.strain_per_step=1",
         ])
         .output()
         .unwrap();
@@ -142,15 +145,29 @@ fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check()
 }
 
 /// A coupled step forced 64× above the membrane's stability estimate (`coupling.safety =
-/// 64`, 221 µs on the harness scene; the measured limit is 16–32× the estimate,
-/// docs/notes/2026-12-18-stability-map.md) stops `unstable` (exit 3) on a named check of the
-/// cell side, with the step and the time, and the last good state is kept.
+/// 64`, 221 µs on the harness scene, with the flow's limit lifted by `strain_per_step = 1`;
+/// the measured limit is 16–32× the estimate, docs/notes/2026-12-18-stability-map.md) stops
+/// `unstable` (exit 3) on a named check of the cell side, with the step and the time, and
+/// the last good state is kept.
 #[test]
 fn a_step_forced_far_above_the_limit_stops_unstable_naming_the_check() {
     let out = out_dir("coupled-forced-step");
     let o = out.to_string_lossy().to_string();
     let r = rbc()
-        .args(["run", &scene(COUPLED), "--out", &o, "--set", "coupling.safety=64", "--set", "fluid.time_step=1 ms", "--set", "fluid.duration=6 ms"])
+        .args([
+            "run",
+            &scene(COUPLED),
+            "--out",
+            &o,
+            "--set",
+            "coupling.safety=64",
+            "--set",
+            "coupling.strain_per_step=1",
+            "--set",
+            "fluid.time_step=1 ms",
+            "--set",
+            "fluid.duration=6 ms",
+        ])
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(3), "stderr: {}", String::from_utf8_lossy(&r.stderr));
@@ -167,6 +184,39 @@ fn a_step_forced_far_above_the_limit_stops_unstable_naming_the_check() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The step rule (coupling::plan): the coupled step is the smallest of `coupling.safety` ×
+/// the membrane's estimate, `coupling.strain_per_step` over the drive's peak shear rate
+/// (γ̇ = U/L_z, the paper's) and `fluid.time_step`, and `rbc check` names the one that set
+/// it. At U3 (γ̇ = 200/s) the membrane's 4× sets it; at U4 (600/s) the flow's 0.006/γ̇ =
+/// 10 µs; with no flow there is no flow limit.
+#[test]
+fn the_step_rule_takes_the_smallest_of_the_membrane_the_flow_and_the_fluid_limits() {
+    let path = scene(COUPLED);
+    let plan = |sets: &[&str]| {
+        coupling::derive(&scene::load_scene(Path::new(&path), &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap(), Path::new(&path)).unwrap().plan
+    };
+    let u3 = plan(&["coupling.safety=4", "fluid.time_step=100 us"]);
+    assert_eq!(u3.dt_limit, coupling::plan::StepLimit::Cell);
+    assert!((u3.peak_shear_rate_1_s - 2e-3 / 10e-6).abs() < 1e-9, "{}", u3.peak_shear_rate_1_s);
+    assert!((u3.dt_s - 4.0 * u3.cell_estimate.step_s).abs() < 1e-18 && u3.dt_s < u3.flow_max_dt_s);
+    let u4 = plan(&["coupling.safety=4", "fluid.time_step=100 us", "fluid.inflow.velocity=6 mm/s"]);
+    assert_eq!(u4.dt_limit, coupling::plan::StepLimit::Flow);
+    assert!((u4.dt_s - 0.006 / 600.0).abs() < 1e-15, "{}", u4.dt_s);
+    let custom = plan(&["coupling.safety=4", "fluid.time_step=100 us", "fluid.inflow.velocity=6 mm/s", "coupling.strain_per_step=0.003"]);
+    assert!((custom.dt_s - 0.003 / 600.0).abs() < 1e-15);
+    let rest = plan(&["coupling.safety=4", "fluid.time_step=100 us", "fluid.inflow.velocity=0 m/s"]);
+    assert!(rest.flow_max_dt_s.is_infinite() && rest.dt_limit == coupling::plan::StepLimit::Cell);
+    let capped = plan(&["coupling.safety=4", "fluid.time_step=5 us"]);
+    assert_eq!(capped.dt_limit, coupling::plan::StepLimit::Fluid);
+    assert!((capped.dt_s - 5e-6).abs() < 1e-18, "{}", capped.dt_s);
+    let r = rbc()
+        .args(["check", &path, "--set", "fluid.inflow.velocity=6 mm/s", "--set", "coupling.safety=4", "--set", "fluid.time_step=100 us"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(text.contains("set by the flow") && text.contains("strain_per_step 0.006"), "{text}");
+}
+
 /// Every membrane modulus ×100 (shear, bending, global and local area, volume): a stiff
 /// cell. Each limit of the explicit-coupling estimate scales with 1/modulus (NUMERICS §3),
 /// so the plan's step falls 100× exactly; the run then completes `ok` within its checks
@@ -181,7 +231,7 @@ fn a_cell_a_hundred_times_stiffer_runs_at_a_hundredth_of_the_step_within_its_che
         "cell.volume_modulus=24850 Pa",
     ];
     let path = scene(COUPLED);
-    let dt = |overrides: &[String]| coupling::derive(&scene::load_scene(Path::new(&path), overrides).unwrap()).unwrap().plan.dt_s;
+    let dt = |overrides: &[String]| coupling::derive(&scene::load_scene(Path::new(&path), overrides).unwrap(), Path::new(&path)).unwrap().plan.dt_s;
     let ratio = dt(&[]) / dt(&stiff.map(String::from));
     assert!((ratio / 100.0 - 1.0).abs() < 1e-9, "the step fell by {ratio}, not 100");
     let out = out_dir("coupled-stiff");
@@ -242,6 +292,8 @@ fn bad_coupled_scenes_exit_2_naming_the_key() {
         ("coupling.cytosol_relaxation_time=1 ms", "coupling.cytosol_relaxation_time"),
         ("coupling.initial_x=30 um", "coupling.initial_x"),
         ("coupling.safety=100", "coupling.safety"),
+        ("coupling.strain_per_step=0", "coupling.strain_per_step"),
+        ("coupling.strain_per_step=2", "coupling.strain_per_step"),
         ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"),
         ("coupling.radial_shift=3 um", "coupling.radial_shift"),
         ("coupling.thermal_noise=loud", "coupling.thermal_noise"),
