@@ -23,6 +23,15 @@ fn off_axis_m(cell: &serde_json::Value) -> f64 {
     ((c[1] - 6e-6).powi(2) + (c[2] - 5e-6).powi(2)).sqrt()
 }
 
+/// `rbc run` of the harness scene into `out` with `sets` (`--set` each), waited for.
+fn run_harness(out: &Path, sets: &[&str]) -> std::process::Output {
+    let mut args = vec!["run".to_string(), scene(COUPLED), "--out".into(), out.to_string_lossy().into_owned()];
+    for s in sets {
+        args.extend(["--set".to_string(), s.to_string()]);
+    }
+    rbc().args(&args).output().unwrap()
+}
+
 fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
@@ -113,24 +122,7 @@ fn killing_a_participant_mid_run_stops_the_run_naming_it_and_leaves_no_shared_me
 #[test]
 fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check() {
     let out = out_dir("coupled-cfl");
-    let o = out.to_string_lossy().to_string();
-    let r = rbc()
-        .args([
-            "run",
-            &scene(COUPLED),
-            "--out",
-            &o,
-            "--set",
-            "fluid.duration=0.2 ms",
-            "--set",
-            "fluid.inflow.velocity=0.5 m/s",
-            "--set",
-            "fluid.inflow.ramp_time=0 ms",
-            "--set",
-            "coupling.strain_per_step=1",
-        ])
-        .output()
-        .unwrap();
+    let r = run_harness(&out, &["fluid.duration=0.2 ms", "fluid.inflow.velocity=0.5 m/s", "fluid.inflow.ramp_time=0 ms", "coupling.strain_per_step=1"]);
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert_eq!(r.status.code(), Some(3), "stdout: {stdout}\nstderr: {}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out);
@@ -152,24 +144,7 @@ fn a_fluid_side_numerical_failure_ends_a_coupled_run_unstable_naming_the_check()
 #[test]
 fn a_step_forced_far_above_the_limit_stops_unstable_naming_the_check() {
     let out = out_dir("coupled-forced-step");
-    let o = out.to_string_lossy().to_string();
-    let r = rbc()
-        .args([
-            "run",
-            &scene(COUPLED),
-            "--out",
-            &o,
-            "--set",
-            "coupling.safety=64",
-            "--set",
-            "coupling.strain_per_step=1",
-            "--set",
-            "fluid.time_step=1 ms",
-            "--set",
-            "fluid.duration=6 ms",
-        ])
-        .output()
-        .unwrap();
+    let r = run_harness(&out, &["coupling.safety=64", "coupling.strain_per_step=1", "fluid.time_step=1 ms", "fluid.duration=6 ms"]);
     assert_eq!(r.status.code(), Some(3), "stderr: {}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out);
     assert_eq!(s["status"], "unstable", "{s}");
