@@ -138,9 +138,9 @@ pub(crate) fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSp
 
 /// `coupling.safety` of a scene that does not set it, the step rule: the cell's largest
 /// step is 4× its explicit-coupling estimate (NUMERICS.md §3). Measured (docs/notes/
-/// 2026-12-24-step-rule.md): the flows of the paper's scenes are stable to at least 8× (the
-/// slipper at U4 and the I1 pilot fail at 16×, the I4 pilot and the croissant hold 16× and
-/// more), so 4 keeps a margin of 2. The error of this first-order step at 4× is no larger
+/// 2026-12-24-step-rule.md): the paper's U3 flows are stable to at least 8× (the I1 pilot
+/// fails at 16×, the I4 pilot and the croissant hold 16× and more), so 4 keeps a margin of
+/// 2; faster flows are held by [`DEFAULT_STRAIN_PER_STEP`] (the slipper at U4 fails at 4×). The error of this first-order step at 4× is no larger
 /// than the spatial error of the one resolution (Nv = 1000, h = 1/3 µm) on the I4 pilot's
 /// centroid and lengths after a period (0.3–1× of it), at an eighth of the default 0.5's
 /// cost. The estimate itself is an order of magnitude conservative (the IB kernel filters

@@ -182,11 +182,10 @@ struct ViscousCoupling {
 /// the membrane, ≈ 1 ms at Nv = 1000 and 300 particles).
 pub const CYTOSOL_CHECK_EVERY: u64 = 20;
 
-/// Relative residual of the membrane-viscosity velocity solve. 1e-9 of ‖U + A Vⁿ⁻¹‖: the
-/// velocity it leaves is wrong by far less than the first-order step's own error (≈ 1e-3
-/// of a period's travel, docs/notes/2026-12-24-step-rule.md), and it needs about 30 % fewer
-/// CG iterations than the 1e-12 used until 2026-12-24.
-const VISCOUS_TOLERANCE: f64 = 1e-9;
+/// Relative residual of the membrane-viscosity velocity solve. 1e-9 would need about 30 %
+/// fewer iterations (92 → 67 on the I4 pilot) but leaves the split's fixed point V = U only
+/// to ≈ 2e-8, which its test (cell-proc/tests/cell/coupled.rs) resolves to 1e-9.
+const VISCOUS_TOLERANCE: f64 = 1e-12;
 /// Iteration limit of that solve (its condition number is about 1 + 2 m K_max ≈ 20).
 const VISCOUS_MAX_ITERATIONS: usize = 500;
 
