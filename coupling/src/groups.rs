@@ -18,8 +18,6 @@
 //! | Bq | η_m / (μ R0), η_m the 2-D membrane viscosity | not in the paper (CELL-IN-FLOW.md §1) |
 //! | Re_f | ρ U L_s / μ | its "Re_f" (1.34e-2 for U3, rounded up from 1.333e-2); `rbc check`'s fluid section prints U L_y/ν besides |
 
-use std::path::Path;
-
 use cell_proc::coupled::CoupledMembrane;
 use fluid_proc::waveform::PAPER_LENGTH_SCALE;
 use scene::Scene;
@@ -116,15 +114,12 @@ impl DimensionlessGroups {
     }
 }
 
-/// The groups of a coupled scene at its plan: U and γ̄ from the scene's drive
-/// ([`fluid_proc::scene_run::Drive::peak_velocity`], [`Drive::peak_shear_rate`]), A0 from
+/// The groups of a coupled scene at its plan: U and γ̄ the plan's (from the scene's drive,
+/// [`CouplingPlan::peak_velocity_m_s`], [`CouplingPlan::peak_shear_rate_1_s`]), A0 from
 /// the plan's membrane, λ the plan's.
-///
-/// [`Drive::peak_shear_rate`]: fluid_proc::scene_run::Drive::peak_shear_rate
-pub fn of_scene(scene: &Scene, scene_path: &Path, plan: &CouplingPlan, membrane: &CoupledMembrane) -> Result<DimensionlessGroups, PlanError> {
+pub fn of_scene(scene: &Scene, plan: &CouplingPlan, membrane: &CoupledMembrane) -> Result<DimensionlessGroups, PlanError> {
     let (cell, f, _) = parts(scene)?;
     let lz = f.height.si();
-    let drive = fluid_proc::scene_run::drive(scene, scene_path)?;
     let model = &membrane.solver().model;
     Ok(DimensionlessGroups::of(&GroupInputs {
         plasma_viscosity_pa_s: plan.plasma_viscosity_pa_s,
@@ -133,8 +128,8 @@ pub fn of_scene(scene: &Scene, scene_path: &Path, plan: &CouplingPlan, membrane:
         membrane_viscosity_pa_s_m: cell.membrane_viscosity.si(),
         membrane_area_m2: model.membrane.a0 * model.units.length_m.powi(2),
         channel_height_m: lz,
-        velocity_m_s: drive.peak_velocity(lz),
-        shear_rate_1_s: drive.peak_shear_rate(lz),
+        velocity_m_s: plan.peak_velocity_m_s,
+        shear_rate_1_s: plan.peak_shear_rate_1_s,
         viscosity_ratio: plan.viscosity_ratio,
     }))
 }

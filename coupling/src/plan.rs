@@ -93,6 +93,8 @@ pub struct CouplingPlan {
     pub fluid_max_dt_s: f64,
     /// `coupling.strain_per_step` ([`DEFAULT_STRAIN_PER_STEP`] when the scene does not set it).
     pub strain_per_step: f64,
+    /// The drive's peak bulk velocity U (m/s, [`fluid_proc::scene_run::Drive::peak_velocity`]).
+    pub peak_velocity_m_s: f64,
     /// The drive's peak shear rate γ̇ (1/s, [`fluid_proc::scene_run::Drive::peak_shear_rate`]).
     pub peak_shear_rate_1_s: f64,
     /// `strain_per_step`/γ̇ (s): the flow's largest step (infinite without flow).
@@ -140,8 +142,8 @@ pub(crate) fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSp
 /// step is 4× its explicit-coupling estimate (NUMERICS.md §3). Measured (docs/notes/
 /// 2026-12-24-step-rule.md): the paper's U3 flows are stable to at least 8× (the I1 pilot
 /// fails at 16×, the I4 pilot and the croissant hold 16× and more), so 4 keeps a margin of
-/// 2; faster flows are held by [`DEFAULT_STRAIN_PER_STEP`] (the slipper at U4 fails at 4×). The error of this first-order step at 4× is no larger
-/// than the spatial error of the one resolution (Nv = 1000, h = 1/3 µm) on the I4 pilot's
+/// 2; faster flows are held by [`DEFAULT_STRAIN_PER_STEP`] (the slipper at U4 fails at 4×).
+/// The error of this first-order step at 4× is no larger than the spatial error of the one resolution (Nv = 1000, h = 1/3 µm) on the I4 pilot's
 /// centroid and lengths after a period (0.3–1× of it), at an eighth of the default 0.5's
 /// cost. The estimate itself is an order of magnitude conservative (the IB kernel filters
 /// the mesh-scale modes it takes as the stiffest).
@@ -200,7 +202,8 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
     let cell_max_dt_s = safety * cell_estimate.step_s;
     let fluid_max_dt_s = f.time_step.si();
     let strain_per_step = cp.strain_per_step.unwrap_or(DEFAULT_STRAIN_PER_STEP);
-    let peak_shear_rate_1_s = fluid_proc::scene_run::drive(scene, scene_path)?.peak_shear_rate(f.height.si());
+    let drive = fluid_proc::scene_run::drive(scene, scene_path)?;
+    let (peak_velocity_m_s, peak_shear_rate_1_s) = (drive.peak_velocity(f.height.si()), drive.peak_shear_rate(f.height.si()));
     let flow_max_dt_s = if peak_shear_rate_1_s > 0.0 { strain_per_step / peak_shear_rate_1_s } else { f64::INFINITY };
     // The smallest of the three limits; on a tie the cell, then the flow, names it.
     let (dt_s, dt_limit) = [(cell_max_dt_s, StepLimit::Cell), (flow_max_dt_s, StepLimit::Flow), (fluid_max_dt_s, StepLimit::Fluid)]
@@ -217,6 +220,7 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
         cell_max_dt_s,
         fluid_max_dt_s,
         strain_per_step,
+        peak_velocity_m_s,
         peak_shear_rate_1_s,
         flow_max_dt_s,
         steps: scene::steps_for(f.duration.si(), dt_s),

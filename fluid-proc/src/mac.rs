@@ -296,21 +296,17 @@ impl MacLayout {
                     o[ax]..o[ax] + n[ax] as isize
                 }
             };
-            // One rule for the whole face, except the inflow's profile (per point).
-            let per_point = self.kinds[a] == AxisKind::InflowOutflow && c == Some(0);
-            for hi in [false, true] {
-                let face = (!per_point).then(|| self.ghost(c, a, hi, n[a], [0; 3], bv));
-                let ghost_at = if hi { o[a] + n[a] as isize } else { o[a] - 1 };
-                for q in range(d) {
-                    for r in range(b) {
+            for q in range(d) {
+                for r in range(b) {
+                    for hi in [false, true] {
                         let mut p = [0isize; 3];
                         p[b] = r;
                         p[d] = q;
-                        let Ghost { from, coef, data: value } = face.unwrap_or_else(|| self.ghost(c, a, hi, n[a], p, bv));
+                        let Ghost { from, coef, data: value } = self.ghost(c, a, hi, n[a], p, bv);
                         let mut src = p;
                         src[a] = from;
                         let mut dst = p;
-                        dst[a] = ghost_at;
+                        dst[a] = if hi { o[a] + n[a] as isize } else { o[a] - 1 };
                         let v = if coef == 0.0 { 0.0 } else { coef * out.at(src) };
                         let di = out.index(dst);
                         out.data[di] = v + value;

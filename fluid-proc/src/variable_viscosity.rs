@@ -275,20 +275,16 @@ impl ViscosityField {
             let (c, d, _) = PAIRS[p];
             let dims = edge_dims(&layout, p);
             let mut out = vec![0.0; dims.iter().product()];
-            // Row by row (x fastest): the (y, z) of a row once, x along it.
-            out.par_chunks_mut(dims[0]).enumerate().for_each(|(row, line)| {
-                let mut q = [0, row % dims[1], row / dims[1]];
-                for (i, v) in line.iter_mut().enumerate() {
-                    q[0] = i;
-                    let (sc, sd) = (sides(c, q[c]), sides(d, q[d]));
-                    let at = |a: usize, b: usize| {
-                        let mut r = q;
-                        r[c] = sc[a];
-                        r[d] = sd[b];
-                        mu[cells.idx(r[0], r[1], r[2])]
-                    };
-                    *v = average.mean4(at(0, 0), at(1, 0), at(0, 1), at(1, 1));
-                }
+            out.par_iter_mut().enumerate().for_each(|(m, v)| {
+                let q = point(dims, m);
+                let (sc, sd) = (sides(c, q[c]), sides(d, q[d]));
+                let at = |a: usize, b: usize| {
+                    let mut r = q;
+                    r[c] = sc[a];
+                    r[d] = sd[b];
+                    mu[cells.idx(r[0], r[1], r[2])]
+                };
+                *v = average.mean4(at(0, 0), at(1, 0), at(0, 1), at(1, 1));
             });
             out
         });

@@ -38,7 +38,7 @@ pub fn run_cell_participant(
 ) -> Result<ParticipantReport, ParticipantError> {
     let start = Instant::now();
     let Derived { plan, mut membrane } = derive(scene, scene_path)?;
-    let groups = coupling::groups::of_scene(scene, scene_path, &plan, &membrane)?;
+    let groups = coupling::groups::of_scene(scene, &plan, &membrane)?;
     eprintln!("cell-proc: {}", groups.line());
     let series = out.join("cell_series.csv");
     let mut observer = Observer::new(scene, &membrane);

@@ -232,7 +232,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         interior.push_str(&format!(" + DPD cytosol {} mPa s", sig(mu * 1e3)));
     }
     let _ = writeln!(s, "  viscosity ratio lambda = {} ({interior})", sig(lambda));
-    let groups = coupling::groups::of_scene(scene, path, &plan, &membrane).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
+    let groups = coupling::groups::of_scene(scene, &plan, &membrane).map_err(|source| CheckError::Plan { path: path.to_path_buf(), source })?;
     let _ = writeln!(s, "  dimensionless groups (the paper's definitions, coupling::groups): {}", groups.line());
     let _ = writeln!(
         s,

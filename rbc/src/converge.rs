@@ -61,8 +61,9 @@ pub fn default_quantities(scene: &scene::Scene) -> Vec<Quantity> {
 
 /// The default ladder of a scene kind (documented in docs/studies.md): the stretch over
 /// Nv = 500, 1000, 3000; a coupled run over the coupled step (`coupling.safety` S, S/2,
-/// S/4 with `coupling.strain_per_step` ε, ε/2, ε/4: the step rule's two factors together); a fluid-only run over the grid (the cross-section halved and doubled for the
-/// periodic channel, whose developed flow does not depend on x; every direction for the
+/// S/4 with `coupling.strain_per_step` ε, ε/2, ε/4: the step rule's two factors together);
+/// a fluid-only run over the grid (the cross-section halved and doubled for the periodic
+/// channel, whose developed flow does not depend on x; every direction for the
 /// others).
 pub fn default_ladder(scene: &scene::Scene) -> Result<Vec<(String, Vec<String>)>, String> {
     if scene.stretch.is_some() {

@@ -284,7 +284,7 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             e,
             f64::MIN_POSITIVE,
             1.0,
-            "a strain in (0, 1]: the coupled step is at most this over the drive's peak shear rate (the step rule's 0.006 keeps a margin of 3 on the measured limit)",
+            "a strain in (0, 1]: the coupled step is at most this over the drive's peak shear rate (the step rule's 0.006 keeps a margin of 2–3 below the measured failures)",
         )?;
     }
     let noise = serde_json::to_value(cp.thermal_noise).unwrap_or_default();
