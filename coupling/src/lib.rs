@@ -9,7 +9,8 @@
 //!   a [`step::PlasmaLink`] (in process: [`step::InProcess`]; across processes: the
 //!   participants' iceoryx2 link), so both kinds of run are one loop;
 //! - [`observe`] and [`series`]: what a run measures of its membrane and the formats of
-//!   the files it writes; [`groups`]: the paper's dimensionless groups of the scene.
+//!   the files it writes; [`groups`]: the paper's dimensionless groups of the scene;
+//!   [`propulsion`]: the centroid's travel against the drive's periods.
 //!
 //! This crate links no iceoryx2: the transport lives in `ipc`, the processes in
 //! `participants`.
@@ -18,6 +19,7 @@ pub mod checkpoint;
 pub mod groups;
 pub mod observe;
 pub mod plan;
+pub mod propulsion;
 pub mod series;
 pub mod step;
 

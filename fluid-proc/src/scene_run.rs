@@ -140,6 +140,15 @@ pub enum Drive {
 }
 
 impl Drive {
+    /// The bulk-velocity waveform U(t) of the channels; `None` for the shear box (whose
+    /// plasma has no mean displacement).
+    pub fn waveform(&self) -> Option<&Waveform> {
+        match self {
+            Drive::FlowRate(w) | Drive::Inflow(w, _) => Some(w),
+            Drive::Shear { .. } => None,
+        }
+    }
+
     /// The driving velocity at `t`: U(t) for the channels, the upper wall's γ̇ L_z/2 for
     /// shear (m/s).
     pub fn velocity(&self, t: f64, lz: f64) -> f64 {

@@ -137,6 +137,25 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     Ok(written)
 }
 
+/// One run's centroid displacement for [`centroid_comparison`]: its legend label, t/T and
+/// (Δx_c, Δy_c, Δz_c) in L_s at each time.
+pub struct CentroidCurve {
+    /// The legend label (e.g. `I4 U1 r2`).
+    pub label: String,
+    /// t/T of each sample.
+    pub t_over_period: Vec<f64>,
+    /// Δx_c, Δy_c, Δz_c (L_s) of each sample.
+    pub displacement_ls: [Vec<f64>; 3],
+}
+
+/// Several runs' Δx_c, Δy_c, Δz_c (L_s) against t/T in three panels, as the paper's
+/// centroid figures: `out/name.{png,svg}` (the folder is created). Returns the files.
+pub fn centroid_comparison(out: &Path, name: &str, title: &str, curves: &[CentroidCurve]) -> Result<Vec<PathBuf>, PlotError> {
+    let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
+    figure(out, name, &Fig::Comparison(title, curves))
+}
+
 /// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
 /// as `"<value> s"`), if there is one.
 fn inflow_period_s(dir: &Path) -> Option<f64> {
@@ -157,6 +176,8 @@ enum Fig<'a> {
     Stretch(&'a Table, &'a [MillsPoint]),
     /// `work_precision.csv`.
     WorkPrecision(&'a Table),
+    /// Several runs' centroid displacements (title, curves).
+    Comparison(&'a str, &'a [CentroidCurve]),
 }
 
 /// Draws `fig` once as PNG and once as SVG: `out/name.{png,svg}`.
@@ -263,6 +284,18 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             chart.configure_series_labels().label_font((FONT, 16)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
             Ok(())
         }
+        Fig::Comparison(title, curves) => {
+            let panels = area.split_evenly((3, 1));
+            for (k, (panel, axis)) in panels.iter().zip(["x", "y", "z"]).enumerate() {
+                let lines: Vec<(&str, &[f64], &[f64], RGBColor)> = curves
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| (c.label.as_str(), c.t_over_period.as_slice(), c.displacement_ls[k].as_slice(), PALETTE[i % PALETTE.len()]))
+                    .collect();
+                multi_line_chart(panel, &format!("{title}: Δ{axis}_c (L_s = 8 µm)"), "t / T", &format!("Δ{axis}_c / L_s"), &lines)?;
+            }
+            Ok(())
+        }
         Fig::WorkPrecision(t) => {
             let wall = t.column("wall_time_s").map_err(|e| e.to_string())?;
             let err: Vec<f64> = t.column("error").map_err(|e| e.to_string())?.iter().map(|v| v.abs()).collect();
@@ -297,26 +330,29 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
     }
 }
 
-/// One chart of lines `series` (name, y, colour) against `x`, with axis labels and legend.
-fn line_chart<DB: DrawingBackend>(
+/// The colours of the lines of one chart, in order.
+const PALETTE: [RGBColor; 6] = [BLUE, RED, RGBColor(0, 150, 0), RGBColor(200, 120, 0), MAGENTA, CYAN];
+
+/// Lines (name, x, y, colour) with their own abscissae on one chart.
+fn multi_line_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     caption: &str,
     xlabel: &str,
     ylabel: &str,
-    x: &[f64],
-    series: &[(&str, &Vec<f64>, RGBColor)],
+    lines: &[(&str, &[f64], &[f64], RGBColor)],
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let ys = series.iter().flat_map(|(_, y, _)| y.iter().cloned()).collect::<Vec<_>>();
+    let xs = lines.iter().flat_map(|(_, x, _, _)| x.iter().cloned()).collect::<Vec<_>>();
+    let ys = lines.iter().flat_map(|(_, _, y, _)| y.iter().cloned()).collect::<Vec<_>>();
     let mut chart = ChartBuilder::on(area)
         .caption(caption, (FONT, 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(range(x.iter().cloned()), range(ys.iter().cloned()))
+        .build_cartesian_2d(range(xs.iter().cloned()), range(ys.iter().cloned()))
         .map_err(e)?;
     chart.configure_mesh().x_desc(xlabel).y_desc(ylabel).label_style((FONT, 14)).draw().map_err(e)?;
-    for (name, y, colour) in series {
+    for (name, x, y, colour) in lines {
         let colour = *colour;
         chart
             .draw_series(LineSeries::new(finite_points(x, y), colour.stroke_width(2)))
@@ -326,4 +362,17 @@ fn line_chart<DB: DrawingBackend>(
     }
     chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     Ok(())
+}
+
+/// One chart of lines `series` (name, y, colour) against `x`, with axis labels and legend.
+fn line_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    xlabel: &str,
+    ylabel: &str,
+    x: &[f64],
+    series: &[(&str, &Vec<f64>, RGBColor)],
+) -> Result<(), String> {
+    let lines: Vec<(&str, &[f64], &[f64], RGBColor)> = series.iter().map(|(name, y, colour)| (*name, x, y.as_slice(), *colour)).collect();
+    multi_line_chart(area, caption, xlabel, ylabel, &lines)
 }

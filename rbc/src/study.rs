@@ -256,7 +256,11 @@ fn row(study: &Study, case: &Case, dir: &Path) -> Vec<String> {
     let get = |path: &str| -> String {
         let mut v = s.as_ref();
         for part in path.split('.') {
-            v = v.and_then(|x| x.get(part));
+            // A number indexes an array (`final_centroid_m.0`), anything else names a key.
+            v = v.and_then(|x| match (x, part.parse::<usize>()) {
+                (serde_json::Value::Array(a), Ok(i)) => a.get(i),
+                _ => x.get(part),
+            });
         }
         match v {
             Some(serde_json::Value::String(t)) => t.clone(),

@@ -338,6 +338,17 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
         if let Err(e) = coupling::series::join_series(out) {
             messages.push(format!("series.csv not written: {e}"));
         }
+        // The phase-resolved travel, from the series just written (also of a run that
+        // stopped: up to its last good state).
+        match coupling::propulsion::of_run(scene, scene_path, out) {
+            _ if !out.join("cell_series.csv").exists() => {}
+            Ok(p) => {
+                if let serde_json::Value::Object(map) = &mut summary.results {
+                    map.insert("propulsion".into(), serde_json::to_value(p).unwrap_or_default());
+                }
+            }
+            Err(e) => messages.push(format!("results.propulsion not measured: {e}")),
+        }
     }
     summary.message = messages.join("; ");
     summary.wall_time_s = start.elapsed().as_secs_f64();

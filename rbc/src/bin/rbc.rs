@@ -1,6 +1,6 @@
 //! `rbc`: validate a scene (`rbc check`) or run it (`rbc run`), starting exactly the
 //! participants it needs and writing `DIR/summary.json`; draw a finished run's figures
-//! (`rbc plot DIR`).
+//! (`rbc plot DIR`); report an oscillatory study against the paper (`rbc report DIR`).
 //!
 //! Exit codes: 0 ok, 1 failed, 2 bad scene or arguments, 3 unstable.
 
@@ -137,6 +137,19 @@ enum Cmd {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// Set a study of the paper's sinusoidal cases (finished or not) beside the paper's
+    /// numbers: STUDY_DIR/report/report.md and its figures (docs/oscillatory.md).
+    Report {
+        /// The study's output directory (one folder per case).
+        study_dir: PathBuf,
+        /// Where to write (default: STUDY_DIR/report).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// A run in constant flow in the same channel: its cell-to-plasma speed ratio k gives
+        /// the shape-induced slip Δx_c − k X_p.
+        #[arg(long, value_name = "RUN_DIR")]
+        steady: Option<PathBuf>,
+    },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
         /// A run's output directory (series.csv, stretch.csv or work_precision.csv).
@@ -174,6 +187,17 @@ fn main() {
             }
             Err(e) => fail(2, e),
         },
+        Cmd::Report { study_dir, out, steady } => {
+            let out = out.unwrap_or_else(|| study_dir.join("report"));
+            match rbc::report::write(&study_dir, &out, steady.as_deref()) {
+                Ok(files) => {
+                    for f in files {
+                        println!("{}", f.display());
+                    }
+                }
+                Err(e) => fail(2, e),
+            }
+        }
         Cmd::Check { scene, overrides } => {
             let loaded = scene::load_scene(&scene, &overrides).unwrap_or_else(|e| fail(2, e));
             match rbc::check::describe(&loaded, &scene) {

@@ -80,6 +80,24 @@ fn a_coupled_scene_runs_both_participants_over_the_transport() {
     assert!(last[2] > first[2], "the cell must move downstream");
     assert!((last[3] - 6e-6).abs() < 1e-8 && (last[4] - 5e-6).abs() < 1e-8, "the cell must stay near the axis");
     assert!(last[5].abs() < 0.01 && last[6].abs() < 0.01);
+    // The phase-resolved travel (`results.propulsion`): an aperiodic drive has only `end`,
+    // whose displacement is the series' last row less its first, and whose plasma
+    // displacement is ∫U of the ramp to 2 mm/s over 0.5 ms: U t²/(2 t_ramp) up to t_ramp,
+    // U (t − t_ramp/2) after (the run's whole steps end just past it).
+    let p = &s["results"]["propulsion"];
+    assert_eq!(p["period_s"], serde_json::Value::Null);
+    assert_eq!(p["at"].as_object().unwrap().len(), 1, "{p}");
+    let end = &p["at"]["end"];
+    let t = end["t_s"].as_f64().unwrap();
+    assert_eq!(t, last[0]);
+    for k in 0..3 {
+        let d = end["displacement_m"][k].as_f64().unwrap();
+        assert!((d - (last[2 + k] - first[2 + k])).abs() < 1e-15, "axis {k}: {d}");
+    }
+    let xp = end["plasma_displacement_m"].as_f64().unwrap();
+    let ramp = 0.5e-3;
+    let exact = if t <= ramp { 2e-3 * t * t / (2.0 * ramp) } else { 2e-3 * (t - 0.5 * ramp) };
+    assert!((xp - exact).abs() < 1e-15, "{xp} against {exact}");
     for f in ["cell_series.csv", "fluid_series.csv", "membrane_final.csv", "cell-proc.json", "fluid-proc.json"] {
         assert!(out.join(f).exists(), "{f} missing");
     }

@@ -24,7 +24,7 @@ fn study_file(dir: &Path, study_keys: &str, axes: &str) -> PathBuf {
     path
 }
 
-const KEYS: &str = "case_name = \"U{amp}-n{grid}\"\noverrides = [\"fluid.duration=5 ms\"]\nmetrics = [\"results.fluid-proc.final_pressure_drop_pa\", \"results.fluid-proc.max_divergence_1_s\"]";
+const KEYS: &str = "case_name = \"U{amp}-n{grid}\"\noverrides = [\"fluid.duration=5 ms\"]\nmetrics = [\"results.fluid-proc.final_pressure_drop_pa\", \"results.fluid-proc.max_divergence_1_s\", \"scene.fluid.cells.1\"]";
 const AXES: &str = "[[axis]]\nkey = \"fluid.inflow.amplitude\"\nlabel = \"amp\"\nvalues = [\"1 mm/s\", \"2 mm/s\"]\nnames = [\"1\", \"2\"]\n\n[[axis]]\nkey = \"fluid.cells\"\nlabel = \"grid\"\nvalues = [[8, 24, 20], [8, 48, 40]]\nnames = [\"24\", \"48\"]\n";
 
 fn study(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
@@ -67,7 +67,8 @@ fn a_study_runs_every_case_writes_its_table_and_a_second_run_skips_what_is_done(
             "wall_time_s",
             "steps",
             "results.fluid-proc.final_pressure_drop_pa",
-            "results.fluid-proc.max_divergence_1_s"
+            "results.fluid-proc.max_divergence_1_s",
+            "scene.fluid.cells.1"
         ]
     );
     let names: Vec<&str> = t[1..].iter().map(|r| r[0].as_str()).collect();
@@ -77,6 +78,8 @@ fn a_study_runs_every_case_writes_its_table_and_a_second_run_skips_what_is_done(
         assert_eq!(r[6], "10", "{r:?}");
         assert!((r[4].parse::<f64>().unwrap() - 5e-3).abs() < 1e-12, "{r:?}");
         assert!(r[7].parse::<f64>().is_ok() && r[8].parse::<f64>().is_ok(), "{r:?}");
+        // A number in a metric's path indexes an array.
+        assert_eq!(r[9], &r[0][4..], "{r:?}");
     }
     // The case's own scene has the axis values, in its folder (written before it runs) and
     // in its summary.

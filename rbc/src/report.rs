@@ -1,0 +1,479 @@
+//! `rbc report STUDY_DIR`: a study of the paper's sinusoidal cases (finished or partly
+//! finished) beside what the paper reports of them, as Markdown with PNG and SVG figures.
+//!
+//! Each case folder's `summary.json` (status, the resolved scene) and `cell_series.csv`
+//! (the centroid) are read; the case is named by its scene (waveform I1–I4, amplitude
+//! U1–U3 = 1, 1.5, 2 mm/s, radial shift r1–r3 = 0, 0.4, 0.7 µm at T = 50 ms), not by its
+//! folder, so any study layout works. The displacements are [`coupling::propulsion`]'s,
+//! the same as `summary.json`'s `results.propulsion` of a run that has them. The paper's
+//! numbers are data with their source lines (`rbc/data/paper-oscillatory.toml`).
+//! `docs/oscillatory.md` is the user's page.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use coupling::propulsion::{self, Propulsion, Track, LENGTH_SCALE_M};
+use fluid_proc::waveform::{Waveform, PAPER_SINUSOIDAL_AMPLITUDES, PAPER_SINUSOIDAL_PERIOD};
+use serde::Deserialize;
+
+/// The paper's reported numbers for the sinusoidal cases, with their source lines.
+pub const PAPER_DATA: &str = include_str!("../data/paper-oscillatory.toml");
+
+/// The paper's radial shifts r1–r3 (m), `tab:summary_factors`.
+pub const PAPER_RADIAL_SHIFTS_M: [f64; 3] = [0.0, 0.4e-6, 0.7e-6];
+
+/// How a paper number is to be read.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// "approximately".
+    Approx,
+    /// "within": an upper bound on a magnitude.
+    AtMost,
+    /// "small, positive".
+    Positive,
+}
+
+/// What a paper number measures.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// Δx_c at a time.
+    Dx,
+    /// Δy_c at a time.
+    Dy,
+    /// Δz_c at a time.
+    Dz,
+    /// |Δy_c| at a time.
+    AbsDy,
+    /// |Δz_c| at a time.
+    AbsDz,
+    /// The largest |Δy_c| over the run.
+    MaxAbsDy,
+    /// The largest of |Δy_c| and |Δz_c| over the run.
+    MaxAbsLateral,
+}
+
+/// One displacement the paper's text reports.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperDisplacement {
+    /// The cases it is said of (`I4 U1 r1`, …).
+    pub cases: Vec<String>,
+    /// What it measures.
+    pub quantity: Quantity,
+    /// `T` or `2T` for the quantities at a time.
+    pub at: Option<String>,
+    /// How to read it.
+    pub kind: Kind,
+    /// The value (L_s), absent for `positive`.
+    pub value_ls: Option<f64>,
+    /// The source line.
+    pub line: u32,
+    /// The sentence.
+    pub text: String,
+}
+
+/// One of the paper's first-appearance tables (`tab:I1`–`tab:I4`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FirstAppearance {
+    /// I1–I4.
+    pub waveform: String,
+    /// The table's first source line.
+    pub line: u32,
+    /// A shape code and a radial shift per column (`C r1`).
+    pub columns: Vec<String>,
+    /// t/T per column at U1 (NaN: not observed).
+    #[serde(rename = "U1")]
+    pub u1: Vec<f64>,
+    /// At U2.
+    #[serde(rename = "U2")]
+    pub u2: Vec<f64>,
+    /// At U3.
+    #[serde(rename = "U3")]
+    pub u3: Vec<f64>,
+}
+
+/// [`PAPER_DATA`] parsed.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperData {
+    /// The text's displacements.
+    pub displacement: Vec<PaperDisplacement>,
+    /// The tables.
+    pub first_appearance: Vec<FirstAppearance>,
+}
+
+impl PaperData {
+    /// The project's copy of the paper's numbers.
+    pub fn load() -> Result<Self, String> {
+        let data: PaperData = toml::from_str(PAPER_DATA).map_err(|e| format!("rbc/data/paper-oscillatory.toml: {e}"))?;
+        for d in &data.displacement {
+            let needs_value = d.kind != Kind::Positive;
+            let needs_time = matches!(d.quantity, Quantity::Dx | Quantity::Dy | Quantity::Dz | Quantity::AbsDy | Quantity::AbsDz);
+            if needs_value != d.value_ls.is_some() || needs_time != d.at.is_some() {
+                return Err(format!("rbc/data/paper-oscillatory.toml: the entry of line {} has `value_ls` or `at` where its kind and quantity do not", d.line));
+            }
+        }
+        Ok(data)
+    }
+}
+
+/// A case of the paper's sinusoidal set: waveform, amplitude level, radial-shift level.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct PaperCase {
+    /// `I1`–`I4`.
+    pub waveform: String,
+    /// 1–3 (U1–U3).
+    pub u: usize,
+    /// 1–3 (r1–r3).
+    pub r: usize,
+}
+
+impl std::fmt::Display for PaperCase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} U{} r{}", self.waveform, self.u, self.r)
+    }
+}
+
+/// The paper case a scene's drive and shift are, if any: a sinusoidal waveform at T = 50 ms
+/// with one of the three amplitudes, and one of the three shifts (relative 1e-9).
+pub fn paper_case(waveform: &Waveform, radial_shift_m: f64) -> Option<PaperCase> {
+    let Waveform::Sinusoidal { kind, amplitude, period } = *waveform else { return None };
+    let near = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * scale;
+    if !near(period, PAPER_SINUSOIDAL_PERIOD, PAPER_SINUSOIDAL_PERIOD) {
+        return None;
+    }
+    let u = PAPER_SINUSOIDAL_AMPLITUDES.iter().position(|&a| near(amplitude, a, a))? + 1;
+    let r = PAPER_RADIAL_SHIFTS_M.iter().position(|&s| near(radial_shift_m, s, 1e-6))? + 1;
+    Some(PaperCase { waveform: kind.name().to_string(), u, r })
+}
+
+/// One case folder of the study, read.
+pub struct CaseRun {
+    /// The folder's name.
+    pub name: String,
+    /// The paper case it is, if any.
+    pub paper: Option<PaperCase>,
+    /// `ok`, `unstable`, `failed`, or `not run`.
+    pub status: String,
+    /// The summary's message.
+    pub message: String,
+    /// Wall time (s).
+    pub wall_time_s: f64,
+    /// Steps done.
+    pub steps: u64,
+    /// The centroid series.
+    pub track: Option<Track>,
+    /// Its displacements.
+    pub propulsion: Option<Propulsion>,
+    /// The drive's waveform.
+    pub waveform: Option<Waveform>,
+    /// Why a part could not be read.
+    pub problem: Option<String>,
+}
+
+/// Reads the case folder `dir`.
+pub fn read_case(dir: &Path) -> CaseRun {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut case = CaseRun {
+        name,
+        paper: None,
+        status: "not run".into(),
+        message: String::new(),
+        wall_time_s: 0.0,
+        steps: 0,
+        track: None,
+        propulsion: None,
+        waveform: None,
+        problem: None,
+    };
+    let summary_path = dir.join("summary.json");
+    let Ok(text) = std::fs::read_to_string(&summary_path) else { return case };
+    let summary: serde_json::Value = match serde_json::from_str(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            case.problem = Some(format!("{}: {e}", summary_path.display()));
+            return case;
+        }
+    };
+    case.status = summary["status"].as_str().unwrap_or("unknown").to_string();
+    case.message = summary["message"].as_str().unwrap_or_default().to_string();
+    case.wall_time_s = summary["wall_time_s"].as_f64().unwrap_or(0.0);
+    case.steps = summary["steps"].as_u64().unwrap_or(0);
+    let scene: scene::Scene = match serde_json::from_value(summary["scene"].clone()) {
+        Ok(s) => s,
+        Err(e) => {
+            case.problem = Some(format!("{}: `scene`: {e}", summary_path.display()));
+            return case;
+        }
+    };
+    // A waveform table is relative to the scene file the run was started from.
+    let scene_path = crate::continuation::RunRecord::read(dir).map(|r| r.scene).unwrap_or_else(|_| dir.join("scene.toml"));
+    match fluid_proc::scene_run::drive(&scene, &scene_path) {
+        Ok(d) => case.waveform = d.waveform().cloned(),
+        Err(e) => case.problem = Some(e.to_string()),
+    }
+    let shift = scene.coupling.as_ref().and_then(|c| c.radial_shift).map_or(0.0, |r| r.si());
+    case.paper = case.waveform.as_ref().and_then(|w| paper_case(w, shift));
+    match propulsion::of_run(&scene, &scene_path, dir) {
+        Ok(p) => {
+            case.propulsion = Some(p);
+            case.track = std::fs::read_to_string(dir.join("cell_series.csv")).ok().and_then(|t| Track::parse(&t).ok());
+        }
+        Err(e) => case.problem = Some(e),
+    }
+    case
+}
+
+/// Our value (L_s) of the paper's entry `d` in case `case`, or why there is none.
+fn ours(case: &CaseRun, d: &PaperDisplacement) -> Result<f64, String> {
+    let p = case.propulsion.as_ref().ok_or("no series")?;
+    let track = case.track.as_ref().ok_or("no series")?;
+    let start = p.start_m;
+    let max_abs = |k: usize| track.centroid_m.iter().map(|c| (c[k] - start[k]).abs()).fold(0.0, f64::max) / LENGTH_SCALE_M;
+    let at = |k: usize| -> Result<f64, String> {
+        let label = d.at.as_deref().unwrap_or_default();
+        p.at.get(label).map(|q| q.displacement_ls[k]).ok_or_else(|| format!("the run did not reach {label}"))
+    };
+    Ok(match d.quantity {
+        Quantity::Dx => at(0)?,
+        Quantity::Dy => at(1)?,
+        Quantity::Dz => at(2)?,
+        Quantity::AbsDy => at(1)?.abs(),
+        Quantity::AbsDz => at(2)?.abs(),
+        Quantity::MaxAbsDy => max_abs(1),
+        Quantity::MaxAbsLateral => max_abs(1).max(max_abs(2)),
+    })
+}
+
+/// The reading of "approximately": within 10 % of the paper's value or 0.02 L_s, whichever
+/// is larger (the paper's numbers are read off its figures to about that).
+pub fn agrees_approximately(ours: f64, paper: f64) -> bool {
+    (ours - paper).abs() <= (0.1 * paper.abs()).max(0.02)
+}
+
+fn quantity_text(d: &PaperDisplacement) -> String {
+    let at = d.at.as_deref().unwrap_or_default();
+    match d.quantity {
+        Quantity::Dx => format!("Δx_c({at})"),
+        Quantity::Dy => format!("Δy_c({at})"),
+        Quantity::Dz => format!("Δz_c({at})"),
+        Quantity::AbsDy => format!("\\|Δy_c({at})\\|"),
+        Quantity::AbsDz => format!("\\|Δz_c({at})\\|"),
+        Quantity::MaxAbsDy => "max \\|Δy_c\\|".into(),
+        Quantity::MaxAbsLateral => "max(\\|Δy_c\\|, \\|Δz_c\\|)".into(),
+    }
+}
+
+/// The study's case folders (each subfolder with a `summary.json` or a `run.json`), sorted.
+fn case_dirs(study: &Path) -> Result<Vec<PathBuf>, String> {
+    let entries = std::fs::read_dir(study).map_err(|e| format!("{}: {e}", study.display()))?;
+    let mut dirs: Vec<PathBuf> =
+        entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir() && (p.join("summary.json").exists() || p.join("run.json").exists())).collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(format!("{}: no case folders (subfolders with summary.json or run.json)", study.display()));
+    }
+    Ok(dirs)
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".into(), |v| format!("{v:+.digits$}"))
+}
+
+/// Writes `out/report.md` and its figures (`out/figures/*.png|svg`) for the study in
+/// `study`; `steady` is a run in constant flow in the same channel, whose cell speed over
+/// the plasma's (over its second half) is the k of the shape-induced slip Δx_c − k X_p.
+/// Returns the files written.
+pub fn write(study: &Path, out: &Path, steady: Option<&Path>) -> Result<Vec<PathBuf>, String> {
+    let paper = PaperData::load()?;
+    let cases: Vec<CaseRun> = case_dirs(study)?.iter().map(|d| read_case(d)).collect();
+    let k = match steady {
+        Some(dir) => Some(steady_ratio(dir)?),
+        None => None,
+    };
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let figures = out.join("figures");
+    let mut written = Vec::new();
+    let mut md = String::new();
+    let by_paper: BTreeMap<String, &CaseRun> = cases.iter().filter_map(|c| Some((c.paper.as_ref()?.to_string(), c))).collect();
+    let _ = writeln!(md, "# Oscillatory study `{}` against the paper\n", study.display());
+    let total: f64 = cases.iter().map(|c| c.wall_time_s).sum();
+    let count = |s: &str| cases.iter().filter(|c| c.status == s).count();
+    let _ = writeln!(
+        md,
+        "{} case folders, {} of them paper cases; {} ok, {} unstable, {} failed, {} not run; {:.0} s ({:.1} min) of case wall time in all.\n",
+        cases.len(),
+        by_paper.len(),
+        count("ok"),
+        count("unstable"),
+        count("failed"),
+        count("not run"),
+        total,
+        total / 60.0
+    );
+    let _ = writeln!(md, "Displacements are from the start, in L_s = 8 µm; the lateral offset is the distance from the channel's axis. `rbc report` wrote this from each case's `summary.json` and `cell_series.csv` (`docs/oscillatory.md`).\n");
+
+    // The cases.
+    let _ = writeln!(md, "## Cases\n");
+    let _ = writeln!(
+        md,
+        "| case | paper case | status | stop t/T | wall (s) | steps | Δx_c(T) | Δx_c(2T) | Δy_c(2T) | Δz_c(2T) | peak Δx_c | largest lateral offset (µm) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for c in &cases {
+        let p = c.propulsion.as_ref();
+        let at = |l: &str, k: usize| p.and_then(|p| p.at.get(l)).map(|q| q.displacement_ls[k]);
+        let stop = p.and_then(|p| p.period_s.map(|t| p.end_s / t));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} |",
+            c.name,
+            c.paper.as_ref().map_or("—".into(), |p| p.to_string()),
+            c.status,
+            stop.map_or("—".into(), |s| format!("{s:.3}")),
+            c.wall_time_s,
+            c.steps,
+            fmt_opt(at("T", 0), 3),
+            fmt_opt(at("2T", 0), 3),
+            fmt_opt(at("2T", 1), 4),
+            fmt_opt(at("2T", 2), 4),
+            fmt_opt(p.map(|p| p.peak_forward_m / LENGTH_SCALE_M), 3),
+            p.map_or("—".into(), |p| format!("{:.3}", p.largest_lateral_offset_m * 1e6)),
+        );
+    }
+    let stopped: Vec<&CaseRun> = cases.iter().filter(|c| c.status != "ok" || c.problem.is_some()).collect();
+    if !stopped.is_empty() {
+        let _ = writeln!(md, "\nCases that did not end `ok`, or could not be read in full (they are results too):\n");
+        for c in stopped {
+            let _ = writeln!(md, "- `{}` ({}): {}{}", c.name, c.status, c.message, c.problem.as_ref().map_or(String::new(), |p| format!(" — {p}")));
+        }
+    }
+
+    // The text's numbers.
+    let _ = writeln!(md, "\n## The paper's displacements beside ours\n");
+    let _ = writeln!(md, "\"Agrees\" reads the paper's \"approximately\" as within 10 % or 0.02 L_s, whichever is larger (its numbers are read off figures); \"within\" and \"positive\" are checked as stated. A signless size in the text is compared with \\|Δ\\|.\n");
+    let _ = writeln!(md, "| case | quantity | paper (L_s) | ours (L_s) | ours − paper | reading | source |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let (mut agree, mut disagree, mut missing) = (0, 0, 0);
+    for d in &paper.displacement {
+        let paper_text = match (d.kind, d.value_ls) {
+            (Kind::Approx, Some(p)) => format!("≈ {p}"),
+            (Kind::AtMost, Some(p)) => format!("≤ {p}"),
+            _ => "> 0 (small)".into(),
+        };
+        for name in &d.cases {
+            let measured = by_paper.get(name).ok_or_else(|| "not in the study".to_string()).and_then(|c| ours(c, d));
+            let (ours_text, diff, reading) = match measured {
+                Err(e) => {
+                    missing += 1;
+                    (e, String::new(), "—")
+                }
+                Ok(v) => {
+                    let ok = match (d.kind, d.value_ls) {
+                        (Kind::Approx, Some(p)) => agrees_approximately(v, p),
+                        (Kind::AtMost, Some(p)) => v <= p,
+                        _ => v > 0.0,
+                    };
+                    if ok {
+                        agree += 1;
+                    } else {
+                        disagree += 1;
+                    }
+                    (format!("{v:+.4}"), d.value_ls.map_or(String::new(), |p| format!("{:+.3}", v - p)), if ok { "agrees" } else { "differs" })
+                }
+            };
+            let _ = writeln!(md, "| {name} | {} | {paper_text} | {ours_text} | {diff} | {reading} | L{} |", quantity_text(d), d.line);
+        }
+    }
+    let _ = writeln!(md, "\n{agree} agree, {disagree} differ, {missing} not measured (case not in the study, or not reached).\n");
+
+    // Δx_c ≈ k X_p.
+    let _ = writeln!(md, "## The consistency check Δx_c(nT) ≈ k X_p(nT)\n");
+    let _ = writeln!(
+        md,
+        "X_p is the plasma's mean displacement ∫U dt from the waveform. Δx_c/X_p is the cell's speed over the plasma's, averaged over the run so far; a croissant or slipper carried along would keep it at the steady ratio k, and the shape-induced slip is Δx_c − k X_p.{}\n",
+        match (k, steady) {
+            (Some(k), Some(dir)) => format!(" k = {k:.4}, measured in `{}` (its second half).", dir.display()),
+            _ => " No steady run was given (`--steady RUN_DIR`), so the slip is not computed.".into(),
+        }
+    );
+    let _ = writeln!(md, "| case | X_p(T) (L_s) | Δx_c(T)/X_p(T) | Δx_c(2T)/X_p(2T) | slip at T (L_s) | slip at 2T (L_s) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for (name, c) in &by_paper {
+        let Some(p) = &c.propulsion else { continue };
+        let ratio = |l: &str| p.at.get(l).and_then(|q| Some(q.displacement_m[0] / q.plasma_displacement_m.filter(|x| x.abs() > 1e-9)?));
+        let xp = p.at.get("T").and_then(|q| q.plasma_displacement_m).map(|x| x / LENGTH_SCALE_M);
+        let slip = |l: &str| Some(p.at.get(l)?).and_then(|q| Some((q.displacement_m[0] - k? * q.plasma_displacement_m?) / LENGTH_SCALE_M));
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {} | {} | {} | {} |",
+            fmt_opt(xp, 3),
+            ratio("T").map_or("—".into(), |r| format!("{r:.3}")),
+            ratio("2T").map_or("—".into(), |r| format!("{r:.3}")),
+            fmt_opt(slip("T"), 3),
+            fmt_opt(slip("2T"), 3)
+        );
+    }
+
+    // The shape tables.
+    let _ = writeln!(md, "\n## First appearance t/T of each shape\n");
+    let _ = writeln!(md, "The paper's tables, for comparison with a classifier that this project does not have yet: no column of ours is filled in. Codes: C croissant, S slipper, CM complex multilobe, M multilobe, T trilobe, RS rolling stomatocyte, EM elongated multilobe, RD rolling discocyte, HX hexalobe; — not observed.\n");
+    for t in &paper.first_appearance {
+        let _ = writeln!(md, "**{}** (paper, table at L{})\n", t.waveform, t.line);
+        let _ = writeln!(md, "| | {} |", t.columns.join(" | "));
+        let _ = writeln!(md, "|---|{}|", t.columns.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
+        for (u, row) in [("U1", &t.u1), ("U2", &t.u2), ("U3", &t.u3)] {
+            let cells: Vec<String> = row.iter().map(|v| if v.is_nan() { "—".into() } else { format!("{v}") }).collect();
+            let _ = writeln!(md, "| {u} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(md);
+    }
+
+    // Figures like the paper's.
+    let _ = writeln!(md, "## Figures\n");
+    let groups: [(&str, &str, Vec<String>); 3] = [
+        ("centroid-I1-U1", "I1 U1, r1-r3", (1..=3).map(|r| format!("I1 U1 r{r}")).collect()),
+        ("centroid-I4-U1", "I4 U1, r1-r3", (1..=3).map(|r| format!("I4 U1 r{r}")).collect()),
+        ("centroid-U1-r1", "I1-I4 at U1 r1", (1..=4).map(|i| format!("I{i} U1 r1")).collect()),
+    ];
+    for (file, title, names) in groups {
+        let curves: Vec<plot::CentroidCurve> = names.iter().filter_map(|n| curve(n, by_paper.get(n)?)).collect();
+        if curves.is_empty() {
+            let _ = writeln!(md, "- {title}: none of these cases in the study.");
+            continue;
+        }
+        written.extend(plot::centroid_comparison(&figures, file, title, &curves).map_err(|e| e.to_string())?);
+        let _ = writeln!(md, "![{title}](figures/{file}.png)\n");
+    }
+    let path = out.join("report.md");
+    std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
+    written.push(path);
+    Ok(written)
+}
+
+/// The centroid curve of a paper case, in L_s against t/T.
+fn curve(name: &str, c: &CaseRun) -> Option<plot::CentroidCurve> {
+    let (track, p) = (c.track.as_ref()?, c.propulsion.as_ref()?);
+    let period = p.period_s?;
+    let d = |k: usize| track.centroid_m.iter().map(|x| (x[k] - p.start_m[k]) / LENGTH_SCALE_M).collect();
+    Some(plot::CentroidCurve { label: name.into(), t_over_period: track.t_s.iter().map(|t| t / period).collect(), displacement_ls: [d(0), d(1), d(2)] })
+}
+
+/// k of a run in constant flow: its cell's axial speed over the plasma's mean velocity over
+/// the run's second half ([`propulsion::steady_speed_ratio`]).
+pub fn steady_ratio(dir: &Path) -> Result<f64, String> {
+    let c = read_case(dir);
+    if let Some(p) = &c.problem {
+        return Err(format!("--steady {}: {p}", dir.display()));
+    }
+    let (Some(track), Some(w)) = (&c.track, &c.waveform) else { return Err(format!("--steady {}: no centroid series or no channel waveform", dir.display())) };
+    if w.period().is_some() {
+        return Err(format!("--steady {}: its inflow is periodic; the steady speed ratio needs a constant (or table) inflow", dir.display()));
+    }
+    propulsion::steady_speed_ratio(track, w, 0.5 * track.end_s())
+        .ok_or_else(|| format!("--steady {}: the plasma does not move over the run's second half", dir.display()))
+}
