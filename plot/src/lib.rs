@@ -156,6 +156,14 @@ pub fn centroid_comparison(out: &Path, name: &str, title: &str, curves: &[Centro
     figure(out, name, &Fig::Comparison(title, curves))
 }
 
+/// Lines with markers (label, x, y) on one chart: `out/name.{png,svg}` (the folder is
+/// created). Returns the files.
+pub fn xy_figure(out: &Path, name: &str, title: &str, xlabel: &str, ylabel: &str, series: &[(String, Vec<f64>, Vec<f64>)]) -> Result<Vec<PathBuf>, PlotError> {
+    let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
+    figure(out, name, &Fig::Xy { title, xlabel, ylabel, series })
+}
+
 /// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
 /// as `"<value> s"`), if there is one.
 fn inflow_period_s(dir: &Path) -> Option<f64> {
@@ -178,6 +186,8 @@ enum Fig<'a> {
     WorkPrecision(&'a Table),
     /// Several runs' centroid displacements (title, curves).
     Comparison(&'a str, &'a [CentroidCurve]),
+    /// Labelled (x, y) lines with markers.
+    Xy { title: &'a str, xlabel: &'a str, ylabel: &'a str, series: &'a [(String, Vec<f64>, Vec<f64>)] },
 }
 
 /// Draws `fig` once as PNG and once as SVG: `out/name.{png,svg}`.
@@ -296,6 +306,11 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             }
             Ok(())
         }
+        Fig::Xy { title, xlabel, ylabel, series } => {
+            let lines: Vec<(&str, &[f64], &[f64], RGBColor)> =
+                series.iter().enumerate().map(|(i, (l, x, y))| (l.as_str(), x.as_slice(), y.as_slice(), PALETTE[i % PALETTE.len()])).collect();
+            multi_line_chart(area, title, xlabel, ylabel, &lines)
+        }
         Fig::WorkPrecision(t) => {
             let wall = t.column("wall_time_s").map_err(|e| e.to_string())?;
             let err: Vec<f64> = t.column("error").map_err(|e| e.to_string())?.iter().map(|v| v.abs()).collect();
@@ -359,6 +374,10 @@ fn multi_line_chart<DB: DrawingBackend>(
             .map_err(e)?
             .label(*name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+        if x.len() <= 20 {
+            // Few points: each is a result, so mark it.
+            chart.draw_series(finite_points(x, y).map(|p| Circle::new(p, 4, colour.filled()))).map_err(e)?;
+        }
     }
     chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     Ok(())

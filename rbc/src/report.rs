@@ -1,5 +1,7 @@
-//! `rbc report STUDY_DIR`: a study of the paper's sinusoidal cases (finished or partly
-//! finished) beside what the paper reports of them, as Markdown with PNG and SVG figures.
+//! `rbc report STUDY_DIR...`: studies of the paper's oscillatory cases (finished or partly
+//! finished) beside what the paper reports of them, as Markdown with PNG and SVG figures:
+//! the sinusoidal cases against the text's displacements and the shape tables, the
+//! stepwise cases as Δx_c against Ca^f per channel.
 //!
 //! Each case folder's `summary.json` (status, the resolved scene) and `cell_series.csv`
 //! (the centroid) are read; the case is named by its scene (waveform I1–I4, amplitude
@@ -171,6 +173,10 @@ pub struct CaseRun {
     pub propulsion: Option<Propulsion>,
     /// The drive's waveform.
     pub waveform: Option<Waveform>,
+    /// The channel's cross-section (L_y, L_z) (m).
+    pub section_m: Option<[f64; 2]>,
+    /// Ca^f of the summary's dimensionless groups (the paper's equation).
+    pub ca_f: Option<f64>,
     /// Why a part could not be read.
     pub problem: Option<String>,
 }
@@ -188,6 +194,8 @@ pub fn read_case(dir: &Path) -> CaseRun {
         track: None,
         propulsion: None,
         waveform: None,
+        section_m: None,
+        ca_f: None,
         problem: None,
     };
     let summary_path = dir.join("summary.json");
@@ -203,6 +211,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
     case.message = summary["message"].as_str().unwrap_or_default().to_string();
     case.wall_time_s = summary["wall_time_s"].as_f64().unwrap_or(0.0);
     case.steps = summary["steps"].as_u64().unwrap_or(0);
+    case.ca_f = summary["results"]["cell-proc"]["dimensionless_groups"]["ca_f"].as_f64();
     let scene: scene::Scene = match serde_json::from_value(summary["scene"].clone()) {
         Ok(s) => s,
         Err(e) => {
@@ -216,6 +225,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
         Ok(d) => case.waveform = d.waveform().cloned(),
         Err(e) => case.problem = Some(e.to_string()),
     }
+    case.section_m = scene.fluid.as_ref().map(|f| [f.width.si(), f.height.si()]);
     let shift = scene.coupling.as_ref().and_then(|c| c.radial_shift).map_or(0.0, |r| r.si());
     case.paper = case.waveform.as_ref().and_then(|w| paper_case(w, shift));
     match propulsion::of_run(&scene, &scene_path, dir) {
@@ -284,13 +294,16 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |v| format!("{v:+.digits$}"))
 }
 
-/// Writes `out/report.md` and its figures (`out/figures/*.png|svg`) for the study in
-/// `study`; `steady` is a run in constant flow in the same channel, whose cell speed over
+/// Writes `out/report.md` and its figures (`out/figures/*.png|svg`) for the studies in
+/// `studies` (each a folder of case folders); `steady` is a run in constant flow in the same channel, whose cell speed over
 /// the plasma's (over its second half) is the k of the shape-induced slip Δx_c − k X_p.
 /// Returns the files written.
-pub fn write(study: &Path, out: &Path, steady: Option<&Path>) -> Result<Vec<PathBuf>, String> {
+pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<Vec<PathBuf>, String> {
     let paper = PaperData::load()?;
-    let cases: Vec<CaseRun> = case_dirs(study)?.iter().map(|d| read_case(d)).collect();
+    let mut cases: Vec<CaseRun> = Vec::new();
+    for study in studies {
+        cases.extend(case_dirs(study)?.iter().map(|d| read_case(d)));
+    }
     let k = match steady {
         Some(dir) => Some(steady_ratio(dir)?),
         None => None,
@@ -300,7 +313,8 @@ pub fn write(study: &Path, out: &Path, steady: Option<&Path>) -> Result<Vec<Path
     let mut written = Vec::new();
     let mut md = String::new();
     let by_paper: BTreeMap<String, &CaseRun> = cases.iter().filter_map(|c| Some((c.paper.as_ref()?.to_string(), c))).collect();
-    let _ = writeln!(md, "# Oscillatory study `{}` against the paper\n", study.display());
+    let names: Vec<String> = studies.iter().map(|s| format!("`{}`", s.display())).collect();
+    let _ = writeln!(md, "# Oscillatory studies {} against the paper\n", names.join(", "));
     let total: f64 = cases.iter().map(|c| c.wall_time_s).sum();
     let count = |s: &str| cases.iter().filter(|c| c.status == s).count();
     let _ = writeln!(
@@ -447,8 +461,9 @@ pub fn write(study: &Path, out: &Path, steady: Option<&Path>) -> Result<Vec<Path
             continue;
         }
         written.extend(plot::centroid_comparison(&figures, file, title, &curves).map_err(|e| e.to_string())?);
-        let _ = writeln!(md, "![{title}](figures/{file}.png)\n");
+        let _ = writeln!(md, "![{title}](figures/{file}.svg)\n");
     }
+    written.extend(stepwise(&mut md, &cases, &figures)?);
     let path = out.join("report.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     written.push(path);
@@ -476,4 +491,71 @@ pub fn steady_ratio(dir: &Path) -> Result<f64, String> {
     }
     propulsion::steady_speed_ratio(track, w, 0.5 * track.end_s())
         .ok_or_else(|| format!("--steady {}: the plasma does not move over the run's second half", dir.display()))
+}
+
+/// The stepwise section: Δx_c at T/5 (the paper's propulsion step, L387–391), at T and the
+/// per-period step, against Ca^f, per channel cross-section; whether Δx_c(T/5) grows with
+/// Ca^f in each channel and how the channels compare at equal Ca^f (the paper: larger in
+/// the less confined Channel 3).
+fn stepwise(md: &mut String, cases: &[CaseRun], figures: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut channels: BTreeMap<String, Vec<(f64, f64, &CaseRun)>> = BTreeMap::new();
+    for c in cases {
+        let (Some(Waveform::Stepwise { forward_velocity, .. }), Some([ly, lz]), Some(ca_f)) = (&c.waveform, c.section_m, c.ca_f) else { continue };
+        channels.entry(format!("{:.0} x {:.0} um", ly * 1e6, lz * 1e6)).or_default().push((ca_f, *forward_velocity, c));
+    }
+    if channels.is_empty() {
+        return Ok(Vec::new());
+    }
+    let _ = writeln!(md, "\n## Stepwise Is: the propulsion step against Ca^f\n");
+    let _ = writeln!(md, "Δx_c(T/5) = x_c(T/5) − x_c(0) is the paper's propulsion step (the end of the forward phase, L387–391); Δx_c(T) and the per-period step x_c(2T) − x_c(T) are the net travel over a zero-net-flow period. Ca^f is the paper's equation (L381) at the scene's moduli. The paper gives no numbers, only that Δx_c grows with Ca^f and is larger in the less confined Channel 3.\n");
+    let _ =
+        writeln!(md, "| channel | case | ψ_f (mm/s) | Ca^f | status | Δx_c(T/5) (L_s) | Δx_c(T) (L_s) | per-period step (L_s) | largest lateral offset (µm) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let mut lines = Vec::new();
+    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (channel, list) in channels.iter_mut() {
+        list.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut curve = Vec::new();
+        for (ca_f, psi, c) in list.iter() {
+            let p = c.propulsion.as_ref();
+            let at = |l: &str| p.and_then(|p| p.at.get(l)).map(|q| q.displacement_ls[0]);
+            let step = p.and_then(|p| p.per_period_step_m.first()).map(|s| s / LENGTH_SCALE_M);
+            let _ = writeln!(
+                md,
+                "| {channel} | {} | {:.2} | {ca_f:.3} | {} | {} | {} | {} | {} |",
+                c.name,
+                psi * 1e3,
+                c.status,
+                fmt_opt(at("T/5"), 3),
+                fmt_opt(at("T"), 3),
+                fmt_opt(step, 3),
+                p.map_or("—".into(), |p| format!("{:.3}", p.largest_lateral_offset_m * 1e6))
+            );
+            if let Some(v) = at("T/5") {
+                curve.push((*ca_f, v));
+            }
+        }
+        let grows = curve.windows(2).all(|w| w[1].1 > w[0].1);
+        lines.push(format!("- {channel}: Δx_c(T/5) {} with Ca^f over {} cases.", if grows { "grows" } else { "does **not** grow monotonically" }, curve.len()));
+        curves.push((channel.clone(), curve));
+    }
+    // The channels at equal Ca^f: the other channel's curve interpolated at the first's points.
+    if curves.len() == 2 {
+        let (first, second) = (&curves[0], &curves[1]);
+        let interp = |c: &[(f64, f64)], x: f64| {
+            c.windows(2).find(|w| (w[0].0..=w[1].0).contains(&x)).map(|w| w[0].1 + (w[1].1 - w[0].1) * (x - w[0].0) / (w[1].0 - w[0].0))
+        };
+        for &(x, y) in &first.1 {
+            if let Some(y2) = interp(&second.1, x) {
+                lines.push(format!("- at Ca^f = {x:.3}: {} {y:.3} L_s, {} {y2:.3} L_s (ratio {:.3}).", first.0, second.0, y2 / y));
+            }
+        }
+    }
+    let _ = writeln!(md, "\n{}\n", lines.join("\n"));
+    let series: Vec<(String, Vec<f64>, Vec<f64>)> =
+        curves.iter().map(|(c, pts)| (c.clone(), pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect())).collect();
+    let files = plot::xy_figure(figures, "stepwise-propulsion", "Stepwise Is: Δx_c(T/5) against Ca^f", "Ca^f", "Δx_c(T/5) / L_s", &series)
+        .map_err(|e| e.to_string())?;
+    let _ = writeln!(md, "![Stepwise propulsion](figures/stepwise-propulsion.svg)\n");
+    Ok(files)
 }

@@ -137,12 +137,13 @@ enum Cmd {
         #[arg(long)]
         jobs: Option<usize>,
     },
-    /// Set a study of the paper's sinusoidal cases (finished or not) beside the paper's
-    /// numbers: STUDY_DIR/report/report.md and its figures (docs/oscillatory.md).
+    /// Set studies of the paper's oscillatory cases (finished or not) beside the paper's
+    /// numbers: report.md and its figures in the first STUDY_DIR's report/ (docs/oscillatory.md).
     Report {
-        /// The study's output directory (one folder per case).
-        study_dir: PathBuf,
-        /// Where to write (default: STUDY_DIR/report).
+        /// The studies' output directories (one folder per case).
+        #[arg(required = true)]
+        study_dirs: Vec<PathBuf>,
+        /// Where to write (default: the first STUDY_DIR/report).
         #[arg(long)]
         out: Option<PathBuf>,
         /// A run in constant flow in the same channel: its cell-to-plasma speed ratio k gives
@@ -187,9 +188,9 @@ fn main() {
             }
             Err(e) => fail(2, e),
         },
-        Cmd::Report { study_dir, out, steady } => {
-            let out = out.unwrap_or_else(|| study_dir.join("report"));
-            match rbc::report::write(&study_dir, &out, steady.as_deref()) {
+        Cmd::Report { study_dirs, out, steady } => {
+            let out = out.unwrap_or_else(|| study_dirs[0].join("report"));
+            match rbc::report::write(&study_dirs, &out, steady.as_deref()) {
                 Ok(files) => {
                     for f in files {
                         println!("{}", f.display());

@@ -7,6 +7,7 @@ mod checkpoint_runs;
 mod coupled;
 mod coupled_runs;
 mod fluid_runs;
+mod oscillatory_runs;
 mod report_runs;
 mod slurm_runs;
 mod stretch_runs;

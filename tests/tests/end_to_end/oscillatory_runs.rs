@@ -1,0 +1,49 @@
+//! End-to-end: the reduced oscillatory case (`configs/oscillatory/channel1-I4U3r3-ci.toml`,
+//! the I4 U3 r3 pilot on Nv = 500, h = 0.5 µm, T = 10 ms, two periods) through `rbc run`
+//! and `rbc report`: `results.propulsion` at T/5, T, 2T against the bounds of a cell
+//! carried by a duct's Poiseuille flow, a periodic travel, the migration toward the axis.
+
+use std::process::Command;
+
+use workspace_tests::{bin, out_dir, scene};
+
+fn rbc() -> Command {
+    let mut c = Command::new(bin("rbc"));
+    c.env("RBC_FLUID_PROC", bin("fluid-proc")).env("RBC_CELL_PROC", bin("cell-proc"));
+    c
+}
+
+#[test]
+fn the_reduced_oscillatory_case_travels_periodically_and_is_reported() {
+    let dir = out_dir("oscillatory-ci");
+    let case = dir.join("study").join("I4U3r3-ci");
+    let r = rbc().args(["run", &scene("oscillatory/channel1-I4U3r3-ci.toml"), "--out", &case.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(case.join("summary.json")).unwrap()).unwrap();
+    let p = &s["results"]["propulsion"];
+    assert_eq!(p["period_s"].as_f64(), Some(0.01));
+    let labels: Vec<&String> = p["at"].as_object().unwrap().keys().collect();
+    assert_eq!(labels, ["2T", "T", "T/5", "end"], "{p}");
+    let at = |l: &str, k: usize| p["at"][l]["displacement_m"][k].as_f64().unwrap();
+    let xp = |l: &str| p["at"][l]["plasma_displacement_m"].as_f64().unwrap();
+    // The cell moves with the plasma, faster than its mean and slower than the duct's
+    // centreline (u_max/U = 2.09 for a 12 × 10 µm duct, the series solution): 1 < k < 2.1.
+    let k = at("T", 0) / xp("T");
+    assert!(k > 1.0 && k < 2.1, "Δx_c(T)/X_p(T) = {k}");
+    // The second period repeats the first: a regression guard (measured 0.1 %).
+    let step = p["per_period_step_m"][0].as_f64().unwrap();
+    assert!((step / at("T", 0) - 1.0).abs() < 0.05, "per-period step {step} against Δx_c(T) {}", at("T", 0));
+    // Off the axis (r3 = 0.7 µm) the cell migrates toward it (non-inertial migration toward
+    // the centreline, Coupier et al. 2008); measured 0.548 µm at 2T.
+    let r0 = p["at"]["T/5"]["lateral_offset_m"].as_f64().unwrap();
+    let r2 = p["at"]["2T"]["lateral_offset_m"].as_f64().unwrap();
+    assert!(r2 < r0 && r0 < 0.7e-6 + 1e-9, "lateral offset {r0} at T/5, {r2} at 2T");
+    // The report lists it (not a paper case: T = 10 ms).
+    let out = dir.join("report");
+    let r = rbc().args(["report", &dir.join("study").to_string_lossy(), "--out", &out.to_string_lossy()]).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("1 case folders, 0 of them paper cases; 1 ok"), "{md}");
+    assert!(md.contains("| I4U3r3-ci | — | ok | 2.00"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
