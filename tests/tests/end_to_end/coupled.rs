@@ -171,10 +171,51 @@ fn capsule_deformation(cells: usize, ca: f64, extra: &[&str]) -> Capsule {
     capsule_deformation_at(cells, ca, 1.0, extra)
 }
 
-/// [`capsule_deformation`] with an interior of viscosity λμ on the grid (the interior
-/// indicator, as the coupled runs' `coupling.interior_viscosity`), run for 30 relaxation
-/// times of the slower capsule, (1 + λ)/2 × μa/G_s.
-fn capsule_deformation_at(cells: usize, ca: f64, lambda: f64, extra: &[&str]) -> Capsule {
+/// The capsule of [`Capsule`] in its 16 µm shear box, ready to run: the shear rate that
+/// gives `ca` (its amplitude when `period_s` is set), λ, the step, the relaxation time.
+struct CapsuleBox {
+    cell: CoupledMembrane,
+    fluid: FluidSide,
+    dt: f64,
+    /// The membrane relaxation time (1 + λ)/2 × μa/G_s (s).
+    relax: f64,
+    /// The capsule's radius (m).
+    a: f64,
+    /// The small-deformation D/Ca ([`taylor_per_ca`]).
+    theory: f64,
+}
+
+/// The walls of the shear box moving at ±γ̇(t) L/2 with γ̇(t) = γ̇0 sin(2πt/T): oscillating
+/// shear from rest.
+struct OscillatingShear {
+    layout: MacLayout,
+    rate: f64,
+    period: f64,
+    length: f64,
+}
+
+impl OscillatingShear {
+    fn rate_at(&self, t: f64) -> f64 {
+        self.rate * (2.0 * std::f64::consts::PI * t / self.period).sin()
+    }
+}
+
+impl coupling::step::Drive for OscillatingShear {
+    fn at(&self, t: f64) -> (BoundaryValues, Option<f64>) {
+        let mut b = BoundaryValues::at_rest(&self.layout);
+        let wall = 0.5 * self.rate_at(t) * self.length;
+        b.wall[2][0][0] = -wall;
+        b.wall[2][1][0] = wall;
+        (b, None)
+    }
+    fn bulk_velocity(&self, t: f64) -> f64 {
+        0.5 * self.rate_at(t) * self.length
+    }
+}
+
+/// Builds the [`CapsuleBox`] on `cells`³ with `extra` scene overrides: steady shear from the
+/// developed profile, or (`period_s`) oscillating shear from rest.
+fn capsule_box(cells: usize, ca: f64, lambda: f64, extra: &[&str], period_s: Option<f64>) -> CapsuleBox {
     let a = 2e-6;
     let l = 16e-6;
     let path = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches"))
@@ -193,48 +234,117 @@ fn capsule_deformation_at(cells: usize, ca: f64, lambda: f64, extra: &[&str]) ->
     let g = model.mu0_si();
     let rate = ca * g / (MU * a);
     let theory = taylor_per_ca(model.membrane.area_compression_modulus, model.membrane.mu0);
-    let mut cell = CoupledMembrane::new(model, centre, 0.05).unwrap();
+    let cell = CoupledMembrane::new(model, centre, 0.05).unwrap();
     let dt = cell.stable_step_s(MU, lambda, 0.5).step_s;
     let h = l / cells as f64;
     let grid = Grid::new([cells; 3], [h; 3]).unwrap();
     let layout = MacLayout::new(grid, [AxisKind::Periodic, AxisKind::Periodic, AxisKind::Walls]).unwrap();
     let mut ns = NavierStokes::new(layout.clone(), MU / RHO, dt, TimeScheme::Bdf2).unwrap();
-    // Start from the developed linear shear.
-    let (ux, pos) = (ns.layout.component[0], ns.layout.clone());
-    for (m, u) in ns.vel[0].iter_mut().enumerate() {
-        *u = rate * (pos.position(0, ux.ijk(m))[2] - 0.5 * l);
-    }
     let markers = MarkerGrid::new(layout.clone(), Kernel::Peskin4);
-    let wall = 0.5 * rate * l;
-    let mut boundary = BoundaryValues::at_rest(&layout);
-    boundary.wall[2][0][0] = -wall;
-    boundary.wall[2][1][0] = wall;
-    let drive = SteadyDrive { boundary, flow_rate: None, bulk_velocity: wall };
+    let drive: Box<dyn coupling::step::Drive> = match period_s {
+        Some(period) => Box::new(OscillatingShear { layout: layout.clone(), rate, period, length: l }),
+        None => {
+            // Start from the developed linear shear.
+            let (ux, pos) = (ns.layout.component[0], ns.layout.clone());
+            for (m, u) in ns.vel[0].iter_mut().enumerate() {
+                *u = rate * (pos.position(0, ux.ijk(m))[2] - 0.5 * l);
+            }
+            let wall = 0.5 * rate * l;
+            let mut boundary = BoundaryValues::at_rest(&layout);
+            boundary.wall[2][0][0] = -wall;
+            boundary.wall[2][1][0] = wall;
+            Box::new(SteadyDrive { boundary, flow_rate: None, bulk_velocity: wall })
+        }
+    };
     let relax = 0.5 * (1.0 + lambda) * MU * a / g; // membrane relaxation time, 0.8 ms at λ = 1
-    let steps = scene::steps_for(30.0 * relax, dt);
     let contrast = (lambda != 1.0).then(|| {
         let triangles = cell.triangles().iter().map(|t| t.map(|i| i as u32)).collect();
         ViscosityContrast::new(&layout, triangles, MU / RHO, lambda * MU / RHO).unwrap()
     });
-    let fluid = &mut FluidSide::new(ns, markers, RHO, Box::new(drive), contrast);
-    // D of the shear-plane cross-section (radii fitted with R0 + R2 cos 2θ): the
-    // gyration-tensor estimate weighs the vertices by where they crowd and reads 20–30 %
-    // low on a tank-treading capsule.
-    let deformation = |m: &CoupledMembrane| {
-        let x: Vec<_> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
-        cell_proc::shape::section_deformation(&x, cell_proc::geometry::Vec3::x(), cell_proc::geometry::Vec3::z(), 0.15 * a)
-    };
-    run_in_process(&mut cell, fluid, 3 * steps / 4);
-    let d_before = deformation(&cell);
-    let stats = run_in_process(&mut cell, fluid, steps / 4);
+    let fluid = FluidSide::new(ns, markers, RHO, drive, contrast);
+    CapsuleBox { cell, fluid, dt, relax, a, theory }
+}
+
+/// D of the shear-plane cross-section (radii fitted with R0 + R2 cos 2θ): the
+/// gyration-tensor estimate weighs the vertices by where they crowd and reads 20–30 % low
+/// on a tank-treading capsule.
+fn section_d(m: &CoupledMembrane, a: f64) -> f64 {
+    let x: Vec<_> = m.positions_m().into_iter().map(cell_proc::geometry::Vec3::from).collect();
+    cell_proc::shape::section_deformation(&x, cell_proc::geometry::Vec3::x(), cell_proc::geometry::Vec3::z(), 0.15 * a)
+}
+
+/// [`capsule_deformation`] with an interior of viscosity λμ on the grid (the interior
+/// indicator, as the coupled runs' `coupling.interior_viscosity`), run for 30 relaxation
+/// times of the slower capsule, (1 + λ)/2 × μa/G_s.
+fn capsule_deformation_at(cells: usize, ca: f64, lambda: f64, extra: &[&str]) -> Capsule {
+    let CapsuleBox { mut cell, mut fluid, dt, relax, a, theory } = capsule_box(cells, ca, lambda, extra, None);
+    let steps = scene::steps_for(30.0 * relax, dt);
+    run_in_process(&mut cell, &mut fluid, 3 * steps / 4);
+    let d_before = section_d(&cell, a);
+    let stats = run_in_process(&mut cell, &mut fluid, steps / 4);
     assert!(stats.max_force_residual < 1e-12);
-    let d_end = deformation(&cell);
+    let d_end = section_d(&cell, a);
     println!(
         "capsule, {cells}^3 cells (h = {:.3} um), dt = {dt:.3e} s, {steps} steps: D = {d_end:.4} (at 3/4 of the run {d_before:.4}; theory {theory:.4} Ca = {:.4})",
-        h * 1e6,
+        16.0 / cells as f64,
         theory * ca
     );
     Capsule { d: d_end, d_before, theory }
+}
+
+/// OSCILLATORY.md §4 (Zhu, Rabault & Brandt, arXiv:1507.05221): a capsule in oscillating
+/// shear γ̇0 sin ωt deforms at twice the shear frequency, since D depends on |γ̇| and
+/// not on its sign. The capsule of the steady check (a/h = 4, Ca0 = 0.05, λ = 1) over two
+/// periods of T = 10 membrane times: over the second period, D(t)'s Fourier amplitude at
+/// 2ω is more than ten times its amplitude at ω (by the symmetry, ω's vanishes up to the
+/// start-up's transient and the grid's asymmetry); the peak D stays below the steady value
+/// of the same Ca0 (35/16 Ca0, the check's +11 % grid excess allowed: the capsule lags the
+/// flow) and above half of it; and D peaks after |γ̇| does (the viscoelastic lag), less
+/// than a quarter of D's own period (half the shear's) later. Measured: ratio 49.7, peak
+/// 0.59 of the steady value, lag 0.31 of a half period (1.2 ms, 1.55 μa/G_s).
+#[test]
+fn a_capsule_in_oscillating_shear_deforms_at_twice_the_shear_frequency() {
+    let ca = 0.05;
+    let relax = MU * 2e-6 / 3e-6; // μa/G_s at λ = 1, 0.8 ms
+    let period = 10.0 * relax;
+    let CapsuleBox { mut cell, mut fluid, dt, a, theory, .. } = capsule_box(32, ca, 1.0, &["cell.bending_modulus=0 J"], Some(period));
+    let steps = scene::steps_for(2.0 * period, dt);
+    let every = 5;
+    let (mut t, mut d) = (Vec::new(), Vec::new());
+    let mut done = 0;
+    while done < steps {
+        // The step indices carry the time the drive sees, so they go on from chunk to chunk.
+        let n = every.min(steps - done);
+        run_cell_side(&mut InProcess { fluid: &mut fluid }, &mut cell, dt, done..done + n, |_, _, _| {}).unwrap();
+        done += n;
+        t.push(done as f64 * dt);
+        d.push(section_d(&cell, a));
+    }
+    // The second period's samples.
+    let (t2, d2): (Vec<f64>, Vec<f64>) = t.iter().zip(&d).filter(|(t, _)| **t > period).map(|(t, d)| (*t, *d)).unzip();
+    let mean = d2.iter().sum::<f64>() / d2.len() as f64;
+    let amplitude = |k: f64| {
+        let w = 2.0 * std::f64::consts::PI * k / period;
+        let (c, s) = t2.iter().zip(&d2).fold((0.0, 0.0), |(c, s), (t, d)| (c + (d - mean) * (w * t).cos(), s + (d - mean) * (w * t).sin()));
+        2.0 * c.hypot(s) / d2.len() as f64
+    };
+    let (a1, a2) = (amplitude(1.0), amplitude(2.0));
+    let peak = d2.iter().cloned().fold(0.0, f64::max);
+    let steady = theory * ca;
+    // When D peaks in the second period's first half, against |γ̇|'s peak at 5T/4.
+    let first_half: Vec<(f64, f64)> = t2.iter().zip(&d2).filter(|(t, _)| **t <= 1.5 * period).map(|(t, d)| (*t, *d)).collect();
+    let t_peak = first_half.iter().cloned().fold((0.0, 0.0), |m, p| if p.1 > m.1 { p } else { m }).0;
+    let lag = (t_peak - 1.25 * period) / (0.5 * period);
+    println!(
+        "oscillating shear, Ca0 = {ca}, T = {:.2} ms ({} steps of {dt:.3e} s): mean D {mean:.4}, amplitude at ω {a1:.2e}, at 2ω {a2:.2e} (ratio {:.1}), peak D {peak:.4} against the steady {steady:.4}, D peaks {:.3} of a half period after |γ̇|",
+        period * 1e3,
+        steps,
+        a2 / a1,
+        lag
+    );
+    assert!(a2 > 10.0 * a1, "D at ω {a1:.3e} and 2ω {a2:.3e}");
+    assert!(peak < 1.11 * steady && peak > 0.5 * steady, "peak D {peak} against the steady {steady}");
+    assert!(lag > 0.0 && lag < 0.5, "D peaks at {t_peak} s, |γ̇| at {} s", 1.25 * period);
 }
 
 #[test]
