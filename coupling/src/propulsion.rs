@@ -36,33 +36,13 @@ impl Track {
     ///
     /// A last line without its newline (a writer killed mid-row) is left out.
     pub fn parse(text: &str) -> Result<Self, String> {
-        let whole = if text.ends_with('\n') { text } else { text.rsplit_once('\n').map_or("", |(head, _)| head) };
-        let mut lines = whole.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').map(str::trim).collect();
-        let column = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| format!("no column `{name}` (columns: {})", header.join(",")));
-        let cols = [column("t_s")?, column("centroid_x_m")?, column("centroid_y_m")?, column("centroid_z_m")?];
-        let mut track = Track { t_s: Vec::new(), centroid_m: Vec::new() };
-        for (n, line) in lines.enumerate() {
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let mut v = [0.0; 4];
-            for (k, &c) in cols.iter().enumerate() {
-                let field = fields.get(c).ok_or_else(|| format!("row {}: {} fields, column `{}` is field {}", n + 1, fields.len(), header[c], c + 1))?;
-                v[k] = field
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| format!("row {}: `{}` = `{field}` is not a finite number", n + 1, header[c]))?;
-            }
-            if track.t_s.last().is_some_and(|&t| v[0] <= t) {
-                return Err(format!("row {}: t_s = {} does not increase", n + 1, v[0]));
-            }
-            track.t_s.push(v[0]);
-            track.centroid_m.push([v[1], v[2], v[3]]);
+        let [t_s, x, y, z]: [Vec<f64>; 4] =
+            crate::series::read_columns(text, &["t_s", "centroid_x_m", "centroid_y_m", "centroid_z_m"])?.try_into().expect("four columns asked");
+        if let Some(n) = t_s.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(format!("row {}: t_s = {} does not increase", n + 2, t_s[n + 1]));
         }
-        if track.t_s.is_empty() {
-            return Err("no data rows".into());
-        }
-        Ok(track)
+        let centroid_m = (0..t_s.len()).map(|i| [x[i], y[i], z[i]]).collect();
+        Ok(Track { t_s, centroid_m })
     }
 
     /// The centroid at `t` (linear between samples); `None` outside the series.

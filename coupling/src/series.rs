@@ -62,6 +62,37 @@ pub fn write_fluid_row(out: &mut dyn Write, r: &FluidRow) -> std::io::Result<()>
     )
 }
 
+/// The columns `names` (found by name in the header) of a series' CSV `text`, as finite
+/// numbers, one vector per name. A last line without its newline (a writer killed mid-row)
+/// is left out. An error names the missing column, or the row and column of a field that
+/// is not a finite number; a file without data rows is an error.
+pub fn read_columns(text: &str, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+    let whole = if text.ends_with('\n') { text } else { text.rsplit_once('\n').map_or("", |(head, _)| head) };
+    let mut lines = whole.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').map(str::trim).collect();
+    let cols = names
+        .iter()
+        .map(|name| header.iter().position(|h| h == name).ok_or_else(|| format!("no column `{name}` (columns: {})", header.join(","))))
+        .collect::<Result<Vec<usize>, String>>()?;
+    let mut out = vec![Vec::new(); names.len()];
+    for (n, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        for (k, &c) in cols.iter().enumerate() {
+            let field = fields.get(c).ok_or_else(|| format!("row {}: {} fields, column `{}` is field {}", n + 1, fields.len(), header[c], c + 1))?;
+            let v = field
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("row {}: `{}` = `{field}` is not a finite number", n + 1, header[c]))?;
+            out[k].push(v);
+        }
+    }
+    if out.first().is_none_or(|c| c.is_empty()) {
+        return Err("no data rows".into());
+    }
+    Ok(out)
+}
+
 /// The name of the membrane file: `membrane_final.csv` after a whole run, else
 /// `membrane_last_good.csv`.
 pub fn membrane_file(completed: bool) -> &'static str {

@@ -175,6 +175,8 @@ pub struct CaseRun {
     pub waveform: Option<Waveform>,
     /// The channel's cross-section (L_y, L_z) (m).
     pub section_m: Option<[f64; 2]>,
+    /// The case's `cell_series.csv`.
+    pub series_path: PathBuf,
     /// Ca^f of the summary's dimensionless groups (the paper's equation).
     pub ca_f: Option<f64>,
     /// Why a part could not be read.
@@ -195,6 +197,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
         propulsion: None,
         waveform: None,
         section_m: None,
+        series_path: dir.join("cell_series.csv"),
         ca_f: None,
         problem: None,
     };
@@ -433,6 +436,26 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<V
         );
     }
 
+    // The elongation's lag behind the reversal of I1.
+    let _ = writeln!(md, "\n## The elongation's lag behind the flow's reversal (I1)\n");
+    let _ = writeln!(md, "In cyclically reversing shear (1–5 Hz) the minimum of a cell's L/W lags the zero of the stress by ≈ 8 % of the cycle at every frequency (Biophys. J. 91:1984, 2006; OSCILLATORY.md §4). I1 reverses instantly at t = T (the backward half-sine ends, the forward one starts). Here L/W is the ratio of the two largest principal lengths, L/B, searched for its minimum over [0.8 T, 1.2 T] (the two peaks of \\|U\\|). The flows differ (a channel, a half-sine with a rest, 20 Hz), so the comparison is of order and sign; a confined cell hardly elongates in this projection, and below 1 % of variation no lag is read.\n");
+    let _ = writeln!(md, "| case | lag of the minimum (t/T − 1) | L/B at the minimum | largest L/B in the window |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for (name, c) in by_paper.iter().filter(|(_, c)| c.paper.as_ref().is_some_and(|p| p.waveform == "I1")) {
+        match reversal_lag(c) {
+            // Below 1 % of variation the minimum is the mesh's noise, not a lag.
+            Ok((_, at_min, largest)) if largest / at_min - 1.0 < 0.01 => {
+                let _ = writeln!(md, "| {name} | not resolved (L/B varies by < 1 %) | {at_min:.3} | {largest:.3} |");
+            }
+            Ok((lag, at_min, largest)) => {
+                let _ = writeln!(md, "| {name} | {lag:+.3} | {at_min:.3} | {largest:.3} |");
+            }
+            Err(e) => {
+                let _ = writeln!(md, "| {name} | {e} | | |");
+            }
+        }
+    }
+
     // The shape tables.
     let _ = writeln!(md, "\n## First appearance t/T of each shape\n");
     let _ = writeln!(md, "The paper's tables, for comparison with a classifier that this project does not have yet: no column of ours is filled in. Codes: C croissant, S slipper, CM complex multilobe, M multilobe, T trilobe, RS rolling stomatocyte, EM elongated multilobe, RD rolling discocyte, HX hexalobe; — not observed.\n");
@@ -468,6 +491,22 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<V
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     written.push(path);
     Ok(written)
+}
+
+/// The lag (in periods) of the minimum of L/B (the two largest principal lengths) over
+/// [0.8 T, 1.2 T] behind the reversal at T, L/B there, and the largest L/B of the window.
+fn reversal_lag(c: &CaseRun) -> Result<(f64, f64, f64), String> {
+    let period = c.propulsion.as_ref().and_then(|p| p.period_s).ok_or("no periodic series")?;
+    let text = std::fs::read_to_string(&c.series_path).map_err(|e| format!("{}: {e}", c.series_path.display()))?;
+    let [t, l, b]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["t_s", "length_l_m", "length_b_m"])?.try_into().expect("three columns asked");
+    let window: Vec<(f64, f64)> =
+        t.iter().zip(l.iter().zip(&b)).filter(|(t, _)| (0.8 * period..=1.2 * period).contains(*t)).map(|(t, (l, b))| (*t, l / b)).collect();
+    if window.last().is_none_or(|w| w.0 < 1.15 * period) {
+        return Err("the run did not reach 1.2 T".into());
+    }
+    let min = window.iter().cloned().fold((0.0, f64::INFINITY), |m, p| if p.1 < m.1 { p } else { m });
+    let largest = window.iter().map(|p| p.1).fold(0.0, f64::max);
+    Ok((min.0 / period - 1.0, min.1, largest))
 }
 
 /// The centroid curve of a paper case, in L_s against t/T.

@@ -29,12 +29,15 @@ fn case(dir: &Path, base: &str, sets: &[&str], status: &str, end_s: f64, centroi
         "scene": serde_json::to_value(&s).unwrap(), "results": {}
     });
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap()).unwrap();
-    let mut text = String::from("t_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err\n");
+    // The elongation L/B = 1 + 0.05 (1 − cos 2π(t − 55 ms)/50 ms): its minimum 0.1 T after
+    // the reversal at T = 50 ms.
+    let mut text = String::from("t_s,centroid_x_m,centroid_y_m,centroid_z_m,area_rel_err,length_l_m,length_b_m\n");
     let n = (end_s / 1e-4).round() as usize;
     for i in 0..=n {
         let t = i as f64 * 1e-4;
         let c = centroid(t, w.displacement(t));
-        text.push_str(&format!("{t:.9e},{:.12e},{:.12e},{:.12e},0\n", c[0], c[1], c[2]));
+        let l = 8e-6 * (1.0 + 0.05 * (1.0 - (2.0 * std::f64::consts::PI * (t - 0.055) / 0.05).cos()));
+        text.push_str(&format!("{t:.9e},{:.12e},{:.12e},{:.12e},0,{l:.12e},8e-6\n", c[0], c[1], c[2]));
     }
     std::fs::write(dir.join("cell_series.csv"), text).unwrap();
 }
@@ -87,6 +90,8 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
     assert!(row(&md, "I2 U1 r1", "Δx_c(2T)").contains("the run did not reach 2T"), "{md}");
     assert!(md.contains("- `c` (unstable): cell-proc: unstable"), "{md}");
     assert!(row(&md, "c", "I2 U1 r1").contains("| unstable | 0.600 |"), "{}", row(&md, "c", "I2 U1 r1"));
+    // The elongation's minimum 0.1 T after the reversal.
+    assert!(row(&md, "I1 U1 r2", "| +0.100 | 1.000 |").ends_with("| 1.065 |"), "{md}");
     // k from the steady run, and no slip for a cell carried at k.
     assert!(md.contains("k = 1.7000"), "{md}");
     let slip = row(&md, "I4 U1 r1", "| 1.700 | 1.700 |");
