@@ -164,6 +164,15 @@ pub fn xy_figure(out: &Path, name: &str, title: &str, xlabel: &str, ylabel: &str
     figure(out, name, &Fig::Xy { title, xlabel, ylabel, series })
 }
 
+/// A membrane's vertices (m) seen along z, y and x, each panel about the centroid in µm
+/// and coloured by depth (near blue, far red): `out/name.{png,svg}` (the folder is
+/// created). Returns the files.
+pub fn membrane_views(out: &Path, name: &str, title: &str, vertices_m: &[[f64; 3]]) -> Result<Vec<PathBuf>, PlotError> {
+    let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
+    figure(out, name, &Fig::Membrane(title, vertices_m))
+}
+
 /// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
 /// as `"<value> s"`), if there is one.
 fn inflow_period_s(dir: &Path) -> Option<f64> {
@@ -186,6 +195,8 @@ enum Fig<'a> {
     WorkPrecision(&'a Table),
     /// Several runs' centroid displacements (title, curves).
     Comparison(&'a str, &'a [CentroidCurve]),
+    /// A membrane's vertices in three views (title, vertices in m).
+    Membrane(&'a str, &'a [[f64; 3]]),
     /// Labelled (x, y) lines with markers.
     Xy { title: &'a str, xlabel: &'a str, ylabel: &'a str, series: &'a [(String, Vec<f64>, Vec<f64>)] },
 }
@@ -195,13 +206,15 @@ fn figure(out: &Path, name: &str, fig: &Fig) -> Result<Vec<PathBuf>, PlotError> 
     let png = out.join(format!("{name}.png"));
     let svg = out.join(format!("{name}.svg"));
     let fail = |path: &Path, message: String| PlotError::Draw { path: path.to_path_buf(), message };
+    // Three square views side by side for a membrane, else the standard size.
+    let size = if matches!(fig, Fig::Membrane(..)) { (1500, 540) } else { FIGURE_SIZE };
     {
-        let area = BitMapBackend::new(&png, FIGURE_SIZE).into_drawing_area();
+        let area = BitMapBackend::new(&png, size).into_drawing_area();
         render(&area, fig).map_err(|m| fail(&png, m))?;
         area.present().map_err(|e| fail(&png, e.to_string()))?;
     }
     {
-        let area = SVGBackend::new(&svg, FIGURE_SIZE).into_drawing_area();
+        let area = SVGBackend::new(&svg, size).into_drawing_area();
         render(&area, fig).map_err(|m| fail(&svg, m))?;
         area.present().map_err(|e| fail(&svg, e.to_string()))?;
     }
@@ -303,6 +316,45 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
                     .map(|(i, c)| (c.label.as_str(), c.t_over_period.as_slice(), c.displacement_ls[k].as_slice(), PALETTE[i % PALETTE.len()]))
                     .collect();
                 multi_line_chart(panel, &format!("{title}: Δ{axis}_c (L_s = 8 µm)"), "t / T", &format!("Δ{axis}_c / L_s"), &lines)?;
+            }
+            Ok(())
+        }
+        Fig::Membrane(title, x) => {
+            let n = x.len().max(1) as f64;
+            let c = [0, 1, 2].map(|a| x.iter().map(|p| p[a]).sum::<f64>() / n);
+            let half = x.iter().flat_map(|p| (0..3).map(move |a| (p[a] - c[a]).abs())).fold(0.0, f64::max) * 1e6 * 1.05;
+            let panels = area.split_evenly((1, 3));
+            // (horizontal, vertical, depth) axes of each view.
+            for (panel, (h, v, d, label)) in
+                panels.iter().zip([(0, 1, 2, "seen along z (x-y)"), (0, 2, 1, "seen along y (x-z)"), (1, 2, 0, "seen along x (y-z)")])
+            {
+                let names = ["x", "y", "z"];
+                let mut chart = ChartBuilder::on(panel)
+                    .caption(format!("{title}: {label}"), (FONT, 16))
+                    .margin(10)
+                    .x_label_area_size(35)
+                    .y_label_area_size(45)
+                    .build_cartesian_2d(-half..half, -half..half)
+                    .map_err(e)?;
+                chart
+                    .configure_mesh()
+                    .x_desc(format!("{} − centroid (µm)", names[h]))
+                    .y_desc(format!("{} − centroid (µm)", names[v]))
+                    .label_style((FONT, 12))
+                    .draw()
+                    .map_err(e)?;
+                let depth: Vec<f64> = x.iter().map(|p| p[d] - c[d]).collect();
+                let (lo, hi) = depth.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| (lo.min(z), hi.max(z)));
+                // Far points first, so the near ones are drawn over them.
+                let mut order: Vec<usize> = (0..x.len()).collect();
+                order.sort_by(|&a, &b| depth[b].total_cmp(&depth[a]));
+                chart
+                    .draw_series(order.iter().map(|&i| {
+                        let w = if hi > lo { (depth[i] - lo) / (hi - lo) } else { 0.5 };
+                        let colour = RGBColor((255.0 * w) as u8, 40, (255.0 * (1.0 - w)) as u8);
+                        Circle::new(((x[i][h] - c[h]) * 1e6, (x[i][v] - c[v]) * 1e6), 2, colour.filled())
+                    }))
+                    .map_err(e)?;
             }
             Ok(())
         }

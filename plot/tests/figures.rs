@@ -1,6 +1,7 @@
 //! `plot_run` on run directories made here: every figure is written as PNG and SVG, the PNG
 //! has the figure's size and pixels of each data colour, the SVG the axis titles and tick
-//! labels; periodic runs get t/T; bad files are errors naming the file and the column.
+//! labels; periodic runs get t/T; bad files are errors naming the file and the column; the
+//! study figures of `rbc report` (several runs' centroids, labelled lines, membrane views).
 
 use std::path::{Path, PathBuf};
 
@@ -119,5 +120,50 @@ fn non_finite_values_are_left_out_and_a_log_axis_without_positive_values_is_an_e
     std::fs::write(d.join("work_precision.csv"), "label,wall_time_s,error\na,1,0\nb,NaN,1e-2\n").unwrap();
     let e = plot::plot_run(&d).unwrap_err().to_string();
     assert!(e.contains("work_precision.csv") && e.contains("positive"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The study figures `rbc report` draws: several runs' centroids (three panels, a line per
+/// run in its own colour, the labels in the legend), labelled (x, y) lines with markers,
+/// and a membrane in three square views. A sphere's vertices seen along any axis fill a
+/// disc: each of the three views has depth-coloured points on both sides of its centre.
+#[test]
+fn the_study_figures_are_drawn() {
+    let d = dir("study");
+    let t: Vec<f64> = (0..=100).map(|k| k as f64 / 50.0).collect();
+    let curve = |label: &str, a: f64| plot::CentroidCurve {
+        label: label.into(),
+        t_over_period: t.clone(),
+        displacement_ls: [t.iter().map(|t| a * t).collect(), vec![0.0; t.len()], t.iter().map(|t| -a * t).collect()],
+    };
+    let files = plot::centroid_comparison(&d, "cmp", "two runs", &[curve("I4 U1 r1", 2.0), curve("I4 U1 r2", 1.0)]).unwrap();
+    assert_eq!(files.len(), 2);
+    let png = d.join("cmp.png");
+    assert!(pixels(&png, [0, 0, 255]) > 1000 && pixels(&png, [255, 0, 0]) > 1000, "both runs' lines");
+    let s = svg(&d.join("cmp.svg"));
+    assert!(s.contains("I4 U1 r1") && s.contains("I4 U1 r2") && s.contains("Δz_c / L_s"));
+    plot::xy_figure(&d, "xy", "steps", "Ca^f", "Δx_c(T/5) / L_s", &[("16 x 16 um".into(), vec![0.1, 0.15, 0.2], vec![2.0, 3.0, 4.0])]).unwrap();
+    let s = svg(&d.join("xy.svg"));
+    assert!(s.contains("Ca^f") && s.contains("16 x 16 um") && s.matches("<circle").count() >= 3, "markers at the points");
+    // 400 points on a sphere of 3 µm (a Fibonacci lattice).
+    let sphere: Vec<[f64; 3]> = (0..400)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / 400.0;
+            let phi = i as f64 * 2.399963;
+            let r = (1.0 - z * z).sqrt();
+            [3e-6 * r * phi.cos() + 20e-6, 3e-6 * r * phi.sin(), 3e-6 * z]
+        })
+        .collect();
+    plot::membrane_views(&d, "shape", "a sphere", &sphere).unwrap();
+    let img = image::open(d.join("shape.png")).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (1500, 540));
+    // The points' colours (255 w, 40, 255 (1 − w)): little green, red + blue ≈ 255.
+    let point = |p: &image::Rgb<u8>| p.0[1] < 100 && u16::from(p.0[0]) + u16::from(p.0[2]) > 150;
+    let coloured = |x0: u32, x1: u32| (x0..x1).flat_map(|x| (0..540).map(move |y| (x, y))).filter(|&(x, y)| point(img.get_pixel(x, y))).count();
+    for view in 0..3 {
+        let (a, b) = (view * 500, view * 500 + 500);
+        let (left, right) = (coloured(a, a + 250), coloured(a + 250, b));
+        assert!(left > 200 && right > 200, "view {view}: {left} and {right} point pixels either side of its middle");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }

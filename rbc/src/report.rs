@@ -486,6 +486,25 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<V
         written.extend(plot::centroid_comparison(&figures, file, title, &curves).map_err(|e| e.to_string())?);
         let _ = writeln!(md, "![{title}](figures/{file}.svg)\n");
     }
+    // The shapes at the end of the cases of the paper's figure of complex shapes (L800)
+    // and its slipper streamlines (L824).
+    let _ = writeln!(md, "## Final shapes\n");
+    let _ = writeln!(md, "The membrane at the end of each run (`membrane_final.csv`, or the last good state) of the cases the paper shows as complex shapes (L800) and its slipper's streamline case (L824), seen along z, y and x, coloured by depth. Not classified: there is no shape classifier yet.\n");
+    for name in ["I1 U1 r1", "I3 U2 r1", "I4 U2 r1", "I4 U3 r3", "I1 U3 r3"] {
+        let Some(c) = by_paper.get(name) else { continue };
+        let dir = c.series_path.parent().unwrap_or(Path::new("."));
+        let Some(vertices) = ["membrane_final.csv", "membrane_last_good.csv"].iter().find_map(|f| {
+            let text = std::fs::read_to_string(dir.join(f)).ok()?;
+            let [x, y, z]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["x_m", "y_m", "z_m"]).ok()?.try_into().ok()?;
+            Some((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect::<Vec<_>>())
+        }) else {
+            continue;
+        };
+        let file = format!("shape-{}", name.replace(' ', "-"));
+        let stop = c.propulsion.as_ref().and_then(|p| p.period_s.map(|t| p.end_s / t)).unwrap_or(0.0);
+        written.extend(plot::membrane_views(&figures, &file, &format!("{name} at t/T = {stop:.2}"), &vertices).map_err(|e| e.to_string())?);
+        let _ = writeln!(md, "![{name}](figures/{file}.svg)\n");
+    }
     written.extend(stepwise(&mut md, &cases, &figures)?);
     let path = out.join("report.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
