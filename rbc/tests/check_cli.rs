@@ -74,3 +74,63 @@ fn bad_scenes_exit_with_code_2_and_name_file_key_and_value() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8(out.stderr).unwrap().contains("/nonexistent/scene.toml"));
 }
+
+/// The paper's numbers that `rbc report` compares with are the paper's: every value of
+/// `rbc/data/paper-oscillatory.toml` is printed on the source line it cites in
+/// `../shared/paper/akerkouch-le-oscillatory-rbc.tex` (a "positive" entry's line says
+/// "positive"), every case it names is one of the 36, and every row of a shape table is
+/// the table's row in the source, value by value ("-" for not observed).
+#[test]
+fn the_report_data_are_the_papers_numbers_on_their_source_lines() {
+    let tex_path = Path::new(&std::env::var("CARGO_MANIFEST_DIR").unwrap()).join("../../shared/paper/akerkouch-le-oscillatory-rbc.tex");
+    let tex = std::fs::read_to_string(&tex_path).unwrap_or_else(|e| panic!("{}: {e}", tex_path.display()));
+    let lines: Vec<&str> = tex.lines().collect();
+    let data = rbc::report::PaperData::load().unwrap();
+    let names: Vec<String> = (1..=4).flat_map(|i| (1..=3).flat_map(move |u| (1..=3).map(move |r| format!("I{i} U{u} r{r}")))).collect();
+    for d in &data.displacement {
+        let line = lines[d.line as usize - 1];
+        match d.value_ls {
+            Some(v) => {
+                let text = format!("{v}");
+                let alt = format!("{v:.1}");
+                assert!(
+                    line.contains(&format!("{text}L_s"))
+                        || line.contains(&format!("{text} L_s"))
+                        || line.contains(&format!("{alt} L_s"))
+                        || line.contains(&format!("{alt}L_s")),
+                    "L{}: no `{text} L_s`",
+                    d.line
+                );
+            }
+            None => assert!(line.contains("positive"), "L{}: no `positive`", d.line),
+        }
+        for c in &d.cases {
+            assert!(names.contains(c), "L{}: `{c}` is not one of the 36 cases", d.line);
+        }
+    }
+    assert_eq!(data.first_appearance.len(), 4);
+    for t in &data.first_appearance {
+        assert!(lines[t.line as usize - 1].contains("begin{table}"), "L{}: not the start of a table", t.line);
+        for (u, row) in [("U_1", &t.u1), ("U_2", &t.u2), ("U_3", &t.u3)] {
+            assert_eq!(row.len(), t.columns.len(), "{} {u}: {} values for {} columns", t.waveform, row.len(), t.columns.len());
+            let source = lines[t.line as usize..t.line as usize + 25]
+                .iter()
+                .find(|l| l.trim_start().starts_with(&format!("${u}$")))
+                .unwrap_or_else(|| panic!("{} {u}: no row", t.waveform));
+            let cells: Vec<&str> = source.split('&').skip(1).map(|c| c.trim().trim_end_matches("\\\\").trim()).collect();
+            assert_eq!(cells.len(), row.len(), "{} {u}: the source row {source}", t.waveform);
+            for (cell, v) in cells.iter().zip(row.iter()) {
+                if v.is_nan() {
+                    assert_eq!(*cell, "-", "{} {u}: `{cell}` is not the table's `-`", t.waveform);
+                } else {
+                    assert_eq!(cell.parse::<f64>().ok(), Some(*v), "{} {u}: `{cell}` against {v}", t.waveform);
+                }
+            }
+        }
+        assert!(
+            lines[t.line as usize..t.line as usize + 25].iter().any(|l| l.contains(&format!("Waveform $({}_{})$", &t.waveform[..1], &t.waveform[1..]))),
+            "{}: not its table",
+            t.waveform
+        );
+    }
+}
