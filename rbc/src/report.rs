@@ -298,18 +298,21 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Writes `out/report.md` and its figures (`out/figures/*.png|svg`) for the studies in
-/// `studies` (each a folder of case folders); `steady` is a run in constant flow in the same channel, whose cell speed over
-/// the plasma's (over its second half) is the k of the shape-induced slip Δx_c − k X_p.
-/// Returns the files written.
-pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<Vec<PathBuf>, String> {
+/// `studies` (each a folder of case folders); `steady` are runs in constant flow in the same
+/// channel, whose cell speed over the plasma's (over its second half) is the k of the
+/// shape-induced slip Δx_c − k X_p of the cases whose peak velocity is nearest their
+/// velocity. Returns the files written.
+pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     let paper = PaperData::load()?;
     let mut cases: Vec<CaseRun> = Vec::new();
     for study in studies {
         cases.extend(case_dirs(study)?.iter().map(|d| read_case(d)));
     }
-    let k = match steady {
-        Some(dir) => Some(steady_ratio(dir)?),
-        None => None,
+    // (velocity, k, run) of each steady run.
+    let ks = steady.iter().map(|dir| steady_ratio(dir).map(|(u, k)| (u, k, dir))).collect::<Result<Vec<_>, String>>()?;
+    let k_for = |c: &CaseRun| -> Option<f64> {
+        let u = c.waveform.as_ref()?.peak_velocity();
+        ks.iter().min_by(|a, b| (a.0 - u).abs().total_cmp(&(b.0 - u).abs())).map(|s| s.1)
     };
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let figures = out.join("figures");
@@ -413,9 +416,11 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<V
     let _ = writeln!(
         md,
         "X_p is the plasma's mean displacement ∫U dt from the waveform. Δx_c/X_p is the cell's speed over the plasma's, averaged over the run so far; a croissant or slipper carried along would keep it at the steady ratio k, and the shape-induced slip is Δx_c − k X_p.{}\n",
-        match (k, steady) {
-            (Some(k), Some(dir)) => format!(" k = {k:.4}, measured in `{}` (its second half).", dir.display()),
-            _ => " No steady run was given (`--steady RUN_DIR`), so the slip is not computed.".into(),
+        if ks.is_empty() {
+            " No steady run was given (`--steady RUN_DIR`), so the slip is not computed.".to_string()
+        } else {
+            let each: Vec<String> = ks.iter().map(|(u, k, dir)| format!("k = {k:.4} at {:.2} mm/s (`{}`)", u * 1e3, dir.display())).collect();
+            format!(" Measured over the second half of the steady runs: {}; each case takes the k of the steady velocity nearest its peak velocity.", each.join(", "))
         }
     );
     let _ = writeln!(md, "| case | X_p(T) (L_s) | Δx_c(T)/X_p(T) | Δx_c(2T)/X_p(2T) | slip at T (L_s) | slip at 2T (L_s) |");
@@ -424,6 +429,7 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: Option<&Path>) -> Result<V
         let Some(p) = &c.propulsion else { continue };
         let ratio = |l: &str| p.at.get(l).and_then(|q| Some(q.displacement_m[0] / q.plasma_displacement_m.filter(|x| x.abs() > 1e-9)?));
         let xp = p.at.get("T").and_then(|q| q.plasma_displacement_m).map(|x| x / LENGTH_SCALE_M);
+        let k = k_for(c);
         let slip = |l: &str| Some(p.at.get(l)?).and_then(|q| Some((q.displacement_m[0] - k? * q.plasma_displacement_m?) / LENGTH_SCALE_M));
         let _ = writeln!(
             md,
@@ -536,9 +542,9 @@ fn curve(name: &str, c: &CaseRun) -> Option<plot::CentroidCurve> {
     Some(plot::CentroidCurve { label: name.into(), t_over_period: track.t_s.iter().map(|t| t / period).collect(), displacement_ls: [d(0), d(1), d(2)] })
 }
 
-/// k of a run in constant flow: its cell's axial speed over the plasma's mean velocity over
-/// the run's second half ([`propulsion::steady_speed_ratio`]).
-pub fn steady_ratio(dir: &Path) -> Result<f64, String> {
+/// The velocity (m/s) and the k of a run in constant flow: its cell's axial speed over the
+/// plasma's mean velocity over the run's second half ([`propulsion::steady_speed_ratio`]).
+pub fn steady_ratio(dir: &Path) -> Result<(f64, f64), String> {
     let c = read_case(dir);
     if let Some(p) = &c.problem {
         return Err(format!("--steady {}: {p}", dir.display()));
@@ -547,8 +553,9 @@ pub fn steady_ratio(dir: &Path) -> Result<f64, String> {
     if w.period().is_some() {
         return Err(format!("--steady {}: its inflow is periodic; the steady speed ratio needs a constant (or table) inflow", dir.display()));
     }
-    propulsion::steady_speed_ratio(track, w, 0.5 * track.end_s())
-        .ok_or_else(|| format!("--steady {}: the plasma does not move over the run's second half", dir.display()))
+    let k = propulsion::steady_speed_ratio(track, w, 0.5 * track.end_s())
+        .ok_or_else(|| format!("--steady {}: the plasma does not move over the run's second half", dir.display()))?;
+    Ok((w.peak_velocity(), k))
 }
 
 /// The stepwise section: Δx_c at T/5 (the paper's propulsion step, L387–391), at T and the

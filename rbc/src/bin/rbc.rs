@@ -147,9 +147,10 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
         /// A run in constant flow in the same channel: its cell-to-plasma speed ratio k gives
-        /// the shape-induced slip Δx_c − k X_p.
+        /// the shape-induced slip Δx_c − k X_p; repeatable (each case takes the k of the
+        /// steady velocity nearest its peak velocity).
         #[arg(long, value_name = "RUN_DIR")]
-        steady: Option<PathBuf>,
+        steady: Vec<PathBuf>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -190,7 +191,7 @@ fn main() {
         },
         Cmd::Report { study_dirs, out, steady } => {
             let out = out.unwrap_or_else(|| study_dirs[0].join("report"));
-            match rbc::report::write(&study_dirs, &out, steady.as_deref()) {
+            match rbc::report::write(&study_dirs, &out, &steady) {
                 Ok(files) => {
                     for f in files {
                         println!("{}", f.display());

@@ -72,8 +72,11 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
     // The steady run: constant 1 mm/s, the cell at k times the plasma.
     let steady = dir.join("steady");
     case(&steady, "oscillatory/channel1-steady-U1.toml", &[], "ok", 0.02, |_, xp| [12e-6 + k * xp, 6e-6, 5e-6]);
+    // Another at 2 mm/s with another k: the 1 mm/s cases must not take it.
+    let steady2 = dir.join("steady2");
+    case(&steady2, "oscillatory/channel1-steady-U1.toml", &["fluid.inflow.velocity=2 mm/s"], "ok", 0.02, |_, xp| [12e-6 + 1.9 * xp, 6e-6, 5e-6]);
     let out = dir.join("report");
-    let r = report(&[&study.to_string_lossy(), "--out", &out.to_string_lossy(), "--steady", &steady.to_string_lossy()]);
+    let r = report(&[&study.to_string_lossy(), "--out", &out.to_string_lossy(), "--steady", &steady2.to_string_lossy(), "--steady", &steady.to_string_lossy()]);
     assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     // Δx_c(T) = k X_p(T) with X_p(T) = 9.10 µm for I4 at 1 mm/s (the paper's phases,
@@ -93,7 +96,7 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
     // The elongation's minimum 0.1 T after the reversal.
     assert!(row(&md, "I1 U1 r2", "| +0.100 | 1.000 |").ends_with("| 1.065 |"), "{md}");
     // k from the steady run, and no slip for a cell carried at k.
-    assert!(md.contains("k = 1.7000"), "{md}");
+    assert!(md.contains("k = 1.7000 at 1.00 mm/s") && md.contains("k = 1.9000 at 2.00 mm/s"), "{md}");
     let slip = row(&md, "I4 U1 r1", "| 1.700 | 1.700 |");
     let fields: Vec<&str> = slip.split('|').map(str::trim).collect();
     for v in &fields[5..7] {
