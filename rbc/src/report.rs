@@ -617,10 +617,23 @@ fn stepwise(md: &mut String, cases: &[CaseRun], figures: &Path) -> Result<Vec<Pa
         }
     }
     let _ = writeln!(md, "\n{}\n", lines.join("\n"));
+    let mut files = Vec::new();
+    // Each channel's centroids against t/T, one line per ψ_f.
+    for (i, (channel, list)) in channels.iter().enumerate() {
+        let curves: Vec<plot::CentroidCurve> = list.iter().filter_map(|(_, psi, c)| curve(&format!("ψ_f = {:.2} mm/s", psi * 1e3), c)).collect();
+        if curves.is_empty() {
+            continue;
+        }
+        let file = format!("centroid-stepwise-{}", i + 1);
+        files.extend(plot::centroid_comparison(figures, &file, &format!("Stepwise Is, {channel}"), &curves).map_err(|e| e.to_string())?);
+        let _ = writeln!(md, "![Stepwise Is, {channel}](figures/{file}.svg)\n");
+    }
     let series: Vec<(String, Vec<f64>, Vec<f64>)> =
         curves.iter().map(|(c, pts)| (c.clone(), pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect())).collect();
-    let files = plot::xy_figure(figures, "stepwise-propulsion", "Stepwise Is: Δx_c(T/5) against Ca^f", "Ca^f", "Δx_c(T/5) / L_s", &series)
-        .map_err(|e| e.to_string())?;
+    files.extend(
+        plot::xy_figure(figures, "stepwise-propulsion", "Stepwise Is: Δx_c(T/5) against Ca^f", "Ca^f", "Δx_c(T/5) / L_s", &series)
+            .map_err(|e| e.to_string())?,
+    );
     let _ = writeln!(md, "![Stepwise propulsion](figures/stepwise-propulsion.svg)\n");
     Ok(files)
 }
