@@ -128,13 +128,15 @@ fn lateral_offset(c: [f64; 3], axis: [f64; 2]) -> f64 {
 }
 
 /// Measures [`Propulsion`] of `track` driven by `waveform` (`None`: the shear box) in a
-/// channel whose axis is at `axis_yz_m`.
-pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2]) -> Propulsion {
+/// channel whose axis is at `axis_yz_m`, the run's step being `dt_s`.
+///
+/// A run of whole steps lasts within half a step of its duration (`scene::steps_for`), so
+/// a time nT counts as reached when the series ends within half a step (and a millionth of
+/// a period) of it; its point is then the last sample's.
+pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2], dt_s: f64) -> Propulsion {
     let period_s = waveform.and_then(Waveform::period);
     let end_s = track.end_s();
-    // A time "reached" within a millionth of a period, so that a run of whole steps whose
-    // sum falls a rounding short of nT still reports nT.
-    let slack = period_s.map_or(0.0, |p| 1e-6 * p);
+    let slack = period_s.map_or(0.0, |p| 1e-6 * p + 0.5 * dt_s.max(0.0));
     let mut times: Vec<(String, f64)> = Vec::new();
     if let Some(p) = period_s {
         times.push(("T/5".into(), 0.2 * p));
@@ -201,14 +203,15 @@ pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2]) 
 
 /// [`measure`] of the coupled run of `scene` (loaded from `scene_path`, against which a
 /// waveform table is found) whose files are in `dir`: its `cell_series.csv`, the scene's
-/// drive and the channel's axis (L_y/2, L_z/2). An error says which file or key.
-pub fn of_run(scene: &scene::Scene, scene_path: &Path, dir: &Path) -> Result<Propulsion, String> {
+/// drive and the channel's axis (L_y/2, L_z/2), with the run's step `dt_s`. An error says
+/// which file or key.
+pub fn of_run(scene: &scene::Scene, scene_path: &Path, dir: &Path, dt_s: f64) -> Result<Propulsion, String> {
     let f = scene.fluid.as_ref().ok_or("the scene has no [fluid]")?;
     let drive = fluid_proc::scene_run::drive(scene, scene_path).map_err(|e| e.to_string())?;
     let path = dir.join("cell_series.csv");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let track = Track::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(measure(&track, drive.waveform(), [0.5 * f.width.si(), 0.5 * f.height.si()]))
+    Ok(measure(&track, drive.waveform(), [0.5 * f.width.si(), 0.5 * f.height.si()], dt_s))
 }
 
 /// The cell's steady speed ratio k: its mean axial speed over [`from_s`, end] of `track`
@@ -247,7 +250,7 @@ mod tests {
         let w = Waveform::sinusoidal(SinusoidalKind::I4, 1e-3).unwrap();
         let k = 1.7;
         let track = carried(&w, k, 1e-4, 0.1);
-        let p = measure(&track, Some(&w), [6e-6, 5e-6]);
+        let p = measure(&track, Some(&w), [6e-6, 5e-6], 1e-5);
         let labels: Vec<&str> = p.at.keys().map(String::as_str).collect();
         assert_eq!(labels, ["2T", "T", "T/5", "end"]);
         let net = w.net_displacement_per_period().unwrap();
@@ -274,15 +277,36 @@ mod tests {
     fn a_run_stopped_early_reports_only_the_times_it_reached() {
         let w = Waveform::sinusoidal(SinusoidalKind::I1, 2e-3).unwrap();
         let track = carried(&w, 1.0, 1e-4, 0.037);
-        let p = measure(&track, Some(&w), [6e-6, 5e-6]);
+        let p = measure(&track, Some(&w), [6e-6, 5e-6], 1e-5);
         let labels: Vec<&str> = p.at.keys().map(String::as_str).collect();
         assert_eq!(labels, ["T/5", "end"]);
         assert!(p.per_period_step_m.is_empty());
         // Aperiodic: only the end.
         let c = Waveform::constant(1e-3, 0.0, 0.0).unwrap();
-        let p = measure(&carried(&c, 1.0, 1e-4, 0.01), Some(&c), [6e-6, 5e-6]);
+        let p = measure(&carried(&c, 1.0, 1e-4, 0.01), Some(&c), [6e-6, 5e-6], 1e-5);
         assert_eq!(p.at.len(), 1);
         assert!((p.at["end"].displacement_m[0] - 1e-5).abs() < 1e-12);
+    }
+
+    /// A run of whole steps that ends 0.4 steps short of 2T (`scene::steps_for` rounds to
+    /// the nearest) still reports 2T and the per-period step, from its last sample; one
+    /// that ends 0.6 steps short does not.
+    #[test]
+    fn a_run_within_half_a_step_of_2t_reports_2t() {
+        let w = Waveform::sinusoidal(SinusoidalKind::I4, 1e-3).unwrap();
+        let dt = 3e-5;
+        for (short, reached) in [(0.4, true), (0.6, false)] {
+            let end = 0.1 - short * dt;
+            let mut track = carried(&w, 1.7, 1e-4, 0.0999);
+            track.t_s.push(end);
+            track.centroid_m.push([12e-6 + 1.7 * w.displacement(end), 6e-6 + 1e-5 * end, 5e-6 - 2e-5 * end]);
+            let p = measure(&track, Some(&w), [6e-6, 5e-6], dt);
+            assert_eq!(p.at.contains_key("2T"), reached, "{short} steps short");
+            assert_eq!(p.per_period_step_m.len(), usize::from(reached));
+            if reached {
+                assert_eq!(p.at["2T"].t_s, end);
+            }
+        }
     }
 
     #[test]

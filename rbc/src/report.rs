@@ -231,7 +231,8 @@ pub fn read_case(dir: &Path) -> CaseRun {
     case.section_m = scene.fluid.as_ref().map(|f| [f.width.si(), f.height.si()]);
     let shift = scene.coupling.as_ref().and_then(|c| c.radial_shift).map_or(0.0, |r| r.si());
     case.paper = case.waveform.as_ref().and_then(|w| paper_case(w, shift));
-    match propulsion::of_run(&scene, &scene_path, dir) {
+    let dt_s = summary["results"]["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
+    match propulsion::of_run(&scene, &scene_path, dir, dt_s) {
         Ok(p) => {
             case.propulsion = Some(p);
             case.track = std::fs::read_to_string(dir.join("cell_series.csv")).ok().and_then(|t| Track::parse(&t).ok());

@@ -340,7 +340,8 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
         }
         // The phase-resolved travel, from the series just written (also of a run that
         // stopped: up to its last good state).
-        match coupling::propulsion::of_run(scene, scene_path, out) {
+        let dt_s = summary.results["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
+        match coupling::propulsion::of_run(scene, scene_path, out, dt_s) {
             _ if !out.join("cell_series.csv").exists() => {}
             Ok(p) => {
                 if let serde_json::Value::Object(map) = &mut summary.results {
