@@ -9,6 +9,7 @@
 //! | `series.csv` (coupled or fluid runs) | `inflow` | the bulk velocity U(t) (mm/s) |
 //! | `stretch.csv` (stretching runs) | `stretch` | D_A and D_T against force, with the Mills et al. (2004) means ± SD |
 //! | `work_precision.csv` (`label,wall_time_s,error`) | `work_precision` | \|error\| against wall time, log axes |
+//! | `membrane_final.csv` or `membrane_last_good.csv` (coupled runs) | `membrane` | the membrane's vertices seen along z, y and x, coloured by depth |
 //!
 //! The period T comes from the run's `summary.json` (`scene.fluid.inflow.period`, present
 //! for the stepwise and sinusoidal waveforms). Text is drawn with an embedded DejaVu Sans,
@@ -40,7 +41,7 @@ pub enum PlotError {
     #[error("{path}: cannot draw: {message}")]
     Draw { path: PathBuf, message: String },
     /// The directory holds none of the files a figure is drawn from.
-    #[error("{0}: nothing to plot (none of series.csv, stretch.csv, work_precision.csv)")]
+    #[error("{0}: nothing to plot (none of series.csv, stretch.csv, work_precision.csv, membrane_final.csv, membrane_last_good.csv)")]
     Nothing(PathBuf),
 }
 
@@ -114,6 +115,15 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         if t.has("centroid_x_m") {
             written.extend(figure(&out, "centroid", &Fig::Centroid(&t, period))?);
         }
+    }
+    // The membrane at the end (or at the last good state of a stopped run).
+    if let Some(file) = ["membrane_final.csv", "membrane_last_good.csv"].iter().map(|f| dir.join(f)).find(|p| p.exists()) {
+        any = true;
+        let t = Table::read(&file)?;
+        let (x, y, z) = (t.column("x_m")?, t.column("y_m")?, t.column("z_m")?);
+        let vertices: Vec<[f64; 3]> = (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect();
+        let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        written.extend(membrane_views(&out, "membrane", &name, &vertices)?);
     }
     let stretch = dir.join("stretch.csv");
     if stretch.exists() {

@@ -155,6 +155,13 @@ fn the_study_figures_are_drawn() {
         })
         .collect();
     plot::membrane_views(&d, "shape", "a sphere", &sphere).unwrap();
+    // `rbc plot` draws a run's final membrane the same way.
+    let run = d.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let csv: String = std::iter::once("x_m,y_m,z_m\n".to_string()).chain(sphere.iter().map(|p| format!("{:e},{:e},{:e}\n", p[0], p[1], p[2]))).collect();
+    std::fs::write(run.join("membrane_final.csv"), csv).unwrap();
+    let files = plot::plot_run(&run).unwrap();
+    assert!(files.iter().any(|f| f.ends_with("plots/membrane.png")), "{files:?}");
     let img = image::open(d.join("shape.png")).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (1500, 540));
     // The points' colours (255 w, 40, 255 (1 − w)): little green, red + blue ≈ 255.
