@@ -188,8 +188,168 @@ pub fn marked_vertices(nv: usize) -> [usize; 2] {
     [0, nv / 2]
 }
 
+/// The volume of the convex hull of the points `x` (at least four, not all in one plane;
+/// else 0): the incremental hull, each point outside the current hull replacing the faces
+/// it sees by a cone over their horizon. A membrane's volume over it is its concavity
+/// measure: 1 for a convex shape, below 1 for a biconcave disc, lower still for a folded
+/// croissant or a multilobe. O(n × faces), a few ms for Nv = 1000.
+pub fn convex_hull_volume(x: &[Vec3]) -> f64 {
+    if x.len() < 4 {
+        return 0.0;
+    }
+    let scale = x.iter().fold(0.0_f64, |m, p| m.max((p - x[0]).norm()));
+    if scale == 0.0 {
+        return 0.0;
+    }
+    // A point counts as outside a face when it is this far above its plane (relative).
+    let eps = 1e-12 * scale;
+    // The first tetrahedron: two far points, the farthest from their line, the farthest
+    // from their plane.
+    let far = |from: &dyn Fn(&Vec3) -> f64| (0..x.len()).max_by(|&a, &b| from(&x[a]).total_cmp(&from(&x[b]))).expect("points");
+    let a = 0;
+    let b = far(&|p| (p - x[a]).norm());
+    let line = (x[b] - x[a]).normalize();
+    let c = far(&|p| (p - x[a] - line * line.dot(&(p - x[a]))).norm());
+    let normal = (x[b] - x[a]).cross(&(x[c] - x[a]));
+    if normal.norm() <= eps * scale {
+        return 0.0;
+    }
+    let d = far(&|p| normal.dot(&(p - x[a])).abs());
+    if normal.normalize().dot(&(x[d] - x[a])).abs() <= eps {
+        return 0.0;
+    }
+    let inside = (x[a] + x[b] + x[c] + x[d]) / 4.0;
+    let outward = |f: [usize; 3]| {
+        let n = (x[f[1]] - x[f[0]]).cross(&(x[f[2]] - x[f[0]]));
+        if n.dot(&(x[f[0]] - inside)) < 0.0 {
+            [f[0], f[2], f[1]]
+        } else {
+            f
+        }
+    };
+    // Each face with its unit outward normal and offset: a point p is outside when
+    // n·p − n·x_a > eps.
+    let plane = |f: [usize; 3]| {
+        let n = (x[f[1]] - x[f[0]]).cross(&(x[f[2]] - x[f[0]]));
+        let len = n.norm();
+        let n = if len > 0.0 { n / len } else { Vec3::zeros() };
+        (f, n, n.dot(&x[f[0]]))
+    };
+    let mut faces: Vec<([usize; 3], Vec3, f64)> = [[a, b, c], [a, b, d], [a, c, d], [b, c, d]].map(outward).map(plane).to_vec();
+    let mut visible = Vec::new();
+    let mut edges = std::collections::HashSet::new();
+    for (i, p) in x.iter().enumerate() {
+        if [a, b, c, d].contains(&i) {
+            continue;
+        }
+        visible.clear();
+        visible.extend((0..faces.len()).filter(|&k| faces[k].1.dot(p) - faces[k].2 > eps));
+        if visible.is_empty() {
+            continue;
+        }
+        edges.clear();
+        for &k in &visible {
+            let f = faces[k].0;
+            edges.extend([(f[0], f[1]), (f[1], f[2]), (f[2], f[0])]);
+        }
+        // The horizon: the visible faces' edges whose reverse no visible face has.
+        let horizon: Vec<(usize, usize)> = edges.iter().copied().filter(|&(u, v)| !edges.contains(&(v, u))).collect();
+        for &k in visible.iter().rev() {
+            faces.swap_remove(k);
+        }
+        faces.extend(horizon.into_iter().map(|(u, v)| plane([u, v, i])));
+    }
+    faces.iter().map(|(f, _, _)| (x[f[0]] - inside).dot(&(x[f[1]] - inside).cross(&(x[f[2]] - inside))) / 6.0).sum()
+}
+
+/// The lobes of the outline of the points `x` projected on the plane of the unit vectors
+/// `e1`, `e2` (e.g. a cell's two largest principal axes: the outline seen along its short
+/// axis) about `centre`: the outline's radius ρ(θ) is the largest projected distance in each
+/// of 72 angular sectors, and its Fourier amplitudes a_k/a_0 are taken for k = 3 … 8. Returns
+/// the k of the largest and that amplitude: a disc or an ellipse gives a small amplitude,
+/// an n-lobed outline k = n (a trilobe 3, a hexalobe 6). Sectors without a point take the
+/// mean of the others.
+pub fn outline_lobes(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> (usize, f64) {
+    const SECTORS: usize = 72;
+    let mut rho = [f64::NAN; SECTORS];
+    for p in x {
+        let d = p - centre;
+        let (u, v) = (d.dot(&e1), d.dot(&e2));
+        let theta = v.atan2(u).rem_euclid(std::f64::consts::TAU);
+        let s = ((theta / std::f64::consts::TAU * SECTORS as f64) as usize).min(SECTORS - 1);
+        let r = u.hypot(v);
+        if rho[s].is_nan() || r > rho[s] {
+            rho[s] = r;
+        }
+    }
+    let filled: Vec<f64> = rho.iter().copied().filter(|r| !r.is_nan()).collect();
+    if filled.is_empty() {
+        return (0, 0.0);
+    }
+    let mean = filled.iter().sum::<f64>() / filled.len() as f64;
+    let rho = rho.map(|r| if r.is_nan() { mean } else { r });
+    let amplitude = |k: usize| {
+        let (c, s) = rho.iter().enumerate().fold((0.0, 0.0), |(c, s), (i, r)| {
+            let t = std::f64::consts::TAU * (i as f64 + 0.5) / SECTORS as f64 * k as f64;
+            (c + r * t.cos(), s + r * t.sin())
+        });
+        2.0 * c.hypot(s) / SECTORS as f64 / mean
+    };
+    (3..=8).map(|k| (k, amplitude(k))).fold((0, 0.0), |best, m| if m.1 > best.1 { m } else { best })
+}
+
 #[cfg(test)]
 mod tests {
+    /// Points on a unit sphere (a Fibonacci lattice of `n`).
+    fn sphere_points(n: usize) -> Vec<Vec3> {
+        (0..n)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                let phi = i as f64 * 2.399963229728653;
+                let r = (1.0 - z * z).sqrt();
+                Vec3::new(r * phi.cos(), r * phi.sin(), z)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_convex_hull_volume_of_cubes_spheres_and_a_gap_is_exact() {
+        // A cube's corners with interior and face points: 8.
+        let mut cube: Vec<Vec3> = (0..8).map(|k| Vec3::new(f64::from(k & 1) * 2.0, f64::from((k >> 1) & 1) * 2.0, f64::from((k >> 2) & 1) * 2.0)).collect();
+        cube.extend((0..50).map(|i| Vec3::new(0.3 + (i as f64 * 0.037) % 1.4, 0.2 + (i as f64 * 0.071) % 1.6, (i as f64 * 0.013) % 2.0)));
+        cube.push(Vec3::new(1.0, 1.0, 2.0));
+        assert!((convex_hull_volume(&cube) - 8.0).abs() < 1e-12, "{}", convex_hull_volume(&cube));
+        // Two unit cubes apart: the hull fills the gap, a 3 × 1 × 1 box.
+        let mut two: Vec<Vec3> = (0..8).map(|k| Vec3::new(f64::from(k & 1), f64::from((k >> 1) & 1), f64::from((k >> 2) & 1))).collect();
+        two.extend((0..8).map(|k| Vec3::new(2.0 + f64::from(k & 1), f64::from((k >> 1) & 1), f64::from((k >> 2) & 1))));
+        assert!((convex_hull_volume(&two) - 3.0).abs() < 1e-12);
+        // A sphere's inscribed hull approaches 4π/3 from below (2000 points: within 0.5 %).
+        let v = convex_hull_volume(&sphere_points(2000));
+        let exact = 4.0 * std::f64::consts::PI / 3.0;
+        assert!(v < exact && v > 0.995 * exact, "{v} against {exact}");
+        // Degenerate sets: too few points, all in a plane.
+        assert_eq!(convex_hull_volume(&cube[..3]), 0.0);
+        assert_eq!(convex_hull_volume(&(0..10).map(|i| Vec3::new(i as f64, (i * i) as f64, 0.0)).collect::<Vec<_>>()), 0.0);
+    }
+
+    #[test]
+    fn an_n_lobed_outline_gives_mode_n_and_a_disc_none() {
+        // r(θ) = 1 + 0.2 cos 5θ in the x–y plane, two layers in z.
+        let flower: Vec<Vec3> = (0..2000)
+            .map(|i| {
+                let t = std::f64::consts::TAU * i as f64 / 1000.0;
+                let r = 1.0 + 0.2 * (5.0 * t).cos();
+                Vec3::new(r * t.cos(), r * t.sin(), if i < 1000 { 0.1 } else { -0.1 })
+            })
+            .collect();
+        let (k, a) = outline_lobes(&flower, Vec3::zeros(), Vec3::x(), Vec3::y());
+        assert_eq!(k, 5);
+        assert!((a - 0.2).abs() < 0.02, "amplitude {a}");
+        // A sphere seen along any axis is a disc: no lobe above 1 %.
+        let (_, a) = outline_lobes(&sphere_points(2000), Vec3::zeros(), Vec3::x(), Vec3::z());
+        assert!(a < 0.01, "amplitude {a}");
+    }
+
     use super::*;
 
     /// A Fibonacci lattice on the unit sphere (nearly uniform), stretched to semi-axes

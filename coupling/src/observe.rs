@@ -7,7 +7,9 @@ use cell_proc::coupled::CoupledMembrane;
 use cell_proc::geometry::centroid;
 use cell_proc::geometry::Vec3;
 use cell_proc::model::ElementStrain;
-use cell_proc::shape::{extents, marked_vertices, membrane_rotation, mirror_asymmetry, section_deformation, AxisAngle, TankTreading};
+use cell_proc::shape::{
+    convex_hull_volume, extents, marked_vertices, membrane_rotation, mirror_asymmetry, outline_lobes, section_deformation, AxisAngle, TankTreading,
+};
 use scene::Scene;
 
 /// Start of the window in which a run's terminal behaviour is measured (s): the end of a
@@ -135,6 +137,16 @@ impl Observer {
             own_asymmetry_z: mirror_asymmetry(&x, c, Vec3::z()),
             membrane_turn_rate_rad_s: turn_rate,
             axis_angle_rad,
+            convex_volume_ratio: {
+                let hull = convex_hull_volume(&x);
+                let (_, volume) = cell_proc::geometry::area_and_volume(&x, m.triangles());
+                if hull > 0.0 {
+                    volume / hull
+                } else {
+                    f64::NAN
+                }
+            },
+            outline_lobes: outline_lobes(&x, c, e.axes[0], e.axes[1]),
         };
         self.state.previous = Some((t, x));
         sample
@@ -213,20 +225,26 @@ pub struct ShapeSample {
     pub membrane_turn_rate_rad_s: f64,
     /// The long axis's angle in the flow plane, unwrapped from t = 0 (rad).
     pub axis_angle_rad: f64,
+    /// The membrane's volume over its convex hull's (1 convex; ≈ 0.8 for the biconcave
+    /// disc at rest; lower for a folded or lobed shape).
+    pub convex_volume_ratio: f64,
+    /// The dominant lobe mode k (3–8) of the outline seen along the short axis and its
+    /// relative amplitude a_k/a_0 ([`outline_lobes`]).
+    pub outline_lobes: (usize, f64),
     /// The extreme element strains (triangle areas and edge lengths against their rest values).
     pub element: ElementStrain,
 }
 
 impl ShapeSample {
     /// The columns [`ShapeSample::columns`] appends to a `cell_series.csv` row.
-    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge";
+    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge,convex_volume_ratio,lobe_mode,lobe_amplitude";
 
     /// The columns of [`ShapeSample::HEADER`], each preceded by a comma.
     pub fn columns(&self) -> String {
         let [l, b, w] = self.lengths_m;
         let ([a0, a1, a2], [s0, s1, s2]) = (self.long_axis, self.short_axis);
         format!(
-            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{}",
+            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{},{:.5},{},{:.5}",
             self.own_asymmetry_y,
             self.own_asymmetry_z,
             self.membrane_turn_rate_rad_s,
@@ -235,7 +253,10 @@ impl ShapeSample {
             self.element.min_area_triangle,
             self.element.max_area_ratio,
             self.element.min_edge_ratio,
-            self.element.min_edge
+            self.element.min_edge,
+            self.convex_volume_ratio,
+            self.outline_lobes.0,
+            self.outline_lobes.1
         )
     }
 }
