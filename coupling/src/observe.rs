@@ -225,8 +225,8 @@ pub struct ShapeSample {
     pub membrane_turn_rate_rad_s: f64,
     /// The long axis's angle in the flow plane, unwrapped from t = 0 (rad).
     pub axis_angle_rad: f64,
-    /// The membrane's volume over its convex hull's (1 convex; ≈ 0.8 for the biconcave
-    /// disc at rest; lower for a folded or lobed shape).
+    /// The membrane's volume over its convex hull's (1 convex; 0.87 measured for the
+    /// biconcave disc at rest, Nv = 500 and 1000; lower for a folded or lobed shape).
     pub convex_volume_ratio: f64,
     /// The dominant lobe mode k (3–8) of the outline seen along the short axis and its
     /// relative amplitude a_k/a_0 ([`outline_lobes`]).

@@ -137,17 +137,11 @@ pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2], 
     let period_s = waveform.and_then(Waveform::period);
     let end_s = track.end_s();
     let slack = period_s.map_or(0.0, |p| 1e-6 * p + 0.5 * dt_s.max(0.0));
-    let mut times: Vec<(String, f64)> = Vec::new();
-    if let Some(p) = period_s {
-        times.push(("T/5".into(), 0.2 * p));
-        let mut n = 1u32;
-        while f64::from(n) * p <= end_s + slack {
-            times.push((if n == 1 { "T".into() } else { format!("{n}T") }, f64::from(n) * p));
-            n += 1;
-        }
-    }
-    times.retain(|(_, t)| *t <= end_s + slack);
-    times.push(("end".into(), end_s));
+    // The whole periods reached (1, 2, …), each with its time nT.
+    let periods: Vec<(u32, f64)> = match period_s {
+        Some(p) => (1u32..).map(|n| (n, f64::from(n) * p)).take_while(|&(_, t)| t <= end_s + slack).collect(),
+        None => Vec::new(),
+    };
     let point = |t: f64| {
         let t = t.min(end_s);
         let d = track.displacement(t).expect("t within the series");
@@ -160,14 +154,14 @@ pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2], 
             lateral_offset_m: lateral_offset(track.at(t).expect("t within the series"), axis_yz_m),
         }
     };
-    let at = times.into_iter().map(|(l, t)| (l, point(t))).collect();
-    let per_period_step_m = match period_s {
-        Some(p) => {
-            let x_at = |n: u32| track.at((f64::from(n) * p).min(end_s)).filter(|_| f64::from(n) * p <= end_s + slack).map(|c| c[0]);
-            (1..).map_while(|n| Some(x_at(n + 1)? - x_at(n)?)).collect()
-        }
-        None => Vec::new(),
-    };
+    let nt: Vec<(String, PhasePoint)> = periods.iter().map(|&(n, t)| (if n == 1 { "T".into() } else { format!("{n}T") }, point(t))).collect();
+    // x_c((n+1)T) − x_c(nT) for n ≥ 1: consecutive whole periods after the first.
+    let per_period_step_m = nt.windows(2).map(|w| w[1].1.displacement_m[0] - w[0].1.displacement_m[0]).collect();
+    let mut at: BTreeMap<String, PhasePoint> = nt.into_iter().collect();
+    if let Some(p) = period_s.filter(|p| 0.2 * p <= end_s + slack) {
+        at.insert("T/5".into(), point(0.2 * p));
+    }
+    at.insert("end".into(), point(end_s));
     let start = track.centroid_m[0];
     let (mut peak, mut peak_at, mut lat, mut lat_at, mut dy, mut dz) = (f64::NEG_INFINITY, 0.0, 0.0, 0.0, 0.0_f64, 0.0_f64);
     for (&t, &c) in track.t_s.iter().zip(&track.centroid_m) {
@@ -203,15 +197,15 @@ pub fn measure(track: &Track, waveform: Option<&Waveform>, axis_yz_m: [f64; 2], 
 
 /// [`measure`] of the coupled run of `scene` (loaded from `scene_path`, against which a
 /// waveform table is found) whose files are in `dir`: its `cell_series.csv`, the scene's
-/// drive and the channel's axis (L_y/2, L_z/2), with the run's step `dt_s`. An error says
-/// which file or key.
-pub fn of_run(scene: &scene::Scene, scene_path: &Path, dir: &Path, dt_s: f64) -> Result<Propulsion, String> {
+/// drive and the channel's axis (L_y/2, L_z/2), with the run's step `dt_s`; with the track
+/// it read. An error says which file or key.
+pub fn of_run(scene: &scene::Scene, scene_path: &Path, dir: &Path, dt_s: f64) -> Result<(Propulsion, Track), String> {
     let f = scene.fluid.as_ref().ok_or("the scene has no [fluid]")?;
     let drive = fluid_proc::scene_run::drive(scene, scene_path).map_err(|e| e.to_string())?;
     let path = dir.join("cell_series.csv");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let track = Track::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(measure(&track, drive.waveform(), [0.5 * f.width.si(), 0.5 * f.height.si()], dt_s))
+    Ok((measure(&track, drive.waveform(), [0.5 * f.width.si(), 0.5 * f.height.si()], dt_s), track))
 }
 
 /// The cell's steady speed ratio k: its mean axial speed over [`from_s`, end] of `track`

@@ -11,6 +11,9 @@
 //! | `work_precision.csv` (`label,wall_time_s,error`) | `work_precision` | \|error\| against wall time, log axes |
 //! | `membrane_final.csv` or `membrane_last_good.csv` (coupled runs) | `membrane` | the membrane's vertices seen along z, y and x, coloured by depth |
 //!
+//! `rbc report` draws a study's figures with [`centroid_comparison`], [`xy_figure`] and
+//! [`membrane_views`] (the membrane from [`final_membrane`]).
+//!
 //! The period T comes from the run's `summary.json` (`scene.fluid.inflow.period`, present
 //! for the stepwise and sinusoidal waveforms). Text is drawn with an embedded DejaVu Sans,
 //! so no system font is needed.
@@ -117,13 +120,10 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         }
     }
     // The membrane at the end (or at the last good state of a stopped run).
-    if let Some(file) = ["membrane_final.csv", "membrane_last_good.csv"].iter().map(|f| dir.join(f)).find(|p| p.exists()) {
+    if let Some(m) = final_membrane(dir)? {
         any = true;
-        let t = Table::read(&file)?;
-        let (x, y, z) = (t.column("x_m")?, t.column("y_m")?, t.column("z_m")?);
-        let vertices: Vec<[f64; 3]> = (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect();
-        let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        written.extend(membrane_views(&out, "membrane", &name, &vertices)?);
+        let name = m.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        written.extend(membrane_views(&out, "membrane", &name, &m.vertices_m)?);
     }
     let stretch = dir.join("stretch.csv");
     if stretch.exists() {
@@ -172,6 +172,25 @@ pub fn xy_figure(out: &Path, name: &str, title: &str, xlabel: &str, ylabel: &str
     let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
     std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
     figure(out, name, &Fig::Xy { title, xlabel, ylabel, series })
+}
+
+/// A membrane file read back.
+pub struct MembraneFile {
+    /// The file.
+    pub path: PathBuf,
+    /// Its vertices (m).
+    pub vertices_m: Vec<[f64; 3]>,
+}
+
+/// The membrane a coupled run left in `dir` (`membrane_final.csv`, else
+/// `membrane_last_good.csv` after a stop); `None` if there is neither.
+pub fn final_membrane(dir: &Path) -> Result<Option<MembraneFile>, PlotError> {
+    // The names of `coupling::series::membrane_file`.
+    let Some(file) = ["membrane_final.csv", "membrane_last_good.csv"].iter().map(|f| dir.join(f)).find(|p| p.exists()) else { return Ok(None) };
+    let t = Table::read(&file)?;
+    let (x, y, z) = (t.column("x_m")?, t.column("y_m")?, t.column("z_m")?);
+    let vertices_m = (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect();
+    Ok(Some(MembraneFile { path: file, vertices_m }))
 }
 
 /// A membrane's vertices (m) seen along z, y and x, each panel about the centroid in µm

@@ -175,8 +175,8 @@ pub struct CaseRun {
     pub waveform: Option<Waveform>,
     /// The channel's cross-section (L_y, L_z) (m).
     pub section_m: Option<[f64; 2]>,
-    /// The case's `cell_series.csv`.
-    pub series_path: PathBuf,
+    /// The case's folder.
+    pub dir: PathBuf,
     /// Ca^f of the summary's dimensionless groups (the paper's equation).
     pub ca_f: Option<f64>,
     /// Why a part could not be read.
@@ -197,7 +197,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
         propulsion: None,
         waveform: None,
         section_m: None,
-        series_path: dir.join("cell_series.csv"),
+        dir: dir.to_path_buf(),
         ca_f: None,
         problem: None,
     };
@@ -233,9 +233,9 @@ pub fn read_case(dir: &Path) -> CaseRun {
     case.paper = case.waveform.as_ref().and_then(|w| paper_case(w, shift));
     let dt_s = summary["results"]["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
     match propulsion::of_run(&scene, &scene_path, dir, dt_s) {
-        Ok(p) => {
+        Ok((p, track)) => {
             case.propulsion = Some(p);
-            case.track = std::fs::read_to_string(dir.join("cell_series.csv")).ok().and_then(|t| Track::parse(&t).ok());
+            case.track = Some(track);
         }
         Err(e) => case.problem = Some(e),
     }
@@ -245,9 +245,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
 /// Our value (L_s) of the paper's entry `d` in case `case`, or why there is none.
 fn ours(case: &CaseRun, d: &PaperDisplacement) -> Result<f64, String> {
     let p = case.propulsion.as_ref().ok_or("no series")?;
-    let track = case.track.as_ref().ok_or("no series")?;
-    let start = p.start_m;
-    let max_abs = |k: usize| track.centroid_m.iter().map(|c| (c[k] - start[k]).abs()).fold(0.0, f64::max) / LENGTH_SCALE_M;
+    let max_abs = |k: usize| p.largest_lateral_displacement_m[k - 1].abs() / LENGTH_SCALE_M;
     let at = |k: usize| -> Result<f64, String> {
         let label = d.at.as_deref().unwrap_or_default();
         p.at.get(label).map(|q| q.displacement_ls[k]).ok_or_else(|| format!("the run did not reach {label}"))
@@ -499,14 +497,8 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
     let _ = writeln!(md, "The membrane at the end of each run (`membrane_final.csv`, or the last good state) of the cases the paper shows as complex shapes (L800) and its slipper's streamline case (L824), seen along z, y and x, coloured by depth. Not classified: there is no shape classifier yet.\n");
     for name in ["I1 U1 r1", "I3 U2 r1", "I4 U2 r1", "I4 U3 r3", "I1 U3 r3"] {
         let Some(c) = by_paper.get(name) else { continue };
-        let dir = c.series_path.parent().unwrap_or(Path::new("."));
-        let Some(vertices) = ["membrane_final.csv", "membrane_last_good.csv"].iter().find_map(|f| {
-            let text = std::fs::read_to_string(dir.join(f)).ok()?;
-            let [x, y, z]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["x_m", "y_m", "z_m"]).ok()?.try_into().ok()?;
-            Some((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect::<Vec<_>>())
-        }) else {
-            continue;
-        };
+        let Ok(Some(membrane)) = plot::final_membrane(&c.dir) else { continue };
+        let vertices = membrane.vertices_m;
         let file = format!("shape-{}", name.replace(' ', "-"));
         let stop = c.propulsion.as_ref().and_then(|p| p.period_s.map(|t| p.end_s / t)).unwrap_or(0.0);
         written.extend(plot::membrane_views(&figures, &file, &format!("{name} at t/T = {stop:.2}"), &vertices).map_err(|e| e.to_string())?);
@@ -523,7 +515,8 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
 /// [0.8 T, 1.2 T] behind the reversal at T, L/B there, and the largest L/B of the window.
 fn reversal_lag(c: &CaseRun) -> Result<(f64, f64, f64), String> {
     let period = c.propulsion.as_ref().and_then(|p| p.period_s).ok_or("no periodic series")?;
-    let text = std::fs::read_to_string(&c.series_path).map_err(|e| format!("{}: {e}", c.series_path.display()))?;
+    let path = c.dir.join("cell_series.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let [t, l, b]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["t_s", "length_l_m", "length_b_m"])?.try_into().expect("three columns asked");
     let window: Vec<(f64, f64)> =
         t.iter().zip(l.iter().zip(&b)).filter(|(t, _)| (0.8 * period..=1.2 * period).contains(*t)).map(|(t, (l, b))| (*t, l / b)).collect();

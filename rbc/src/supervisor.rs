@@ -343,7 +343,7 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
         let dt_s = summary.results["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
         match coupling::propulsion::of_run(scene, scene_path, out, dt_s) {
             _ if !out.join("cell_series.csv").exists() => {}
-            Ok(p) => {
+            Ok((p, _)) => {
                 if let serde_json::Value::Object(map) = &mut summary.results {
                     map.insert("propulsion".into(), serde_json::to_value(p).unwrap_or_default());
                 }

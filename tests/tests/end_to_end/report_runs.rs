@@ -69,6 +69,10 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
     case(&study.join("c"), PILOT, &["fluid.inflow.waveform=I2", "fluid.inflow.amplitude=1 mm/s", "coupling.radial_shift=0 um"], "unstable", 0.03, |_, xp| {
         [12e-6 + k * xp, 6e-6, 5e-6]
     });
+    // I3 U1 r1 carried at 1.8 × the plasma: a slip of (1.8 − 1.7) X_p against the steady k.
+    case(&study.join("d"), PILOT, &["fluid.inflow.waveform=I3", "fluid.inflow.amplitude=1 mm/s", "coupling.radial_shift=0 um"], "ok", 0.1, |_, xp| {
+        [12e-6 + 1.8 * xp, 6e-6, 5e-6]
+    });
     // The steady run: constant 1 mm/s, the cell at k times the plasma.
     let steady = dir.join("steady");
     case(&steady, "oscillatory/channel1-steady-U1.toml", &[], "ok", 0.02, |_, xp| [12e-6 + k * xp, 6e-6, 5e-6]);
@@ -102,6 +106,12 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
     for v in &fields[5..7] {
         assert!(v.parse::<f64>().unwrap().abs() < 5e-4, "{slip}");
     }
+    // The I3 case slips by 0.1 X_p(T) = 0.1 × 8.66 µm (OSCILLATORY.md §3) = 0.108 L_s at T
+    // with the 1 mm/s run's k (the 2 mm/s run's 1.9 would give −0.108), twice that at 2T.
+    let slip = row(&md, "I3 U1 r1", "| 1.800 | 1.800 |");
+    let fields: Vec<&str> = slip.split('|').map(str::trim).collect();
+    let (at_t, at_2t): (f64, f64) = (fields[5].parse().unwrap(), fields[6].parse().unwrap());
+    assert!((at_t - 0.1 * 8.66 / 8.0).abs() < 0.002 && (at_2t - 2.0 * at_t).abs() < 0.002, "{slip}");
     // The figures.
     for f in ["centroid-I1-U1", "centroid-I4-U1", "centroid-U1-r1"] {
         for ext in ["png", "svg"] {
