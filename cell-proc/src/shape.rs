@@ -262,14 +262,14 @@ pub fn convex_hull_volume(x: &[Vec3]) -> f64 {
     faces.iter().map(|(f, _, _)| (x[f[0]] - inside).dot(&(x[f[1]] - inside).cross(&(x[f[2]] - inside))) / 6.0).sum()
 }
 
-/// The lobes of the outline of the points `x` projected on the plane of the unit vectors
-/// `e1`, `e2` (e.g. a cell's two largest principal axes: the outline seen along its short
-/// axis) about `centre`: the outline's radius ρ(θ) is the largest projected distance in each
-/// of 72 angular sectors, and its Fourier amplitudes a_k/a_0 are taken for k = 3 … 8. Returns
-/// the k of the largest and that amplitude: a disc or an ellipse gives a small amplitude,
-/// an n-lobed outline k = n (a trilobe 3, a hexalobe 6). Sectors without a point take the
-/// mean of the others.
-pub fn outline_lobes(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> (usize, f64) {
+/// The Fourier spectrum of the outline of the points `x` projected on the plane of the unit
+/// vectors `e1`, `e2` (e.g. a cell's two largest principal axes: the outline seen along its
+/// short axis) about `centre`: the outline's radius ρ(θ) is the largest projected distance
+/// in each of 72 angular sectors (sectors without a point take the mean of the others), and
+/// entry k is its amplitude a_k/a_0 for k = 0 … 8 (entry 0 is 1; all 0 without points). A
+/// circle gives 0 beyond k = 0, an ellipse a_2, an outline shifted to one side a_1, an
+/// n-lobed outline a_n.
+pub fn outline_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9] {
     const SECTORS: usize = 72;
     let mut rho = [f64::NAN; SECTORS];
     for p in x {
@@ -284,18 +284,32 @@ pub fn outline_lobes(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> (usize, f6
     }
     let filled: Vec<f64> = rho.iter().copied().filter(|r| !r.is_nan()).collect();
     if filled.is_empty() {
-        return (0, 0.0);
+        return [0.0; 9];
     }
     let mean = filled.iter().sum::<f64>() / filled.len() as f64;
     let rho = rho.map(|r| if r.is_nan() { mean } else { r });
-    let amplitude = |k: usize| {
+    std::array::from_fn(|k| {
+        if k == 0 {
+            return 1.0;
+        }
         let (c, s) = rho.iter().enumerate().fold((0.0, 0.0), |(c, s), (i, r)| {
             let t = std::f64::consts::TAU * (i as f64 + 0.5) / SECTORS as f64 * k as f64;
             (c + r * t.cos(), s + r * t.sin())
         });
         2.0 * c.hypot(s) / SECTORS as f64 / mean
-    };
-    (3..=8).map(|k| (k, amplitude(k))).fold((0, 0.0), |best, m| if m.1 > best.1 { m } else { best })
+    })
+}
+
+/// The lobes of an outline ([`outline_spectrum`]): the k of the largest a_k/a_0 for
+/// k = 3 … 8 and that amplitude. A disc or an ellipse gives a small amplitude, an n-lobed
+/// outline k = n (a trilobe 3, a hexalobe 6).
+pub fn outline_lobes(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> (usize, f64) {
+    dominant_lobe(&outline_spectrum(x, centre, e1, e2))
+}
+
+/// The k = 3 … 8 of the largest amplitude of an outline spectrum, and that amplitude.
+pub fn dominant_lobe(a: &[f64; 9]) -> (usize, f64) {
+    (3..=8).map(|k| (k, a[k])).fold((0, 0.0), |best, m| if m.1 > best.1 { m } else { best })
 }
 
 #[cfg(test)]

@@ -10,7 +10,8 @@
 //!   participants' iceoryx2 link), so both kinds of run are one loop;
 //! - [`observe`] and [`series`]: what a run measures of its membrane and the formats of
 //!   the files it writes; [`groups`]: the paper's dimensionless groups of the scene;
-//!   [`propulsion`]: the centroid's travel against the drive's periods.
+//!   [`propulsion`]: the centroid's travel against the drive's periods; [`shapes`]: the
+//!   paper's shape classes of every series row and their first appearances.
 //!
 //! This crate links no iceoryx2: the transport lives in `ipc`, the processes in
 //! `participants`.
@@ -21,6 +22,7 @@ pub mod observe;
 pub mod plan;
 pub mod propulsion;
 pub mod series;
+pub mod shapes;
 pub mod step;
 
 use std::path::Path;

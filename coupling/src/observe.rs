@@ -7,9 +7,7 @@ use cell_proc::coupled::CoupledMembrane;
 use cell_proc::geometry::centroid;
 use cell_proc::geometry::Vec3;
 use cell_proc::model::ElementStrain;
-use cell_proc::shape::{
-    convex_hull_volume, extents, marked_vertices, membrane_rotation, mirror_asymmetry, outline_lobes, section_deformation, AxisAngle, TankTreading,
-};
+use cell_proc::shape::{extents, marked_vertices, membrane_rotation, mirror_asymmetry, section_deformation, AxisAngle, TankTreading};
 use scene::Scene;
 
 /// Start of the window in which a run's terminal behaviour is measured (s): the end of a
@@ -23,6 +21,14 @@ pub fn terminal_window_start_s(scene: &Scene) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The flow plane of a scene's cell: the flow direction x and the radial direction (the
+/// radial shift's, along the y–z bisector, or z on the axis). Its normal is the local
+/// vorticity axis of the channel's shear at the cell.
+pub fn flow_plane(scene: &Scene) -> [Vec3; 2] {
+    let r = scene.coupling.as_ref().and_then(|cp| cp.radial_shift).map_or(0.0, |r| r.si());
+    [Vec3::x(), if r > 0.0 { Vec3::new(0.0, 1.0, 1.0).normalize() } else { Vec3::z() }]
 }
 
 /// Two marked membrane vertices ([`marked_vertices`]) followed about the centroid in the
@@ -62,12 +68,10 @@ pub struct ObserverState {
 impl Observer {
     /// The observer of `membrane` at t = 0 in `scene`'s channel.
     pub fn new(scene: &Scene, membrane: &CoupledMembrane) -> Self {
-        let r = scene.coupling.as_ref().and_then(|cp| cp.radial_shift).map_or(0.0, |r| r.si());
-        let radial = if r > 0.0 { Vec3::new(0.0, 1.0, 1.0).normalize() } else { Vec3::z() };
         let (ly, lz) = scene.fluid.as_ref().map_or((0.0, 0.0), |f| (f.width.si(), f.height.si()));
         let mut o = Observer {
             vertices: marked_vertices(membrane.marker_count()),
-            plane: [Vec3::x(), radial],
+            plane: flow_plane(scene),
             from_s: terminal_window_start_s(scene),
             mid: Vec3::new(0.0, 0.5 * ly, 0.5 * lz),
             initial_shape: serde_json::Value::Null,
@@ -102,7 +106,8 @@ impl Observer {
     pub fn sample(&mut self, t: f64, m: &CoupledMembrane) -> ShapeSample {
         let x: Vec<Vec3> = m.positions_m().into_iter().map(Vec3::from).collect();
         let c = centroid(&x);
-        let e = extents(&x);
+        let measured = crate::shapes::measure(&x, m.triangles());
+        let e = measured.extents;
         let [e1, e2] = self.plane;
         let axis_angle_rad = self.state.axis.add(e.axes[0], e1, e2);
         let turn_rate = match &self.state.previous {
@@ -133,20 +138,13 @@ impl Observer {
             lengths_m: e.lengths,
             long_axis: e.axes[0].into(),
             short_axis: e.axes[2].into(),
-            own_asymmetry_y: mirror_asymmetry(&x, c, Vec3::y()),
-            own_asymmetry_z: mirror_asymmetry(&x, c, Vec3::z()),
+            own_asymmetry_y: measured.own_asymmetry[0],
+            own_asymmetry_z: measured.own_asymmetry[1],
             membrane_turn_rate_rad_s: turn_rate,
             axis_angle_rad,
-            convex_volume_ratio: {
-                let hull = convex_hull_volume(&x);
-                let (_, volume) = cell_proc::geometry::area_and_volume(&x, m.triangles());
-                if hull > 0.0 {
-                    volume / hull
-                } else {
-                    f64::NAN
-                }
-            },
-            outline_lobes: outline_lobes(&x, c, e.axes[0], e.axes[1]),
+            convex_volume_ratio: measured.convex_volume_ratio,
+            outline_lobes: measured.lobes,
+            outline_low: measured.outline_low,
         };
         self.state.previous = Some((t, x));
         sample
@@ -229,22 +227,25 @@ pub struct ShapeSample {
     /// biconcave disc at rest, Nv = 500 and 1000; lower for a folded or lobed shape).
     pub convex_volume_ratio: f64,
     /// The dominant lobe mode k (3–8) of the outline seen along the short axis and its
-    /// relative amplitude a_k/a_0 ([`outline_lobes`]).
+    /// relative amplitude a_k/a_0 ([`cell_proc::shape::outline_lobes`]).
     pub outline_lobes: (usize, f64),
+    /// The outline's larger one- or two-fold amplitude max(a_1, a_2)/a_0
+    /// ([`cell_proc::shape::outline_spectrum`]).
+    pub outline_low: f64,
     /// The extreme element strains (triangle areas and edge lengths against their rest values).
     pub element: ElementStrain,
 }
 
 impl ShapeSample {
     /// The columns [`ShapeSample::columns`] appends to a `cell_series.csv` row.
-    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge,convex_volume_ratio,lobe_mode,lobe_amplitude";
+    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge,convex_volume_ratio,lobe_mode,lobe_amplitude,outline_low_amplitude";
 
     /// The columns of [`ShapeSample::HEADER`], each preceded by a comma.
     pub fn columns(&self) -> String {
         let [l, b, w] = self.lengths_m;
         let ([a0, a1, a2], [s0, s1, s2]) = (self.long_axis, self.short_axis);
         format!(
-            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{},{:.5},{},{:.5}",
+            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{},{:.5},{},{:.5},{:.5}",
             self.own_asymmetry_y,
             self.own_asymmetry_z,
             self.membrane_turn_rate_rad_s,
@@ -256,7 +257,8 @@ impl ShapeSample {
             self.element.min_edge,
             self.convex_volume_ratio,
             self.outline_lobes.0,
-            self.outline_lobes.1
+            self.outline_lobes.1,
+            self.outline_low
         )
     }
 }

@@ -103,6 +103,20 @@ pub fn membrane_file(completed: bool) -> &'static str {
     }
 }
 
+/// The name of the membrane's triangles, written beside its positions: the mesh does not
+/// change in a run, so one file serves the final and the last good membrane alike.
+pub const TRIANGLES_FILE: &str = "membrane_triangles.csv";
+
+/// The membrane's triangles as CSV (`a,b,c`: the vertices, rows of the positions file,
+/// counter-clockwise seen from outside).
+pub fn triangles_csv(triangles: &[[usize; 3]]) -> String {
+    let mut text = String::from("a,b,c\n");
+    for t in triangles {
+        text.push_str(&format!("{},{},{}\n", t[0], t[1], t[2]));
+    }
+    text
+}
+
 /// The membrane positions as CSV (`x_m,y_m,z_m` per marker).
 pub fn membrane_csv(m: &CoupledMembrane) -> String {
     let mut text = String::from("x_m,y_m,z_m\n");

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use coupling::observe::Observer;
-use coupling::series::{cell_series_header, membrane_csv, membrane_file, write_cell_row};
+use coupling::series::{cell_series_header, membrane_csv, membrane_file, triangles_csv, write_cell_row, TRIANGLES_FILE};
 use coupling::step::{run_cell_side, CoupledError};
 use coupling::{derive, Derived};
 use ipc::protocol::Participant;
@@ -122,8 +122,10 @@ pub fn run_cell_participant(
     // Dropped last (after the files and the report): it waits for the recorder.
     let ended_feed = feed.map(|f| f.end(&membrane, status, &message));
     let name = membrane_file(status == Status::Ok);
-    if let Err(e) = std::fs::write(out.join(name), membrane_csv(&membrane)) {
-        (status, message) = (Status::Failed, write_failure(&out.join(name), &e));
+    for (file, text) in [(name, membrane_csv(&membrane)), (TRIANGLES_FILE, triangles_csv(membrane.triangles()))] {
+        if let Err(e) = std::fs::write(out.join(file), text) {
+            (status, message) = (Status::Failed, write_failure(&out.join(file), &e));
+        }
     }
     let s = membrane.summary();
     let est = plan.cell_estimate;

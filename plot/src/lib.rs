@@ -9,7 +9,7 @@
 //! | `series.csv` (coupled or fluid runs) | `inflow` | the bulk velocity U(t) (mm/s) |
 //! | `stretch.csv` (stretching runs) | `stretch` | D_A and D_T against force, with the Mills et al. (2004) means ± SD |
 //! | `work_precision.csv` (`label,wall_time_s,error`) | `work_precision` | \|error\| against wall time, log axes |
-//! | `membrane_final.csv` or `membrane_last_good.csv` (coupled runs) | `membrane` | the membrane's vertices seen along z, y and x, coloured by depth |
+//! | `membrane_final.csv` or `membrane_last_good.csv` (coupled runs) | `membrane` | the membrane seen along z, y and x: a shaded surface with `membrane_triangles.csv` beside it, else its vertices coloured by depth |
 //!
 //! `rbc report` draws a study's figures with [`centroid_comparison`], [`xy_figure`] and
 //! [`membrane_views`] (the membrane from [`final_membrane`]).
@@ -17,6 +17,8 @@
 //! The period T comes from the run's `summary.json` (`scene.fluid.inflow.period`, present
 //! for the stepwise and sinusoidal waveforms). Text is drawn with an embedded DejaVu Sans,
 //! so no system font is needed.
+
+pub mod frames;
 
 use std::path::{Path, PathBuf};
 
@@ -123,7 +125,7 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     if let Some(m) = final_membrane(dir)? {
         any = true;
         let name = m.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        written.extend(membrane_views(&out, "membrane", &name, &m.vertices_m)?);
+        written.extend(membrane_views(&out, "membrane", &name, &m.vertices_m, m.triangles.as_deref())?);
     }
     let stretch = dir.join("stretch.csv");
     if stretch.exists() {
@@ -180,6 +182,8 @@ pub struct MembraneFile {
     pub path: PathBuf,
     /// Its vertices (m).
     pub vertices_m: Vec<[f64; 3]>,
+    /// Its triangles (`membrane_triangles.csv` beside it), if the run wrote them.
+    pub triangles: Option<Vec<[usize; 3]>>,
 }
 
 /// The membrane a coupled run left in `dir` (`membrane_final.csv`, else
@@ -189,17 +193,41 @@ pub fn final_membrane(dir: &Path) -> Result<Option<MembraneFile>, PlotError> {
     let Some(file) = ["membrane_final.csv", "membrane_last_good.csv"].iter().map(|f| dir.join(f)).find(|p| p.exists()) else { return Ok(None) };
     let t = Table::read(&file)?;
     let (x, y, z) = (t.column("x_m")?, t.column("y_m")?, t.column("z_m")?);
-    let vertices_m = (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect();
-    Ok(Some(MembraneFile { path: file, vertices_m }))
+    let vertices_m: Vec<[f64; 3]> = (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect();
+    // The name of `coupling::series::TRIANGLES_FILE`; older runs have none.
+    let triangles = read_triangles(&dir.join("membrane_triangles.csv"), vertices_m.len())?;
+    Ok(Some(MembraneFile { path: file, vertices_m, triangles }))
 }
 
-/// A membrane's vertices (m) seen along z, y and x, each panel about the centroid in µm
-/// and coloured by depth (near blue, far red): `out/name.{png,svg}` (the folder is
-/// created). Returns the files.
-pub fn membrane_views(out: &Path, name: &str, title: &str, vertices_m: &[[f64; 3]]) -> Result<Vec<PathBuf>, PlotError> {
+/// The triangles of a `membrane_triangles.csv` (columns `a,b,c`, vertex rows), checked
+/// against the vertex count; `None` if the file does not exist.
+pub fn read_triangles(path: &Path, vertices: usize) -> Result<Option<Vec<[usize; 3]>>, PlotError> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let t = Table::read(path)?;
+    let (a, b, c) = (t.column("a")?, t.column("b")?, t.column("c")?);
+    let index = |v: f64, row: usize| {
+        if v >= 0.0 && v.fract() == 0.0 && (v as usize) < vertices {
+            Ok(v as usize)
+        } else {
+            Err(PlotError::Read { path: path.to_path_buf(), message: format!("row {}: {v} is not a vertex index below {vertices}", row + 1) })
+        }
+    };
+    (0..a.len()).map(|i| Ok([index(a[i], i)?, index(b[i], i)?, index(c[i], i)?])).collect::<Result<Vec<_>, _>>().map(Some)
+}
+
+/// A membrane seen along z, y and x, each panel about the centroid in µm: with its
+/// triangles, a shaded surface (the outer side warm, the inner side, where a fold shows
+/// it, blue; brighter where it faces the viewer); without, its vertices coloured by depth
+/// (near blue, far red). `out/name.{png,svg}` (the folder is created). Returns the files.
+pub fn membrane_views(out: &Path, name: &str, title: &str, vertices_m: &[[f64; 3]], triangles: Option<&[[usize; 3]]>) -> Result<Vec<PathBuf>, PlotError> {
     let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
     std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
-    figure(out, name, &Fig::Membrane(title, vertices_m))
+    if let Some(t) = triangles.and_then(|t| t.iter().flatten().find(|&&v| v >= vertices_m.len())) {
+        return Err(PlotError::Draw { path: out.join(name), message: format!("triangle vertex {t} of {} vertices", vertices_m.len()) });
+    }
+    figure(out, name, &Fig::Membrane(title, vertices_m, triangles))
 }
 
 /// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
@@ -224,8 +252,8 @@ enum Fig<'a> {
     WorkPrecision(&'a Table),
     /// Several runs' centroid displacements (title, curves).
     Comparison(&'a str, &'a [CentroidCurve]),
-    /// A membrane's vertices in three views (title, vertices in m).
-    Membrane(&'a str, &'a [[f64; 3]]),
+    /// A membrane in three views (title, vertices in m, triangles if known).
+    Membrane(&'a str, &'a [[f64; 3]], Option<&'a [[usize; 3]]>),
     /// Labelled (x, y) lines with markers.
     Xy { title: &'a str, xlabel: &'a str, ylabel: &'a str, series: &'a [(String, Vec<f64>, Vec<f64>)] },
 }
@@ -348,7 +376,7 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
             }
             Ok(())
         }
-        Fig::Membrane(title, x) => {
+        Fig::Membrane(title, x, triangles) => {
             let n = x.len().max(1) as f64;
             let c = [0, 1, 2].map(|a| x.iter().map(|p| p[a]).sum::<f64>() / n);
             let half = x.iter().flat_map(|p| (0..3).map(move |a| (p[a] - c[a]).abs())).fold(0.0, f64::max) * 1e6 * 1.05;
@@ -373,6 +401,28 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
                     .draw()
                     .map_err(e)?;
                 let depth: Vec<f64> = x.iter().map(|p| p[d] - c[d]).collect();
+                let at = |i: usize| ((x[i][h] - c[h]) * 1e6, (x[i][v] - c[v]) * 1e6);
+                if let Some(tri) = triangles {
+                    // Painter's order: the far triangles (large depth) first.
+                    let mean_depth = |t: &[usize; 3]| t.iter().map(|&i| depth[i]).sum::<f64>();
+                    let mut order: Vec<&[usize; 3]> = tri.iter().collect();
+                    order.sort_by(|a, b| mean_depth(b).total_cmp(&mean_depth(a)));
+                    chart
+                        .draw_series(order.into_iter().map(|t| {
+                            let [p, q, r] = t.map(|i| x[i]);
+                            let (u, w) = ([0, 1, 2].map(|a| q[a] - p[a]), [0, 1, 2].map(|a| r[a] - p[a]));
+                            let n = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+                            let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(f64::MIN_POSITIVE);
+                            // The viewer looks along +depth: an outward normal towards it has n_d < 0.
+                            let facing = -n[d] / norm;
+                            let light = 0.35 + 0.65 * facing.abs();
+                            let base = if facing >= 0.0 { [235.0, 150.0, 120.0] } else { [90.0, 130.0, 230.0] };
+                            let colour = RGBColor((base[0] * light) as u8, (base[1] * light) as u8, (base[2] * light) as u8);
+                            Polygon::new(t.iter().map(|&i| at(i)).collect::<Vec<_>>(), colour.filled())
+                        }))
+                        .map_err(e)?;
+                    continue;
+                }
                 let (lo, hi) = depth.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| (lo.min(z), hi.max(z)));
                 // Far points first, so the near ones are drawn over them.
                 let mut order: Vec<usize> = (0..x.len()).collect();
@@ -381,7 +431,7 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
                     .draw_series(order.iter().map(|&i| {
                         let w = if hi > lo { (depth[i] - lo) / (hi - lo) } else { 0.5 };
                         let colour = RGBColor((255.0 * w) as u8, 40, (255.0 * (1.0 - w)) as u8);
-                        Circle::new(((x[i][h] - c[h]) * 1e6, (x[i][v] - c[v]) * 1e6), 2, colour.filled())
+                        Circle::new(at(i), 2, colour.filled())
                     }))
                     .map_err(e)?;
             }

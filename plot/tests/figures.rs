@@ -154,7 +154,7 @@ fn the_study_figures_are_drawn() {
             [3e-6 * r * phi.cos() + 20e-6, 3e-6 * r * phi.sin(), 3e-6 * z]
         })
         .collect();
-    plot::membrane_views(&d, "shape", "a sphere", &sphere).unwrap();
+    plot::membrane_views(&d, "shape", "a sphere", &sphere, None).unwrap();
     // `rbc plot` draws a run's final membrane the same way.
     let run = d.join("run");
     std::fs::create_dir_all(&run).unwrap();

@@ -10,5 +10,6 @@ pub mod check;
 pub mod continuation;
 pub mod converge;
 pub mod report;
+pub mod shapes;
 pub mod study;
 pub mod supervisor;

@@ -16,6 +16,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use coupling::propulsion::{self, Propulsion, Track, LENGTH_SCALE_M};
+use coupling::shapes::{Shape, ShapeSummary};
+
+use crate::shapes::Source;
 use fluid_proc::waveform::{Waveform, PAPER_SINUSOIDAL_AMPLITUDES, PAPER_SINUSOIDAL_PERIOD};
 use serde::Deserialize;
 
@@ -179,6 +182,9 @@ pub struct CaseRun {
     pub dir: PathBuf,
     /// Ca^f of the summary's dimensionless groups (the paper's equation).
     pub ca_f: Option<f64>,
+    /// Its shape classes ([`coupling::shapes`]) and where their descriptors came from, or
+    /// why it has none (not a problem of the case: a run without shape columns or frames).
+    pub shapes: Result<(ShapeSummary, Source), String>,
     /// Why a part could not be read.
     pub problem: Option<String>,
 }
@@ -199,6 +205,7 @@ pub fn read_case(dir: &Path) -> CaseRun {
         section_m: None,
         dir: dir.to_path_buf(),
         ca_f: None,
+        shapes: Err("not read".into()),
         problem: None,
     };
     let summary_path = dir.join("summary.json");
@@ -239,6 +246,11 @@ pub fn read_case(dir: &Path) -> CaseRun {
         }
         Err(e) => case.problem = Some(e),
     }
+    // The series rows' descriptors, else (a run older than them) its membrane frames.
+    let classified = crate::shapes::classify_run(dir, Source::Rows, false).map(|r| (r.summary, Source::Rows)).or_else(|rows| {
+        crate::shapes::classify_run(dir, Source::Frames, false).map(|r| (r.summary, Source::Frames)).map_err(|frames| format!("{rows}; {frames}"))
+    });
+    case.shapes = classified;
     case
 }
 
@@ -290,6 +302,104 @@ fn case_dirs(study: &Path) -> Result<Vec<PathBuf>, String> {
         return Err(format!("{}: no case folders (subfolders with summary.json or run.json)", study.display()));
     }
     Ok(dirs)
+}
+
+/// The first-appearance tables (the paper's beside ours), each case's classes, and a
+/// snapshot of each class that appeared (the first frame of it in the study's exports).
+fn shape_tables(md: &mut String, paper: &PaperData, by_paper: &BTreeMap<String, &CaseRun>, cases: &[CaseRun], figures: &Path) -> Result<Vec<PathBuf>, String> {
+    let _ = writeln!(md, "\n## First appearance t/T of each shape\n");
+    let _ = writeln!(
+        md,
+        "Ours from the classifier of `coupling::shapes` (`docs/shapes.md`: written rules on the membrane's descriptors, checked against hand-labelled snapshots), on each series row or, for runs older than the rows' descriptors, on each frame of the run's VTK export. A class counts from the start of its first stretch of at least {:.0} ms. Each cell: paper / ours (ours − paper); — not observed. Codes: C croissant, S slipper, CM complex multilobe, M multilobe, T trilobe, RS rolling stomatocyte, EM elongated multilobe, RD rolling discocyte, HX hexalobe.\n",
+        coupling::shapes::PERSISTENCE_S * 1e3
+    );
+    let mut agree = (0, 0);
+    for t in &paper.first_appearance {
+        let _ = writeln!(md, "**{}** (paper's table at L{})\n", t.waveform, t.line);
+        let _ = writeln!(md, "| | {} |", t.columns.join(" | "));
+        let _ = writeln!(md, "|---|{}|", t.columns.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
+        for (u, row) in [(1, &t.u1), (2, &t.u2), (3, &t.u3)] {
+            let cells: Vec<String> = t
+                .columns
+                .iter()
+                .zip(row.iter())
+                .map(|(column, &theirs)| {
+                    let (code, r) = column.split_once(' ').unwrap_or((column, "r1"));
+                    let case = by_paper.get(&format!("{} U{u} {r}", t.waveform));
+                    let show = |v: f64| if v.is_nan() { "—".to_string() } else { format!("{v:.2}") };
+                    match case.map(|c| c.shapes.as_ref().map(|(s, _)| s.paper_codes.get(code).copied())) {
+                        None => format!("{} / not in the study", show(theirs)),
+                        Some(Err(_)) => format!("{} / not classified", show(theirs)),
+                        Some(Ok(ours)) => {
+                            let ours = ours.unwrap_or(f64::NAN);
+                            agree.1 += 1;
+                            if theirs.is_nan() == ours.is_nan() {
+                                agree.0 += 1;
+                            }
+                            if theirs.is_nan() || ours.is_nan() {
+                                format!("{} / {}", show(theirs), show(ours))
+                            } else {
+                                format!("{} / {} ({:+.2})", show(theirs), show(ours), ours - theirs)
+                            }
+                        }
+                    }
+                })
+                .collect();
+            let _ = writeln!(md, "| U{u} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(md);
+    }
+    let _ = writeln!(md, "In {} of the {} cells with a run, the paper and we agree on whether the shape appears at all.\n", agree.0, agree.1);
+    // Every case's own classes, the paper's codes or not.
+    let _ = writeln!(md, "Each case's classes (first appearance t/T, share of the rows):\n");
+    let _ = writeln!(md, "| case | from | classes | last |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for c in cases {
+        let name = c.paper.as_ref().map_or(c.name.clone(), |p| p.to_string());
+        let (s, source) = match &c.shapes {
+            Ok(s) => s,
+            Err(e) => {
+                let _ = writeln!(md, "| {name} | — | not classified: {} | |", e.replace('|', "\\|"));
+                continue;
+            }
+        };
+        let first = s.first_appearance_t_over_period.as_ref().unwrap_or(&s.first_appearance_s);
+        let mut order: Vec<(&String, &f64)> = first.iter().collect();
+        order.sort_by(|a, b| a.1.total_cmp(b.1));
+        let list: Vec<String> = order.iter().map(|(n, t)| format!("{n} {t:.2} ({:.0} %)", 100.0 * s.time_fraction.get(*n).copied().unwrap_or(0.0))).collect();
+        let from = match source {
+            Source::Rows => "rows",
+            Source::Frames => "frames",
+        };
+        let _ = writeln!(md, "| {name} | {from} | {} | {} |", list.join(", "), s.last);
+    }
+    // A snapshot of each class: its first frame in the study (by t/T), where frames exist.
+    let mut first_frame: BTreeMap<Shape, (f64, String, plot::frames::MembraneFrame)> = BTreeMap::new();
+    for c in cases {
+        let Ok((scene, scene_path)) = crate::shapes::run_scene(&c.dir) else { continue };
+        let Ok(frames) = crate::shapes::frame_descriptors(&c.dir, &scene) else { continue };
+        let period = crate::shapes::period_s(&scene, &scene_path).ok().flatten().unwrap_or(1.0);
+        for (f, d) in frames {
+            let shape = coupling::shapes::classify_shape(&d);
+            let t = f.time / period;
+            if first_frame.get(&shape).is_none_or(|(t0, ..)| t < *t0) {
+                let name = c.paper.as_ref().map_or(c.name.clone(), |p| p.to_string());
+                first_frame.insert(shape, (t, name, f));
+            }
+        }
+    }
+    let mut written = Vec::new();
+    if !first_frame.is_empty() {
+        let _ = writeln!(md, "\nA snapshot of each class that appeared in a frame (the earliest t/T in the study):\n");
+        for (shape, (t, name, f)) in &first_frame {
+            let file = format!("class-{}", shape.name());
+            let title = format!("{}: {name} at t/T = {t:.2}", shape.name());
+            written.extend(plot::membrane_views(figures, &file, &title, &f.positions_m, Some(&f.triangles)).map_err(|e| e.to_string())?);
+            let _ = writeln!(md, "![{title}](figures/{file}.png)\n");
+        }
+    }
+    let _ = writeln!(md);
+    Ok(written)
 }
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
@@ -462,18 +572,7 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
     }
 
     // The shape tables.
-    let _ = writeln!(md, "\n## First appearance t/T of each shape\n");
-    let _ = writeln!(md, "The paper's tables, for comparison with a classifier that this project does not have yet: no column of ours is filled in. Codes: C croissant, S slipper, CM complex multilobe, M multilobe, T trilobe, RS rolling stomatocyte, EM elongated multilobe, RD rolling discocyte, HX hexalobe; — not observed.\n");
-    for t in &paper.first_appearance {
-        let _ = writeln!(md, "**{}** (paper, table at L{})\n", t.waveform, t.line);
-        let _ = writeln!(md, "| | {} |", t.columns.join(" | "));
-        let _ = writeln!(md, "|---|{}|", t.columns.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
-        for (u, row) in [("U1", &t.u1), ("U2", &t.u2), ("U3", &t.u3)] {
-            let cells: Vec<String> = row.iter().map(|v| if v.is_nan() { "—".into() } else { format!("{v}") }).collect();
-            let _ = writeln!(md, "| {u} | {} |", cells.join(" | "));
-        }
-        let _ = writeln!(md);
-    }
+    written.extend(shape_tables(&mut md, &paper, &by_paper, &cases, &figures)?);
 
     // Figures like the paper's.
     let _ = writeln!(md, "## Figures\n");
@@ -494,15 +593,15 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
     // The shapes at the end of the cases of the paper's figure of complex shapes (L800)
     // and its slipper streamlines (L824).
     let _ = writeln!(md, "## Final shapes\n");
-    let _ = writeln!(md, "The membrane at the end of each run (`membrane_final.csv`, or the last good state) of the cases the paper shows as complex shapes (L800) and its slipper's streamline case (L824), seen along z, y and x, coloured by depth. Not classified: there is no shape classifier yet.\n");
+    let _ = writeln!(md, "The membrane at the end of each run (`membrane_final.csv`, or the last good state) of the cases the paper shows as complex shapes (L800) and its slipper's streamline case (L824), seen along z, y and x (the last class of each is in the table above).\n");
     for name in ["I1 U1 r1", "I3 U2 r1", "I4 U2 r1", "I4 U3 r3", "I1 U3 r3"] {
         let Some(c) = by_paper.get(name) else { continue };
         let Ok(Some(membrane)) = plot::final_membrane(&c.dir) else { continue };
-        let vertices = membrane.vertices_m;
         let file = format!("shape-{}", name.replace(' ', "-"));
         let stop = c.propulsion.as_ref().and_then(|p| p.period_s.map(|t| p.end_s / t)).unwrap_or(0.0);
-        written.extend(plot::membrane_views(&figures, &file, &format!("{name} at t/T = {stop:.2}"), &vertices).map_err(|e| e.to_string())?);
-        let _ = writeln!(md, "![{name}](figures/{file}.svg)\n");
+        let title = format!("{name} at t/T = {stop:.2}");
+        written.extend(plot::membrane_views(&figures, &file, &title, &membrane.vertices_m, membrane.triangles.as_deref()).map_err(|e| e.to_string())?);
+        let _ = writeln!(md, "![{name}](figures/{file}.png)\n");
     }
     written.extend(stepwise(&mut md, &cases, &figures)?);
     let path = out.join("report.md");

@@ -341,14 +341,26 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
         // The phase-resolved travel, from the series just written (also of a run that
         // stopped: up to its last good state).
         let dt_s = summary.results["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
+        let mut period_s = None;
         match coupling::propulsion::of_run(scene, scene_path, out, dt_s) {
             _ if !out.join("cell_series.csv").exists() => {}
             Ok((p, _)) => {
+                period_s = p.period_s;
                 if let serde_json::Value::Object(map) = &mut summary.results {
                     map.insert("propulsion".into(), serde_json::to_value(p).unwrap_or_default());
                 }
             }
             Err(e) => messages.push(format!("results.propulsion not measured: {e}")),
+        }
+        // The shape classes of every series row and their first appearances.
+        match coupling::shapes::of_run(scene, out, period_s, None) {
+            _ if !out.join("cell_series.csv").exists() => {}
+            Ok((s, _)) => {
+                if let serde_json::Value::Object(map) = &mut summary.results {
+                    map.insert("shapes".into(), serde_json::to_value(s).unwrap_or_default());
+                }
+            }
+            Err(e) => messages.push(format!("results.shapes not classified: {e}")),
         }
     }
     summary.message = messages.join("; ");

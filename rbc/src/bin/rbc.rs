@@ -157,6 +157,20 @@ enum Cmd {
         /// A run's output directory (series.csv, stretch.csv or work_precision.csv).
         run_dir: PathBuf,
     },
+    /// Classify a coupled run's shapes (docs/shapes.md): every series row into
+    /// RUN_DIR/shape_series.csv, and the first appearance of each class printed.
+    Shapes {
+        /// A coupled run's output directory (cell_series.csv, summary.json).
+        run_dir: PathBuf,
+        /// Also draw every membrane frame of the run's VTK export into RUN_DIR/plots/frames,
+        /// titled with the class of its own descriptors (and list those in frames.csv).
+        #[arg(long)]
+        draw_frames: bool,
+        /// Classify the VTK export's membrane frames instead of the series rows (for a run
+        /// whose cell_series.csv predates the bend columns).
+        #[arg(long)]
+        from_frames: bool,
+    },
 }
 
 fn fail(code: i32, message: impl std::fmt::Display) -> ! {
@@ -189,6 +203,29 @@ fn main() {
             }
             Err(e) => fail(2, e),
         },
+        Cmd::Shapes { run_dir, draw_frames, from_frames } => {
+            match rbc::shapes::classify_run(&run_dir, if from_frames { rbc::shapes::Source::Frames } else { rbc::shapes::Source::Rows }, draw_frames) {
+                Ok(r) => {
+                    let unit = if r.summary.first_appearance_t_over_period.is_some() { "t/T" } else { "t (s)" };
+                    let first = r.summary.first_appearance_t_over_period.as_ref().unwrap_or(&r.summary.first_appearance_s);
+                    let mut by_time: Vec<(&String, &f64)> = first.iter().collect();
+                    by_time.sort_by(|a, b| a.1.total_cmp(b.1));
+                    println!("first appearance ({unit}):");
+                    for (class, t) in by_time {
+                        println!("  {t:8.3}  {class}  ({:.0} % of the rows)", 100.0 * r.summary.time_fraction.get(class).copied().unwrap_or(0.0));
+                    }
+                    println!("last row: {}", r.summary.last);
+                    let (drawn, other): (Vec<_>, Vec<_>) = r.files.iter().partition(|f| f.extension().is_some_and(|e| e == "png" || e == "svg"));
+                    for f in other {
+                        println!("{}", f.display());
+                    }
+                    if let Some(dir) = drawn.first().and_then(|f| f.parent()) {
+                        println!("{} frames drawn (PNG and SVG) in {}", drawn.len() / 2, dir.display());
+                    }
+                }
+                Err(e) => fail(2, e),
+            }
+        }
         Cmd::Report { study_dirs, out, steady } => {
             let out = out.unwrap_or_else(|| study_dirs[0].join("report"));
             match rbc::report::write(&study_dirs, &out, &steady) {

@@ -1,0 +1,604 @@
+//! The paper's shape classes, by written rules on a membrane's descriptors: every series row
+//! of a coupled run (`cell_series.csv`) gets a class, and the first appearance of each class
+//! (t, and t/T for a periodic drive) goes to `summary.json`'s `results.shapes`, as the
+//! paper's Tables of first appearances (L663–740) report them.
+//!
+//! The descriptors ([`Descriptors`]) are those of the series columns: the principal lengths
+//! L ≥ B ≥ W, the mirror asymmetry about the centroid's planes normal to y and z (above
+//! the rest mesh's own floor), the concavity V/V_hull, and the dominant lobe mode k and
+//! amplitude a_k/a_0 (k = 3 … 8) of the outline seen along the short axis, and the
+//! outline's larger one- or two-fold amplitude. The rules, in order
+//! ([`classify_shape`]; the thresholds are the `const`s of this module, set on the
+//! development half of the hand-labelled set, `tests/data/shape-labels/`, and checked
+//! on its held-out half, `docs/shapes.md`):
+//!
+//! 1. **lobed** (a_k ≥ [`LOBE_AMPLITUDE`] for some k ≥ 3): elongated multilobe if L/B ≥ [`ELONGATED`]; else trilobe
+//!    (k = 3), hexalobe (k = 6), complex multilobe if also folded out of its plane
+//!    (W/L ≥ [`FOLDED`]), else multilobe;
+//! 2. **stomatocyte**: a cup, concave (V/V_hull < [`CONCAVE`]), thick (W/L ≥ [`THICK`])
+//!    and round seen along its short axis (B/L ≥ [`ROUND`], one- and two-fold outline
+//!    amplitudes < [`ROUND_OUTLINE`]), whichever way it faces;
+//! 3. **slipper**: asymmetric about a plane through the centroid that contains the flow
+//!    axis, the one normal to y or to z (asymmetry ≥ [`ASYMMETRIC`]);
+//! 4. **croissant**: concave and symmetric about both those planes (a folded disc);
+//! 5. **discocyte**: what is left and flat (W/L < [`FLAT`]); else `unclassified` (a thick
+//!    convex body such as a bullet, which the paper's classes do not name).
+//!
+//! Rolling is a motion, not a shape: a discocyte or stomatocyte is *rolling* when, over a
+//! centred window of [`ROLLING_WINDOW_PERIODS`] T (or [`ROLLING_WINDOW_S`] without a
+//! period), its membrane turned at least [`ROLLING_ANGLE_RAD`] about the local vorticity
+//! axis (the normal of the flow plane, [`crate::observe::flow_plane`]) with its short
+//! axis within acos([`ROLLING_ALIGNMENT`]) of that axis: a wheel turning about its own axle,
+//! which a tumbling disc (short axis across the vorticity) is not.
+//!
+//! A class *appears* when it holds for [`PERSISTENCE_S`] of consecutive rows (a one-row
+//! flicker at a threshold is not an appearance); its first appearance is the start of the
+//! first such stretch.
+
+use std::collections::BTreeMap;
+
+use cell_proc::geometry::{area_and_volume, centroid, Vec3};
+use cell_proc::shape::{convex_hull_volume, dominant_lobe, extents, mirror_asymmetry, outline_spectrum};
+use serde::{Deserialize, Serialize};
+
+/// Lobe amplitude a_k/a_0 (k ≥ 3) of the outline from which a shape is lobed. Above every croissant and slipper of
+/// the labelled set (they reach 0.21 at k = 3: a C outline has a strong third harmonic);
+/// no snapshot of a lobed cell exists to set it closer (`docs/shapes.md`).
+pub const LOBE_AMPLITUDE: f64 = 0.25;
+/// L/B from which a lobed shape is an elongated multilobe.
+pub const ELONGATED: f64 = 1.3;
+/// W/L from which a lobed shape is folded out of its plane: a complex multilobe (a flat
+/// lobed disc keeps the rest disc's 0.43).
+pub const FOLDED: f64 = 0.55;
+/// Mirror asymmetry (RMS mirrored-vertex distance over the RMS radius, above the rest
+/// mesh's floor) from which a shape is a slipper.
+pub const ASYMMETRIC: f64 = 0.08;
+/// V/V_hull below which a shape is concave (the rest disc: 0.87; the labelled set's
+/// discocytes ≥ 0.839, its croissants and cups ≤ 0.813).
+pub const CONCAVE: f64 = 0.82;
+/// W/L from which a concave shape is thick enough to be a cup (the labelled cups 0.77–0.80,
+/// its croissants 0.57–0.65).
+pub const THICK: f64 = 0.7;
+/// B/L from which a cup's outline is round.
+pub const ROUND: f64 = 0.9;
+/// The outline's one- and two-fold amplitude below which a cup's outline is round.
+pub const ROUND_OUTLINE: f64 = 0.12;
+/// W/L below which a convex shape is a disc (the rest disc: 0.43).
+pub const FLAT: f64 = 0.6;
+/// The rolling window, in periods of the drive.
+pub const ROLLING_WINDOW_PERIODS: f64 = 0.1;
+/// The rolling window without a periodic drive (s).
+pub const ROLLING_WINDOW_S: f64 = 5e-3;
+/// The turn about the vorticity axis over the window from which a membrane rolls (rad).
+pub const ROLLING_ANGLE_RAD: f64 = 0.3;
+/// |short axis · vorticity axis| from which the disc faces the vorticity like a wheel.
+pub const ROLLING_ALIGNMENT: f64 = 0.8;
+/// How long a class must hold to count as appeared (s).
+pub const PERSISTENCE_S: f64 = 1e-3;
+
+/// A shape, from one membrane's descriptors alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Shape {
+    /// The biconcave disc (the rest shape).
+    Discocyte,
+    /// A cup: concave, its outline round.
+    Stomatocyte,
+    /// Concave and symmetric, bent about one axis.
+    Croissant,
+    /// Asymmetric about a plane containing the flow axis.
+    Slipper,
+    /// Three dominant lobes.
+    Trilobe,
+    /// Six dominant lobes.
+    Hexalobe,
+    /// Lobes (k = 4, 5, 7 or 8).
+    Multilobe,
+    /// Lobes on a folded body.
+    ComplexMultilobe,
+    /// Lobes on an elongated body.
+    ElongatedMultilobe,
+    /// None of the above (a thick convex body).
+    Unclassified,
+}
+
+/// A class of the paper's Tables: a shape, rolling or not.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Class {
+    /// The shape.
+    pub shape: Shape,
+    /// Rolling (only a discocyte or a stomatocyte rolls).
+    pub rolling: bool,
+}
+
+impl Shape {
+    /// Every shape, in the order of the enum.
+    pub const ALL: [Shape; 10] = [
+        Shape::Discocyte,
+        Shape::Stomatocyte,
+        Shape::Croissant,
+        Shape::Slipper,
+        Shape::Trilobe,
+        Shape::Hexalobe,
+        Shape::Multilobe,
+        Shape::ComplexMultilobe,
+        Shape::ElongatedMultilobe,
+        Shape::Unclassified,
+    ];
+
+    /// The name in files (`docs/shapes.md`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Shape::Discocyte => "discocyte",
+            Shape::Stomatocyte => "stomatocyte",
+            Shape::Croissant => "croissant",
+            Shape::Slipper => "slipper",
+            Shape::Trilobe => "trilobe",
+            Shape::Hexalobe => "hexalobe",
+            Shape::Multilobe => "multilobe",
+            Shape::ComplexMultilobe => "complex-multilobe",
+            Shape::ElongatedMultilobe => "elongated-multilobe",
+            Shape::Unclassified => "unclassified",
+        }
+    }
+
+    /// The shape of a name ([`Shape::name`]).
+    pub fn from_name(name: &str) -> Option<Shape> {
+        Shape::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl Class {
+    /// The name in files: the shape's, `rolling-` before a rolling one.
+    pub fn name(self) -> String {
+        if self.rolling {
+            format!("rolling-{}", self.shape.name())
+        } else {
+            self.shape.name().to_string()
+        }
+    }
+
+    /// The paper's code (Tables L663–740) of the class, if the paper has it: C, S, CM, M,
+    /// T, RS, EM, RD, HX.
+    pub fn paper_code(self) -> Option<&'static str> {
+        Some(match (self.shape, self.rolling) {
+            (Shape::Croissant, _) => "C",
+            (Shape::Slipper, _) => "S",
+            (Shape::ComplexMultilobe, _) => "CM",
+            (Shape::Multilobe, _) => "M",
+            (Shape::Trilobe, _) => "T",
+            (Shape::Stomatocyte, true) => "RS",
+            (Shape::ElongatedMultilobe, _) => "EM",
+            (Shape::Discocyte, true) => "RD",
+            (Shape::Hexalobe, _) => "HX",
+            _ => return None,
+        })
+    }
+}
+
+/// The descriptors the rules read (lengths in any one unit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Descriptors {
+    /// Principal lengths L ≥ B ≥ W.
+    pub lengths: [f64; 3],
+    /// The short axis (unit).
+    pub short_axis: [f64; 3],
+    /// The larger of the mirror asymmetries about the centroid's planes normal to y and z,
+    /// less the rest mesh's own ([`asymmetry_floor`]).
+    pub asymmetry: f64,
+    /// V/V_hull.
+    pub convex_volume_ratio: f64,
+    /// The outline's dominant lobe mode k and its amplitude a_k/a_0.
+    pub lobes: (usize, f64),
+    /// The outline's larger one- or two-fold amplitude, max(a_1, a_2)/a_0 (a shape bent
+    /// into a C or elongated, rather than lobed).
+    pub outline_low: f64,
+}
+
+/// What [`Descriptors::of_membrane`] measures, with both asymmetries (the series columns).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Principal lengths (m or the input's unit) and axes.
+    pub extents: cell_proc::shape::Extents,
+    /// Mirror asymmetry about the centroid's planes normal to y and z.
+    pub own_asymmetry: [f64; 2],
+    /// V/V_hull (NaN for a degenerate hull).
+    pub convex_volume_ratio: f64,
+    /// The outline's dominant lobe mode and amplitude.
+    pub lobes: (usize, f64),
+    /// max(a_1, a_2)/a_0 of the outline.
+    pub outline_low: f64,
+}
+
+/// The shape measurements of a membrane (vertices `x`, closed surface `triangles`): the
+/// series columns of a coupled run and the labelled set's descriptors come from here.
+pub fn measure(x: &[Vec3], triangles: &[[usize; 3]]) -> Measured {
+    let c = centroid(x);
+    let e = extents(x);
+    let hull = convex_hull_volume(x);
+    let (_, volume) = area_and_volume(x, triangles);
+    let spectrum = outline_spectrum(x, c, e.axes[0], e.axes[1]);
+    Measured {
+        extents: e,
+        own_asymmetry: [mirror_asymmetry(x, c, Vec3::y()), mirror_asymmetry(x, c, Vec3::z())],
+        convex_volume_ratio: if hull > 0.0 { volume / hull } else { f64::NAN },
+        lobes: dominant_lobe(&spectrum),
+        outline_low: spectrum[1].max(spectrum[2]),
+    }
+}
+
+/// The mirror asymmetry of a membrane at rest about its own planes normal to y and z (the
+/// mesh's floor: 0.046 for the Evans–Fung disc at Nv = 1000): a run's first row.
+pub fn asymmetry_floor(rest: &Measured) -> [f64; 2] {
+    rest.own_asymmetry
+}
+
+impl Descriptors {
+    /// The descriptors of measurements `m`, the asymmetry above `floor`.
+    pub fn new(m: &Measured, floor: [f64; 2]) -> Self {
+        Descriptors {
+            lengths: m.extents.lengths,
+            short_axis: m.extents.axes[2].into(),
+            asymmetry: (m.own_asymmetry[0] - floor[0]).max(m.own_asymmetry[1] - floor[1]),
+            convex_volume_ratio: m.convex_volume_ratio,
+            lobes: m.lobes,
+            outline_low: m.outline_low,
+        }
+    }
+}
+
+/// The shape of one membrane by the module's rules (the order matters: a lobed slipper is
+/// lobed, an asymmetric cup a slipper only if it is not round).
+pub fn classify_shape(d: &Descriptors) -> Shape {
+    let [l, b, w] = d.lengths;
+    let (k, a) = d.lobes;
+    let cv = d.convex_volume_ratio;
+    if a >= LOBE_AMPLITUDE {
+        return if l >= ELONGATED * b {
+            Shape::ElongatedMultilobe
+        } else if k == 3 {
+            Shape::Trilobe
+        } else if k == 6 {
+            Shape::Hexalobe
+        } else if w >= FOLDED * l {
+            Shape::ComplexMultilobe
+        } else {
+            Shape::Multilobe
+        };
+    }
+    let concave = cv < CONCAVE;
+    if concave && w >= THICK * l && b >= ROUND * l && d.outline_low < ROUND_OUTLINE {
+        return Shape::Stomatocyte;
+    }
+    if d.asymmetry >= ASYMMETRIC {
+        return Shape::Slipper;
+    }
+    if concave {
+        return Shape::Croissant;
+    }
+    if w < FLAT * l {
+        Shape::Discocyte
+    } else {
+        Shape::Unclassified
+    }
+}
+
+/// The classes of a run's series rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClassSeries {
+    /// Row times (s).
+    pub t_s: Vec<f64>,
+    /// Each row's class.
+    pub classes: Vec<Class>,
+}
+
+/// The columns of `cell_series.csv` the descriptors are read from.
+const COLUMNS: [&str; 13] = [
+    "t_s",
+    "length_l_m",
+    "length_b_m",
+    "length_w_m",
+    "short_axis_x",
+    "short_axis_y",
+    "short_axis_z",
+    "own_asymmetry_y",
+    "own_asymmetry_z",
+    "convex_volume_ratio",
+    "lobe_mode",
+    "lobe_amplitude",
+    "outline_low_amplitude",
+];
+
+/// The descriptors of every row of a coupled run's `cell_series.csv` text, the first row
+/// (t = 0, the rest membrane) giving the asymmetry floor. An error names the missing
+/// column (a run older than the column) or the bad row.
+pub fn series_descriptors(text: &str) -> Result<Vec<(f64, Descriptors)>, String> {
+    let c = crate::series::read_columns(text, &COLUMNS)?;
+    let floor = [c[7][0], c[8][0]];
+    Ok((0..c[0].len())
+        .map(|i| {
+            let d = Descriptors {
+                lengths: [c[1][i], c[2][i], c[3][i]],
+                short_axis: [c[4][i], c[5][i], c[6][i]],
+                asymmetry: (c[7][i] - floor[0]).max(c[8][i] - floor[1]),
+                convex_volume_ratio: c[9][i],
+                lobes: (c[10][i] as usize, c[11][i]),
+                outline_low: c[12][i],
+            };
+            (c[0][i], d)
+        })
+        .collect())
+}
+
+/// The angle the membrane turned about the flow plane's normal since t = 0, at each row
+/// of a coupled run's series (from `membrane_turn_rate_rad_s`, the rate of a row being over
+/// the interval that ends at it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Turn {
+    t_s: Vec<f64>,
+    turned_rad: Vec<f64>,
+}
+
+impl Turn {
+    /// From the `t_s` and `membrane_turn_rate_rad_s` columns of `cell_series.csv` text.
+    pub fn of_series(text: &str) -> Result<Turn, String> {
+        let [t_s, rate]: [Vec<f64>; 2] = crate::series::read_columns(text, &["t_s", "membrane_turn_rate_rad_s"])?.try_into().expect("two columns asked");
+        let mut turned_rad = vec![0.0; t_s.len()];
+        for i in 1..t_s.len() {
+            turned_rad[i] = turned_rad[i - 1] + rate[i] * (t_s[i] - t_s[i - 1]);
+        }
+        Ok(Turn { t_s, turned_rad })
+    }
+
+    /// The angle turned by time `t` (the last row at or before it; the first row's before).
+    fn at(&self, t: f64) -> f64 {
+        let k = self.t_s.partition_point(|&s| s <= t).clamp(1, self.t_s.len()) - 1;
+        self.turned_rad[k]
+    }
+}
+
+/// The classes of descriptor samples `(t, descriptors)` in time order (series rows or
+/// membrane frames), rolling judged from the membrane's `turn` about the `vorticity` axis
+/// over a centred window of `window_s`.
+pub fn classify_samples(samples: &[(f64, Descriptors)], turn: &Turn, vorticity: [f64; 3], window_s: f64) -> ClassSeries {
+    let v = Vec3::from(vorticity).normalize();
+    let classes = samples
+        .iter()
+        .map(|(t, d)| {
+            let shape = classify_shape(d);
+            let aligned = Vec3::from(d.short_axis).dot(&v).abs() >= ROLLING_ALIGNMENT;
+            let swept = (turn.at(t + 0.5 * window_s) - turn.at(t - 0.5 * window_s)).abs();
+            let rolling = matches!(shape, Shape::Discocyte | Shape::Stomatocyte) && aligned && swept >= ROLLING_ANGLE_RAD;
+            Class { shape, rolling }
+        })
+        .collect();
+    ClassSeries { t_s: samples.iter().map(|s| s.0).collect(), classes }
+}
+
+/// Classifies every row of a coupled run's `cell_series.csv` text ([`series_descriptors`],
+/// [`classify_samples`]).
+pub fn classify_series(text: &str, vorticity: [f64; 3], window_s: f64) -> Result<ClassSeries, String> {
+    Ok(classify_samples(&series_descriptors(text)?, &Turn::of_series(text)?, vorticity, window_s))
+}
+
+/// A run's shapes, as `summary.json`'s `results.shapes` holds them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShapeSummary {
+    /// Each class that appeared ([`PERSISTENCE_S`]): the start of its first stretch (s).
+    pub first_appearance_s: BTreeMap<String, f64>,
+    /// The same over T, for a periodic drive.
+    pub first_appearance_t_over_period: Option<BTreeMap<String, f64>>,
+    /// The paper's code of each class that has one, with its first appearance t/T (or s
+    /// without a period).
+    pub paper_codes: BTreeMap<String, f64>,
+    /// The share of the run's rows in each class.
+    pub time_fraction: BTreeMap<String, f64>,
+    /// The last row's class.
+    pub last: String,
+}
+
+impl ClassSeries {
+    /// The first appearances, shares and last class; `period_s` the drive's T if periodic.
+    pub fn summary(&self, period_s: Option<f64>) -> ShapeSummary {
+        let mut first = BTreeMap::new();
+        let mut share: BTreeMap<String, f64> = BTreeMap::new();
+        let n = self.classes.len();
+        let mut start = 0;
+        for i in 0..n {
+            *share.entry(self.classes[i].name()).or_default() += 1.0 / n as f64;
+            if i + 1 == n || self.classes[i + 1] != self.classes[start] {
+                let (class, from) = (self.classes[start], self.t_s[start]);
+                let until = self.t_s.get(i + 1).copied().unwrap_or(self.t_s[i]);
+                // A stretch that reaches the run's end counts if it has lasted as long as it could.
+                if until - from >= PERSISTENCE_S || (i + 1 == n && i > start) {
+                    first.entry(class).or_insert(from);
+                }
+                start = i + 1;
+            }
+        }
+        let scale = |t: f64| period_s.map_or(t, |p| t / p);
+        ShapeSummary {
+            first_appearance_s: first.iter().map(|(c, &t)| (c.name(), t)).collect(),
+            first_appearance_t_over_period: period_s.map(|p| first.iter().map(|(c, &t)| (c.name(), t / p)).collect()),
+            paper_codes: first.iter().filter_map(|(c, &t)| Some((c.paper_code()?.to_string(), scale(t)))).fold(BTreeMap::new(), |mut m, (code, t)| {
+                m.entry(code).and_modify(|v: &mut f64| *v = v.min(t)).or_insert(t);
+                m
+            }),
+            time_fraction: share,
+            last: self.classes.last().map_or_else(String::new, |c| c.name()),
+        }
+    }
+}
+
+/// The name of the per-row classes a coupled run writes beside its series.
+pub const SHAPE_SERIES_FILE: &str = "shape_series.csv";
+
+/// Classifies the rows of `dir/cell_series.csv` of a run of `scene` (`period_s` the
+/// drive's T if periodic), writes `dir/shape_series.csv` (`t_s,shape,rolling`) and
+/// returns the summary. An error names the file.
+///
+/// With `frames` (descriptors of membrane frames, [`measure`]), the frames are classified
+/// instead of the rows (a run older than the rows' descriptors); the rows still give the
+/// membrane's turn.
+pub fn of_run(
+    scene: &scene::Scene,
+    dir: &std::path::Path,
+    period_s: Option<f64>,
+    frames: Option<&[(f64, Descriptors)]>,
+) -> Result<(ShapeSummary, ClassSeries), String> {
+    let path = dir.join("cell_series.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let [e1, e2] = crate::observe::flow_plane(scene);
+    let window = period_s.map_or(ROLLING_WINDOW_S, |p| ROLLING_WINDOW_PERIODS * p);
+    let in_file = |e: String| format!("{}: {e}", path.display());
+    let turn = Turn::of_series(&text).map_err(in_file)?;
+    let series = match frames {
+        Some(f) => classify_samples(f, &turn, e1.cross(&e2).into(), window),
+        None => classify_samples(&series_descriptors(&text).map_err(in_file)?, &turn, e1.cross(&e2).into(), window),
+    };
+    let mut csv = String::from("t_s,shape,rolling\n");
+    for (t, c) in series.t_s.iter().zip(&series.classes) {
+        csv.push_str(&format!("{t:.9e},{},{}\n", c.shape.name(), u8::from(c.rolling)));
+    }
+    let out = dir.join(SHAPE_SERIES_FILE);
+    std::fs::write(&out, csv).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok((series.summary(period_s), series))
+}
+
+#[cfg(test)]
+mod tests {
+    //! The rules on shapes built to be one class (an independent reference: the class is
+    //! the construction's), and rolling against tumbling on a synthetic series.
+    use super::*;
+    use cell_proc::mesh::Mesh;
+
+    const D: f64 = 7.82;
+
+    /// The rest disc (Evans–Fung, Nv = 1000, axis z), mapped by `f`, and its class.
+    fn class_of(f: impl Fn(Vec3) -> Vec3) -> Shape {
+        class_of_mesh(&Mesh::evans_fung(1000, D).unwrap(), f)
+    }
+
+    /// The class of `mesh` mapped by `f`, the asymmetry floor the rest disc's.
+    fn class_of_mesh(mesh: &Mesh, f: impl Fn(Vec3) -> Vec3) -> Shape {
+        let rest = Mesh::evans_fung(1000, D).unwrap();
+        let floor = asymmetry_floor(&measure(&rest.vertices, &rest.triangles));
+        let x: Vec<Vec3> = mesh.vertices.iter().map(|&p| f(p)).collect();
+        classify_shape(&Descriptors::new(&measure(&x, &mesh.triangles), floor))
+    }
+
+    /// The disc turned to face the flow (its axis along x).
+    fn facing_the_flow(p: Vec3) -> Vec3 {
+        Vec3::new(p.z, p.y, -p.x)
+    }
+
+    /// Radius scaled by 1 + a cos kθ in the disc's plane.
+    fn lobed(p: Vec3, k: f64, a: f64) -> Vec3 {
+        let s = 1.0 + a * (k * p.y.atan2(p.x)).cos();
+        Vec3::new(p.x * s, p.y * s, p.z)
+    }
+
+    #[test]
+    fn the_rest_disc_is_a_discocyte_and_a_sphere_is_none_of_the_papers_shapes() {
+        assert_eq!(class_of(|p| p), Shape::Discocyte);
+        // The disc turned into the flow plane: the rules do not depend on its orientation.
+        assert_eq!(class_of(facing_the_flow), Shape::Discocyte);
+        assert_eq!(class_of_mesh(&Mesh::sphere(1000, 0.4 * D).unwrap(), |p| p), Shape::Unclassified);
+    }
+
+    #[test]
+    fn lobes_are_counted_from_the_outline() {
+        assert_eq!(class_of(|p| lobed(p, 3.0, 0.3)), Shape::Trilobe);
+        assert_eq!(class_of(|p| lobed(p, 6.0, 0.3)), Shape::Hexalobe);
+        assert_eq!(class_of(|p| lobed(p, 4.0, 0.3)), Shape::Multilobe);
+        assert_eq!(class_of(|p| lobed(p, 5.0, 0.3)), Shape::Multilobe);
+        // Four lobes on a disc thickened to W/L ≈ 0.7 (out of its plane).
+        assert_eq!(class_of(|p| lobed(Vec3::new(p.x, p.y, 2.0 * p.z), 4.0, 0.3)), Shape::ComplexMultilobe);
+        // Lobes on a body stretched 1.6 times along x.
+        assert_eq!(class_of(|p| lobed(Vec3::new(1.6 * p.x, p.y / 1.6_f64.sqrt(), p.z), 4.0, 0.3)), Shape::ElongatedMultilobe);
+    }
+
+    #[test]
+    fn a_disc_bent_about_one_axis_is_a_croissant_and_about_its_centre_a_stomatocyte() {
+        // Facing the flow and folded back about z: x loses c y² (symmetric about the planes
+        // normal to y and to z, which contain the flow axis).
+        let croissant = |p: Vec3| {
+            let q = facing_the_flow(p);
+            Vec3::new(q.x - 0.12 * q.y * q.y, q.y, q.z)
+        };
+        assert_eq!(class_of(croissant), Shape::Croissant);
+        // Cupped: z gains c r² (axisymmetric about z), whichever way the cup faces.
+        let cup = |p: Vec3| Vec3::new(p.x, p.y, p.z + 0.3 * (p.x * p.x + p.y * p.y));
+        assert_eq!(class_of(cup), Shape::Stomatocyte);
+        assert_eq!(class_of(|p| facing_the_flow(cup(p))), Shape::Stomatocyte);
+    }
+
+    #[test]
+    fn a_shape_asymmetric_about_a_plane_containing_the_flow_axis_is_a_slipper() {
+        // The disc turned 60° about y and bent only on one side of z = 0: no mirror plane
+        // normal to z through its centroid.
+        let slipper = |p: Vec3| {
+            let q = Vec3::new(p.x, p.y, p.z + 0.2 * p.x.max(0.0).powi(2));
+            let (s, c) = (60f64.to_radians().sin(), 60f64.to_radians().cos());
+            Vec3::new(c * q.x + s * q.z, q.y, -s * q.x + c * q.z)
+        };
+        assert_eq!(class_of(slipper), Shape::Slipper);
+    }
+
+    /// A series of the rest disc with its short axis `axis` while the membrane turns at
+    /// `rate` (rad/s) about the flow plane's normal, every 0.5 ms over 20 ms.
+    fn series(axis: [f64; 3], rate: f64) -> String {
+        let mut text = format!("{},membrane_turn_rate_rad_s\n", COLUMNS.join(","));
+        for i in 0..=40 {
+            let t = 0.5e-3 * i as f64;
+            text.push_str(&format!("{t:e},9.6e-6,9.6e-6,4.1e-6,{},{},{},0.046,0.046,0.87,3,0.01,0.01,{rate}\n", axis[0], axis[1], axis[2]));
+        }
+        text
+    }
+
+    #[test]
+    fn a_disc_rolls_when_its_membrane_turns_about_the_vorticity_axis_it_faces() {
+        let vorticity = [0.0, 1.0, 0.0];
+        let window = ROLLING_WINDOW_S;
+        // A quarter turn over the window is a roll if the disc faces the vorticity axis.
+        let rate = 1.2 * ROLLING_ANGLE_RAD / window;
+        let wheel = classify_series(&series([0.0, 1.0, 0.0], rate), vorticity, window).unwrap();
+        let middle = wheel.classes[20];
+        assert_eq!((middle.shape, middle.rolling), (Shape::Discocyte, true));
+        assert_eq!(middle.paper_code(), Some("RD"));
+        // The same turn with the short axis across the vorticity (a tumbling disc): no roll.
+        let tumbling = classify_series(&series([0.0, 0.0, 1.0], rate), vorticity, window).unwrap();
+        assert!(!tumbling.classes[20].rolling);
+        // Too slow a turn: no roll.
+        let slow = classify_series(&series([0.0, 1.0, 0.0], 0.5 * ROLLING_ANGLE_RAD / window), vorticity, window).unwrap();
+        assert!(!slow.classes[20].rolling);
+        let s = wheel.summary(Some(0.02));
+        assert_eq!(s.paper_codes.get("RD").copied(), s.first_appearance_t_over_period.as_ref().unwrap().get("rolling-discocyte").copied());
+    }
+
+    #[test]
+    fn a_class_appears_when_it_has_held_for_the_persistence_time() {
+        let c = |shape| Class { shape, rolling: false };
+        let t_s: Vec<f64> = (0..10).map(|i| 0.5e-3 * i as f64).collect();
+        // One row of slipper (0.5 ms) is a flicker; three rows of croissant (1.5 ms) appear.
+        let classes = [
+            Shape::Discocyte,
+            Shape::Discocyte,
+            Shape::Discocyte,
+            Shape::Slipper,
+            Shape::Discocyte,
+            Shape::Croissant,
+            Shape::Croissant,
+            Shape::Croissant,
+            Shape::Discocyte,
+            Shape::Discocyte,
+        ]
+        .map(c)
+        .to_vec();
+        let s = ClassSeries { t_s, classes }.summary(None);
+        assert!(!s.first_appearance_s.contains_key("slipper"), "{s:?}");
+        assert_eq!(s.first_appearance_s.get("croissant"), Some(&2.5e-3));
+        assert_eq!(s.paper_codes.get("C"), Some(&2.5e-3));
+        assert_eq!(s.last, "discocyte");
+        assert!((s.time_fraction.values().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+}
