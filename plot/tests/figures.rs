@@ -174,3 +174,29 @@ fn the_study_figures_are_drawn() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_membrane_with_its_triangles_is_drawn_as_a_shaded_surface() {
+    let d = dir("shaded");
+    let mesh = cell_proc::mesh::Mesh::sphere(500, 3e-6).unwrap();
+    let x: Vec<[f64; 3]> = mesh.vertices.iter().map(|p| [p.x, p.y, p.z]).collect();
+    plot::membrane_views(&d, "sphere", "a shaded sphere", &x, Some(&mesh.triangles)).unwrap();
+    let img = image::open(d.join("sphere.png")).unwrap().to_rgb8();
+    // The outer side's colour (235, 150, 120) × light, light from 0.35 to 1: red the largest
+    // channel, blue the smallest; the faces towards the viewer bright.
+    let warm = |p: &image::Rgb<u8>| p.0[0] > 150 && p.0[0] > p.0[1] && p.0[1] > p.0[2];
+    for view in 0..3 {
+        let n = (view * 500..view * 500 + 500).flat_map(|x| (0..540).map(move |y| (x, y))).filter(|&(x, y)| warm(img.get_pixel(x, y))).count();
+        // A disc of radius 3 µm on a ±3.15 µm panel of about 400 × 450 px: ≥ 30 000 px.
+        assert!(n > 30_000, "view {view}: {n} shaded pixels");
+    }
+    // A triangle naming a vertex that does not exist is refused, not drawn.
+    let bad = [[0, 1, x.len()]];
+    let e = plot::membrane_views(&d, "bad", "bad", &x, Some(&bad)).unwrap_err().to_string();
+    assert!(e.contains("triangle vertex 500 of 500 vertices"), "{e}");
+    // So is a triangles file with one, naming the file and the row.
+    std::fs::write(d.join("membrane_triangles.csv"), "a,b,c\n0,1,2\n0,1,9999\n").unwrap();
+    let e = plot::read_triangles(&d.join("membrane_triangles.csv"), 500).unwrap_err().to_string();
+    assert!(e.contains("membrane_triangles.csv") && e.contains("row 2"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
