@@ -571,6 +571,23 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
         }
     }
 
+    // L/B through the reversal at T of the I1 r1 cases.
+    let lines: Vec<(String, Vec<f64>, Vec<f64>)> = (1..=3)
+        .filter_map(|u| {
+            let name = format!("I1 U{u} r1");
+            let (period, series) = elongation(by_paper.get(&name)?).ok()?;
+            let (t, e): (Vec<f64>, Vec<f64>) =
+                series.into_iter().filter(|(t, _)| (0.5 * period..=1.5 * period).contains(t)).map(|(t, e)| (t / period, e)).unzip();
+            (!t.is_empty()).then_some((name, t, e))
+        })
+        .collect();
+    if !lines.is_empty() {
+        written.extend(
+            plot::xy_figure(&figures, "elongation-I1", "L/B through the reversal at t = T (I1, r1)", "t / T", "L / B", &lines).map_err(|e| e.to_string())?,
+        );
+        let _ = writeln!(md, "\n![L/B through the reversal (I1, r1)](figures/elongation-I1.svg)\n");
+    }
+
     // The shape tables.
     written.extend(shape_tables(&mut md, &paper, &by_paper, &cases, &figures)?);
 
@@ -613,18 +630,24 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
 /// The lag (in periods) of the minimum of L/B (the two largest principal lengths) over
 /// [0.8 T, 1.2 T] behind the reversal at T, L/B there, and the largest L/B of the window.
 fn reversal_lag(c: &CaseRun) -> Result<(f64, f64, f64), String> {
-    let period = c.propulsion.as_ref().and_then(|p| p.period_s).ok_or("no periodic series")?;
-    let path = c.dir.join("cell_series.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let [t, l, b]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["t_s", "length_l_m", "length_b_m"])?.try_into().expect("three columns asked");
-    let window: Vec<(f64, f64)> =
-        t.iter().zip(l.iter().zip(&b)).filter(|(t, _)| (0.8 * period..=1.2 * period).contains(*t)).map(|(t, (l, b))| (*t, l / b)).collect();
+    let (period, series) = elongation(c)?;
+    let window: Vec<(f64, f64)> = series.into_iter().filter(|(t, _)| (0.8 * period..=1.2 * period).contains(t)).collect();
     if window.last().is_none_or(|w| w.0 < 1.15 * period) {
         return Err("the run did not reach 1.2 T".into());
     }
     let min = window.iter().cloned().fold((0.0, f64::INFINITY), |m, p| if p.1 < m.1 { p } else { m });
     let largest = window.iter().map(|p| p.1).fold(0.0, f64::max);
     Ok((min.0 / period - 1.0, min.1, largest))
+}
+
+/// The elongation L/B (the two largest principal lengths) of a periodic case at each row
+/// of its `cell_series.csv`, with the period: (T, [(t, L/B)]).
+fn elongation(c: &CaseRun) -> Result<(f64, Vec<(f64, f64)>), String> {
+    let period = c.propulsion.as_ref().and_then(|p| p.period_s).ok_or("no periodic series")?;
+    let path = c.dir.join("cell_series.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let [t, l, b]: [Vec<f64>; 3] = coupling::series::read_columns(&text, &["t_s", "length_l_m", "length_b_m"])?.try_into().expect("three columns asked");
+    Ok((period, t.iter().zip(l.iter().zip(&b)).map(|(t, (l, b))| (*t, l / b)).collect()))
 }
 
 /// The centroid curve of a paper case, in L_s against t/T.

@@ -342,6 +342,22 @@ fn a_capsule_in_oscillating_shear_deforms_at_twice_the_shear_frequency() {
         a2 / a1,
         lag
     );
+    // The figure of docs/oscillatory-report (OSCILLATORY.md §4) when asked for:
+    // RBC_TEST_FIGURES=DIR draws D/D_steady and γ̇/γ̇0 against t/T into DIR.
+    if let Some(out) = std::env::var_os("RBC_TEST_FIGURES") {
+        let x: Vec<f64> = t.iter().map(|t| t / period).collect();
+        let shear: Vec<f64> = x.iter().map(|x| (2.0 * std::f64::consts::PI * x).sin()).collect();
+        let lines = [("D / (35/16 Ca0)".to_string(), x.clone(), d.iter().map(|d| d / steady).collect()), ("shear rate / its amplitude".to_string(), x, shear)];
+        plot::xy_figure(
+            std::path::Path::new(&out),
+            "capsule-oscillating-shear",
+            "A capsule in oscillating shear: D at twice the shear frequency",
+            "t / T",
+            "",
+            &lines,
+        )
+        .unwrap();
+    }
     assert!(a2 > 10.0 * a1, "D at ω {a1:.3e} and 2ω {a2:.3e}");
     assert!(peak < 1.11 * steady && peak > 0.5 * steady, "peak D {peak} against the steady {steady}");
     assert!(lag > 0.0 && lag < 0.5, "D peaks at {t_peak} s, |γ̇| at {} s", 1.25 * period);

@@ -21,7 +21,16 @@ fn the_reduced_oscillatory_case_travels_periodically_and_is_reported() {
     // With a VTK frame at every series row (every 10 steps), for the shape check below.
     let vtk = case.join("vtk");
     let r = rbc()
-        .args(["run", &scene("oscillatory/channel1-I4U3r3-ci.toml"), "--out", &case.to_string_lossy(), "--vtk", &vtk.to_string_lossy(), "--set", "output.record_every=10"])
+        .args([
+            "run",
+            &scene("oscillatory/channel1-I4U3r3-ci.toml"),
+            "--out",
+            &case.to_string_lossy(),
+            "--vtk",
+            &vtk.to_string_lossy(),
+            "--set",
+            "output.record_every=10",
+        ])
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
