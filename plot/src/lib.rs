@@ -230,6 +230,54 @@ pub fn membrane_views(out: &Path, name: &str, title: &str, vertices_m: &[[f64; 3
     figure(out, name, &Fig::Membrane(title, vertices_m, triangles))
 }
 
+/// Co-moving streamlines of a flow frame in the plane y = y_c through the membrane's
+/// centroid (the flow direction x against the height z), with the membrane's section in that
+/// plane: `out/name.{png,svg}`. Streamlines of u − u_cell (the export's
+/// `comoving_velocity_m_s`) are traced in the plane (`streamlines::trace`) from seeds at
+/// 16 heights at the window's two ends and its middle. Returns the files.
+pub fn streamline_view(out: &Path, name: &str, title: &str, flow: &frames::FlowFrame, membrane: &frames::MembraneFrame) -> Result<Vec<PathBuf>, PlotError> {
+    let _ = plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    std::fs::create_dir_all(out).map_err(|e| PlotError::Draw { path: out.to_path_buf(), message: e.to_string() })?;
+    let x = &membrane.positions_m;
+    let n = x.len().max(1) as f64;
+    let c = [0, 1, 2].map(|a| x.iter().map(|p| p[a]).sum::<f64>() / n);
+    let field = flow.field();
+    let how = streamlines::Tracing { frame_velocity_m_s: [0.0; 3], plane_normal: Some([0.0, 1.0, 0.0]) };
+    let scale = field.max_speed([0.0; 3]);
+    let last = |a: usize| flow.origin_m[a] + (flow.dims[a].max(1) - 1) as f64 * flow.spacing_m[a];
+    let (x0, x1, z0, z1) = (flow.origin_m[0], last(0), flow.origin_m[2], last(2));
+    let mut lines = Vec::new();
+    for xs in [x0 + 0.25 * flow.spacing_m[0], 0.5 * (x0 + x1), x1 - 0.25 * flow.spacing_m[0]] {
+        for k in 0..16 {
+            let zs = z0 + (k as f64 + 0.5) / 16.0 * (z1 - z0);
+            let line = streamlines::trace(&field, [xs, c[1], zs], how, scale);
+            if line.len() > 1 {
+                lines.push(line.iter().map(|p| ((p[0] - c[0]) * 1e6, (p[2] - c[2]) * 1e6)).collect::<Vec<_>>());
+            }
+        }
+    }
+    // The membrane's section: where each triangle crosses y = y_c.
+    let mut section = Vec::new();
+    for t in &membrane.triangles {
+        let p = t.map(|i| x[i]);
+        let crossings: Vec<(f64, f64)> = (0..3)
+            .filter_map(|k| {
+                let (a, b) = (p[k], p[(k + 1) % 3]);
+                let (da, db) = (a[1] - c[1], b[1] - c[1]);
+                (da * db < 0.0).then(|| {
+                    let w = da / (da - db);
+                    ((a[0] + w * (b[0] - a[0]) - c[0]) * 1e6, (a[2] + w * (b[2] - a[2]) - c[2]) * 1e6)
+                })
+            })
+            .collect();
+        if let [a, b] = crossings[..] {
+            section.push(vec![a, b]);
+        }
+    }
+    let range = ((x0 - c[0]) * 1e6, (x1 - c[0]) * 1e6, (z0 - c[2]) * 1e6, (z1 - c[2]) * 1e6);
+    figure(out, name, &Fig::Streamlines { title, lines: &lines, section: &section, range })
+}
+
 /// T of a periodic inflow from the run's summary (`scene.fluid.inflow.period`, written
 /// as `"<value> s"`), if there is one.
 fn inflow_period_s(dir: &Path) -> Option<f64> {
@@ -254,6 +302,9 @@ enum Fig<'a> {
     Comparison(&'a str, &'a [CentroidCurve]),
     /// A membrane in three views (title, vertices in m, triangles if known).
     Membrane(&'a str, &'a [[f64; 3]], Option<&'a [[usize; 3]]>),
+    /// Streamlines and a membrane section in one plane (µm about the centroid), in the
+    /// window's range (x0, x1, z0, z1).
+    Streamlines { title: &'a str, lines: &'a [Vec<(f64, f64)>], section: &'a [Vec<(f64, f64)>], range: (f64, f64, f64, f64) },
     /// Labelled (x, y) lines with markers.
     Xy { title: &'a str, xlabel: &'a str, ylabel: &'a str, series: &'a [(String, Vec<f64>, Vec<f64>)] },
 }
@@ -434,6 +485,25 @@ fn render<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Fig) -> Resul
                         Circle::new(at(i), 2, colour.filled())
                     }))
                     .map_err(e)?;
+            }
+            Ok(())
+        }
+        Fig::Streamlines { title, lines, section, range } => {
+            let (x0, x1, z0, z1) = *range;
+            let mut chart = ChartBuilder::on(area)
+                .caption(*title, (FONT, 20))
+                .margin(20)
+                .x_label_area_size(45)
+                .y_label_area_size(55)
+                .build_cartesian_2d(x0..x1, z0..z1)
+                .map_err(e)?;
+            chart.configure_mesh().x_desc("x − x_c (µm)").y_desc("z − z_c (µm)").label_style((FONT, 14)).draw().map_err(e)?;
+            let blue = RGBColor(40, 90, 200);
+            for line in lines.iter() {
+                chart.draw_series(LineSeries::new(line.iter().copied(), blue.stroke_width(1))).map_err(e)?;
+            }
+            for segment in section.iter() {
+                chart.draw_series(LineSeries::new(segment.iter().copied(), BLACK.stroke_width(3))).map_err(e)?;
             }
             Ok(())
         }

@@ -402,6 +402,52 @@ fn shape_tables(md: &mut String, paper: &PaperData, by_paper: &BTreeMap<String, 
     Ok(written)
 }
 
+/// Co-moving streamlines of each `--streamlines` run: for each shape class its membrane
+/// frames show, at that class's frame of the strongest inflow, the flow frame of the same
+/// time in the plane y = y_c.
+fn streamline_section(md: &mut String, runs: &[PathBuf], figures: &Path) -> Result<Vec<PathBuf>, String> {
+    if runs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let _ = writeln!(md, "## Co-moving streamlines\n");
+    let _ = writeln!(md, "Streamlines of u − u_cell in the plane y = y_c through the centroid (the export's `comoving_velocity_m_s`, traced in the plane from 16 heights at the window's ends and middle), with the membrane's section, for each shape class the run shows (its membrane frames classified as in `docs/shapes.md`) at that class's frame of the strongest inflow.\n");
+    let mut written = Vec::new();
+    for dir in runs {
+        let (scene, scene_path) = crate::shapes::run_scene(dir).map_err(|e| format!("--streamlines {}: {e}", dir.display()))?;
+        let vtk = dir.join(scene.output.vtk.clone().unwrap_or_else(|| "vtk".into()));
+        let flows = plot::frames::read_flow_frames(&vtk).map_err(|e| format!("--streamlines {}: {e}", dir.display()))?;
+        let membranes = crate::shapes::frame_descriptors(dir, &scene).map_err(|e| format!("--streamlines {}: {e}", dir.display()))?;
+        let period = crate::shapes::period_s(&scene, &scene_path)?;
+        let waveform = fluid_proc::scene_run::drive(&scene, &scene_path).map_err(|e| e.to_string())?.waveform().cloned();
+        let shift = scene.coupling.as_ref().and_then(|c| c.radial_shift).map_or(0.0, |r| r.si());
+        let name = waveform
+            .as_ref()
+            .and_then(|w| paper_case(w, shift))
+            .map_or_else(|| dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(), |p| p.to_string());
+        // Per class, its frame of the strongest inflow (the flow is clearest there).
+        let speed = |t: f64| waveform.as_ref().map_or(0.0, |w| w.velocity(t).abs());
+        let mut best: BTreeMap<Shape, (&plot::frames::MembraneFrame, &plot::frames::FlowFrame)> = BTreeMap::new();
+        for (m, d) in &membranes {
+            let Some(flow) = flows.iter().find(|f| (f.time - m.time).abs() <= 1e-9 * m.time.abs().max(1e-3)) else { continue };
+            let shape = coupling::shapes::classify_shape(d);
+            if best.get(&shape).is_none_or(|(b, _)| speed(m.time) > speed(b.time)) {
+                best.insert(shape, (m, flow));
+            }
+        }
+        for (shape, (m, flow)) in &best {
+            let when = period.map_or_else(|| format!("t = {:.1} ms", m.time * 1e3), |p| format!("t/T = {:.2}", m.time / p));
+            let title = format!("{name}: {} at {when}", shape.name());
+            let file = format!("streamlines-{}-{}", name.replace(' ', "-"), shape.name());
+            written.extend(plot::streamline_view(figures, &file, &title, flow, m).map_err(|e| e.to_string())?);
+            let _ = writeln!(md, "![{title}](figures/{file}.png)\n");
+        }
+        if best.is_empty() {
+            let _ = writeln!(md, "- {name}: no membrane frame with a flow frame of the same time.\n");
+        }
+    }
+    Ok(written)
+}
+
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |v| format!("{v:+.digits$}"))
 }
@@ -411,7 +457,7 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 /// channel, whose cell speed over the plasma's (over its second half) is the k of the
 /// shape-induced slip Δx_c − k X_p of the cases whose peak velocity is nearest their
 /// velocity. Returns the files written.
-pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf], streamlines: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     let paper = PaperData::load()?;
     let mut cases: Vec<CaseRun> = Vec::new();
     for study in studies {
@@ -621,6 +667,7 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf]) -> Result<Vec<
         let _ = writeln!(md, "![{name}](figures/{file}.png)\n");
     }
     written.extend(stepwise(&mut md, &cases, &figures)?);
+    written.extend(streamline_section(&mut md, streamlines, &figures)?);
     let path = out.join("report.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     written.push(path);

@@ -8,7 +8,7 @@
 //!
 //! * a rerun 0.36.3 recording ([`rrd`]; the entity paths are listed there and in
 //!   docs/recording.md), with co-moving streamlines computed here from the fluid's flow window
-//!   ([`streamlines`]);
+//!   (the `streamlines` crate);
 //! * a ParaView export ([`vtk`]).
 //!
 //! This is the only crate of the workspace that links rerun: the solvers never do, and a
@@ -18,7 +18,6 @@
 pub mod read;
 pub mod record;
 pub mod rrd;
-pub mod streamlines;
 pub mod vtk;
 
 /// Tells a stream's last state that repeats the step of the state before it (the

@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use ipc::frames::{CellState, EventLevel, FluidState, Frame, FrameHeader, Topology, ENERGY_TERMS};
 use scene::ColorField;
 
-use crate::streamlines::{trace, LatticeField, Tracing};
+use streamlines::{trace, LatticeField, Tracing};
 
 /// Entity paths (module docs).
 pub mod paths {

@@ -151,6 +151,10 @@ enum Cmd {
         /// steady velocity nearest its peak velocity).
         #[arg(long, value_name = "RUN_DIR")]
         steady: Vec<PathBuf>,
+        /// A run with a VTK export of its flow window (`--vtk`): co-moving streamlines for each
+        /// shape class it shows, at that class's frame of the strongest inflow; repeatable.
+        #[arg(long, value_name = "RUN_DIR")]
+        streamlines: Vec<PathBuf>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -226,9 +230,9 @@ fn main() {
                 Err(e) => fail(2, e),
             }
         }
-        Cmd::Report { study_dirs, out, steady } => {
+        Cmd::Report { study_dirs, out, steady, streamlines } => {
             let out = out.unwrap_or_else(|| study_dirs[0].join("report"));
-            match rbc::report::write(&study_dirs, &out, &steady) {
+            match rbc::report::write(&study_dirs, &out, &steady, &streamlines) {
                 Ok(files) => {
                     for f in files {
                         println!("{}", f.display());

@@ -90,9 +90,15 @@ fn the_reduced_oscillatory_case_travels_periodically_and_is_reported() {
     assert!(case.join("plots/frames/frame-00000.png").exists());
     // The report lists it (not a paper case: T = 10 ms).
     let out = dir.join("report");
-    let r = rbc().args(["report", &dir.join("study").to_string_lossy(), "--out", &out.to_string_lossy()]).output().unwrap();
+    let r = rbc()
+        .args(["report", &dir.join("study").to_string_lossy(), "--out", &out.to_string_lossy(), "--streamlines", &case.to_string_lossy()])
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    // Its shapes in the report, and its co-moving streamlines (at least the discocyte's).
+    assert!(md.contains("| I4U3r3-ci | rows | discocyte 0.00"), "{md}");
+    assert!(md.contains("## Co-moving streamlines") && out.join("figures/streamlines-I4U3r3-ci-discocyte.png").exists(), "{md}");
     assert!(md.contains("1 case folders, 0 of them paper cases; 1 ok"), "{md}");
     assert!(md.contains("| I4U3r3-ci | — | ok | 2.00"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
