@@ -319,19 +319,22 @@ impl NavierStokes {
     /// plasma's ν, the viscosity next to the walls).
     pub fn set_viscosity_field(&mut self, nu_cells: &[f64]) -> Result<(), FluidError> {
         let bad = |e: crate::variable_viscosity::ViscousError| FluidError::InvalidCoefficients(e.to_string());
-        let field = ViscosityField::with_kinds(self.layout.cells, self.layout.kinds, nu_cells.to_vec(), EdgeAverage::Arithmetic).map_err(bad)?;
-        let max = field.max();
         match self.variable.as_mut() {
             Some(var) => {
+                // NaN compares false: it passes here and is refused by the refill.
+                let max = nu_cells.iter().copied().fold(0.0, f64::max);
                 if max > var.nu_ref {
                     return Err(FluidError::InvalidCoefficients(format!(
                         "ν(x) reaches {max:e} m²/s, above the splitting viscosity {:e} m²/s fixed by the first field",
                         var.nu_ref
                     )));
                 }
-                var.op.set_viscosity(field).map_err(bad)?;
+                // In place: the field of a moving cell changes every step.
+                var.op.refill_viscosity(nu_cells).map_err(bad)?;
             }
             None => {
+                let field = ViscosityField::with_kinds(self.layout.cells, self.layout.kinds, nu_cells.to_vec(), EdgeAverage::Arithmetic).map_err(bad)?;
+                let max = field.max();
                 let layout = &self.layout;
                 let solvers = velocity_solvers(layout, self.dt, max)?;
                 let op = StressOperator::new(field).map_err(bad)?;

@@ -255,6 +255,27 @@ impl ViscosityField {
         if kinds.contains(&AxisKind::InflowOutflow) {
             return Err(ViscousError::InvalidViscosity(format!("a viscosity field needs periodic or walled axes, not {kinds:?}")));
         }
+        let layout = MacLayout::new(cells, kinds)?;
+        let [xy, xz, yz] = [0, 1, 2].map(|p| vec![0.0; edge_dims(&layout, p).iter().product()]);
+        let mut field = Self { cells, kinds, average, cell: Vec::new(), xy, xz, yz, min: 0.0, max: 0.0, mean: 0.0 };
+        field.cell = mu;
+        field.fill()?;
+        Ok(field)
+    }
+
+    /// Replaces μ at the cell centres (`mu.len()` the grid's cells, every value finite and
+    /// > 0) and recomputes the edges in place: what a moving cell's field needs every step,
+    ///   without allocating (the same values as a field built afresh).
+    pub fn refill(&mut self, mu: &[f64]) -> Result<(), ViscousError> {
+        self.cell.clear();
+        self.cell.extend_from_slice(mu);
+        self.fill()
+    }
+
+    /// Checks `self.cell` and computes the edge arrays, the extremes and the mean from it.
+    fn fill(&mut self) -> Result<(), ViscousError> {
+        let (cells, kinds, average) = (self.cells, self.kinds, self.average);
+        let mu = &self.cell;
         if mu.len() != cells.len() {
             return Err(ViscousError::InvalidViscosity(format!("{} cell values for a grid of {} cells", mu.len(), cells.len())));
         }
@@ -263,37 +284,53 @@ impl ViscosityField {
         }
         let layout = MacLayout::new(cells, kinds)?;
         let n = cells.n;
-        // The two cells on either side of face q along axis a: wrapped, or mirrored at a wall.
-        let sides = |a: usize, q: usize| -> [usize; 2] {
-            if kinds[a] == AxisKind::Periodic {
-                [(q + n[a] - 1) % n[a], q % n[a]]
-            } else {
-                [q.saturating_sub(1), q.min(n[a] - 1)]
-            }
-        };
-        let edges = [0, 1, 2].map(|p| {
-            let (c, d, _) = PAIRS[p];
-            let dims = edge_dims(&layout, p);
-            let mut out = vec![0.0; dims.iter().product()];
-            out.par_iter_mut().enumerate().for_each(|(m, v)| {
-                let q = point(dims, m);
-                let (sc, sd) = (sides(c, q[c]), sides(d, q[d]));
-                let at = |a: usize, b: usize| {
-                    let mut r = q;
-                    r[c] = sc[a];
-                    r[d] = sd[b];
-                    mu[cells.idx(r[0], r[1], r[2])]
-                };
-                *v = average.mean4(at(0, 0), at(1, 0), at(0, 1), at(1, 1));
-            });
-            out
+        // The two cells on either side of face q along axis a (q = 0 … n_a): wrapped, or
+        // mirrored at a wall; as flat-index strides, so an edge's four cells are sums.
+        let stride = [1, n[0], n[0] * n[1]];
+        let sides: [Vec<[usize; 2]>; 3] = [0, 1, 2].map(|a| {
+            (0..=n[a])
+                .map(|q| {
+                    let s = if kinds[a] == AxisKind::Periodic { [(q + n[a] - 1) % n[a], q % n[a]] } else { [q.saturating_sub(1), q.min(n[a] - 1)] };
+                    s.map(|v| v * stride[a])
+                })
+                .collect()
         });
-        let [xy, xz, yz] = edges;
-        let min = mu.iter().copied().fold(f64::INFINITY, f64::min);
-        let max = mu.iter().copied().fold(0.0, f64::max);
+        for (p, out) in [&mut self.xy, &mut self.xz, &mut self.yz].into_iter().enumerate() {
+            let (c, d, e) = PAIRS[p];
+            let dims = edge_dims(&layout, p);
+            // Axis a's two offsets at edge position q_a: the two side cells along c or d, the
+            // one cell along e (twice).
+            let offsets = |a: usize, q: usize| if a == e { [q * stride[a]; 2] } else { sides[a][q] };
+            // Which of axis a's two offsets the edge's cell (α_c, α_d) takes.
+            let pick = |a: usize, ac: usize, ad: usize| {
+                if a == c {
+                    ac
+                } else if a == d {
+                    ad
+                } else {
+                    0
+                }
+            };
+            // One z-plane of edges per task, a row of x within it at a time.
+            out.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
+                let oz = offsets(2, k);
+                for (j, row) in plane.chunks_mut(dims[0]).enumerate() {
+                    let oy = offsets(1, j);
+                    let yz = |ac: usize, ad: usize| oy[pick(1, ac, ad)] + oz[pick(2, ac, ad)];
+                    let [s00, s10, s01, s11] = [yz(0, 0), yz(1, 0), yz(0, 1), yz(1, 1)];
+                    let [x00, x10, x01, x11] = [pick(0, 0, 0), pick(0, 1, 0), pick(0, 0, 1), pick(0, 1, 1)];
+                    for (i, v) in row.iter_mut().enumerate() {
+                        let ox = offsets(0, i);
+                        *v = average.mean4(mu[ox[x00] + s00], mu[ox[x10] + s10], mu[ox[x01] + s01], mu[ox[x11] + s11]);
+                    }
+                }
+            });
+        }
+        self.min = mu.iter().copied().fold(f64::INFINITY, f64::min);
+        self.max = mu.iter().copied().fold(0.0, f64::max);
         // Clamped into [min, max] (a uniform field's mean is then exactly its value).
-        let mean = (mu.iter().sum::<f64>() / mu.len() as f64).clamp(min, max);
-        Ok(Self { cells, kinds, average, cell: mu, xy, xz, yz, min, max, mean })
+        self.mean = (mu.iter().sum::<f64>() / mu.len() as f64).clamp(self.min, self.max);
+        Ok(())
     }
 
     /// A uniform viscosity μ.
@@ -407,6 +444,13 @@ impl StressOperator {
     /// The viscosity field.
     pub fn viscosity(&self) -> &ViscosityField {
         &self.mu
+    }
+
+    /// Replaces μ at the cell centres of the operator's field in place
+    /// ([`ViscosityField::refill`]); returns its largest value.
+    pub fn refill_viscosity(&mut self, mu_cells: &[f64]) -> Result<f64, ViscousError> {
+        self.mu.refill(mu_cells)?;
+        Ok(self.mu.max())
     }
 
     /// Replaces the viscosity (same cell grid and kinds).

@@ -704,3 +704,69 @@ fn survey_reference_viscosity_and_edge_average() {
         }
     }
 }
+
+/// An edge's value by its definition: the mean of the four cells around it, the wrapped
+/// neighbour across a periodic axis and the mirror (inside) cell beyond a wall.
+fn edge_by_definition(mu: &[f64], n: [usize; 3], kinds: [fluid_proc::mac::AxisKind; 3], pair: (usize, usize), q: [usize; 3], average: EdgeAverage) -> f64 {
+    let side = |a: usize, q: usize| {
+        if kinds[a] == fluid_proc::mac::AxisKind::Periodic {
+            [(q + n[a] - 1) % n[a], q % n[a]]
+        } else {
+            [q.saturating_sub(1), q.min(n[a] - 1)]
+        }
+    };
+    let (c, d) = pair;
+    let v: Vec<f64> = [(0, 0), (1, 0), (0, 1), (1, 1)]
+        .iter()
+        .map(|&(a, b)| {
+            let mut r = q;
+            r[c] = side(c, q[c])[a];
+            r[d] = side(d, q[d])[b];
+            mu[r[0] + n[0] * (r[1] + n[1] * r[2])]
+        })
+        .collect();
+    match average {
+        EdgeAverage::Arithmetic => 0.25 * (v[0] + v[1] + v[2] + v[3]),
+        EdgeAverage::Harmonic => 4.0 / (1.0 / v[0] + 1.0 / v[1] + 1.0 / v[2] + 1.0 / v[3]),
+    }
+}
+
+#[test]
+fn edges_are_the_mean_of_their_four_cells_and_a_refill_equals_a_new_field() {
+    use fluid_proc::mac::AxisKind::{Periodic, Walls};
+    let mut rng = Rng(17);
+    let n = [7usize, 5, 4];
+    let grid = Grid::new(n, [1e-6; 3]).unwrap();
+    for kinds in [[Periodic, Walls, Walls], [Walls, Walls, Periodic], [Periodic, Periodic, Periodic], [Walls, Walls, Walls]] {
+        for average in [EdgeAverage::Arithmetic, EdgeAverage::Harmonic] {
+            let mu: Vec<f64> = (0..grid.len()).map(|_| MU_O * (1.5 * rng.next_f64()).exp()).collect();
+            let field = ViscosityField::with_kinds(grid, kinds, mu.clone(), average).unwrap();
+            for (p, (pair, edges)) in [((0, 1), field.edge_xy()), ((0, 2), field.edge_xz()), ((1, 2), field.edge_yz())].into_iter().enumerate() {
+                // Faces along the pair's axes (n, or n + 1 across walls), cells along the third.
+                let e = 3 - pair.0 - pair.1;
+                let mut dims = n;
+                for a in [pair.0, pair.1] {
+                    dims[a] = n[a] + usize::from(kinds[a] == Walls);
+                }
+                assert_eq!(edges.len(), dims.iter().product::<usize>(), "{kinds:?} pair {p}");
+                for m in 0..edges.len() {
+                    let q = [m % dims[0], (m / dims[0]) % dims[1], m / (dims[0] * dims[1])];
+                    let want = edge_by_definition(&mu, n, kinds, pair, q, average);
+                    assert!((edges[m] - want).abs() <= 1e-15 * want, "{kinds:?} {average:?} pair {p} (third axis {e}) edge {q:?}: {} against {want}", edges[m]);
+                }
+            }
+            // Refilled in place with another μ: bit for bit the field built from it.
+            let other: Vec<f64> = (0..grid.len()).map(|_| MU_O * (1.5 * rng.next_f64()).exp()).collect();
+            let mut refilled = field.clone();
+            refilled.refill(&other).unwrap();
+            let fresh = ViscosityField::with_kinds(grid, kinds, other, average).unwrap();
+            assert_eq!(refilled.edges(), fresh.edges());
+            assert_eq!((refilled.cell(), refilled.min(), refilled.max(), refilled.mean()), (fresh.cell(), fresh.min(), fresh.max(), fresh.mean()));
+            // A bad value is refused and named.
+            let mut bad = fresh.clone();
+            let mut nan = fresh.cell().to_vec();
+            nan[3] = f64::NAN;
+            assert!(bad.refill(&nan).unwrap_err().to_string().contains("must be finite and > 0"));
+        }
+    }
+}
