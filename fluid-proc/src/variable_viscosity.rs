@@ -264,8 +264,8 @@ impl ViscosityField {
     }
 
     /// Replaces μ at the cell centres (`mu.len()` the grid's cells, every value finite and
-    /// > 0) and recomputes the edges in place: what a moving cell's field needs every step,
-    ///   without allocating (the same values as a field built afresh).
+    /// positive) and recomputes the edges in place: what a moving cell's field needs every
+    /// step, without allocating (the same values as a field built afresh).
     pub fn refill(&mut self, mu: &[f64]) -> Result<(), ViscousError> {
         self.cell.clear();
         self.cell.extend_from_slice(mu);
