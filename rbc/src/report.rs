@@ -248,7 +248,14 @@ pub fn read_case(dir: &Path) -> CaseRun {
     }
     // The series rows' descriptors, else (a run older than them) its membrane frames.
     let classified = crate::shapes::classify_run(dir, Source::Rows, false).map(|r| (r.summary, Source::Rows)).or_else(|rows| {
-        crate::shapes::classify_run(dir, Source::Frames, false).map(|r| (r.summary, Source::Frames)).map_err(|frames| format!("{rows}; {frames}"))
+        crate::shapes::classify_run(dir, Source::Frames, false).map(|r| (r.summary, Source::Frames)).map_err(|frames| {
+            // The common case said short: a run older than the shape columns, unrecorded.
+            if rows.contains("no column") && frames.contains("membrane.pvd") {
+                "cell_series.csv predates the shape columns and the run has no VTK frames".to_string()
+            } else {
+                format!("{rows}; {frames}")
+            }
+        })
     });
     case.shapes = classified;
     case
