@@ -31,9 +31,10 @@
 //! axis within acos([`ROLLING_ALIGNMENT`]) of that axis: a wheel turning about its own axle,
 //! which a tumbling disc (short axis across the vorticity) is not.
 //!
-//! A class *appears* when it holds for [`PERSISTENCE_S`] of consecutive rows (a one-row
-//! flicker at a threshold is not an appearance); its first appearance is the start of the
-//! first such stretch.
+//! A class **appears** when it holds over consecutive samples (rows or frames) of which the
+//! last is at least [`PERSISTENCE_S`] after the first (a one-sample flicker at a threshold is
+//! not an appearance, whatever the sampling); its first appearance is the start of the first
+//! such stretch.
 
 use std::collections::BTreeMap;
 
@@ -53,8 +54,9 @@ pub const FOLDED: f64 = 0.55;
 /// Mirror asymmetry (RMS mirrored-vertex distance over the RMS radius, above the rest
 /// mesh's floor) from which a shape is a slipper.
 pub const ASYMMETRIC: f64 = 0.08;
-/// V/V_hull below which a shape is concave (the rest disc: 0.87; the labelled set's
-/// discocytes ≥ 0.839, its croissants and cups ≤ 0.813).
+/// V/V_hull below which a shape is concave (the rest disc: 0.87; the development set's
+/// discocytes ≥ 0.839, its croissants and cups ≤ 0.813 but for one weak croissant at 0.832,
+/// which this threshold misses).
 pub const CONCAVE: f64 = 0.82;
 /// W/L from which a concave shape is thick enough to be a cup (the labelled cups 0.77–0.80,
 /// its croissants 0.57–0.65).
@@ -73,7 +75,7 @@ pub const ROLLING_WINDOW_S: f64 = 5e-3;
 pub const ROLLING_ANGLE_RAD: f64 = 0.3;
 /// |short axis · vorticity axis| from which the disc faces the vorticity like a wheel.
 pub const ROLLING_ALIGNMENT: f64 = 0.8;
-/// How long a class must hold to count as appeared (s).
+/// How long a class must hold, from its first sample to its last, to count as appeared (s).
 pub const PERSISTENCE_S: f64 = 1e-3;
 
 /// A shape, from one membrane's descriptors alone.
@@ -238,12 +240,17 @@ impl Descriptors {
         Descriptors {
             lengths: m.extents.lengths,
             short_axis: m.extents.axes[2].into(),
-            asymmetry: (m.own_asymmetry[0] - floor[0]).max(m.own_asymmetry[1] - floor[1]),
+            asymmetry: above_floor(m.own_asymmetry, floor),
             convex_volume_ratio: m.convex_volume_ratio,
             lobes: m.lobes,
             outline_low: m.outline_low,
         }
     }
+}
+
+/// The larger of the two mirror asymmetries above the rest mesh's own.
+fn above_floor(own: [f64; 2], floor: [f64; 2]) -> f64 {
+    (own[0] - floor[0]).max(own[1] - floor[1])
 }
 
 /// The shape of one membrane by the module's rules (the order matters: a lobed slipper is
@@ -319,7 +326,7 @@ pub fn series_descriptors(text: &str) -> Result<Vec<(f64, Descriptors)>, String>
             let d = Descriptors {
                 lengths: [c[1][i], c[2][i], c[3][i]],
                 short_axis: [c[4][i], c[5][i], c[6][i]],
-                asymmetry: (c[7][i] - floor[0]).max(c[8][i] - floor[1]),
+                asymmetry: above_floor([c[7][i], c[8][i]], floor),
                 convex_volume_ratio: c[9][i],
                 lobes: (c[10][i] as usize, c[11][i]),
                 outline_low: c[12][i],
@@ -383,7 +390,8 @@ pub fn classify_series(text: &str, vorticity: [f64; 3], window_s: f64) -> Result
 /// A run's shapes, as `summary.json`'s `results.shapes` holds them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShapeSummary {
-    /// Each class that appeared ([`PERSISTENCE_S`]): the start of its first stretch (s).
+    /// Each class that appeared ([`PERSISTENCE_S`], two samples or more): the start of its
+    /// first stretch (s).
     pub first_appearance_s: BTreeMap<String, f64>,
     /// The same over T, for a periodic drive.
     pub first_appearance_t_over_period: Option<BTreeMap<String, f64>>,
@@ -406,10 +414,9 @@ impl ClassSeries {
         for i in 0..n {
             *share.entry(self.classes[i].name()).or_default() += 1.0 / n as f64;
             if i + 1 == n || self.classes[i + 1] != self.classes[start] {
+                // Two samples or more, the last PERSISTENCE_S after the first (to rounding).
                 let (class, from) = (self.classes[start], self.t_s[start]);
-                let until = self.t_s.get(i + 1).copied().unwrap_or(self.t_s[i]);
-                // A stretch that reaches the run's end counts if it has lasted as long as it could.
-                if until - from >= PERSISTENCE_S || (i + 1 == n && i > start) {
+                if i > start && self.t_s[i] - from >= PERSISTENCE_S * (1.0 - 1e-9) {
                     first.entry(class).or_insert(from);
                 }
                 start = i + 1;
@@ -433,8 +440,8 @@ impl ClassSeries {
 pub const SHAPE_SERIES_FILE: &str = "shape_series.csv";
 
 /// Classifies the rows of `dir/cell_series.csv` of a run of `scene` (`period_s` the
-/// drive's T if periodic), writes `dir/shape_series.csv` (`t_s,shape,rolling`) and
-/// returns the summary. An error names the file.
+/// drive's T if periodic) and returns the summary and the classes; writes nothing
+/// ([`write_shape_series`] does). An error names the file.
 ///
 /// With `frames` (descriptors of membrane frames, [`measure`]), the frames are classified
 /// instead of the rows (a run older than the rows' descriptors); the rows still give the
@@ -455,13 +462,18 @@ pub fn of_run(
         Some(f) => classify_samples(f, &turn, e1.cross(&e2).into(), window),
         None => classify_samples(&series_descriptors(&text).map_err(in_file)?, &turn, e1.cross(&e2).into(), window),
     };
+    Ok((series.summary(period_s), series))
+}
+
+/// Writes the classes of a run's series rows to `dir/shape_series.csv`
+/// (`t_s,shape,rolling`). An error names the file.
+pub fn write_shape_series(dir: &std::path::Path, series: &ClassSeries) -> Result<(), String> {
     let mut csv = String::from("t_s,shape,rolling\n");
     for (t, c) in series.t_s.iter().zip(&series.classes) {
         csv.push_str(&format!("{t:.9e},{},{}\n", c.shape.name(), u8::from(c.rolling)));
     }
     let out = dir.join(SHAPE_SERIES_FILE);
-    std::fs::write(&out, csv).map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok((series.summary(period_s), series))
+    std::fs::write(&out, csv).map_err(|e| format!("{}: {e}", out.display()))
 }
 
 #[cfg(test)]
@@ -559,7 +571,7 @@ mod tests {
     fn a_disc_rolls_when_its_membrane_turns_about_the_vorticity_axis_it_faces() {
         let vorticity = [0.0, 1.0, 0.0];
         let window = ROLLING_WINDOW_S;
-        // A quarter turn over the window is a roll if the disc faces the vorticity axis.
+        // 1.2 × the rolling angle over the window is a roll if the disc faces the vorticity axis.
         let rate = 1.2 * ROLLING_ANGLE_RAD / window;
         let wheel = classify_series(&series([0.0, 1.0, 0.0], rate), vorticity, window).unwrap();
         let middle = wheel.classes[20];
@@ -579,7 +591,7 @@ mod tests {
     fn a_class_appears_when_it_has_held_for_the_persistence_time() {
         let c = |shape| Class { shape, rolling: false };
         let t_s: Vec<f64> = (0..10).map(|i| 0.5e-3 * i as f64).collect();
-        // One row of slipper (0.5 ms) is a flicker; three rows of croissant (1.5 ms) appear.
+        // One row of slipper is a flicker; three rows of croissant (1 ms from first to last) appear.
         let classes = [
             Shape::Discocyte,
             Shape::Discocyte,

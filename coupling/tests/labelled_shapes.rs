@@ -101,7 +101,7 @@ fn the_classifier_agrees_with_the_hand_labels() {
             assert!(4 * right >= 3 * part.len(), "held-out: {right} of {} agree", part.len());
         } else {
             // Regression guard of the calibration (the thresholds were set on this set, and
-            // reached 14 of 16: two weak croissants and an asymmetric cup are missed).
+            // reached 14 of 16: a weak croissant and a low-asymmetry cup are missed).
             assert!(right >= 14, "development: {right} of {} agree, the calibration reached 14", part.len());
         }
     }

@@ -265,23 +265,31 @@ impl ViscosityField {
 
     /// Replaces μ at the cell centres (`mu.len()` the grid's cells, every value finite and
     /// positive) and recomputes the edges in place: what a moving cell's field needs every
-    /// step, without allocating (the same values as a field built afresh).
+    /// step, without reallocating its arrays (the same values as a field built afresh).
     pub fn refill(&mut self, mu: &[f64]) -> Result<(), ViscousError> {
+        // Checked before anything changes: a refused field leaves this one whole.
+        Self::check(self.cells, mu)?;
         self.cell.clear();
         self.cell.extend_from_slice(mu);
         self.fill()
     }
 
-    /// Checks `self.cell` and computes the edge arrays, the extremes and the mean from it.
-    fn fill(&mut self) -> Result<(), ViscousError> {
-        let (cells, kinds, average) = (self.cells, self.kinds, self.average);
-        let mu = &self.cell;
+    /// μ at the cell centres of `cells`: one value a cell, each finite and > 0.
+    fn check(cells: Grid, mu: &[f64]) -> Result<(), ViscousError> {
         if mu.len() != cells.len() {
             return Err(ViscousError::InvalidViscosity(format!("{} cell values for a grid of {} cells", mu.len(), cells.len())));
         }
         if let Some(p) = mu.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
             return Err(ViscousError::InvalidViscosity(format!("μ = {} at cell {:?}: must be finite and > 0", mu[p], cells.ijk(p))));
         }
+        Ok(())
+    }
+
+    /// Checks `self.cell` and computes the edge arrays, the extremes and the mean from it.
+    fn fill(&mut self) -> Result<(), ViscousError> {
+        let (cells, kinds, average) = (self.cells, self.kinds, self.average);
+        Self::check(cells, &self.cell)?;
+        let mu = &self.cell;
         let layout = MacLayout::new(cells, kinds)?;
         let n = cells.n;
         // The two cells on either side of face q along axis a (q = 0 … n_a): wrapped, or

@@ -247,10 +247,11 @@ pub fn read_case(dir: &Path) -> CaseRun {
         Err(e) => case.problem = Some(e),
     }
     // The series rows' descriptors, else (a run older than them) its membrane frames.
-    let classified = crate::shapes::classify_run(dir, Source::Rows, false).map(|r| (r.summary, Source::Rows)).or_else(|rows| {
-        crate::shapes::classify_run(dir, Source::Frames, false).map(|r| (r.summary, Source::Frames)).map_err(|frames| {
+    // Read only: the report writes nothing into the case folders.
+    let classified = crate::shapes::classify_run(dir, Source::Rows, false, false).map(|r| (r.summary, Source::Rows)).or_else(|rows| {
+        crate::shapes::classify_run(dir, Source::Frames, false, false).map(|r| (r.summary, Source::Frames)).map_err(|frames| {
             // The common case said short: a run older than the shape columns, unrecorded.
-            if rows.contains("no column") && frames.contains("membrane.pvd") {
+            if rows.contains("no column") && frames.contains("membrane.pvd: No such file") {
                 "cell_series.csv predates the shape columns and the run has no VTK frames".to_string()
             } else {
                 format!("{rows}; {frames}")
@@ -385,7 +386,8 @@ fn shape_tables(md: &mut String, paper: &PaperData, by_paper: &BTreeMap<String, 
     for c in cases {
         let Ok((scene, scene_path)) = crate::shapes::run_scene(&c.dir) else { continue };
         let Ok(frames) = crate::shapes::frame_descriptors(&c.dir, &scene) else { continue };
-        let period = crate::shapes::period_s(&scene, &scene_path).ok().flatten().unwrap_or(1.0);
+        // Earliest by t/T: cases without a period have no place in that order.
+        let Some(period) = crate::shapes::period_s(&scene, &scene_path).ok().flatten() else { continue };
         for (f, d) in frames {
             let shape = coupling::shapes::classify_shape(&d);
             let t = f.time / period;

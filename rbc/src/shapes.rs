@@ -1,8 +1,9 @@
-//! `rbc shapes RUN_DIR [--frames]`: a finished (or stopped) coupled run's shape classes
-//! (`coupling::shapes`) from its `cell_series.csv`, written to `shape_series.csv`, with
-//! their first appearances; with `--frames`, every membrane frame of the run's ParaView
-//! export drawn with the class its own descriptors give, so that the rules can be audited
-//! by eye (`docs/shapes.md`).
+//! `rbc shapes RUN_DIR [--from-frames] [--draw-frames]`: a finished (or stopped) coupled
+//! run's shape classes (`coupling::shapes`) from its `cell_series.csv` (written again to
+//! `shape_series.csv`) or from its VTK frames (`--from-frames`, writing nothing of the
+//! rows'), with their first appearances; with `--draw-frames`, every membrane frame of the
+//! run's ParaView export drawn with the class its own descriptors give, so that the rules
+//! can be audited by eye (`docs/shapes.md`).
 
 use std::path::{Path, PathBuf};
 
@@ -61,17 +62,22 @@ pub fn frame_descriptors(dir: &Path, scene: &scene::Scene) -> Result<Vec<(plot::
         .collect())
 }
 
-/// Classifies the run in `dir` from `source` (writes `shape_series.csv`); with `draw`,
+/// Classifies the run in `dir` from `source` (from the rows, `write` rewrites
+/// `shape_series.csv`); with `draw`,
 /// draws each membrane frame of its export into `dir/plots/frames/`, titled with its time
 /// and the class of its own descriptors, and writes those descriptors to
 /// `dir/plots/frames/frames.csv`.
-pub fn classify_run(dir: &Path, source: Source, draw: bool) -> Result<RunShapes, String> {
+pub fn classify_run(dir: &Path, source: Source, write: bool, draw: bool) -> Result<RunShapes, String> {
     let (scene, scene_path) = run_scene(dir)?;
     let period = period_s(&scene, &scene_path)?;
     let frames = if draw || source == Source::Frames { frame_descriptors(dir, &scene)? } else { Vec::new() };
     let samples: Vec<(f64, Descriptors)> = frames.iter().map(|(f, d)| (f.time, *d)).collect();
     let (summary, series) = shapes::of_run(&scene, dir, period, (source == Source::Frames).then_some(samples.as_slice()))?;
-    let mut files = vec![dir.join(shapes::SHAPE_SERIES_FILE)];
+    let mut files = Vec::new();
+    if write && source == Source::Rows {
+        shapes::write_shape_series(dir, &series)?;
+        files.push(dir.join(shapes::SHAPE_SERIES_FILE));
+    }
     if draw {
         let out = dir.join("plots").join("frames");
         let mut table =

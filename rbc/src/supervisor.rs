@@ -341,11 +341,9 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
         // The phase-resolved travel, from the series just written (also of a run that
         // stopped: up to its last good state).
         let dt_s = summary.results["cell-proc"]["dt_s"].as_f64().unwrap_or(0.0);
-        let mut period_s = None;
         match coupling::propulsion::of_run(scene, scene_path, out, dt_s) {
             _ if !out.join("cell_series.csv").exists() => {}
             Ok((p, _)) => {
-                period_s = p.period_s;
                 if let serde_json::Value::Object(map) = &mut summary.results {
                     map.insert("propulsion".into(), serde_json::to_value(p).unwrap_or_default());
                 }
@@ -353,9 +351,10 @@ pub fn run(scene: &Scene, scene_path: &Path, overrides: &[String], out: &Path, s
             Err(e) => messages.push(format!("results.propulsion not measured: {e}")),
         }
         // The shape classes of every series row and their first appearances.
-        match coupling::shapes::of_run(scene, out, period_s, None) {
+        let classified = crate::shapes::period_s(scene, scene_path).and_then(|period| coupling::shapes::of_run(scene, out, period, None));
+        match classified.and_then(|(s, series)| coupling::shapes::write_shape_series(out, &series).map(|()| s)) {
             _ if !out.join("cell_series.csv").exists() => {}
-            Ok((s, _)) => {
+            Ok(s) => {
                 if let serde_json::Value::Object(map) = &mut summary.results {
                     map.insert("shapes".into(), serde_json::to_value(s).unwrap_or_default());
                 }

@@ -767,6 +767,8 @@ fn edges_are_the_mean_of_their_four_cells_and_a_refill_equals_a_new_field() {
             let mut nan = fresh.cell().to_vec();
             nan[3] = f64::NAN;
             assert!(bad.refill(&nan).unwrap_err().to_string().contains("must be finite and > 0"));
+            // ... and leaves the field as it was.
+            assert_eq!((bad.cell(), bad.edges()), (fresh.cell(), fresh.edges()));
         }
     }
 }

@@ -171,7 +171,7 @@ enum Cmd {
         #[arg(long)]
         draw_frames: bool,
         /// Classify the VTK export's membrane frames instead of the series rows (for a run
-        /// whose cell_series.csv predates the bend columns).
+        /// whose cell_series.csv predates the shape columns); shape_series.csv is left alone.
         #[arg(long)]
         from_frames: bool,
     },
@@ -208,7 +208,7 @@ fn main() {
             Err(e) => fail(2, e),
         },
         Cmd::Shapes { run_dir, draw_frames, from_frames } => {
-            match rbc::shapes::classify_run(&run_dir, if from_frames { rbc::shapes::Source::Frames } else { rbc::shapes::Source::Rows }, draw_frames) {
+            match rbc::shapes::classify_run(&run_dir, if from_frames { rbc::shapes::Source::Frames } else { rbc::shapes::Source::Rows }, true, draw_frames) {
                 Ok(r) => {
                     let unit = if r.summary.first_appearance_t_over_period.is_some() { "t/T" } else { "t (s)" };
                     let first = r.summary.first_appearance_t_over_period.as_ref().unwrap_or(&r.summary.first_appearance_s);
