@@ -58,8 +58,8 @@ pub const ASYMMETRIC: f64 = 0.08;
 /// discocytes ≥ 0.839, its croissants and cups ≤ 0.813 but for one weak croissant at 0.832,
 /// which this threshold misses).
 pub const CONCAVE: f64 = 0.82;
-/// W/L from which a concave shape is thick enough to be a cup (the labelled cups 0.77–0.80,
-/// its croissants 0.57–0.65).
+/// W/L from which a concave shape is thick enough to be a cup (the development set's cup
+/// 0.77, its croissants 0.57–0.65).
 pub const THICK: f64 = 0.7;
 /// B/L from which a cup's outline is round.
 pub const ROUND: f64 = 0.9;
@@ -402,6 +402,17 @@ pub struct ShapeSummary {
     pub time_fraction: BTreeMap<String, f64>,
     /// The last row's class.
     pub last: String,
+}
+
+impl ShapeSummary {
+    /// The classes that appeared in the order of their first appearance: (name, t/T for a
+    /// periodic drive else s, share of the rows).
+    pub fn by_first_appearance(&self) -> Vec<(&str, f64, f64)> {
+        let first = self.first_appearance_t_over_period.as_ref().unwrap_or(&self.first_appearance_s);
+        let mut order: Vec<(&str, f64, f64)> = first.iter().map(|(n, &t)| (n.as_str(), t, self.time_fraction.get(n).copied().unwrap_or(0.0))).collect();
+        order.sort_by(|a, b| a.1.total_cmp(&b.1));
+        order
+    }
 }
 
 impl ClassSeries {

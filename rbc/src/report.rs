@@ -222,15 +222,13 @@ pub fn read_case(dir: &Path) -> CaseRun {
     case.wall_time_s = summary["wall_time_s"].as_f64().unwrap_or(0.0);
     case.steps = summary["steps"].as_u64().unwrap_or(0);
     case.ca_f = summary["results"]["cell-proc"]["dimensionless_groups"]["ca_f"].as_f64();
-    let scene: scene::Scene = match serde_json::from_value(summary["scene"].clone()) {
+    let (scene, scene_path) = match crate::shapes::run_scene(dir) {
         Ok(s) => s,
         Err(e) => {
-            case.problem = Some(format!("{}: `scene`: {e}", summary_path.display()));
+            case.problem = Some(e);
             return case;
         }
     };
-    // A waveform table is relative to the scene file the run was started from.
-    let scene_path = crate::continuation::RunRecord::read(dir).map(|r| r.scene).unwrap_or_else(|_| dir.join("scene.toml"));
     match fluid_proc::scene_run::drive(&scene, &scene_path) {
         Ok(d) => case.waveform = d.waveform().cloned(),
         Err(e) => case.problem = Some(e.to_string()),
@@ -371,10 +369,7 @@ fn shape_tables(md: &mut String, paper: &PaperData, by_paper: &BTreeMap<String, 
                 continue;
             }
         };
-        let first = s.first_appearance_t_over_period.as_ref().unwrap_or(&s.first_appearance_s);
-        let mut order: Vec<(&String, &f64)> = first.iter().collect();
-        order.sort_by(|a, b| a.1.total_cmp(b.1));
-        let list: Vec<String> = order.iter().map(|(n, t)| format!("{n} {t:.2} ({:.0} %)", 100.0 * s.time_fraction.get(*n).copied().unwrap_or(0.0))).collect();
+        let list: Vec<String> = s.by_first_appearance().iter().map(|(n, t, share)| format!("{n} {t:.2} ({:.0} %)", 100.0 * share)).collect();
         let from = match source {
             Source::Rows => "rows",
             Source::Frames => "frames",

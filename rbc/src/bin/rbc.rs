@@ -211,12 +211,9 @@ fn main() {
             match rbc::shapes::classify_run(&run_dir, if from_frames { rbc::shapes::Source::Frames } else { rbc::shapes::Source::Rows }, true, draw_frames) {
                 Ok(r) => {
                     let unit = if r.summary.first_appearance_t_over_period.is_some() { "t/T" } else { "t (s)" };
-                    let first = r.summary.first_appearance_t_over_period.as_ref().unwrap_or(&r.summary.first_appearance_s);
-                    let mut by_time: Vec<(&String, &f64)> = first.iter().collect();
-                    by_time.sort_by(|a, b| a.1.total_cmp(b.1));
                     println!("first appearance ({unit}):");
-                    for (class, t) in by_time {
-                        println!("  {t:8.3}  {class}  ({:.0} % of the rows)", 100.0 * r.summary.time_fraction.get(class).copied().unwrap_or(0.0));
+                    for (class, t, share) in r.summary.by_first_appearance() {
+                        println!("  {t:8.3}  {class}  ({:.0} % of the rows)", 100.0 * share);
                     }
                     println!("last row: {}", r.summary.last);
                     let (drawn, other): (Vec<_>, Vec<_>) = r.files.iter().partition(|f| f.extension().is_some_and(|e| e == "png" || e == "svg"));

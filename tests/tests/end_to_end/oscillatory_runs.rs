@@ -99,6 +99,11 @@ fn the_reduced_oscillatory_case_travels_periodically_and_is_reported() {
     // Its shapes in the report, and its co-moving streamlines (at least the discocyte's).
     assert!(md.contains("| I4U3r3-ci | rows | discocyte 0.00"), "{md}");
     assert!(md.contains("## Co-moving streamlines") && out.join("figures/streamlines-I4U3r3-ci-discocyte.png").exists(), "{md}");
+    // Lines were traced: of the 48 seeds (16 heights at 3 stations) most give a line of
+    // many points; the membrane's section is two-point segments, not counted here.
+    let svg = std::fs::read_to_string(out.join("figures/streamlines-I4U3r3-ci-discocyte.svg")).unwrap();
+    let traced = svg.split("points=\"").skip(1).filter(|p| p.split('"').next().unwrap_or("").split_whitespace().count() >= 10).count();
+    assert!(traced >= 24, "{traced} traced streamlines of 48 seeds");
     assert!(md.contains("1 case folders, 0 of them paper cases; 1 ok"), "{md}");
     assert!(md.contains("| I4U3r3-ci | — | ok | 2.00"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
