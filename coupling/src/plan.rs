@@ -121,6 +121,9 @@ pub struct CouplingPlan {
     pub plasma_density_kg_m3: f64,
     /// Plasma viscosity μ (Pa s).
     pub plasma_viscosity_pa_s: f64,
+    /// The most exchanges a step makes (`coupling.viscous_exchanges`; 1: the split, above
+    /// 1: the fluid side serves iterated steps, [`crate::step::serve`]).
+    pub viscous_exchanges: u32,
 }
 
 /// A plan and the cell side's set-up it was derived with.
@@ -137,6 +140,10 @@ pub(crate) fn parts(scene: &Scene) -> Result<(&CellSpec, &FluidSpec, &CouplingSp
         _ => Err(PlanError::NotCoupled),
     }
 }
+
+/// The default relative change of the markers' velocity that ends a step's iterated
+/// exchanges (`coupling.viscous_exchange_tolerance`).
+pub const VISCOUS_EXCHANGE_TOLERANCE: f64 = 1e-4;
 
 /// `coupling.safety` of a scene that does not set it, the step rule: the cell's largest
 /// step is 4× its explicit-coupling estimate (NUMERICS.md §3). Measured (docs/notes/
@@ -190,6 +197,10 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
         let mu_eff = 0.5 * (1.0 + lambda) * mu;
         membrane.enable_coarse_mobility(patches, mu_eff).map_err(|message| PlanError::Key { key: "coupling.viscous_patches", message })?;
     }
+    if let Some(max) = cp.viscous_exchanges {
+        let tolerance = cp.viscous_exchange_tolerance.unwrap_or(VISCOUS_EXCHANGE_TOLERANCE);
+        membrane.set_viscous_exchanges(cell_proc::coupled::ViscousExchanges { max, tolerance });
+    }
     // Validation refuses "membrane" noise without the membrane viscosity it pairs with.
     if cp.thermal_noise.in_membrane() {
         membrane.enable_thermal_noise();
@@ -234,6 +245,7 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
         series_every: f.series_every.unwrap_or(1).max(1),
         plasma_density_kg_m3: f.density.si(),
         plasma_viscosity_pa_s: mu,
+        viscous_exchanges: membrane.viscous_exchanges().max,
     };
     Ok(Derived { plan, membrane })
 }

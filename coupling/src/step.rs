@@ -192,6 +192,16 @@ impl FluidSide {
         Ok(())
     }
 
+    /// Takes back step `step` to make it again (the next exchange of a step that iterates);
+    /// an error when the last step was not `step` or cannot be taken back.
+    pub fn retake(&mut self, step: u64) -> Result<(), CoupledError> {
+        if self.stats.steps == step + 1 && self.undo_last_step() {
+            Ok(())
+        } else {
+            Err(CoupledError::Setup(format!("the plasma cannot make step {step} again: its last step is {}", self.stats.steps as i64 - 1)))
+        }
+    }
+
     /// Takes back the last step, state and figures, bit for bit
     /// ([`NavierStokes::undo_last_step`]): when the cell refused the step the plasma had
     /// already made, so that both sides' last good states are of the same step. False
@@ -207,19 +217,47 @@ impl FluidSide {
     }
 }
 
-/// The cell side's view of the plasma: one exchange per step.
+/// The cell side's view of the plasma: one exchange per step, or several when the step
+/// iterates the membrane viscosity through the plasma.
 pub trait PlasmaLink {
     /// Sends the markers' positions (m) and forces (N) of step `step` at `time_s` and
     /// writes the plasma's velocities at those positions (m/s) into `velocities`.
-    fn exchange(&mut self, step: u64, time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError>;
+    /// `attempt` counts the step's exchanges from 0: an attempt above 0 makes the plasma
+    /// take back its step of the previous attempt and make it again with these forces.
+    fn exchange(
+        &mut self,
+        step: u64,
+        time_s: f64,
+        attempt: u32,
+        positions: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        velocities: &mut [[f64; 3]],
+    ) -> Result<(), CoupledError>;
+
+    /// Tells the plasma that the last step, before `steps` at `time_s`, is accepted (steps
+    /// that iterate only: the plasma reports a step once it knows no further attempt of it
+    /// comes). Nothing in process.
+    fn accept_last(&mut self, steps: u64, time_s: f64, positions: &[[f64; 3]]) -> Result<(), CoupledError> {
+        let _ = (steps, time_s, positions);
+        Ok(())
+    }
 }
 
 /// The fluid side's view of the membrane: receive the markers, answer the velocities.
 pub trait MembraneLink {
-    /// Receives step `step`'s marker positions (m) and forces (N) into the two buffers.
-    fn receive(&mut self, step: u64, time_s: f64, positions: &mut [[f64; 3]], forces: &mut [[f64; 3]]) -> Result<(), CoupledError>;
-    /// Sends step `step`'s velocities at the markers (m/s).
-    fn send(&mut self, step: u64, time_s: f64, velocities: &[[f64; 3]]) -> Result<(), CoupledError>;
+    /// Receives the marker positions (m) and forces (N) of step `step` at `time_s` into the
+    /// two buffers, or, when `retry` is the (step, time) of the step last made, of a further
+    /// attempt of that step; returns the (step, attempt) that came.
+    fn receive(
+        &mut self,
+        step: u64,
+        time_s: f64,
+        retry: Option<(u64, f64)>,
+        positions: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+    ) -> Result<(u64, u32), CoupledError>;
+    /// Sends the velocities at the markers (m/s) of attempt `attempt` of step `step`.
+    fn send(&mut self, step: u64, time_s: f64, attempt: u32, velocities: &[[f64; 3]]) -> Result<(), CoupledError>;
 }
 
 /// The plasma in this process: the exchange is a direct call of [`FluidSide::step`].
@@ -229,7 +267,18 @@ pub struct InProcess<'a> {
 }
 
 impl PlasmaLink for InProcess<'_> {
-    fn exchange(&mut self, step: u64, _time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+    fn exchange(
+        &mut self,
+        step: u64,
+        _time_s: f64,
+        attempt: u32,
+        positions: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        velocities: &mut [[f64; 3]],
+    ) -> Result<(), CoupledError> {
+        if attempt > 0 {
+            self.fluid.retake(step)?;
+        }
         self.fluid.step(step, positions, forces, velocities)
     }
 }
@@ -237,7 +286,9 @@ impl PlasmaLink for InProcess<'_> {
 /// Runs the cell side for the steps `steps` (their indices: `0..n` from the start, `k..n`
 /// continuing from a checkpoint after step k) of `dt` (s) through `link`;
 /// `on_step(k, membrane, exchange)` after each completed step, with the wall time the step
-/// spent in the exchange (send, the plasma's step, receive).
+/// spent in the exchanges (send, the plasma's step, receive). With iterated exchanges
+/// ([`CoupledMembrane::viscous_exchanges`] above 1) each step exchanges until the markers'
+/// velocity has converged, and the run ends with [`PlasmaLink::accept_last`].
 pub fn run_cell_side(
     link: &mut impl PlasmaLink,
     membrane: &mut CoupledMembrane,
@@ -246,15 +297,38 @@ pub fn run_cell_side(
     mut on_step: impl FnMut(u64, &CoupledMembrane, Duration),
 ) -> Result<(), CoupledError> {
     let mut velocities = vec![[0.0; 3]; membrane.marker_count()];
-    for k in steps {
+    let iteration = membrane.viscous_exchanges();
+    for k in steps.clone() {
         let t = k as f64 * dt;
-        let (forces, _) = membrane.forces_n();
         let positions = membrane.positions_m();
-        let exchange = Instant::now();
-        link.exchange(k, t, &positions, &forces, &mut velocities)?;
-        let exchange = exchange.elapsed();
-        membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, time_s: t + dt, place_m: membrane.place_m(&source), source })?;
+        let cell_error = |membrane: &CoupledMembrane, source| CoupledError::Cell { step: k, time_s: t + dt, place_m: membrane.place_m(&source), source };
+        let mut exchange = Duration::ZERO;
+        let mut attempt = 0;
+        loop {
+            let (forces, _) = membrane.forces_n();
+            let start = Instant::now();
+            link.exchange(k, t, attempt, &positions, &forces, &mut velocities)?;
+            exchange += start.elapsed();
+            attempt += 1;
+            if iteration.max <= 1 {
+                break;
+            }
+            // The implicit membrane viscosity: iterate V^{j+1} = local solve of U(F − K V^j).
+            let change = membrane.viscous_trial(&velocities).map_err(|e| cell_error(membrane, e))?;
+            if change <= iteration.tolerance || attempt >= iteration.max {
+                membrane.advance(&velocities, dt).map_err(|e| cell_error(membrane, e))?;
+                membrane.count_exchanges(attempt, change);
+                break;
+            }
+            membrane.retry_viscous_trial();
+        }
+        if iteration.max <= 1 {
+            membrane.advance(&velocities, dt).map_err(|e| cell_error(membrane, e))?;
+        }
         on_step(k, membrane, exchange);
+    }
+    if iteration.max > 1 && !steps.is_empty() {
+        link.accept_last(steps.end, steps.end as f64 * dt, &membrane.positions_m())?;
     }
     Ok(())
 }
@@ -270,24 +344,61 @@ pub struct MarkersSeen<'a> {
 
 /// Serves the cell side of another process for the steps `steps` (indices, as in
 /// [`run_cell_side`]) of `markers` markers through `link`; `on_step(k, fluid, markers)`
-/// after each step.
+/// after each step. When the steps `iterate` (the plan's `viscous_exchanges` above 1), a
+/// step is made again for every further attempt the cell sends, and reported once the
+/// next step's first attempt (or, after the last, the cell's acceptance) has come.
 pub fn serve(
     link: &mut impl MembraneLink,
     fluid: &mut FluidSide,
     markers: usize,
     steps: std::ops::Range<u64>,
+    iterate: bool,
     mut on_step: impl FnMut(u64, &mut FluidSide, &MarkersSeen),
 ) -> Result<FluidStats, CoupledError> {
     let dt = fluid.ns.dt();
+    let time = |k: u64| k as f64 * dt;
     let mut positions = vec![[0.0; 3]; markers];
     let mut forces = vec![[0.0; 3]; markers];
     let mut velocities = vec![[0.0; 3]; markers];
-    for k in steps {
-        let t = k as f64 * dt;
-        link.receive(k, t, &mut positions, &mut forces)?;
-        fluid.step(k, &positions, &forces, &mut velocities)?;
-        link.send(k, t, &velocities)?;
-        on_step(k, fluid, &MarkersSeen { positions_m: &positions, velocities_m_s: &velocities });
+    if !iterate {
+        for k in steps {
+            link.receive(k, time(k), None, &mut positions, &mut forces)?;
+            fluid.step(k, &positions, &forces, &mut velocities)?;
+            link.send(k, time(k), 0, &velocities)?;
+            on_step(k, fluid, &MarkersSeen { positions_m: &positions, velocities_m_s: &velocities });
+        }
+        return Ok(fluid.stats);
     }
-    Ok(fluid.stats)
+    if steps.is_empty() {
+        return Ok(fluid.stats);
+    }
+    let (mut next_positions, mut next_forces) = (positions.clone(), forces.clone());
+    let mut k = steps.start;
+    link.receive(k, time(k), None, &mut positions, &mut forces)?;
+    let mut attempt = 0;
+    loop {
+        if attempt > 0 {
+            fluid.retake(k)?;
+        }
+        fluid.step(k, &positions, &forces, &mut velocities)?;
+        link.send(k, time(k), attempt, &velocities)?;
+        let (step, next_attempt) = link.receive(k + 1, time(k + 1), Some((k, time(k))), &mut next_positions, &mut next_forces)?;
+        let expected = if step == k { attempt + 1 } else { 0 };
+        if next_attempt != expected {
+            return Err(CoupledError::Setup(format!("step {step}: attempt {next_attempt} came, expected attempt {expected}")));
+        }
+        if step == k {
+            attempt = next_attempt;
+            std::mem::swap(&mut positions, &mut next_positions);
+            std::mem::swap(&mut forces, &mut next_forces);
+            continue;
+        }
+        on_step(k, fluid, &MarkersSeen { positions_m: &positions, velocities_m_s: &velocities });
+        if step == steps.end {
+            return Ok(fluid.stats);
+        }
+        std::mem::swap(&mut positions, &mut next_positions);
+        std::mem::swap(&mut forces, &mut next_forces);
+        (k, attempt) = (step, 0);
+    }
 }

@@ -95,6 +95,20 @@ fn a_coupled_run_with_the_two_level_viscosity_and_noise_continued_from_its_state
     assert_ne!(local.0, straight.0, "the patches must change the membrane's course");
 }
 
+/// The implicit membrane viscosity through the plasma (`coupling.viscous_exchanges`):
+/// each step is made again for each further exchange, and its iteration ends with the step,
+/// so a continued run ends bit-identical too; the exchanges change the run.
+#[test]
+fn a_coupled_run_with_iterated_exchanges_and_both_noises_continued_from_its_state_is_bit_identical() {
+    let overrides = ["fluid.duration=0.06 ms", "coupling.viscous_exchanges=3", "coupling.thermal_noise=both"];
+    let (straight, continued, at_split) = straight_and_continued(&overrides);
+    assert_ne!(straight, at_split, "the second half must change the state");
+    assert!(straight.0 == continued.0, "membrane state differs");
+    assert!(straight.1 == continued.1, "fluid state differs");
+    let (split, _, _) = straight_and_continued(&[overrides[0], overrides[2]]);
+    assert_ne!(split.0, straight.0, "the exchanges must change the membrane's course");
+}
+
 #[test]
 fn a_state_of_another_scene_is_refused_naming_what_differs() {
     let path = scene_path();

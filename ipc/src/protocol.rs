@@ -20,6 +20,13 @@
 //!     (3N, same order) — one slice, one sample, one wake-up per step;
 //!   - fluid → cell: `3N` values, `velocities_m_s` (`u0 v0 w0 u1 …`).
 //!
+//!   A step is one such pair, or several when the cell iterates its membrane viscosity
+//!   through the plasma (`coupling.viscous_exchanges`): [`StepHeader::attempt`] counts the
+//!   step's pairs from 0, and a further attempt makes the fluid take back its step and make
+//!   it again with the new forces. The fluid answers with the attempt it was sent. After
+//!   its last step such a cell sends one more sample, of step `steps` (one past the last),
+//!   attempt 0 and zero forces: "the last step is accepted"; the fluid does not answer it.
+//!
 //! The data services' names carry [`PROTOCOL_VERSION`]; a change of [`StepHeader`] or of a
 //! payload layout must bump it.
 
@@ -29,7 +36,8 @@ use iceoryx2::prelude::*;
 /// handshake checks). Both sides must agree exactly; [`Hello::protocol_version`] carries
 /// it. Version 2: both sides derive the coupling plan and the handshake verifies it (the
 /// same Δt bit for bit, the same marker count and topology) instead of choosing the step.
-pub const PROTOCOL_VERSION: u32 = 2;
+/// Version 3: [`StepHeader::attempt`], several exchanges per step.
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Bytes reserved for the run id in [`Hello`] and [`StepHeader`] (zero padded).
 pub const RUN_ID_CAPACITY: usize = 64;
@@ -207,11 +215,15 @@ pub struct StepHeader {
     pub time_s: f64,
     /// Number of markers N; the payload holds `6N` (cell → fluid) or `3N` (fluid → cell) values.
     pub marker_count: u64,
+    /// The step's exchange, from 0 (module docs): above 0, the fluid makes the step again.
+    pub attempt: u32,
+    /// Zero (keeps the header a multiple of 8 bytes).
+    pub reserved: u32,
 }
 
 impl Default for StepHeader {
     fn default() -> Self {
-        StepHeader { protocol_version: 0, sender_role: 0, run_id: [0; RUN_ID_CAPACITY], step: 0, time_s: 0.0, marker_count: 0 }
+        StepHeader { protocol_version: 0, sender_role: 0, run_id: [0; RUN_ID_CAPACITY], step: 0, time_s: 0.0, marker_count: 0, attempt: 0, reserved: 0 }
     }
 }
 
@@ -225,7 +237,7 @@ mod tests {
         // or never (Hello: frozen).
         assert_eq!(std::mem::size_of::<Hello>(), 4 + 4 + 64 + 4 + 4 + 8 * 5);
         assert_eq!(std::mem::align_of::<Hello>(), 8);
-        assert_eq!(std::mem::size_of::<StepHeader>(), 4 + 4 + 64 + 8 * 3);
+        assert_eq!(std::mem::size_of::<StepHeader>(), 4 + 4 + 64 + 8 * 3 + 4 + 4);
         assert_eq!(std::mem::align_of::<StepHeader>(), 8);
     }
 

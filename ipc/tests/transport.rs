@@ -374,7 +374,15 @@ fn silent_and_departed_peers() {
     assert!(t0.elapsed() < Duration::from_secs(1));
     // usage errors name the values
     let e = ep.send(2, 0.0, &[0.0; 24]).err().unwrap();
-    assert!(e.to_string().contains("step 2 sent after step 0"), "{e}");
+    assert!(e.to_string().contains("step 2 attempt 0 sent after step 0 attempt 0"), "{e}");
+    // a step's attempts follow each other too: after attempt 0 of step 0, attempt 1 of
+    // step 0 or attempt 0 of step 1 (both reach no one here), nothing else
+    for (step, attempt) in [(0, 2), (1, 1), (0, 0)] {
+        let e = ep.send_attempt(step, attempt, 0.0, &[0.0; 24]).err().unwrap();
+        assert!(e.to_string().contains(&format!("step {step} attempt {attempt} sent after step 0 attempt 0")), "{e}");
+    }
+    let e = ep.send_attempt(0, 1, 0.0, &[0.0; 24]).err().unwrap();
+    assert!(matches!(e, TransportError::PeerLeft { .. }), "the next attempt is in order: {e}");
     let e = ep.send(1, 0.0, &[0.0; 5]).err().unwrap();
     assert!(e.to_string().contains("has 5 values, expected 24"), "{e}");
 }

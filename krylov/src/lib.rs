@@ -1,4 +1,6 @@
-//! The one conjugate-gradient (CG) solver of the workspace.
+//! The one conjugate-gradient (CG) solver of the workspace, and the Anderson acceleration
+//! of a fixed-point iteration over the same vectors ([`anderson`]: the coupled step's
+//! implicit membrane viscosity through the plasma, `cell_proc::coupled`).
 //!
 //! Both solvers that need CG use this one: the cell's semi-implicit membrane-viscosity
 //! velocity solve `(I + A) V = U + A Vⁿ⁻¹` (`cell_proc::coupled`, unpreconditioned, vectors
@@ -49,6 +51,7 @@
 //! assert!((lo - 1.0).abs() < 1e-10 && (hi - 3.0).abs() < 1e-10);
 //! ```
 
+pub mod anderson;
 mod vectors;
 
 pub use vectors::REDUCE_CHUNK;

@@ -145,6 +145,11 @@ pub fn run_cell_participant(
         "volume_corrected": { "total_rel": membrane.volume_corrected().0, "max_per_step_rel": membrane.volume_corrected().1 },
         "membrane_viscosity_stiffness": membrane.viscous_stiffness(),
         "max_viscous_iterations": membrane.max_viscous_iterations(),
+        "viscous_exchanges": {
+            "max_per_step": membrane.viscous_exchanges().max,
+            "tolerance": membrane.viscous_exchanges().tolerance,
+            "taken": membrane.exchange_stats(),
+        },
         "cytosol": cytosol_report(&membrane, plan.dt_s),
         "final_centroid_m": s.centroid_m,
         "final_area_rel_err": s.area_rel_err,

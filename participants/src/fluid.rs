@@ -119,7 +119,8 @@ pub fn run_fluid_participant(
             }
         }
         let mut io_error = None;
-        let result = serve(&mut link, &mut fluid, plan.markers, first..plan.steps, |k, fluid, markers| {
+        let iterate = plan.viscous_exchanges > 1;
+        let result = serve(&mut link, &mut fluid, plan.markers, first..plan.steps, iterate, |k, fluid, markers| {
             let div = fluid.stats.last_divergence;
             if let Some(f) = feed.as_mut() {
                 f.after_step(k, &fluid.ns, markers, fluid.bulk_velocity(plan.time_s(k + 1)), div);
@@ -160,7 +161,10 @@ pub fn run_fluid_participant(
         Err(e) => (status_of(e), e.to_string()),
     };
     if let Err(e) = &outcome {
-        write_last_good(&mut fluid, &mut checkpoints, e, first, (written, before_last));
+        // Iterated steps report a step only once it is accepted: the one a failure undoes
+        // has no series row.
+        let undone_row_start = if plan.viscous_exchanges > 1 { written } else { before_last };
+        write_last_good(&mut fluid, &mut checkpoints, e, first, (written, undone_row_start));
     }
     let stats = fluid.stats;
     let results = serde_json::json!({

@@ -51,26 +51,50 @@ fn copy_triples(src: &[f64], dst: &mut [[f64; 3]]) {
 }
 
 impl<S: Service> PlasmaLink for IpcLink<'_, S> {
-    fn exchange(&mut self, step: u64, time_s: f64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+    fn exchange(
+        &mut self,
+        step: u64,
+        time_s: f64,
+        attempt: u32,
+        positions: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        velocities: &mut [[f64; 3]],
+    ) -> Result<(), CoupledError> {
         debug_assert_eq!(self.endpoint.role(), Participant::Cell);
-        self.endpoint.send_parts(step, time_s, &[positions.as_flattened(), forces.as_flattened()]).map_err(link_error)?;
+        self.endpoint.send_parts_attempt(step, attempt, time_s, &[positions.as_flattened(), forces.as_flattened()]).map_err(link_error)?;
         let got = self.endpoint.receive(step, time_s, self.timeout).map_err(link_error)?;
+        if got.header().attempt != attempt {
+            return Err(CoupledError::Link(format!("step {step}: the plasma answered attempt {}, expected {attempt}", got.header().attempt).into()));
+        }
         copy_triples(got.payload(), velocities);
         Ok(())
+    }
+
+    fn accept_last(&mut self, steps: u64, time_s: f64, positions: &[[f64; 3]]) -> Result<(), CoupledError> {
+        let zeros = vec![0.0; 3 * positions.len()];
+        self.endpoint.send_parts(steps, time_s, &[positions.as_flattened(), &zeros]).map_err(link_error)
     }
 }
 
 impl<S: Service> MembraneLink for IpcLink<'_, S> {
-    fn receive(&mut self, step: u64, time_s: f64, positions: &mut [[f64; 3]], forces: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+    fn receive(
+        &mut self,
+        step: u64,
+        time_s: f64,
+        retry: Option<(u64, f64)>,
+        positions: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+    ) -> Result<(u64, u32), CoupledError> {
         debug_assert_eq!(self.endpoint.role(), Participant::Fluid);
-        let got = self.endpoint.receive(step, time_s, self.timeout).map_err(link_error)?;
+        let expected: Vec<(u64, f64)> = std::iter::once((step, time_s)).chain(retry).collect();
+        let got = self.endpoint.receive_one_of(&expected, self.timeout).map_err(link_error)?;
         let (x, f) = got.payload().split_at(3 * positions.len());
         copy_triples(x, positions);
         copy_triples(f, forces);
-        Ok(())
+        Ok((got.header().step, got.header().attempt))
     }
 
-    fn send(&mut self, step: u64, time_s: f64, velocities: &[[f64; 3]]) -> Result<(), CoupledError> {
-        self.endpoint.send(step, time_s, velocities.as_flattened()).map_err(link_error)
+    fn send(&mut self, step: u64, time_s: f64, attempt: u32, velocities: &[[f64; 3]]) -> Result<(), CoupledError> {
+        self.endpoint.send_attempt(step, attempt, time_s, velocities.as_flattened()).map_err(link_error)
     }
 }

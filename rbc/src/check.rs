@@ -257,6 +257,8 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         sig(f.duration.si() * 1e3)
     );
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
+    let noise = serde_json::to_value(cp.thermal_noise).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+    let _ = writeln!(s, "  membrane viscosity: {}; thermal noise \"{noise}\"", membrane_viscosity_scheme(&membrane));
     if let Some(cy) = membrane.cytosol() {
         let u = membrane.solver().model.units;
         let t = coupling::plan::cytosol_relaxation_time_s(cp);
@@ -283,6 +285,17 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
     }
     let _ = writeln!(s, "  (a coupled run takes its step from this plan and checks the membrane every step: [run] has no time_step or check_every)");
     Ok(())
+}
+
+/// How the coupled membrane viscosity is stepped, in words.
+fn membrane_viscosity_scheme(m: &cell_proc::coupled::CoupledMembrane) -> String {
+    let x = m.viscous_exchanges();
+    match (m.has_membrane_viscosity(), m.coarse_mobility().is_some(), x.max) {
+        (false, _, _) => "off".into(),
+        (true, true, _) => "two-level split (coupling.viscous_patches)".into(),
+        (true, false, 1) => "semi-implicit split (one exchange per step)".into(),
+        (true, false, n) => format!("implicit through the plasma, up to {n} exchanges per step (a fluid step each) to a relative change of {:e}", x.tolerance),
+    }
 }
 
 fn describe_cell(scene: &Scene, mut s: String) -> Result<String, cell_proc::model::ModelError> {

@@ -480,6 +480,16 @@ pub struct CouplingSpec {
     /// "Two-level membrane viscosity"); absent: the local mobility alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscous_patches: Option<usize>,
+    /// The most plasma exchanges a coupled step makes for the membrane viscosity
+    /// (docs/coupling.md, "Implicit membrane viscosity"): 1 (default) is the semi-implicit
+    /// split; above 1 the step iterates the viscous force through the plasma until the
+    /// markers' velocity changes by less than `viscous_exchange_tolerance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscous_exchanges: Option<u32>,
+    /// The relative change of the markers' velocity that ends a step's iterated exchanges;
+    /// default 1e-4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscous_exchange_tolerance: Option<f64>,
     /// Viscous relaxation time t_ν = ρ_eff R_v²/μ_c of the DPD cytosol (`[cell.cytosol]`)
     /// in a coupled run, which sets its particle mass (the physical cytosol's is ≈ 1 µs,
     /// unaffordable; docs/coupling.md); default 0.2 ms. Only with an enabled cytosol.

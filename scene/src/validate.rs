@@ -314,6 +314,16 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             return Err(SceneError::invalid(path, "coupling.viscous_patches", p, accepted));
         }
     }
+    if let Some(n) = cp.viscous_exchanges {
+        let accepted = "an integer from 1 to 100; above 1 with coupling.membrane_viscosity = true and no enabled [cell.cytosol] or coupling.viscous_patches";
+        let cytosol = cell.cytosol.as_ref().is_some_and(|cy| cy.enabled);
+        if !(1..=100).contains(&n) || (n > 1 && (cp.membrane_viscosity == Some(false) || cytosol || cp.viscous_patches.is_some())) {
+            return Err(SceneError::invalid(path, "coupling.viscous_exchanges", n, accepted));
+        }
+    }
+    if let Some(tol) = cp.viscous_exchange_tolerance {
+        c.range("coupling.viscous_exchange_tolerance", tol, 1e-12, 0.1, "a relative change in [1e-12, 0.1]")?;
+    }
     if let Some(mu) = cp.interior_viscosity {
         c.positive_q("coupling.interior_viscosity", mu)?;
         if fluid.backend == crate::FluidBackend::Channel {

@@ -242,3 +242,38 @@ fn viscous_patches_are_an_integer_up_to_the_vertices_with_the_membrane_viscosity
     let e = error_of(&coupled, &["coupling.viscous_patches=-3"]);
     assert!(e.contains("coupling.viscous_patches"), "{e}");
 }
+
+/// The iterated exchanges of the implicit membrane viscosity: 1 to 100, above 1 only with
+/// the membrane viscosity on, no cytosol and no two-level patches; the tolerance a relative
+/// change in [1e-12, 0.1]. Each refusal names the key, the value and what is accepted.
+#[test]
+fn viscous_exchanges_are_an_integer_from_1_to_100_with_the_membrane_viscosity_alone() {
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs");
+    let coupled = std::fs::read_to_string(dir.join("coupled/rbc-periodic-channel1-U3.toml")).unwrap();
+    for ok in [
+        vec!["coupling.viscous_exchanges=4"],
+        vec!["coupling.viscous_exchanges=1", "coupling.membrane_viscosity=false"],
+        vec!["coupling.viscous_exchange_tolerance=1e-6"],
+    ] {
+        let overrides: Vec<String> = ok.iter().map(|s| s.to_string()).collect();
+        assert!(scene::parse_scene(&coupled, Path::new("ok.toml"), &overrides).is_ok(), "{ok:?}");
+    }
+    for bad in [
+        vec!["coupling.viscous_exchanges=0"],
+        vec!["coupling.viscous_exchanges=101"],
+        vec!["coupling.viscous_exchanges=4", "coupling.membrane_viscosity=false"],
+        vec!["coupling.viscous_exchanges=4", "cell.cytosol.enabled=true"],
+        vec!["coupling.viscous_exchanges=4", "coupling.viscous_patches=64"],
+    ] {
+        let e = error_of(&coupled, &bad);
+        assert!(e.contains("bad.toml") && e.contains("coupling.viscous_exchanges") && e.contains("an integer from 1 to 100"), "{bad:?}: {e}");
+    }
+    for bad in ["coupling.viscous_exchanges=-2", "coupling.viscous_exchanges=2.5"] {
+        let e = error_of(&coupled, &[bad]);
+        assert!(e.contains("coupling.viscous_exchanges"), "{bad}: {e}");
+    }
+    for bad in ["coupling.viscous_exchange_tolerance=0", "coupling.viscous_exchange_tolerance=0.5"] {
+        let e = error_of(&coupled, &[bad]);
+        assert!(e.contains("bad.toml") && e.contains("coupling.viscous_exchange_tolerance") && e.contains("[1e-12, 0.1]"), "{bad}: {e}");
+    }
+}

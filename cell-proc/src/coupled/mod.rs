@@ -52,6 +52,21 @@
 //! (`coupling/tests/point_mobility_noise.rs`); the patch approximation of M_a runs hot
 //! (docs/notes/2026-12-23-two-level-viscosity.md). Not with a DPD cytosol.
 //!
+//! # Implicit through the plasma (`coupling.viscous_exchanges`)
+//! The exact implicit step V = M (F_el − K V) needs the plasma's own one-step mobility M,
+//! which only a fluid step applies. With [`CoupledMembrane::set_viscous_exchanges`] a step
+//! iterates the exchange: the plasma answers the force F_el − K V^j with U^j (and takes
+//! its step back before the next attempt); the local solve gives V^{j+1} from U^j and the
+//! lag V^j ([`CoupledMembrane::viscous_trial`]); the next lag is the Anderson mixture of the
+//! iterates ([`krylov::anderson`], [`ANDERSON_DEPTH`]), until ‖V^{j+1} − V^j‖/‖V^{j+1}‖ is
+//! below the tolerance or the step has made its exchanges. At the fixed point V = U(F_el −
+//! K V): the membrane viscosity is implicit through the plasma for every mode, the
+//! cell-scale ones included, which the split's m cannot be. One exchange is the split. The
+//! plain iteration's error factor is −(M_k − m)K_k/(1 + m K_k) per mode: modes that the
+//! kernel hides from the plasma (M_k ≈ 0) converge slowly (factor m K_k/(1 + m K_k), up to
+//! ≈ 0.98), which Anderson's history shortens; the steps that run out of exchanges are
+//! counted ([`ExchangeStats`]). The cost is one fluid step per exchange.
+//!
 //! # The local correction carries no volume flux
 //! The correction V − U of the local solve (membrane viscosity and the cytosol's friction)
 //! stands for internal forces of the cell that, in the exact IB step, would move the
@@ -92,6 +107,9 @@ pub struct MembraneSnapshot {
     max_viscous_iterations: usize,
     volume_corrected: (f64, f64),
     cytosol: Option<CytosolSnapshot>,
+    /// Absent in checkpoints written before the iterated exchanges: zeros.
+    #[serde(default)]
+    exchange_stats: ExchangeStats,
 }
 
 impl MembraneSnapshot {
@@ -151,6 +169,42 @@ pub struct CoupledMembrane {
     volume_projection: bool,
     /// Σ |ΔV|/V0 and the largest |ΔV|/V0 the projection has removed (accepted steps).
     volume_corrected: (f64, f64),
+    /// How many exchanges a step may make for the implicit membrane viscosity.
+    exchanges: ViscousExchanges,
+    /// What those exchanges took so far.
+    exchange_stats: ExchangeStats,
+}
+
+/// The implicit membrane viscosity through the plasma (module docs, "Implicit through the
+/// plasma"): a step exchanges with the plasma until the markers' velocity changes by less
+/// than `tolerance` (relative), at most `max` times. `max` = 1 is the semi-implicit split.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViscousExchanges {
+    /// The most exchanges a step makes (≥ 1).
+    pub max: u32,
+    /// The relative change ‖V^{j+1} − V^j‖/‖V^{j+1}‖ below which a step's iteration stops.
+    pub tolerance: f64,
+}
+
+impl Default for ViscousExchanges {
+    fn default() -> Self {
+        ViscousExchanges { max: 1, tolerance: 0.0 }
+    }
+}
+
+/// What the iterated exchanges of [`ViscousExchanges`] took over the accepted steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ExchangeStats {
+    /// Steps counted.
+    pub steps: u64,
+    /// Exchanges made in those steps.
+    pub exchanges: u64,
+    /// The most exchanges of one step.
+    pub max_in_a_step: u32,
+    /// Steps whose last change was above the tolerance (the iteration ran out of exchanges).
+    pub unconverged_steps: u64,
+    /// The largest last change of a step.
+    pub worst_change: f64,
 }
 
 /// The semi-implicit local terms (module docs), in model units: the membrane viscosity
@@ -169,6 +223,17 @@ struct ViscousCoupling {
     friction_mobility: f64,
     /// Vⁿ⁻¹, the markers' last velocity (model units).
     velocity: Vec<Vec3>,
+    /// The lagged velocity of the current step's next exchange when the step iterates the
+    /// exchange ([`CoupledMembrane::viscous_trial`]): V^j of the step's fixed-point
+    /// iteration, used instead of Vⁿ⁻¹ by the viscous force and the local solve; cleared
+    /// when the step ends, accepted or refused (Vⁿ⁻¹ stays the last good state's).
+    trial_lag: Option<Vec<Vec3>>,
+    /// The last [`CoupledMembrane::viscous_trial`]: the plasma velocity U it was given (model
+    /// units) and the V it solved, which [`CoupledMembrane::advance`] reuses when given the
+    /// same U (the converged iteration's last solve is the step's).
+    trial: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    /// The Anderson history of the step's iteration ([`ANDERSON_DEPTH`]).
+    anderson: krylov::anderson::Anderson<Vec<Vec3>>,
     /// The CG workspace of the velocity solve.
     cg: krylov::ConjugateGradient<Vec<Vec3>>,
     /// Largest CG iteration count so far.
@@ -186,6 +251,12 @@ pub const CYTOSOL_CHECK_EVERY: u64 = 20;
 /// fewer iterations (92 → 67 on the I4 pilot) but leaves the split's fixed point V = U only
 /// to ≈ 2e-8, which its test (cell-proc/tests/cell/coupled.rs) resolves to 1e-9.
 const VISCOUS_TOLERANCE: f64 = 1e-12;
+/// Differences the Anderson acceleration of a step's iterated exchanges keeps (module docs,
+/// "Implicit through the plasma"): the whole history at the exchange counts used. Against a
+/// point plasma of 20 × the local mobility (`cell-proc/tests/cell/coupled.rs`) depth 5 and 10
+/// stagnate, 20 converges to 1e-9 in 69 exchanges.
+pub const ANDERSON_DEPTH: usize = 20;
+
 /// Iteration limit of that solve (its condition number is about 1 + 2 m K_max ≈ 20).
 const VISCOUS_MAX_ITERATIONS: usize = 500;
 
@@ -268,13 +339,14 @@ impl ViscousCoupling {
         let mut op = TwoLevelOperator { term, coarse, x, inverse: vec![Vec3::zeros(); n] };
         let mut inv_u = vec![Vec3::zeros(); n];
         coarse.apply_inverse(u, &mut inv_u);
+        let lag = self.trial_lag.as_ref().unwrap_or(&self.velocity);
         let mut k_prev = vec![Vec3::zeros(); n];
-        scaled_k(term, x, &self.velocity, &mut k_prev, 1.0);
+        scaled_k(term, x, lag, &mut k_prev, 1.0);
         let b_norm = inv_u.iter().zip(&k_prev).map(|(a, b)| (a + b).norm_squared()).sum::<f64>().sqrt();
         // From Vⁿ⁻¹ the residual is M_a⁻¹ (U − Vⁿ⁻¹).
-        let diff: Vec<Vec3> = u.iter().zip(&self.velocity).map(|(u, v)| u - v).collect();
+        let diff: Vec<Vec3> = u.iter().zip(lag).map(|(u, v)| u - v).collect();
         coarse.apply_inverse(&diff, self.cg.residual_mut());
-        let mut v = self.velocity.clone();
+        let mut v = lag.clone();
         let options = krylov::CgOptions { tolerance: VISCOUS_TOLERANCE, max_iterations: VISCOUS_MAX_ITERATIONS };
         match self.cg.solve(&mut op, &mut TwoLevelPreconditioner(coarse), &mut v, b_norm, &options) {
             Ok(stats) => {
@@ -294,15 +366,16 @@ impl ViscousCoupling {
         let mut op =
             ViscousOperator { term: self.term.as_ref(), friction: &self.friction, mobility: self.mobility, friction_mobility: self.friction_mobility, x };
         let cg = &mut self.cg;
+        let lag = self.trial_lag.as_ref().unwrap_or(&self.velocity);
         // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in the residual's storage first); from the initial guess
         // Vⁿ⁻¹ the residual b − (I + A) Vⁿ⁻¹ is exactly U − Vⁿ⁻¹.
         let r = cg.residual_mut();
-        op.apply_a(&self.velocity, r);
+        op.apply_a(lag, r);
         let b_norm = u.iter().zip(r.iter()).map(|(u, k)| (u + k).norm_squared()).sum::<f64>().sqrt();
-        for ((r, u), v) in r.iter_mut().zip(u).zip(&self.velocity) {
+        for ((r, u), v) in r.iter_mut().zip(u).zip(lag) {
             *r = u - v;
         }
-        let mut v = self.velocity.clone();
+        let mut v = lag.clone();
         let options = krylov::CgOptions { tolerance: VISCOUS_TOLERANCE, max_iterations: VISCOUS_MAX_ITERATIONS };
         match cg.solve(&mut op, &mut krylov::Identity, &mut v, b_norm, &options) {
             Ok(stats) => {
@@ -340,7 +413,16 @@ impl CoupledMembrane {
         let mut solver = CellSolver::new(model, 1, max_volume_drift)?;
         solver.disable_membrane_noise();
         let origin_m = Vec3::from(centre_m) - c * length;
-        Ok(CoupledMembrane { solver, origin_m, viscous: None, cytosol, volume_projection: false, volume_corrected: (0.0, 0.0) })
+        Ok(CoupledMembrane {
+            solver,
+            origin_m,
+            viscous: None,
+            cytosol,
+            volume_projection: false,
+            volume_corrected: (0.0, 0.0),
+            exchanges: ViscousExchanges::default(),
+            exchange_stats: ExchangeStats::default(),
+        })
     }
 
     /// Sets the coupled step (s) the membrane's time-dependent terms use (the membrane
@@ -358,6 +440,7 @@ impl CoupledMembrane {
             max_viscous_iterations: self.max_viscous_iterations(),
             volume_corrected: self.volume_corrected,
             cytosol: self.cytosol.as_ref().map(|c| c.snapshot()),
+            exchange_stats: self.exchange_stats,
         }
     }
 
@@ -392,11 +475,15 @@ impl CoupledMembrane {
         }
         if let (Some(v), Some(vc)) = (s.viscous_velocity, self.viscous.as_mut()) {
             vc.velocity = v;
+            vc.trial_lag = None;
+            vc.trial = None;
+            vc.anderson.reset();
             vc.max_iterations = s.max_viscous_iterations;
         }
         self.solver.state = s.state;
         self.solver.counters = s.counters;
         self.volume_corrected = s.volume_corrected;
+        self.exchange_stats = s.exchange_stats;
         Ok(())
     }
 
@@ -451,6 +538,9 @@ impl CoupledMembrane {
             mobility: mobility_m_per_n_s * to_model,
             friction_mobility: friction_mobility_m_per_n_s * to_model,
             velocity: vec![Vec3::zeros(); nv],
+            trial_lag: None,
+            trial: None,
+            anderson: krylov::anderson::Anderson::new(ANDERSON_DEPTH),
             cg: krylov::ConjugateGradient::new(vec![Vec3::zeros(); nv]),
             max_iterations: 0,
             coarse: None,
@@ -604,7 +694,7 @@ impl CoupledMembrane {
             // With thermal noise on (term.kbt > 0), the random force of this step: a pure
             // function of (seed, step, edge), so a run is bit-reproducible for its seed.
             let model = &self.solver.model;
-            term.add_forces(&x, &vc.velocity, &mut f, model.seed, step, model.dt);
+            term.add_forces(&x, vc.trial_lag.as_ref().unwrap_or(&vc.velocity), &mut f, model.seed, step, model.dt);
         }
         if let Some(cy) = &self.cytosol {
             f.iter_mut().zip(cy.reaction()).for_each(|(f, r)| *f += r);
@@ -636,9 +726,18 @@ impl CoupledMembrane {
                 if let Some(cy) = &self.cytosol {
                     vc.friction = cy.friction_blocks(x);
                 }
-                let mut moved = vc.solve(x, &u, step)?;
-                remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut moved);
-                moved
+                // The step's iteration (if any) ends here, accepted or refused.
+                let cached = vc.trial.take().filter(|(trial_u, _)| *trial_u == u).map(|(_, v)| v);
+                let moved = match cached {
+                    Some(v) => Ok(v),
+                    None => vc.solve(x, &u, step).map(|mut moved| {
+                        remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut moved);
+                        moved
+                    }),
+                };
+                vc.trial_lag = None;
+                vc.anderson.reset();
+                moved?
             }
         };
         let saved_cytosol = self.cytosol.clone();
@@ -675,6 +774,74 @@ impl CoupledMembrane {
         }
         self.volume_corrected = (self.volume_corrected.0 + correction.abs(), self.volume_corrected.1.max(correction.abs()));
         Ok(())
+    }
+
+    /// One fixed-point iteration of the implicit membrane viscosity within a step
+    /// (`coupling.viscous_exchanges`, module docs "Implicit through the plasma"): from the
+    /// plasma's velocity U^j (m/s) that answered the force with the lagged −K V^j, the local
+    /// solve's V^{j+1} (the velocity [`Self::advance`] would move with). Returns
+    /// ‖V^{j+1} − V^j‖ / ‖V^{j+1}‖ (0 without membrane viscosity). Then either
+    /// [`Self::retry_viscous_trial`] makes V^{j+1} the lag of the step's next force and
+    /// exchange, or [`Self::advance`] with the same U moves with V^{j+1} (not solved again).
+    pub fn viscous_trial(&mut self, velocities_m_s: &[[f64; 3]]) -> Result<f64, Instability> {
+        let nv = self.marker_count();
+        let to_model = self.solver.model.units.time_s / self.solver.model.units.length_m;
+        let step = self.solver.state.step;
+        let Some(vc) = self.viscous.as_mut().filter(|vc| vc.term.is_some()) else { return Ok(0.0) };
+        let u: Vec<Vec3> = velocities_m_s.iter().map(|u| Vec3::from(*u) * to_model).collect();
+        let x = &self.solver.state.x[..nv];
+        if let Some(cy) = &self.cytosol {
+            vc.friction = cy.friction_blocks(x);
+        }
+        let mut next = vc.solve(x, &u, step)?;
+        remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut next);
+        let lag = vc.trial_lag.as_ref().unwrap_or(&vc.velocity);
+        let change = next.iter().zip(lag).map(|(a, b)| (a - b).norm_squared()).sum::<f64>().sqrt();
+        let size = next.iter().map(|a| a.norm_squared()).sum::<f64>().sqrt();
+        vc.trial = Some((u, next));
+        Ok(if size > 0.0 { change / size } else { change })
+    }
+
+    /// Sets how many exchanges a step may make for the implicit membrane viscosity.
+    pub fn set_viscous_exchanges(&mut self, exchanges: ViscousExchanges) {
+        self.exchanges = exchanges;
+    }
+
+    /// How many exchanges a step may make ([`ViscousExchanges::default`]: one, the split).
+    pub fn viscous_exchanges(&self) -> ViscousExchanges {
+        self.exchanges
+    }
+
+    /// What the iterated exchanges took so far.
+    pub fn exchange_stats(&self) -> ExchangeStats {
+        self.exchange_stats
+    }
+
+    /// Counts a step that made `exchanges` exchanges and ended its iteration with the
+    /// relative change `change` (call it once the step was accepted).
+    pub fn count_exchanges(&mut self, exchanges: u32, change: f64) {
+        let s = &mut self.exchange_stats;
+        s.steps += 1;
+        s.exchanges += exchanges as u64;
+        s.max_in_a_step = s.max_in_a_step.max(exchanges);
+        s.worst_change = s.worst_change.max(change);
+        if change > self.exchanges.tolerance {
+            s.unconverged_steps += 1;
+        }
+    }
+
+    /// Makes the last [`Self::viscous_trial`]'s V^{j+1} the lag of this step's next force
+    /// ([`Self::forces_n`]) and local solve. False (nothing changed) without a trial.
+    pub fn retry_viscous_trial(&mut self) -> bool {
+        let Some(vc) = self.viscous.as_mut() else { return false };
+        match vc.trial.take() {
+            Some((_, next)) => {
+                let lag = vc.trial_lag.as_ref().unwrap_or(&vc.velocity);
+                vc.trial_lag = Some(vc.anderson.next(lag, &next));
+                true
+            }
+            None => false,
+        }
     }
 
     /// Where a failed check of [`Self::advance`] happened: the position (m) of the first

@@ -255,3 +255,49 @@ fn the_membrane_random_force_has_the_fluctuation_dissipation_variance_and_is_rep
     println!("mean square random force / fluctuation-dissipation value = {ratio:.4}");
     assert!((ratio - 1.0).abs() < 0.03, "ratio {ratio}");
 }
+
+/// The iterated exchanges of the implicit membrane viscosity (`coupling.viscous_exchanges`)
+/// against a point "plasma" U = μ F of a known mobility μ: the Anderson-accelerated
+/// iteration of [`CoupledMembrane::viscous_trial`] reaches the implicit step's fixed point
+/// V = μ (F_el − K V), checked by the force of the accepted V itself, for μ below the local
+/// mobility m, above it, and 20 m (where the split's plain iteration, error factor
+/// −(μ − m)k/(1 + mk) per mode, diverges).
+#[test]
+fn iterated_exchanges_reach_the_implicit_fixed_point_of_a_known_mobility() {
+    for factor in [0.5, 3.0, 20.0] {
+        let mut m = membrane();
+        let x = stretched(&m);
+        m.set_positions_m(&x);
+        let local = 1.0 / (6.0 * std::f64::consts::PI * 1.2e-3 * 0.4e-6);
+        m.enable_membrane_viscosity(local);
+        let tolerance = 1e-9;
+        m.set_viscous_exchanges(cell_proc::coupled::ViscousExchanges { max: 200, tolerance });
+        let mu = factor * local;
+        let plasma = |f: &[[f64; 3]]| f.iter().map(|f| f.map(|c| mu * c)).collect::<Vec<[f64; 3]>>();
+        let mut changes = Vec::new();
+        let u = loop {
+            let (f, _) = m.forces_n();
+            let u = plasma(&f);
+            let change = m.viscous_trial(&u).unwrap();
+            changes.push(change);
+            if change <= tolerance || changes.len() == 200 {
+                break u;
+            }
+            assert!(m.retry_viscous_trial());
+        };
+        println!("mu = {factor} m: {} exchanges, last change {:.1e}", changes.len(), changes.last().unwrap());
+        assert!(*changes.last().unwrap() <= tolerance, "mu = {factor} m: not converged in 200 exchanges: {changes:?}");
+        // Accept it without moving (Δt = 0): the accepted V is the lag of the next force.
+        m.advance(&u, 0.0).unwrap();
+        let to_si = m.solver().model.units.length_m / m.solver().model.units.time_s;
+        let v: Vec<[f64; 3]> = m.solver().state.v[..m.marker_count()].iter().map(|v| [v[0] * to_si, v[1] * to_si, v[2] * to_si]).collect();
+        let (f, _) = m.forces_n();
+        let again = plasma(&f);
+        let norm = |a: &[[f64; 3]]| a.iter().flat_map(|v| v.iter()).map(|c| c * c).sum::<f64>().sqrt();
+        let diff: Vec<[f64; 3]> = again.iter().zip(&v).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+        let off = norm(&diff) / norm(&v);
+        assert!(off < 1e-6, "mu = {factor} m: V differs from mu F(V) by {off:e}");
+        let taken = m.exchange_stats();
+        assert_eq!(taken.steps, 0, "counting is the coupled loop's, after an accepted step");
+    }
+}

@@ -21,11 +21,23 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
         self.send_parts(step, time_s, &[payload])
     }
 
+    /// Like [`Endpoint::send`], as exchange `attempt` of the step ([`StepHeader::attempt`]):
+    /// attempt 0 of the next step, or the next attempt of the step last sent.
+    pub fn send_attempt(&mut self, step: u64, attempt: u32, time_s: f64, payload: &[f64]) -> Result<(), TransportError> {
+        self.send_parts_attempt(step, attempt, time_s, &[payload])
+    }
+
     /// Like [`Endpoint::send`], the payload given as consecutive parts (for instance
     /// `&[positions_m, forces_n]`), copied once, straight into shared memory.
     pub fn send_parts(&mut self, step: u64, time_s: f64, parts: &[&[f64]]) -> Result<(), TransportError> {
+        self.send_parts_attempt(step, 0, time_s, parts)
+    }
+
+    /// Like [`Endpoint::send_parts`], as exchange `attempt` of the step
+    /// ([`Endpoint::send_attempt`]).
+    pub fn send_parts_attempt(&mut self, step: u64, attempt: u32, time_s: f64, parts: &[&[f64]]) -> Result<(), TransportError> {
         let len: usize = parts.iter().map(|p| p.len()).sum();
-        self.send_impl(step, time_s, Some(len), |dst| {
+        self.send_impl(step, attempt, time_s, Some(len), |dst| {
             let mut off = 0;
             for part in parts {
                 // SAFETY: MaybeUninit<f64> has the layout of f64; the ranges are in bounds
@@ -42,7 +54,7 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
     /// straight into shared memory (no intermediate buffer; for instance the fluid side's
     /// interpolated velocities, or an answer computed from a received [`Incoming`]).
     pub fn send_from_fn(&mut self, step: u64, time_s: f64, mut value: impl FnMut(usize) -> f64) -> Result<(), TransportError> {
-        self.send_impl(step, time_s, None, |dst| {
+        self.send_impl(step, 0, time_s, None, |dst| {
             for (i, d) in dst.iter_mut().enumerate() {
                 d.write(value(i));
             }
@@ -51,7 +63,14 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
 
     /// Loans a sample of this side's payload length, lets `fill` write every element, sends
     /// it and wakes the peer. `len` is the caller's payload length, checked if given.
-    fn send_impl(&mut self, step: u64, time_s: f64, len: Option<usize>, fill: impl FnOnce(&mut [MaybeUninit<f64>])) -> Result<(), TransportError> {
+    fn send_impl(
+        &mut self,
+        step: u64,
+        attempt: u32,
+        time_s: f64,
+        len: Option<usize>,
+        fill: impl FnOnce(&mut [MaybeUninit<f64>]),
+    ) -> Result<(), TransportError> {
         let Some(agreement) = &self.agreement else {
             return Err(self.usage("send before the handshake".into()));
         };
@@ -65,10 +84,14 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
                 )));
             }
         }
-        if let Some(last) = self.last_sent {
-            if step != last + 1 {
-                return Err(self.usage(format!("step {step} sent after step {last}; steps must follow each other")));
-            }
+        let follows = match self.last_sent {
+            None => attempt == 0,
+            Some((last, _)) if attempt == 0 => step == last + 1,
+            Some((last, last_attempt)) => step == last && attempt == last_attempt + 1,
+        };
+        if !follows {
+            let last = self.last_sent.map_or("nothing".to_string(), |(s, a)| format!("step {s} attempt {a}"));
+            return Err(self.usage(format!("step {step} attempt {attempt} sent after {last}; steps must follow each other, and a step's attempts too")));
         }
         let header = StepHeader {
             protocol_version: self.options.protocol_version,
@@ -77,6 +100,8 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
             step,
             time_s,
             marker_count: n as u64,
+            attempt,
+            reserved: 0,
         };
         let delivered = {
             let p = self.ports();
@@ -98,7 +123,7 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
             self.check_peer()?;
             return Err(self.peer_left());
         }
-        self.last_sent = Some(step);
+        self.last_sent = Some((step, attempt));
         Ok(())
     }
 
@@ -108,6 +133,17 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
     /// error naming both values. A dead or departed peer ends the wait within one
     /// [`Options::liveness_interval`].
     pub fn receive(&mut self, expected_step: u64, expected_time_s: f64, timeout: Duration) -> Result<Incoming<S>, TransportError> {
+        self.receive_one_of(&[(expected_step, expected_time_s)], timeout)
+    }
+
+    /// Like [`Endpoint::receive`], accepting a sample of any of the `expected` (step, time)
+    /// pairs, the first of which a mismatch names: the fluid side of a run whose steps
+    /// iterate waits for a further attempt of its step or the next step. The header says
+    /// which came ([`Incoming::header`]).
+    pub fn receive_one_of(&mut self, expected: &[(u64, f64)], timeout: Duration) -> Result<Incoming<S>, TransportError> {
+        let Some(&(expected_step, _)) = expected.first() else {
+            return Err(self.usage("receive with no expected step".into()));
+        };
         let Some(agreement) = &self.agreement else {
             return Err(self.usage("receive before the handshake".into()));
         };
@@ -118,8 +154,10 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
         loop {
             let got = self.ports().data_sub.receive().map_err(|e| self.ipc_err("receiving a step sample")(&e))?;
             if let Some(sample) = got {
-                self.check_sample(&sample, expected_step, expected_time_s, n, dt)?;
-                self.last_received = Some(expected_step);
+                let step = sample.user_header().step;
+                let (step, time_s) = expected.iter().copied().find(|e| e.0 == step).unwrap_or(expected[0]);
+                self.check_sample(&sample, step, time_s, n, dt)?;
+                self.last_received = Some(step);
                 return Ok(Incoming { sample });
             }
             let waited = match self.idle(deadline, expected_step) {

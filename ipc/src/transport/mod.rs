@@ -163,7 +163,8 @@ pub struct Endpoint<S: iceoryx2::service::Service = shm::Service> {
     peer: Option<PeerId>,
     peer_seen: bool,
     agreement: Option<Agreement>,
-    last_sent: Option<u64>,
+    /// The last (step, attempt) sent.
+    last_sent: Option<(u64, u32)>,
     last_received: Option<u64>,
     stale_nodes_cleaned: u64,
     stale_ids: Vec<u128>,
@@ -199,7 +200,7 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
     /// The last step this side completed (both sent and received), `None` before the first.
     pub fn last_completed_step(&self) -> Option<u64> {
         match (self.last_sent, self.last_received) {
-            (Some(a), Some(b)) => Some(a.min(b)),
+            (Some((a, _)), Some(b)) => Some(a.min(b)),
             _ => None,
         }
     }

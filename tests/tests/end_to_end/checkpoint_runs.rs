@@ -25,6 +25,10 @@ const FULL_STATE: [&str; 5] = [
     "fluid.duration=0.4 ms",
 ];
 
+/// λ = 5, both noises and the membrane viscosity implicit through the plasma: a step made
+/// again for each further exchange, reported once accepted.
+const ITERATED: [&str; 4] = ["coupling.interior_viscosity=6 mPa s", "coupling.thermal_noise=both", "coupling.viscous_exchanges=3", "fluid.duration=0.4 ms"];
+
 fn rbc() -> Command {
     let mut c = Command::new(bin("rbc"));
     c.env("RBC_FLUID_PROC", bin("fluid-proc")).env("RBC_CELL_PROC", bin("cell-proc"));
@@ -84,14 +88,14 @@ const KILL_AFTER: u64 = 30;
 /// Starts the run, waits until the checkpoint of step [`KILL_AFTER`] is complete, kills `victim`
 /// (`cell-proc` or `rbc`) with SIGKILL and waits for `rbc` to end; recording into `record`
 /// if given.
-fn run_and_kill(out: &Path, victim: &str, record: Option<&Path>) {
+fn run_and_kill(out: &Path, victim: &str, record: Option<&Path>, state: &[&str]) {
     let cadence = CADENCE.to_string();
     let mut extra = vec!["--checkpoint-every", &cadence];
     let rrd = record.map(|r| r.to_string_lossy().into_owned());
     if let Some(r) = &rrd {
         extra.extend(["--record", r]);
     }
-    let mut child = run_args(out, &FULL_STATE, &extra).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let mut child = run_args(out, state, &extra).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
     let ckpt = out.join(format!("checkpoints/step-{KILL_AFTER:010}"));
     let t0 = Instant::now();
     while !(ckpt.join("cell.ckpt").exists() && ckpt.join("fluid.ckpt").exists()) {
@@ -108,15 +112,17 @@ fn run_and_kill(out: &Path, victim: &str, record: Option<&Path>) {
     assert!(!Command::new("pgrep").args(["-f", &format!("proc.*{o}")]).status().unwrap().success(), "a participant outlived the kill");
 }
 
-/// The straight run and the killed and resumed one (recording, when `record`, into
-/// `run.rrd` in its folder: the recording takes no part in the physics).
-fn killed_then_resumed_is_identical(victim: &str, record: bool) {
-    let straight = out_dir(&format!("ckpt-straight-{victim}"));
-    assert_ok(&run_args(&straight, &FULL_STATE, &[]).output().unwrap());
-    let out = out_dir(&format!("ckpt-killed-{victim}"));
+/// The straight run and the killed and resumed one of the scene with overrides `state`
+/// (recording, when `record`, into `run.rrd` in its folder: the recording takes no part in
+/// the physics).
+fn killed_then_resumed_is_identical(victim: &str, record: bool, state: &[&str]) {
+    let tag = if state == ITERATED { "iterated-" } else { "" };
+    let straight = out_dir(&format!("ckpt-straight-{tag}{victim}"));
+    assert_ok(&run_args(&straight, state, &[]).output().unwrap());
+    let out = out_dir(&format!("ckpt-killed-{tag}{victim}"));
     std::fs::create_dir_all(&out).unwrap();
     let rrd = out.join("run.rrd");
-    run_and_kill(&out, victim, record.then_some(rrd.as_path()));
+    run_and_kill(&out, victim, record.then_some(rrd.as_path()), state);
     let r = rbc().args(["run", "--resume", &out.to_string_lossy()]).output().unwrap();
     assert_ok(&r);
     for f in SAME_BYTES {
@@ -156,12 +162,19 @@ fn killed_then_resumed_is_identical(victim: &str, record: bool) {
 
 #[test]
 fn a_run_whose_cell_side_is_killed_resumes_to_the_same_bytes() {
-    killed_then_resumed_is_identical("cell-proc", false);
+    killed_then_resumed_is_identical("cell-proc", false, &FULL_STATE);
+}
+
+/// With iterated exchanges the fluid side reports a step only once the cell has accepted
+/// it, so its checkpoints and series stop at an accepted step when it is killed.
+#[test]
+fn a_run_with_iterated_exchanges_whose_fluid_side_is_killed_resumes_to_the_same_bytes() {
+    killed_then_resumed_is_identical("fluid-proc", false, &ITERATED);
 }
 
 #[test]
 fn a_recorded_run_whose_supervisor_is_killed_resumes_to_the_same_bytes_and_records_beside_the_first_segment() {
-    killed_then_resumed_is_identical("rbc", true);
+    killed_then_resumed_is_identical("rbc", true, &FULL_STATE);
 }
 
 #[test]

@@ -98,9 +98,34 @@ fn a_cell_on_the_axis_of_a_periodic_channel_is_carried_downstream_on_the_axis() 
 
 #[test]
 fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
-    let steps = 40;
+    transport_against_direct_calls(membrane, 40, "coupled");
+}
+
+/// The membrane of [`membrane`] with its membrane viscosity implicit through the plasma:
+/// up to four exchanges per step, to a tolerance few steps reach (so that steps iterate).
+fn iterating_membrane() -> CoupledMembrane {
+    let mut m = membrane();
+    m.enable_local_implicit(1.0 / (6.0 * std::f64::consts::PI * MU * 0.5e-6), 0.0, true);
+    m.set_viscous_exchanges(cell_proc::coupled::ViscousExchanges { max: 4, tolerance: 1e-6 });
+    m
+}
+
+/// Iterated exchanges (a step made again for each further attempt, reported once
+/// accepted) give the same bits over the transport as by direct calls.
+#[test]
+fn iterated_exchanges_over_the_transport_equal_the_direct_calls_bit_for_bit() {
+    let cell = transport_against_direct_calls(iterating_membrane, 12, "iterated");
+    let taken = cell.exchange_stats();
+    assert_eq!(taken.steps, 12);
+    assert!(taken.exchanges > 12 && taken.max_in_a_step == 4, "the steps iterated: {taken:?}");
+}
+
+/// `steps` steps of the membrane `make()` by direct calls and over iceoryx2 (the fluid side
+/// on its own thread with its own endpoint, run id prefix `tag`): the same bits. Returns
+/// the membrane of the transported run.
+fn transport_against_direct_calls(make: fn() -> CoupledMembrane, steps: u64, tag: &str) -> CoupledMembrane {
     // By direct calls.
-    let mut reference = membrane();
+    let mut reference = make();
     let dt = coupled_step(&reference);
     let t0 = Instant::now();
     let mut reference_fluid = plasma(dt);
@@ -108,19 +133,20 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     let direct = t0.elapsed();
 
     // Over iceoryx2: the fluid side on its own thread with its own endpoint.
-    let id = format!("coupled-{}", std::process::id());
+    let id = format!("{tag}-{}", std::process::id());
     let options = || Options { connect_timeout: Duration::from_secs(20), ..Options::default() };
     let t0 = Instant::now();
     let fid = id.clone();
     let fluid = std::thread::spawn(move || {
         let mut ep = Endpoint::<shm::Service>::open(&fid, Participant::Fluid, options()).map_err(|e| e.to_string())?;
-        let cell = membrane();
+        let cell = make();
+        let iterate = cell.viscous_exchanges().max > 1;
         let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).map_err(|e| e.to_string())?;
         let mut fluid = plasma(dt);
-        let stats = serve(&mut link, &mut fluid, cell.marker_count(), 0..steps, |_, _, _| {}).map_err(|e| e.to_string())?;
+        let stats = serve(&mut link, &mut fluid, cell.marker_count(), 0..steps, iterate, |_, _, _| {}).map_err(|e| e.to_string())?;
         Ok::<_, String>((stats, fluid.ns.vel.clone()))
     });
-    let mut cell = membrane();
+    let mut cell = make();
     let mut ep = Endpoint::<shm::Service>::open(&id, Participant::Cell, options()).unwrap();
     let mut link = IpcLink::handshake_with(&mut ep, &triangles(&cell), cell.marker_count(), dt, Duration::from_secs(20)).unwrap();
     let agreed = link.endpoint.agreement().unwrap().dt_s;
@@ -138,6 +164,7 @@ fn the_run_over_the_transport_equals_the_run_by_direct_calls_bit_for_bit() {
     assert_eq!(cell.positions_m(), reference.positions_m(), "membrane positions differ");
     assert_eq!(vel, reference_fluid.ns.vel, "plasma velocities differ");
     assert!(leftovers.is_empty(), "run resources left: {leftovers:?}");
+    cell
 }
 
 /// A spherical capsule (radius a = 2 µm, the cell's WLC–POW network with the area penalties
