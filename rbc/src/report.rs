@@ -457,11 +457,22 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Writes `out/report.md` and its figures (`out/figures/*.png|svg`) for the studies in
-/// `studies` (each a folder of case folders); `steady` are runs in constant flow in the same
-/// channel, whose cell speed over the plasma's (over its second half) is the k of the
-/// shape-induced slip Δx_c − k X_p of the cases whose peak velocity is nearest their
-/// velocity. Returns the files written.
-pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf], streamlines: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+/// The runs a report reads beside its studies.
+#[derive(Clone, Debug, Default)]
+pub struct Extras {
+    /// Runs in constant flow in the same channel, whose cell speed over the plasma's (over
+    /// its second half) is the k of the shape-induced slip Δx_c − k X_p of the cases whose
+    /// peak velocity is nearest their velocity.
+    pub steady: Vec<PathBuf>,
+    /// Runs with a VTK export of their flow window: co-moving streamlines per class.
+    pub streamlines: Vec<PathBuf>,
+    /// Runs of one of the studies' paper cases with another setting, set beside that case.
+    pub compare: Vec<PathBuf>,
+}
+
+/// `studies` (each a folder of case folders), with the `extras`. Returns the files written.
+pub fn write(studies: &[PathBuf], out: &Path, extras: &Extras) -> Result<Vec<PathBuf>, String> {
+    let Extras { steady, streamlines, compare } = extras;
     let paper = PaperData::load()?;
     let mut cases: Vec<CaseRun> = Vec::new();
     for study in studies {
@@ -672,10 +683,117 @@ pub fn write(studies: &[PathBuf], out: &Path, steady: &[PathBuf], streamlines: &
     }
     written.extend(stepwise(&mut md, &cases, &figures)?);
     written.extend(streamline_section(&mut md, streamlines, &figures)?);
+    written.extend(compare_section(&mut md, compare, &by_paper, &figures)?);
     let path = out.join("report.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     written.push(path);
     Ok(written)
+}
+
+/// Each `--compare` run beside the study's run of the same paper case: what differs in its
+/// scene (the membrane viscosity, the noise, the exchanges), its end, displacements and
+/// classes, and two figures: the centroid's displacement and L/B against t/T, both runs.
+fn compare_section(md: &mut String, runs: &[PathBuf], by_paper: &BTreeMap<String, &CaseRun>, figures: &Path) -> Result<Vec<PathBuf>, String> {
+    if runs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut written = Vec::new();
+    let _ = writeln!(
+        md,
+        "## Compared runs
+"
+    );
+    let _ = writeln!(
+        md,
+        "Runs of a study's case with another setting (`--compare`), each beside the study's run of that case.
+"
+    );
+    let _ = writeln!(md, "| run | case | η_m (Pa s m) | noise | exchanges per step (max) | status, steps, wall | Δx_c(T), Δx_c(2T) (L_s) | largest lateral offset (µm) | classes (share of the rows) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let mut pairs = Vec::new();
+    for dir in runs {
+        let run = read_case(dir);
+        if let Some(p) = &run.problem {
+            return Err(format!("--compare {}: {p}", dir.display()));
+        }
+        let Some(case) = run.paper.as_ref().map(|p| p.to_string()) else {
+            return Err(format!("--compare {}: not one of the paper's sinusoidal cases (waveform, amplitude and radial shift)", dir.display()));
+        };
+        let Some(base) = by_paper.get(&case).copied() else {
+            return Err(format!("--compare {}: the studies have no run of {case}", dir.display()));
+        };
+        let label = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        for (name, c) in [(format!("{label} (compared)"), &run), (format!("{} (study)", base.name), base)] {
+            let _ = writeln!(md, "{}", compare_row(&name, &case, c)?);
+        }
+        pairs.push((label, case, run));
+    }
+    for (label, case, run) in &pairs {
+        let base = by_paper[case];
+        let curves: Vec<plot::CentroidCurve> = [(label.clone(), run), (format!("{case} (study)"), base)].iter().filter_map(|(n, c)| curve(n, c)).collect();
+        let file = format!("compare-{}", label.replace(' ', "-"));
+        if !curves.is_empty() {
+            written.extend(
+                plot::centroid_comparison(figures, &format!("{file}-centroid"), &format!("{case}: {label} and the study's run"), &curves)
+                    .map_err(|e| e.to_string())?,
+            );
+            let _ = writeln!(
+                md,
+                "
+![{label}: centroid](figures/{file}-centroid.svg)
+"
+            );
+        }
+        let lines: Vec<(String, Vec<f64>, Vec<f64>)> = [(label.clone(), run), (format!("{case} (study)"), base)]
+            .into_iter()
+            .filter_map(|(n, c)| {
+                let (period, series) = elongation(c).ok()?;
+                let (t, e): (Vec<f64>, Vec<f64>) = series.into_iter().map(|(t, e)| (t / period, e)).unzip();
+                Some((n, t, e))
+            })
+            .collect();
+        if !lines.is_empty() {
+            written
+                .extend(plot::xy_figure(figures, &format!("{file}-elongation"), &format!("{case}: L/B"), "t / T", "L / B", &lines).map_err(|e| e.to_string())?);
+            let _ = writeln!(
+                md,
+                "![{label}: L/B](figures/{file}-elongation.svg)
+"
+            );
+        }
+    }
+    Ok(written)
+}
+
+/// One row of the compared runs' table.
+fn compare_row(name: &str, case: &str, c: &CaseRun) -> Result<String, String> {
+    let (scene, _) = crate::shapes::run_scene(&c.dir)?;
+    let eta = scene.cell.as_ref().map_or(f64::NAN, |cell| cell.membrane_viscosity.si());
+    let cp = scene.coupling.as_ref();
+    let noise = cp.map(|cp| serde_json::to_value(cp.thermal_noise).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()).unwrap_or_default();
+    let summary: serde_json::Value =
+        std::fs::read_to_string(c.dir.join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(serde_json::Value::Null);
+    let taken = &summary["results"]["cell-proc"]["viscous_exchanges"];
+    let exchanges = match (taken["taken"]["exchanges"].as_f64(), taken["taken"]["steps"].as_f64(), taken["max_per_step"].as_u64()) {
+        (Some(x), Some(s), Some(m)) if s > 0.0 => format!("{:.2} ({m})", x / s),
+        _ => "1 (the split)".into(),
+    };
+    let p = c.propulsion.as_ref();
+    let dx = |at: &str| p.and_then(|p| p.at.get(at)).map(|a| a.displacement_ls[0]);
+    let offset = p.map(|p| p.largest_lateral_offset_m * 1e6);
+    let classes = match &c.shapes {
+        Ok((s, _)) => s.time_fraction.iter().map(|(k, f)| format!("{k} {f:.2}")).collect::<Vec<_>>().join(", "),
+        Err(e) => e.clone(),
+    };
+    Ok(format!(
+        "| {name} | {case} | {eta:.2e} | {noise} | {exchanges} | {}, {}, {:.0} s | {}, {} | {} | {classes} |",
+        c.status,
+        c.steps,
+        c.wall_time_s,
+        fmt_opt(dx("T"), 4),
+        fmt_opt(dx("2T"), 4),
+        fmt_opt(offset, 3)
+    ))
 }
 
 /// The lag (in periods) of the minimum of L/B (the two largest principal lengths) over

@@ -393,16 +393,18 @@ pub enum ThermalNoise {
     /// viscosity's own dissipation carries no noise.
     Fluid,
     /// The membrane random force paired with the coupled membrane viscosity (the paper's
-    /// DPD membrane at `cell.temperature`). Experimental: in today's split coupling it
-    /// heats a cell at rest (docs/coupling.md, "Thermal noise").
+    /// DPD membrane at `cell.temperature`). The split step (`viscous_exchanges = 1`) heats a
+    /// cell at rest; with the exchanges iterated the membrane is cold (40 % of the immersed
+    /// boundary's equilibrium energy), the plasma's dissipation carrying no noise
+    /// (docs/coupling.md, "Thermal noise").
     Membrane,
-    /// Both: the plasma's random stress and the membrane random force. In the split step
-    /// the plasma's noise pairs with the plasma's dissipation and the membrane's with the
-    /// membrane viscosity; a linear model of the split samples k_BT only with both
-    /// (docs/coupling.md, "Thermal noise"). Experimental, measured there.
+    /// Both: the plasma's random stress and the membrane random force, each paired with its
+    /// own dissipation. With `viscous_exchanges = 8` a cell at rest samples the immersed
+    /// boundary's equilibrium; the split heats and folds it (docs/coupling.md, "Thermal
+    /// noise").
     Both,
-    /// No random force: a deterministic run (the default until the coupling carries the
-    /// noise consistently).
+    /// No random force: a deterministic run (the default: the consistent noise costs about 8
+    /// exchanges, fluid steps, per step).
     #[default]
     Off,
 }

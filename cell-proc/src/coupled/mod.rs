@@ -16,10 +16,11 @@
 //! invariant under rigid motions. Measured: the slipper's rim fold came at 22.9 ms with
 //! γ^T, 26.4 ms without (docs/coupling.md). With [`CoupledMembrane::enable_thermal_noise`]
 //! the random force paired with that central friction, F^R_ij = √(2k_BT γ^C/Δt) ξ_ij ê_ij
-//! (PHYSICS §3 with γ^T = 0), is added to the force the markers carry. Experimental: the
-//! split step lags −K Vⁿ⁻¹, which is right for smooth motion and wrong for a white random
-//! velocity, and a cell at rest heats (docs/coupling.md, "Thermal noise"; the swelling it
-//! also caused is gone since the local correction carries no volume flux). A model with a DPD
+//! (PHYSICS §3 with γ^T = 0), is added to the force the markers carry. The split step lags
+//! −K Vⁿ⁻¹, which is right for smooth motion and wrong for a white random velocity, and a
+//! cell at rest heats; with the exchanges iterated ("Implicit through the plasma" below)
+//! it does not (docs/coupling.md, "Thermal noise"; the swelling the split also caused is
+//! gone since the local correction carries no volume flux). A model with a DPD
 //! cytosol gets a [`cytosol::CoupledCytosol`], sub-stepped inside the moving markers; its
 //! reaction on the membrane is part of the force the markers carry.
 //!

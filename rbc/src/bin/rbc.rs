@@ -155,6 +155,11 @@ enum Cmd {
         /// shape class it shows, at that class's frame of the strongest inflow; repeatable.
         #[arg(long, value_name = "RUN_DIR")]
         streamlines: Vec<PathBuf>,
+        /// A run of one of the study's paper cases with another setting (e.g. η_m × 4.5, or
+        /// thermal noise): its displacements, classes and elongation beside the study's case,
+        /// with figures; repeatable.
+        #[arg(long, value_name = "RUN_DIR")]
+        compare: Vec<PathBuf>,
     },
     /// Draw the figures of a finished run as PNG and SVG into RUN_DIR/plots.
     Plot {
@@ -227,9 +232,9 @@ fn main() {
                 Err(e) => fail(2, e),
             }
         }
-        Cmd::Report { study_dirs, out, steady, streamlines } => {
+        Cmd::Report { study_dirs, out, steady, streamlines, compare } => {
             let out = out.unwrap_or_else(|| study_dirs[0].join("report"));
-            match rbc::report::write(&study_dirs, &out, &steady, &streamlines) {
+            match rbc::report::write(&study_dirs, &out, &rbc::report::Extras { steady, streamlines, compare }) {
                 Ok(files) => {
                     for f in files {
                         println!("{}", f.display());

@@ -118,6 +118,32 @@ fn a_report_sets_a_study_beside_the_papers_numbers() {
             assert!(out.join("figures").join(format!("{f}.{ext}")).exists(), "{f}.{ext}");
         }
     }
+    // A run of I1 U1 r2 with η_m × 4.5 beside the study's: its row, the study's, two figures.
+    let compared = dir.join("eta45");
+    case(
+        &compared,
+        PILOT,
+        &["fluid.inflow.waveform=I1", "fluid.inflow.amplitude=1 mm/s", "coupling.radial_shift=0.4 um", "cell.membrane_viscosity=9.9e-8 Pa s m"],
+        "ok",
+        0.1,
+        |t, xp| [12e-6 + xp, 6e-6 + r2 - 0.08 * LS * t / 0.1, 5e-6 + r2],
+    );
+    let r = report(&[&study.to_string_lossy(), "--out", &out.to_string_lossy(), "--compare", &compared.to_string_lossy()]);
+    assert_eq!(r.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(row(&md, "eta45 (compared)", "I1 U1 r2").contains("| 9.90e-8 |"), "{md}");
+    assert!(row(&md, "b (study)", "I1 U1 r2").contains("| 2.20e-8 |"), "{md}");
+    for f in ["compare-eta45-centroid", "compare-eta45-elongation"] {
+        assert!(out.join("figures").join(format!("{f}.svg")).exists(), "{f}.svg");
+    }
+    // A compared run of a case the study does not have: exit 2, named.
+    let other = dir.join("other");
+    case(&other, PILOT, &["fluid.inflow.waveform=I3", "fluid.inflow.amplitude=2 mm/s", "coupling.radial_shift=0 um"], "ok", 0.1, |_, xp| {
+        [12e-6 + xp, 6e-6, 5e-6]
+    });
+    let r = report(&[&study.to_string_lossy(), "--out", &out.to_string_lossy(), "--compare", &other.to_string_lossy()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("the studies have no run of I3 U3 r1"), "{}", String::from_utf8_lossy(&r.stderr));
     // A steady run whose flow is periodic, and a folder with no cases: exit 2, named.
     let r = report(&[&study.to_string_lossy(), "--out", &out.to_string_lossy(), "--steady", &study.join("a").to_string_lossy()]);
     assert_eq!(r.status.code(), Some(2));
