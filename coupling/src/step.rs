@@ -17,7 +17,7 @@
 
 use std::time::{Duration, Instant};
 
-use cell_proc::coupled::CoupledMembrane;
+use cell_proc::coupled::{CoupledMembrane, ViscousExchanges};
 use cell_proc::solver::Instability as CellInstability;
 use fluid_proc::indicator::ViscosityContrast;
 use fluid_proc::mac::{BoundaryValues, MacVelocity};
@@ -301,29 +301,15 @@ pub fn run_cell_side(
     for k in steps.clone() {
         let t = k as f64 * dt;
         let positions = membrane.positions_m();
-        let cell_error = |membrane: &CoupledMembrane, source| CoupledError::Cell { step: k, time_s: t + dt, place_m: membrane.place_m(&source), source };
         let mut exchange = Duration::ZERO;
-        let mut attempt = 0;
-        loop {
-            let (forces, _) = membrane.forces_n();
-            let start = Instant::now();
-            link.exchange(k, t, attempt, &positions, &forces, &mut velocities)?;
-            exchange += start.elapsed();
-            attempt += 1;
-            if iteration.max <= 1 {
-                break;
-            }
-            // The implicit membrane viscosity: iterate V^{j+1} = local solve of U(F − K V^j).
-            let change = membrane.viscous_trial(&velocities).map_err(|e| cell_error(membrane, e))?;
-            if change <= iteration.tolerance || attempt >= iteration.max {
-                membrane.advance(&velocities, dt).map_err(|e| cell_error(membrane, e))?;
-                membrane.count_exchanges(attempt, change);
-                break;
-            }
-            membrane.retry_viscous_trial();
+        let exchanged = exchange_step(link, membrane, (k, t, dt), iteration, &positions, &mut velocities, &mut exchange);
+        if exchanged.is_err() {
+            membrane.abandon_iteration();
         }
-        if iteration.max <= 1 {
-            membrane.advance(&velocities, dt).map_err(|e| cell_error(membrane, e))?;
+        let counted = exchanged?;
+        membrane.advance(&velocities, dt).map_err(|source| CoupledError::Cell { step: k, time_s: t + dt, place_m: membrane.place_m(&source), source })?;
+        if let Some((exchanges, change)) = counted {
+            membrane.count_exchanges(exchanges, change);
         }
         on_step(k, membrane, exchange);
     }
@@ -331,6 +317,39 @@ pub fn run_cell_side(
         link.accept_last(steps.end, steps.end as f64 * dt, &membrane.positions_m())?;
     }
     Ok(())
+}
+
+/// The exchanges of step `(k, t, dt)` up to the velocities the markers will move with
+/// (written into `velocities`; the wall time of the exchanges added to `exchange`): one for
+/// the split, else until the implicit membrane viscosity's iteration ends. Returns the
+/// iteration's (exchanges, last change) to count once the step is accepted.
+fn exchange_step(
+    link: &mut impl PlasmaLink,
+    membrane: &mut CoupledMembrane,
+    (k, t, dt): (u64, f64, f64),
+    iteration: ViscousExchanges,
+    positions: &[[f64; 3]],
+    velocities: &mut [[f64; 3]],
+    exchange: &mut Duration,
+) -> Result<Option<(u32, f64)>, CoupledError> {
+    let mut attempt = 0;
+    loop {
+        let (forces, _) = membrane.forces_n();
+        let start = Instant::now();
+        link.exchange(k, t, attempt, positions, &forces, velocities)?;
+        *exchange += start.elapsed();
+        attempt += 1;
+        if iteration.max <= 1 {
+            return Ok(None);
+        }
+        // The implicit membrane viscosity: V^{j+1} = the local solve of U(F − K V^j).
+        let change =
+            membrane.viscous_trial(velocities).map_err(|source| CoupledError::Cell { step: k, time_s: t + dt, place_m: membrane.place_m(&source), source })?;
+        if change <= iteration.tolerance || attempt >= iteration.max {
+            return Ok(Some((attempt, change)));
+        }
+        membrane.retry_viscous_trial();
+    }
 }
 
 /// The markers as the fluid side saw them in a step: the positions it received and the

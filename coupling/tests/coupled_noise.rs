@@ -60,13 +60,23 @@ fn at_rest(overrides: &[&str], duration_s: f64, from_s: f64) -> AtRest {
                 width = (width.0 + w, width.1 + w * w, width.2 + 1);
             }
             if (k + 1) % every_ms < 10 {
-                println!("  t {:.2} ms: energy above rest {:.3}, W {:.4} um ({:.0} s)", t * 1e3, (e - r) / equipartition, w * 1e6, start.elapsed().as_secs_f64());
+                println!(
+                    "  t {:.2} ms: energy above rest {:.3}, W {:.4} um ({:.0} s)",
+                    t * 1e3,
+                    (e - r) / equipartition,
+                    w * 1e6,
+                    start.elapsed().as_secs_f64()
+                );
             }
         }
     });
     let n = width.2.max(1) as f64;
     let mean = width.0 / n;
-    AtRest { energy: energy.0 / energy.1.max(1) as f64 / equipartition, width: (mean, (width.1 / n - mean * mean).max(0.0).sqrt()), outcome: outcome.map_err(|e| e.to_string()) }
+    AtRest {
+        energy: energy.0 / energy.1.max(1) as f64 / equipartition,
+        width: (mean, (width.1 / n - mean * mean).max(0.0).sqrt()),
+        outcome: outcome.map_err(|e| e.to_string()),
+    }
 }
 
 fn report(name: &str, r: &AtRest) {

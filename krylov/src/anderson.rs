@@ -19,7 +19,7 @@ pub const RIDGE: f64 = 1e-10;
 #[derive(Clone, Debug)]
 pub struct Anderson<V> {
     depth: usize,
-    /// The last (x_j, g(x_j), f_j).
+    /// The last (f_j, g(x_j)).
     last: Option<(V, V)>,
     /// ΔF_i and ΔG_i, oldest first, at most `depth`.
     differences: Vec<(V, V)>,

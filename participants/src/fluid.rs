@@ -37,12 +37,14 @@ fn row(plan: &CouplingPlan, fluid: &mut FluidSide, steps: u64, divergence: f64) 
 /// (the link failed), that step is undone first (and its series row dropped: `bytes` is
 /// (the series' bytes, before the last step's row)); when the plasma's own check failed,
 /// its state is the last good one already. Nothing for a set-up error or before a step.
-fn write_last_good(fluid: &mut FluidSide, checkpoints: &mut Checkpoints, e: &CoupledError, first: u64, bytes: (u64, u64)) {
+/// `undone`: an iterated run's unreported step was taken back already (its series has no
+/// row of it).
+fn write_last_good(fluid: &mut FluidSide, checkpoints: &mut Checkpoints, e: &CoupledError, first: u64, bytes: (u64, u64), undone: bool) {
     if matches!(e, CoupledError::Setup(_)) {
         return;
     }
     let mut series_bytes = bytes.0;
-    if matches!(e, CoupledError::Link(_)) && fluid.undo_last_step() {
+    if !undone && matches!(e, CoupledError::Link(_)) && fluid.undo_last_step() {
         series_bytes = bytes.1;
     }
     let step = fluid.ns.steps();
@@ -106,6 +108,8 @@ pub fn run_fluid_participant(
     let mut endpoint = Endpoint::<shm::Service>::open(run_id, Participant::Fluid, Options::default());
     // Dropped last (after the files and the report): it waits for the recorder.
     let mut ended_feed: Option<EndedFeed> = None;
+    let iterate = plan.viscous_exchanges > 1;
+    let mut undone = false;
     let mut feed_error: Option<FeedError> = None;
     let outcome: Result<FluidStats, CoupledError> = (|| {
         let ep = endpoint.as_mut().map_err(|e| CoupledError::Setup(e.to_string()))?;
@@ -119,7 +123,6 @@ pub fn run_fluid_participant(
             }
         }
         let mut io_error = None;
-        let iterate = plan.viscous_exchanges > 1;
         let result = serve(&mut link, &mut fluid, plan.markers, first..plan.steps, iterate, |k, fluid, markers| {
             let div = fluid.stats.last_divergence;
             if let Some(f) = feed.as_mut() {
@@ -141,6 +144,11 @@ pub fn run_fluid_participant(
                 }
             }
         });
+        // An iterated run's plasma is a step ahead of the cell when the link fails: that
+        // step was never reported, so the recording ends at the accepted one.
+        if iterate && matches!(result, Err(CoupledError::Link(_))) {
+            undone = fluid.undo_last_step();
+        }
         if let Some(f) = feed {
             let (status, message) = match &result {
                 Ok(_) => (Status::Ok, "completed".to_string()),
@@ -161,10 +169,7 @@ pub fn run_fluid_participant(
         Err(e) => (status_of(e), e.to_string()),
     };
     if let Err(e) = &outcome {
-        // Iterated steps report a step only once it is accepted: the one a failure undoes
-        // has no series row.
-        let undone_row_start = if plan.viscous_exchanges > 1 { written } else { before_last };
-        write_last_good(&mut fluid, &mut checkpoints, e, first, (written, undone_row_start));
+        write_last_good(&mut fluid, &mut checkpoints, e, first, (written, before_last), undone);
     }
     let stats = fluid.stats;
     let results = serde_json::json!({

@@ -257,8 +257,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         sig(f.duration.si() * 1e3)
     );
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
-    let noise = serde_json::to_value(cp.thermal_noise).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-    let _ = writeln!(s, "  membrane viscosity: {}; thermal noise \"{noise}\"", membrane_viscosity_scheme(&membrane));
+    let _ = writeln!(s, "  membrane viscosity: {}; thermal noise \"{}\"", membrane_viscosity_scheme(&membrane), cp.thermal_noise.as_str());
     if let Some(cy) = membrane.cytosol() {
         let u = membrane.solver().model.units;
         let t = coupling::plan::cytosol_relaxation_time_s(cp);

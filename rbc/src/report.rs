@@ -698,16 +698,8 @@ fn compare_section(md: &mut String, runs: &[PathBuf], by_paper: &BTreeMap<String
         return Ok(Vec::new());
     }
     let mut written = Vec::new();
-    let _ = writeln!(
-        md,
-        "## Compared runs
-"
-    );
-    let _ = writeln!(
-        md,
-        "Runs of a study's case with another setting (`--compare`), each beside the study's run of that case.
-"
-    );
+    let _ = writeln!(md, "## Compared runs\n");
+    let _ = writeln!(md, "Runs of a study's case with another setting (`--compare`), each beside the study's run of that case.\n");
     let _ = writeln!(md, "| run | case | η_m (Pa s m) | noise | exchanges per step (max) | status, steps, wall | Δx_c(T), Δx_c(2T) (L_s) | largest lateral offset (µm) | classes (share of the rows) |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut pairs = Vec::new();
@@ -729,37 +721,26 @@ fn compare_section(md: &mut String, runs: &[PathBuf], by_paper: &BTreeMap<String
         pairs.push((label, case, run));
     }
     for (label, case, run) in &pairs {
-        let base = by_paper[case];
-        let curves: Vec<plot::CentroidCurve> = [(label.clone(), run), (format!("{case} (study)"), base)].iter().filter_map(|(n, c)| curve(n, c)).collect();
+        let both = [(label.clone(), run), (format!("{case} (study)"), by_paper[case])];
         let file = format!("compare-{}", label.replace(' ', "-"));
+        let curves: Vec<plot::CentroidCurve> = both.iter().filter_map(|(n, c)| curve(n, c)).collect();
         if !curves.is_empty() {
-            written.extend(
-                plot::centroid_comparison(figures, &format!("{file}-centroid"), &format!("{case}: {label} and the study's run"), &curves)
-                    .map_err(|e| e.to_string())?,
-            );
-            let _ = writeln!(
-                md,
-                "
-![{label}: centroid](figures/{file}-centroid.svg)
-"
-            );
+            let title = format!("{case}: {label} and the study's run");
+            written.extend(plot::centroid_comparison(figures, &format!("{file}-centroid"), &title, &curves).map_err(|e| e.to_string())?);
+            let _ = writeln!(md, "\n![{label}: centroid](figures/{file}-centroid.svg)\n");
         }
-        let lines: Vec<(String, Vec<f64>, Vec<f64>)> = [(label.clone(), run), (format!("{case} (study)"), base)]
-            .into_iter()
+        let lines: Vec<(String, Vec<f64>, Vec<f64>)> = both
+            .iter()
             .filter_map(|(n, c)| {
                 let (period, series) = elongation(c).ok()?;
                 let (t, e): (Vec<f64>, Vec<f64>) = series.into_iter().map(|(t, e)| (t / period, e)).unzip();
-                Some((n, t, e))
+                Some((n.clone(), t, e))
             })
             .collect();
         if !lines.is_empty() {
             written
                 .extend(plot::xy_figure(figures, &format!("{file}-elongation"), &format!("{case}: L/B"), "t / T", "L / B", &lines).map_err(|e| e.to_string())?);
-            let _ = writeln!(
-                md,
-                "![{label}: L/B](figures/{file}-elongation.svg)
-"
-            );
+            let _ = writeln!(md, "![{label}: L/B](figures/{file}-elongation.svg)\n");
         }
     }
     Ok(written)
@@ -770,13 +751,15 @@ fn compare_row(name: &str, case: &str, c: &CaseRun) -> Result<String, String> {
     let (scene, _) = crate::shapes::run_scene(&c.dir)?;
     let eta = scene.cell.as_ref().map_or(f64::NAN, |cell| cell.membrane_viscosity.si());
     let cp = scene.coupling.as_ref();
-    let noise = cp.map(|cp| serde_json::to_value(cp.thermal_noise).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()).unwrap_or_default();
+    let noise = cp.map_or("", |cp| cp.thermal_noise.as_str());
     let summary: serde_json::Value =
         std::fs::read_to_string(c.dir.join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(serde_json::Value::Null);
     let taken = &summary["results"]["cell-proc"]["viscous_exchanges"];
-    let exchanges = match (taken["taken"]["exchanges"].as_f64(), taken["taken"]["steps"].as_f64(), taken["max_per_step"].as_u64()) {
-        (Some(x), Some(s), Some(m)) if s > 0.0 => format!("{:.2} ({m})", x / s),
-        _ => "1 (the split)".into(),
+    let max = cp.and_then(|cp| cp.viscous_exchanges).unwrap_or(1);
+    let exchanges = match (taken["taken"]["exchanges"].as_f64(), taken["taken"]["steps"].as_f64()) {
+        _ if max <= 1 => "1 (the split)".to_string(),
+        (Some(x), Some(s)) if s > 0.0 => format!("{:.2} ({max})", x / s),
+        _ => format!("— ({max})"),
     };
     let p = c.propulsion.as_ref();
     let dx = |at: &str| p.and_then(|p| p.at.get(at)).map(|a| a.displacement_ls[0]);

@@ -394,22 +394,32 @@ pub enum ThermalNoise {
     Fluid,
     /// The membrane random force paired with the coupled membrane viscosity (the paper's
     /// DPD membrane at `cell.temperature`). The split step (`viscous_exchanges = 1`) heats a
-    /// cell at rest; with the exchanges iterated the membrane is cold (40 % of the immersed
+    /// cell at rest; stepped consistently the membrane is cold (a third of the immersed
     /// boundary's equilibrium energy), the plasma's dissipation carrying no noise
     /// (docs/coupling.md, "Thermal noise").
     Membrane,
     /// Both: the plasma's random stress and the membrane random force, each paired with its
-    /// own dissipation. With `viscous_exchanges = 8` a cell at rest samples the immersed
-    /// boundary's equilibrium; the split heats and folds it (docs/coupling.md, "Thermal
-    /// noise").
+    /// own dissipation. With `viscous_exchanges = 8` (or 4 at `viscous_mobility_factor =
+    /// 0.25`) a cell at rest samples the immersed boundary's equilibrium; the split heats
+    /// and folds it (docs/coupling.md, "Thermal noise").
     Both,
-    /// No random force: a deterministic run (the default: the consistent noise costs about 8
+    /// No random force: a deterministic run (the default: the consistent noise costs 4–8
     /// exchanges, fluid steps, per step).
     #[default]
     Off,
 }
 
 impl ThermalNoise {
+    /// The scene file's spelling (`"off"`, `"fluid"`, `"membrane"`, `"both"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ThermalNoise::Fluid => "fluid",
+            ThermalNoise::Membrane => "membrane",
+            ThermalNoise::Both => "both",
+            ThermalNoise::Off => "off",
+        }
+    }
+
     /// Whether the plasma carries its random stress.
     pub fn in_plasma(self) -> bool {
         matches!(self, ThermalNoise::Fluid | ThermalNoise::Both)

@@ -108,8 +108,8 @@ pub struct MembraneSnapshot {
     max_viscous_iterations: usize,
     volume_corrected: (f64, f64),
     cytosol: Option<CytosolSnapshot>,
-    /// Absent in checkpoints written before the iterated exchanges: zeros.
-    #[serde(default)]
+    /// What the iterated exchanges took (a checkpoint of an older code is refused by its
+    /// code identity, not read with this field missing).
     exchange_stats: ExchangeStats,
 }
 
@@ -327,6 +327,30 @@ impl krylov::Preconditioner<Vec<Vec3>> for TwoLevelPreconditioner<'_> {
 }
 
 impl ViscousCoupling {
+    /// The lag of the step's next force and local solve: V^j of an iterated step, else
+    /// Vⁿ⁻¹ (a function of the two fields, so that a caller may borrow the others).
+    fn lag_of<'a>(trial_lag: &'a Option<Vec<Vec3>>, velocity: &'a Vec<Vec3>) -> &'a Vec<Vec3> {
+        trial_lag.as_ref().unwrap_or(velocity)
+    }
+
+    /// The local solve of a step (module docs): the cytosol's friction at `x` (if any),
+    /// V of (I + A) V = U + A V_lag, and V − U without volume flux.
+    fn relax(&mut self, x: &[Vec3], triangles: &[[usize; 3]], u: &[Vec3], step: u64, cytosol: Option<&CoupledCytosol>) -> Result<Vec<Vec3>, Instability> {
+        if let Some(cy) = cytosol {
+            self.friction = cy.friction_blocks(x);
+        }
+        let mut moved = self.solve(x, u, step)?;
+        remove_volume_flux(x, triangles, u, &mut moved);
+        Ok(moved)
+    }
+
+    /// Forgets the step's iteration: its lag, its last trial and the Anderson history.
+    fn end_iteration(&mut self) {
+        self.trial_lag = None;
+        self.trial = None;
+        self.anderson.reset();
+    }
+
     /// The two-level step (module docs, "Two levels"): (I + M_a K) V = U + M_a K Vⁿ⁻¹,
     /// solved as (M_a⁻¹ + K) V = M_a⁻¹ U + K Vⁿ⁻¹ by CG preconditioned with M_a, from
     /// Vⁿ⁻¹; stops at a relative residual [`VISCOUS_TOLERANCE`] of that right-hand side.
@@ -340,7 +364,7 @@ impl ViscousCoupling {
         let mut op = TwoLevelOperator { term, coarse, x, inverse: vec![Vec3::zeros(); n] };
         let mut inv_u = vec![Vec3::zeros(); n];
         coarse.apply_inverse(u, &mut inv_u);
-        let lag = self.trial_lag.as_ref().unwrap_or(&self.velocity);
+        let lag = Self::lag_of(&self.trial_lag, &self.velocity);
         let mut k_prev = vec![Vec3::zeros(); n];
         scaled_k(term, x, lag, &mut k_prev, 1.0);
         let b_norm = inv_u.iter().zip(&k_prev).map(|(a, b)| (a + b).norm_squared()).sum::<f64>().sqrt();
@@ -367,7 +391,7 @@ impl ViscousCoupling {
         let mut op =
             ViscousOperator { term: self.term.as_ref(), friction: &self.friction, mobility: self.mobility, friction_mobility: self.friction_mobility, x };
         let cg = &mut self.cg;
-        let lag = self.trial_lag.as_ref().unwrap_or(&self.velocity);
+        let lag = Self::lag_of(&self.trial_lag, &self.velocity);
         // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in the residual's storage first); from the initial guess
         // Vⁿ⁻¹ the residual b − (I + A) Vⁿ⁻¹ is exactly U − Vⁿ⁻¹.
         let r = cg.residual_mut();
@@ -476,9 +500,7 @@ impl CoupledMembrane {
         }
         if let (Some(v), Some(vc)) = (s.viscous_velocity, self.viscous.as_mut()) {
             vc.velocity = v;
-            vc.trial_lag = None;
-            vc.trial = None;
-            vc.anderson.reset();
+            vc.end_iteration();
             vc.max_iterations = s.max_viscous_iterations;
         }
         self.solver.state = s.state;
@@ -695,7 +717,7 @@ impl CoupledMembrane {
             // With thermal noise on (term.kbt > 0), the random force of this step: a pure
             // function of (seed, step, edge), so a run is bit-reproducible for its seed.
             let model = &self.solver.model;
-            term.add_forces(&x, vc.trial_lag.as_ref().unwrap_or(&vc.velocity), &mut f, model.seed, step, model.dt);
+            term.add_forces(&x, ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity), &mut f, model.seed, step, model.dt);
         }
         if let Some(cy) = &self.cytosol {
             f.iter_mut().zip(cy.reaction()).for_each(|(f, r)| *f += r);
@@ -724,20 +746,13 @@ impl CoupledMembrane {
             None => u,
             Some(vc) => {
                 let x = &self.solver.state.x[..nv];
-                if let Some(cy) = &self.cytosol {
-                    vc.friction = cy.friction_blocks(x);
-                }
                 // The step's iteration (if any) ends here, accepted or refused.
                 let cached = vc.trial.take().filter(|(trial_u, _)| *trial_u == u).map(|(_, v)| v);
                 let moved = match cached {
                     Some(v) => Ok(v),
-                    None => vc.solve(x, &u, step).map(|mut moved| {
-                        remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut moved);
-                        moved
-                    }),
+                    None => vc.relax(x, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref()),
                 };
-                vc.trial_lag = None;
-                vc.anderson.reset();
+                vc.end_iteration();
                 moved?
             }
         };
@@ -791,12 +806,8 @@ impl CoupledMembrane {
         let Some(vc) = self.viscous.as_mut().filter(|vc| vc.term.is_some()) else { return Ok(0.0) };
         let u: Vec<Vec3> = velocities_m_s.iter().map(|u| Vec3::from(*u) * to_model).collect();
         let x = &self.solver.state.x[..nv];
-        if let Some(cy) = &self.cytosol {
-            vc.friction = cy.friction_blocks(x);
-        }
-        let mut next = vc.solve(x, &u, step)?;
-        remove_volume_flux(x, &self.solver.model.mesh.triangles, &u, &mut next);
-        let lag = vc.trial_lag.as_ref().unwrap_or(&vc.velocity);
+        let next = vc.relax(x, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref())?;
+        let lag = ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity);
         let change = next.iter().zip(lag).map(|(a, b)| (a - b).norm_squared()).sum::<f64>().sqrt();
         let size = next.iter().map(|a| a.norm_squared()).sum::<f64>().sqrt();
         vc.trial = Some((u, next));
@@ -831,13 +842,21 @@ impl CoupledMembrane {
         }
     }
 
+    /// Abandons the step's iteration (a failed exchange or trial): the next force and solve
+    /// take Vⁿ⁻¹, the last good state's, again. [`Self::advance`] ends it itself.
+    pub fn abandon_iteration(&mut self) {
+        if let Some(vc) = self.viscous.as_mut() {
+            vc.end_iteration();
+        }
+    }
+
     /// Makes the last [`Self::viscous_trial`]'s V^{j+1} the lag of this step's next force
     /// ([`Self::forces_n`]) and local solve. False (nothing changed) without a trial.
     pub fn retry_viscous_trial(&mut self) -> bool {
         let Some(vc) = self.viscous.as_mut() else { return false };
         match vc.trial.take() {
             Some((_, next)) => {
-                let lag = vc.trial_lag.as_ref().unwrap_or(&vc.velocity);
+                let lag = ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity);
                 vc.trial_lag = Some(vc.anderson.next(lag, &next));
                 true
             }

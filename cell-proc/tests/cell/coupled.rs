@@ -259,9 +259,9 @@ fn the_membrane_random_force_has_the_fluctuation_dissipation_variance_and_is_rep
 /// The iterated exchanges of the implicit membrane viscosity (`coupling.viscous_exchanges`)
 /// against a point "plasma" U = μ F of a known mobility μ: the Anderson-accelerated
 /// iteration of [`CoupledMembrane::viscous_trial`] reaches the implicit step's fixed point
-/// V = μ (F_el − K V), checked by the force of the accepted V itself, for μ below the local
-/// mobility m, above it, and 20 m (where the split's plain iteration, error factor
-/// −(μ − m)k/(1 + mk) per mode, diverges).
+/// V = μ (F_el − K V) to 1e-6, checked by the force of the accepted V itself, for μ below
+/// the local mobility m, above it, and 20 m (where the plain iteration's error factor per
+/// mode of K, −(μ − m)k/(1 + mk), exceeds 1 in size for m k > 1/18: it would diverge).
 #[test]
 fn iterated_exchanges_reach_the_implicit_fixed_point_of_a_known_mobility() {
     for factor in [0.5, 3.0, 20.0] {
@@ -297,7 +297,5 @@ fn iterated_exchanges_reach_the_implicit_fixed_point_of_a_known_mobility() {
         let diff: Vec<[f64; 3]> = again.iter().zip(&v).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
         let off = norm(&diff) / norm(&v);
         assert!(off < 1e-6, "mu = {factor} m: V differs from mu F(V) by {off:e}");
-        let taken = m.exchange_stats();
-        assert_eq!(taken.steps, 0, "counting is the coupled loop's, after an accepted step");
     }
 }

@@ -340,7 +340,8 @@ fn a_stretching_test_with_cytosol_and_noise_killed_and_resumed_gives_the_same_by
 /// branched with a gentler inflow (0.02 m/s), the cell's goes on past that step (measured:
 /// 52 more steps before its stretched edge reaches l_max again). The cell side's stop: an abrupt 0.1 m/s with
 /// l_max = 1.3 l0 (an edge at l_max after 54 steps); the fluid side's: an abrupt 0.5 m/s
-/// ramped over 0.05 ms (the CFL check after 16 steps).
+/// ramped over 0.05 ms (the CFL check after 16 steps); the cell side's stop again with
+/// iterated exchanges (`coupling.viscous_exchanges = 3`).
 #[test]
 fn both_sides_last_good_states_are_of_one_step_and_continue_the_run() {
     // The step rule's flow limit is lifted (`strain_per_step = 1`): the membrane's estimate
@@ -348,7 +349,12 @@ fn both_sides_last_good_states_are_of_one_step_and_continue_the_run() {
     let cell_stop =
         ["fluid.inflow.velocity=0.1 m/s", "fluid.inflow.ramp_time=0 ms", "cell.max_extension_ratio=1.3", "fluid.duration=0.5 ms", "coupling.strain_per_step=1"];
     let fluid_stop = ["fluid.inflow.velocity=0.5 m/s", "fluid.inflow.ramp_time=0.05 ms", "fluid.duration=0.2 ms", "coupling.strain_per_step=1"];
-    for (case, overrides, first) in [("cell", &cell_stop[..], "cell-proc:"), ("fluid", &fluid_stop[..], "fluid-proc:")] {
+    // The cell's stop with iterated exchanges: the plasma's unreported step is taken back
+    // and its last good state has no row of it.
+    let iterated: Vec<&str> = cell_stop.iter().copied().chain(["coupling.viscous_exchanges=3"]).collect();
+    for (case, overrides, first) in
+        [("cell", &cell_stop[..], "cell-proc:"), ("fluid", &fluid_stop[..], "fluid-proc:"), ("cell-iterated", &iterated[..], "cell-proc:")]
+    {
         let out = out_dir(&format!("ckpt-last-good-{case}"));
         let r = run_args(&out, overrides, &[]).output().unwrap();
         assert_eq!(r.status.code(), Some(3), "{case}: {}", String::from_utf8_lossy(&r.stderr));
