@@ -700,7 +700,7 @@ fn compare_section(md: &mut String, runs: &[PathBuf], by_paper: &BTreeMap<String
     let mut written = Vec::new();
     let _ = writeln!(md, "## Compared runs\n");
     let _ = writeln!(md, "Runs of a study's case with another setting (`--compare`), each beside the study's run of that case.\n");
-    let _ = writeln!(md, "| run | case | η_m (Pa s m) | noise | exchanges per step (max) | status, steps, wall | Δx_c(T), Δx_c(2T) (L_s) | largest lateral offset (µm) | classes (share of the rows) |");
+    let _ = writeln!(md, "| run | case | η_m (Pa s m) | noise | exchanges per step (the most; the local mobility's factor) | status, steps, wall | Δx_c(T), Δx_c(2T) (L_s) | largest lateral offset (µm) | classes (share of the rows) |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut pairs = Vec::new();
     for dir in runs {
@@ -756,10 +756,11 @@ fn compare_row(name: &str, case: &str, c: &CaseRun) -> Result<String, String> {
         std::fs::read_to_string(c.dir.join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(serde_json::Value::Null);
     let taken = &summary["results"]["cell-proc"]["viscous_exchanges"];
     let max = cp.and_then(|cp| cp.viscous_exchanges).unwrap_or(1);
+    let factor = cp.and_then(|cp| cp.viscous_mobility_factor).map_or(String::new(), |f| format!(", m × {f}"));
     let exchanges = match (taken["taken"]["exchanges"].as_f64(), taken["taken"]["steps"].as_f64()) {
-        _ if max <= 1 => "1 (the split)".to_string(),
-        (Some(x), Some(s)) if s > 0.0 => format!("{:.2} ({max})", x / s),
-        _ => format!("— ({max})"),
+        _ if max <= 1 => format!("1 (the split{factor})"),
+        (Some(x), Some(s)) if s > 0.0 => format!("{:.2} ({max}{factor})", x / s),
+        _ => format!("— ({max}{factor})"),
     };
     let p = c.propulsion.as_ref();
     let dx = |at: &str| p.and_then(|p| p.at.get(at)).map(|a| a.displacement_ls[0]);
