@@ -393,7 +393,10 @@ pub fn serve(
     }
     let (mut next_positions, mut next_forces) = (positions.clone(), forces.clone());
     let mut k = steps.start;
-    link.receive(k, time(k), None, &mut positions, &mut forces)?;
+    let (_, first_attempt) = link.receive(k, time(k), None, &mut positions, &mut forces)?;
+    if first_attempt != 0 {
+        return Err(CoupledError::Setup(format!("step {k}: attempt {first_attempt} came first, expected attempt 0")));
+    }
     let mut attempt = 0;
     loop {
         if attempt > 0 {
