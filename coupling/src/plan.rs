@@ -201,6 +201,9 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
         let tolerance = cp.viscous_exchange_tolerance.unwrap_or(VISCOUS_EXCHANGE_TOLERANCE);
         membrane.set_viscous_exchanges(cell_proc::coupled::ViscousExchanges { max, tolerance });
     }
+    if let Some(scheme) = cp.marker_scheme {
+        membrane.set_marker_scheme(scheme).map_err(|message| PlanError::Key { key: "coupling.marker_scheme", message })?;
+    }
     // Validation refuses "membrane" noise without the membrane viscosity it pairs with.
     if cp.thermal_noise.in_membrane() {
         membrane.enable_thermal_noise();

@@ -300,7 +300,7 @@ pub fn run_cell_side(
     let iteration = membrane.viscous_exchanges();
     for k in steps.clone() {
         let t = k as f64 * dt;
-        let positions = membrane.positions_m();
+        let positions = membrane.exchange_positions_m();
         let mut exchange = Duration::ZERO;
         let exchanged = exchange_step(link, membrane, (k, t, dt), iteration, &positions, &mut velocities, &mut exchange);
         if exchanged.is_err() {

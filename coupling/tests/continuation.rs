@@ -109,6 +109,20 @@ fn a_coupled_run_with_iterated_exchanges_and_both_noises_continued_from_its_stat
     assert_ne!(split.0, straight.0, "the exchanges must change the membrane's course");
 }
 
+/// The BDF2 markers (`coupling.marker_scheme = "bdf2"`) carry Xⁿ⁻¹ in the membrane's state,
+/// so a continued run ends bit-identical too (a state without Xⁿ⁻¹ would restart with an
+/// Euler step and differ); the scheme changes the run.
+#[test]
+fn a_coupled_run_with_the_bdf2_markers_continued_from_its_state_is_bit_identical() {
+    let overrides = ["fluid.duration=0.06 ms", "coupling.marker_scheme=bdf2", "coupling.thermal_noise=both"];
+    let (straight, continued, at_split) = straight_and_continued(&overrides);
+    assert_ne!(straight, at_split, "the second half must change the state");
+    assert!(straight.0 == continued.0, "membrane state differs");
+    assert!(straight.1 == continued.1, "fluid state differs");
+    let (euler, _, _) = straight_and_continued(&[overrides[0], overrides[2]]);
+    assert_ne!(euler.0, straight.0, "the BDF2 markers must change the membrane's course");
+}
+
 #[test]
 fn a_state_of_another_scene_is_refused_naming_what_differs() {
     let path = scene_path();

@@ -141,6 +141,7 @@ pub fn run_cell_participant(
         "markers": membrane.marker_count(),
         "membrane_viscosity": membrane.has_membrane_viscosity(),
         "thermal_noise": membrane.has_thermal_noise(),
+        "marker_scheme": membrane.marker_scheme(),
         "network_moduli": membrane.solver().model.network_moduli_si(),
         "volume_corrected": { "total_rel": membrane.volume_corrected().0, "max_per_step_rel": membrane.volume_corrected().1 },
         "membrane_viscosity_stiffness": membrane.viscous_stiffness(),

@@ -258,6 +258,11 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
     );
     let _ = writeln!(s, "  membrane spacing / grid spacing = {} (NUMERICS 2: between 0.5 and 1)", sig(est.mean_edge_m / h_min));
     let _ = writeln!(s, "  membrane viscosity: {}; thermal noise \"{}\"", membrane_viscosity_scheme(&membrane), cp.thermal_noise.as_str());
+    let markers = match membrane.marker_scheme() {
+        cell_proc::coupled::MarkerScheme::Euler => "Euler, X + dt U (first order)",
+        cell_proc::coupled::MarkerScheme::Bdf2 => "BDF2 with the plasma's, force at 2X - X_prev (coupling.marker_scheme)",
+    };
+    let _ = writeln!(s, "  markers: {markers}");
     if let Some(cy) = membrane.cytosol() {
         let u = membrane.solver().model.units;
         let t = coupling::plan::cytosol_relaxation_time_s(cp);

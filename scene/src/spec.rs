@@ -443,6 +443,19 @@ pub enum VolumeCorrection {
     None,
 }
 
+/// How a coupled step moves the markers (`coupling.marker_scheme`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MarkerScheme {
+    /// Xⁿ⁺¹ = Xⁿ + Δt U, with the force and the plasma's kernels at Xⁿ: first order.
+    #[default]
+    Euler,
+    /// The plasma's BDF2 for the markers too: the force, spreading and interpolation at the
+    /// extrapolated 2Xⁿ − Xⁿ⁻¹, then Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) U: second order with
+    /// `fluid.scheme = "bdf2"` (docs/coupling.md, "Second-order markers").
+    Bdf2,
+}
+
 /// `[coupling]`: a coupled run of the cell in the plasma. The coupled step is the smallest
 /// of `fluid.time_step`, `safety` × the membrane's explicit-coupling estimate (NUMERICS §3)
 /// and `strain_per_step` over the drive's peak shear rate; the run lasts `fluid.duration`.
@@ -502,6 +515,10 @@ pub struct CouplingSpec {
     /// default 1e-4.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscous_exchange_tolerance: Option<f64>,
+    /// `"euler"` (default) or `"bdf2"` ([`MarkerScheme`]); `"bdf2"` needs `fluid.scheme =
+    /// "bdf2"` and no enabled `[cell.cytosol]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub marker_scheme: Option<MarkerScheme>,
     /// Viscous relaxation time t_ν = ρ_eff R_v²/μ_c of the DPD cytosol (`[cell.cytosol]`)
     /// in a coupled run, which sets its particle mass (the physical cytosol's is ≈ 1 µs,
     /// unaffordable; docs/coupling.md); default 0.2 ms. Only with an enabled cytosol.

@@ -321,6 +321,14 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
             return Err(SceneError::invalid(path, "coupling.viscous_exchanges", n, accepted));
         }
     }
+    if cp.marker_scheme == Some(crate::MarkerScheme::Bdf2) {
+        let cytosol = cell.cytosol.as_ref().is_some_and(|cy| cy.enabled);
+        if fluid.scheme != crate::FluidScheme::Bdf2 || cytosol {
+            let accepted =
+                "\"euler\", or \"bdf2\" with fluid.scheme = \"bdf2\" and no enabled [cell.cytosol] (the cytosol's bounce-back moves with the Euler step)";
+            return Err(SceneError::invalid(path, "coupling.marker_scheme", "bdf2", accepted));
+        }
+    }
     if let Some(tol) = cp.viscous_exchange_tolerance {
         c.range("coupling.viscous_exchange_tolerance", tol, 1e-12, 0.1, "a relative change in [1e-12, 0.1]")?;
     }

@@ -277,3 +277,20 @@ fn viscous_exchanges_are_an_integer_from_1_to_100_with_the_membrane_viscosity_al
         assert!(e.contains("bad.toml") && e.contains("coupling.viscous_exchange_tolerance") && e.contains("[1e-12, 0.1]"), "{bad}: {e}");
     }
 }
+
+/// `coupling.marker_scheme` is "euler" or "bdf2"; "bdf2" needs the plasma's BDF2 and no DPD
+/// cytosol. Each refusal names the key, the value and what is accepted.
+#[test]
+fn the_marker_scheme_is_euler_or_bdf2_with_the_plasmas_bdf2_and_no_cytosol() {
+    let dir = Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR when it runs tests and benches")).join("../configs");
+    let coupled = std::fs::read_to_string(dir.join("coupled/rbc-periodic-channel1-U3.toml")).unwrap();
+    for ok in ["coupling.marker_scheme=\"euler\"", "coupling.marker_scheme=\"bdf2\""] {
+        assert!(scene::parse_scene(&coupled, Path::new("ok.toml"), &[ok.to_string()]).is_ok(), "{ok}");
+    }
+    for bad in [vec!["coupling.marker_scheme=bdf2", "fluid.scheme=backward-euler"], vec!["coupling.marker_scheme=bdf2", "cell.cytosol.enabled=true"]] {
+        let e = error_of(&coupled, &bad);
+        assert!(e.contains("bad.toml") && e.contains("coupling.marker_scheme") && e.contains("fluid.scheme = \"bdf2\""), "{bad:?}: {e}");
+    }
+    let e = error_of(&coupled, &["coupling.marker_scheme=rk4"]);
+    assert!(e.contains("coupling.marker_scheme") && e.contains("euler") && e.contains("bdf2"), "{e}");
+}

@@ -87,6 +87,7 @@ use crate::forces::viscosity::MembraneViscosity;
 use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
 use crate::solver::{CellSolver, CellState, Counters, Instability};
+pub use scene::MarkerScheme;
 
 pub mod coarse_mobility;
 pub mod cytosol;
@@ -111,6 +112,8 @@ pub struct MembraneSnapshot {
     /// What the iterated exchanges took (a checkpoint of an older code is refused by its
     /// code identity, not read with this field missing).
     exchange_stats: ExchangeStats,
+    /// Xⁿ⁻¹ of the BDF2 markers ([`CoupledMembrane::set_marker_scheme`]).
+    previous_x: Option<Vec<Vec3>>,
 }
 
 impl MembraneSnapshot {
@@ -174,6 +177,25 @@ pub struct CoupledMembrane {
     exchanges: ViscousExchanges,
     /// What those exchanges took so far.
     exchange_stats: ExchangeStats,
+    /// The conservative forces at the last positions [`Self::forces_n`] saw: an iterated
+    /// step's exchanges change only the viscous lag, so they reuse them.
+    conservative: Option<ConservativeForces>,
+    /// How a step moves the markers ([`Self::set_marker_scheme`]).
+    marker_scheme: MarkerScheme,
+    /// Xⁿ⁻¹ (model units) once a BDF2 step has been taken from Xⁿ⁻¹; `None` before the
+    /// first step, after [`Self::set_positions_m`] and with the Euler markers.
+    previous_x: Option<Vec<Vec3>>,
+}
+
+/// The conservative membrane forces (model units) and energy (J) at one state, the key:
+/// the step, the model's Δt and the positions, compared exactly (a cache hit returns
+/// what a recomputation would, bit for bit).
+struct ConservativeForces {
+    step: u64,
+    dt: f64,
+    x: Vec<Vec3>,
+    f: Vec<Vec3>,
+    energy_j: f64,
 }
 
 /// The implicit membrane viscosity through the plasma (module docs, "Implicit through the
@@ -447,6 +469,9 @@ impl CoupledMembrane {
             volume_corrected: (0.0, 0.0),
             exchanges: ViscousExchanges::default(),
             exchange_stats: ExchangeStats::default(),
+            conservative: None,
+            marker_scheme: MarkerScheme::Euler,
+            previous_x: None,
         })
     }
 
@@ -466,6 +491,7 @@ impl CoupledMembrane {
             volume_corrected: self.volume_corrected,
             cytosol: self.cytosol.as_ref().map(|c| c.snapshot()),
             exchange_stats: self.exchange_stats,
+            previous_x: self.previous_x.clone(),
         }
     }
 
@@ -490,6 +516,16 @@ impl CoupledMembrane {
         if s.cytosol.is_some() != self.cytosol.is_some() {
             return Err(format!("the checkpoint {} cytosol, the scene {}", has(s.cytosol.is_some()), has(self.cytosol.is_some())));
         }
+        if s.previous_x.is_some() && self.marker_scheme != MarkerScheme::Bdf2 {
+            return Err("the checkpoint has BDF2 markers, the scene coupling.marker_scheme = \"euler\"".into());
+        }
+        if s.previous_x.as_ref().is_some_and(|p| p.len() != self.marker_count()) {
+            return Err(format!(
+                "the checkpoint's previous positions have {} entries, the scene {} markers",
+                s.previous_x.as_ref().map_or(0, Vec::len),
+                self.marker_count()
+            ));
+        }
         if let (Some(v), Some(_)) = (&s.viscous_velocity, &self.viscous) {
             if v.len() != self.marker_count() {
                 return Err(format!("the checkpoint's viscous velocity has {} entries, the scene {} markers", v.len(), self.marker_count()));
@@ -507,6 +543,7 @@ impl CoupledMembrane {
         self.solver.counters = s.counters;
         self.volume_corrected = s.volume_corrected;
         self.exchange_stats = s.exchange_stats;
+        self.previous_x = s.previous_x;
         Ok(())
     }
 
@@ -702,28 +739,77 @@ impl CoupledMembrane {
         for (x, p) in self.solver.state.x.iter_mut().zip(positions) {
             *x = (Vec3::from(*p) - self.origin_m) / l;
         }
+        self.previous_x = None;
     }
 
-    /// The membrane force on every marker at the current positions (N): the conservative
+    /// Makes every step move the markers with `scheme` (default [`MarkerScheme::Euler`]).
+    /// BDF2 is refused with a cytosol: its bounce-back follows the Euler step's motion.
+    pub fn set_marker_scheme(&mut self, scheme: MarkerScheme) -> Result<(), String> {
+        if scheme == MarkerScheme::Bdf2 && self.cytosol.is_some() {
+            return Err("the BDF2 markers are not available with a DPD cytosol (its bounce-back follows the Euler step)".into());
+        }
+        self.marker_scheme = scheme;
+        if scheme == MarkerScheme::Euler {
+            self.previous_x = None;
+        }
+        Ok(())
+    }
+
+    /// How a step moves the markers.
+    pub fn marker_scheme(&self) -> MarkerScheme {
+        self.marker_scheme
+    }
+
+    /// Where this step's force is evaluated and the plasma spreads it and interpolates
+    /// (model units): Xⁿ, or with the BDF2 markers the extrapolation 2Xⁿ − Xⁿ⁻¹ to tⁿ⁺¹,
+    /// where the plasma's BDF2 takes its force (Xⁿ on the first step, which is backward
+    /// Euler on both sides).
+    fn exchange_x(&self) -> Vec<Vec3> {
+        let x = &self.solver.state.x[..self.marker_count()];
+        match &self.previous_x {
+            Some(prev) => x.iter().zip(prev).map(|(x, p)| 2.0 * x - p).collect(),
+            None => x.to_vec(),
+        }
+    }
+
+    /// The positions (m) this step sends to the plasma with its force ([`Self::exchange_x`]):
+    /// [`Self::positions_m`] with the Euler markers.
+    pub fn exchange_positions_m(&self) -> Vec<[f64; 3]> {
+        let l = self.solver.model.units.length_m;
+        self.exchange_x().iter().map(|x| (x * l + self.origin_m).into()).collect()
+    }
+
+    /// The membrane force on every marker at this step's exchange positions (N; the current
+    /// positions with the Euler markers, [`Self::exchange_positions_m`]): the conservative
     /// terms, plus the viscous force of the last velocities when enabled and the cytosol's
     /// reaction over the last step when it has one; and the membrane energy (J).
     pub fn forces_n(&mut self) -> (Vec<[f64; 3]>, f64) {
         let nv = self.marker_count();
-        let x = self.solver.state.x[..nv].to_vec();
         let step = self.solver.state.step;
-        // Zero velocities: the conservative terms only; the viscous force is added from Vⁿ⁻¹.
-        let mut f = self.solver.forces(&x, &vec![Vec3::zeros(); nv], step);
+        let units = self.solver.model.units;
+        let dt = self.solver.model.dt;
+        let x = self.exchange_x();
+        let cached = self.conservative.take().filter(|c| c.step == step && c.dt == dt && c.x == x);
+        let conservative = match cached {
+            Some(c) => c,
+            None => {
+                // Zero velocities: the conservative terms only; the viscous force is added below.
+                let f = self.solver.forces(&x, &vec![Vec3::zeros(); nv], step);
+                let energy_j = self.solver.energies.membrane.iter().map(|(_, e)| e).sum::<f64>() * units.energy_j;
+                ConservativeForces { step, dt, x, f, energy_j }
+            }
+        };
+        let (x, mut f, energy) = (&conservative.x, conservative.f.clone(), conservative.energy_j);
         if let Some((vc, term)) = self.viscous.as_ref().and_then(|vc| vc.term.as_ref().map(|t| (vc, t))) {
             // With thermal noise on (term.kbt > 0), the random force of this step: a pure
             // function of (seed, step, edge), so a run is bit-reproducible for its seed.
             let model = &self.solver.model;
-            term.add_forces(&x, ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity), &mut f, model.seed, step, model.dt);
+            term.add_forces(x, ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity), &mut f, model.seed, step, model.dt);
         }
         if let Some(cy) = &self.cytosol {
             f.iter_mut().zip(cy.reaction()).for_each(|(f, r)| *f += r);
         }
-        let units = self.solver.model.units;
-        let energy = self.solver.energies.membrane.iter().map(|(_, e)| e).sum::<f64>() * units.energy_j;
+        self.conservative = Some(conservative);
         (f.iter().map(|f| (f * units.force_n).into()).collect(), energy)
     }
 
@@ -742,15 +828,15 @@ impl CoupledMembrane {
         let saved = self.solver.state.clone();
         let u: Vec<Vec3> = velocities_m_s.iter().map(|u| Vec3::from(*u) * to_model).collect();
         let step = self.solver.state.step;
+        let x_exchange = self.exchange_x();
         let moved = match self.viscous.as_mut() {
             None => u,
             Some(vc) => {
-                let x = &self.solver.state.x[..nv];
                 // The step's iteration (if any) ends here, accepted or refused.
                 let cached = vc.trial.take().filter(|(trial_u, _)| *trial_u == u).map(|(_, v)| v);
                 let moved = match cached {
                     Some(v) => Ok(v),
-                    None => vc.relax(x, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref()),
+                    None => vc.relax(&x_exchange, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref()),
                 };
                 vc.end_iteration();
                 moved?
@@ -763,9 +849,25 @@ impl CoupledMembrane {
                 return Err(e);
             }
         }
-        for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
-            *v = *m;
-            *x += *v * dt;
+        let saved_previous = self.previous_x.clone();
+        let now = (self.marker_scheme == MarkerScheme::Bdf2).then(|| self.solver.state.x[..nv].to_vec());
+        match (&self.previous_x, &now) {
+            // BDF2: Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) V.
+            (Some(prev), Some(_)) => {
+                for (((x, v), m), p) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved).zip(prev) {
+                    *v = *m;
+                    *x = (4.0 * *x - p) / 3.0 + *v * (2.0 * dt / 3.0);
+                }
+            }
+            _ => {
+                for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
+                    *v = *m;
+                    *x += *v * dt;
+                }
+            }
+        }
+        if now.is_some() {
+            self.previous_x = now;
         }
         self.solver.state.step += 1;
         self.solver.state.time += dt;
@@ -783,6 +885,7 @@ impl CoupledMembrane {
         if let Err(e) = checked {
             self.solver.state = saved;
             self.cytosol = saved_cytosol;
+            self.previous_x = saved_previous;
             return Err(e);
         }
         if let Some(vc) = self.viscous.as_mut() {
@@ -800,13 +903,12 @@ impl CoupledMembrane {
     /// [`Self::retry_viscous_trial`] makes V^{j+1} the lag of the step's next force and
     /// exchange, or [`Self::advance`] with the same U moves with V^{j+1} (not solved again).
     pub fn viscous_trial(&mut self, velocities_m_s: &[[f64; 3]]) -> Result<f64, Instability> {
-        let nv = self.marker_count();
         let to_model = self.solver.model.units.time_s / self.solver.model.units.length_m;
         let step = self.solver.state.step;
+        let x = self.exchange_x();
         let Some(vc) = self.viscous.as_mut().filter(|vc| vc.term.is_some()) else { return Ok(0.0) };
         let u: Vec<Vec3> = velocities_m_s.iter().map(|u| Vec3::from(*u) * to_model).collect();
-        let x = &self.solver.state.x[..nv];
-        let next = vc.relax(x, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref())?;
+        let next = vc.relax(&x, &self.solver.model.mesh.triangles, &u, step, self.cytosol.as_ref())?;
         let lag = ViscousCoupling::lag_of(&vc.trial_lag, &vc.velocity);
         let change = next.iter().zip(lag).map(|(a, b)| (a - b).norm_squared()).sum::<f64>().sqrt();
         let size = next.iter().map(|a| a.norm_squared()).sum::<f64>().sqrt();
