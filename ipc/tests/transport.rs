@@ -421,3 +421,41 @@ fn step_and_time_mismatches_are_named() {
     let e = fluid.join().unwrap();
     assert!(e.contains("time mismatch from the cell side at step 0: expected t = 0e0 s, received t = 5e-7 s"), "{e}");
 }
+
+/// `receive_one_of` (the fluid side of iterated steps) takes a sample of any expected
+/// (step, time) pair and says in its header which came: a further attempt of the step or the
+/// next step; a sample of another step is a mismatch naming the first expected step.
+#[test]
+fn receive_one_of_takes_any_expected_step_and_names_the_first_on_a_mismatch() {
+    let id = run_id("oneof");
+    let fid = id.clone();
+    let (tx, rx) = mpsc::channel::<()>();
+    let fluid = std::thread::spawn(move || {
+        let mut ep = Endpoint::<local::Service>::open(&fid, Participant::Fluid, quick_options()).unwrap();
+        ep.handshake(&Hello::new(Participant::Fluid, 2, 0, 1e-6), &[]).unwrap();
+        let wait = Duration::from_secs(5);
+        let mut came = Vec::new();
+        let first = ep.receive(0, 0.0, wait).unwrap();
+        came.push((first.header().step, first.header().attempt));
+        drop(first);
+        tx.send(()).unwrap();
+        for _ in 0..2 {
+            let got = ep.receive_one_of(&[(1, 1e-6), (0, 0.0)], wait).unwrap();
+            came.push((got.header().step, got.header().attempt));
+            drop(got);
+            tx.send(()).unwrap();
+        }
+        let e = ep.receive_one_of(&[(4, 4e-6), (3, 3e-6)], wait).err().unwrap().to_string();
+        (came, e)
+    });
+    let mut ep = Endpoint::<local::Service>::open(&id, Participant::Cell, quick_options()).unwrap();
+    ep.handshake(&Hello::new(Participant::Cell, 2, 0, 1e-6), &[]).unwrap();
+    for (step, attempt) in [(0, 0), (0, 1), (1, 0)] {
+        ep.send_attempt(step, attempt, step as f64 * 1e-6, &[0.0; 12]).unwrap();
+        rx.recv().unwrap();
+    }
+    ep.send_attempt(2, 0, 2e-6, &[0.0; 12]).unwrap();
+    let (came, e) = fluid.join().unwrap();
+    assert_eq!(came, vec![(0, 0), (0, 1), (1, 0)], "each sample's header names its step and attempt");
+    assert!(e.contains("expected step 4, received step 2"), "{e}");
+}
