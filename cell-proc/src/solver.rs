@@ -274,6 +274,34 @@ impl CellSolver {
         Ok(())
     }
 
+    /// The geometric checks of [`Self::check`] (finite, edge extension, fold) on membrane
+    /// positions `xm` other than the state's, e.g. an extrapolation; counters unchanged.
+    pub fn check_positions(&self, xm: &[Vec3]) -> Result<(), Instability> {
+        let step = self.state.step;
+        first_non_finite("position", xm, step)?;
+        let (ratio, edge) = self.springs.max_extension(xm);
+        if ratio >= MAX_EXTENSION_LIMIT {
+            let [i, j] = self.model.mesh.edges[edge];
+            return Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step });
+        }
+        self.first_fold(xm, step)
+    }
+
+    /// The first hinge folded beyond [`FOLD_LIMIT_DEG`] in `xm`.
+    fn first_fold(&self, xm: &[Vec3], step: u64) -> Result<(), Instability> {
+        let cos_limit = (180.0 - FOLD_LIMIT_DEG).to_radians().cos();
+        for (k, d) in self.model.mesh.dihedrals.iter().enumerate() {
+            let n1 = (xm[d[1]] - xm[d[0]]).cross(&(xm[d[2]] - xm[d[0]]));
+            let n2 = (xm[d[2]] - xm[d[3]]).cross(&(xm[d[1]] - xm[d[3]]));
+            let c = n1.dot(&n2) / (n1.norm() * n2.norm());
+            if c < -cos_limit {
+                let angle_deg = c.clamp(-1.0, 1.0).acos().to_degrees();
+                return Err(Instability::InvertedTriangle { dihedral: k, vertices: *d, angle_deg, step });
+            }
+        }
+        Ok(())
+    }
+
     /// Runs every check on the current state; the first failure is returned.
     pub fn check(&mut self) -> Result<(), Instability> {
         let step = self.state.step;
@@ -289,16 +317,7 @@ impl CellSolver {
             let [i, j] = self.model.mesh.edges[edge];
             return Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step });
         }
-        let cos_limit = (180.0 - FOLD_LIMIT_DEG).to_radians().cos();
-        for (k, d) in self.model.mesh.dihedrals.iter().enumerate() {
-            let n1 = (xm[d[1]] - xm[d[0]]).cross(&(xm[d[2]] - xm[d[0]]));
-            let n2 = (xm[d[2]] - xm[d[3]]).cross(&(xm[d[1]] - xm[d[3]]));
-            let c = n1.dot(&n2) / (n1.norm() * n2.norm());
-            if c < -cos_limit {
-                let angle_deg = c.clamp(-1.0, 1.0).acos().to_degrees();
-                return Err(Instability::InvertedTriangle { dihedral: k, vertices: *d, angle_deg, step });
-            }
-        }
+        self.first_fold(xm, step)?;
         let (a, v) = area_and_volume(xm, &self.model.mesh.triangles);
         let mb = &self.model.membrane;
         let drift = (v - mb.v0).abs() / mb.v0;

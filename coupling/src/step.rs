@@ -14,6 +14,11 @@
 //!    viscosity and the cytosol's friction (semi-implicit), sub-step the cytosol, then
 //!    X_{k+1} = X_k + Δt V with the cell solver's checks
 //!    ([`CoupledMembrane::advance`]).
+//!
+//! With the BDF2 markers (`coupling.marker_scheme = "bdf2"`) X_k of steps 1–2 is the
+//! extrapolation 2X_k − X_{k−1} ([`CoupledMembrane::exchange_positions_m`]) and step 3 moves
+//! X_{k+1} = (4X_k − X_{k−1})/3 + (2Δt/3) V; with iterated exchanges steps 1–3 repeat
+//! within a step ([`run_cell_side`]).
 
 use std::time::{Duration, Instant};
 

@@ -67,7 +67,7 @@ fn the_bdf2_markers_cut_the_euler_markers_first_order_error() {
 /// e.g. `MARKER_SET='coupling.interior_viscosity=6 mPa s' cargo test --release -p coupling
 /// --test marker_order -- --ignored --nocapture`.
 #[test]
-#[ignore = "a lab tool (≈ 25 s a variant): MARKER_SET chooses the variant"]
+#[ignore = "a lab tool (≈ 12 s a variant): MARKER_SET chooses the variant"]
 fn both_schemes_with_the_overrides_of_marker_set() {
     let set = std::env::var("MARKER_SET").unwrap_or_default();
     let base: Vec<&str> = set.split(';').filter(|s| !s.is_empty()).collect();

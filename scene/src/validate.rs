@@ -323,10 +323,14 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     }
     if cp.marker_scheme == Some(crate::MarkerScheme::Bdf2) {
         let cytosol = cell.cytosol.as_ref().is_some_and(|cy| cy.enabled);
-        if fluid.scheme != crate::FluidScheme::Bdf2 || cytosol {
-            let accepted =
-                "\"euler\", or \"bdf2\" with fluid.scheme = \"bdf2\" and no enabled [cell.cytosol] (the cytosol's bounce-back moves with the Euler step)";
-            return Err(SceneError::invalid(path, "coupling.marker_scheme", "bdf2", accepted));
+        let conflict = match (fluid.scheme, cytosol) {
+            (crate::FluidScheme::BackwardEuler, _) => Some("this scene's fluid.scheme is \"backward-euler\""),
+            (_, true) => Some("this scene enables [cell.cytosol], whose bounce-back moves with the Euler step"),
+            _ => None,
+        };
+        if let Some(conflict) = conflict {
+            let accepted = format!("\"euler\", or \"bdf2\" with fluid.scheme = \"bdf2\" and no enabled [cell.cytosol]; {conflict}");
+            return Err(SceneError::invalid(path, "coupling.marker_scheme", "\"bdf2\"", &accepted));
         }
     }
     if let Some(tol) = cp.viscous_exchange_tolerance {

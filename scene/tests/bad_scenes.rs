@@ -290,7 +290,9 @@ fn the_marker_scheme_is_euler_or_bdf2_with_the_plasmas_bdf2_and_no_cytosol() {
     for bad in [vec!["coupling.marker_scheme=bdf2", "fluid.scheme=backward-euler"], vec!["coupling.marker_scheme=bdf2", "cell.cytosol.enabled=true"]] {
         let e = error_of(&coupled, &bad);
         assert!(e.contains("bad.toml") && e.contains("coupling.marker_scheme") && e.contains("fluid.scheme = \"bdf2\""), "{bad:?}: {e}");
+        let why = if bad[1].starts_with("fluid") { "fluid.scheme is \"backward-euler\"" } else { "enables [cell.cytosol]" };
+        assert!(e.contains(why), "{bad:?} must say why: {e}");
     }
     let e = error_of(&coupled, &["coupling.marker_scheme=rk4"]);
-    assert!(e.contains("coupling.marker_scheme") && e.contains("euler") && e.contains("bdf2"), "{e}");
+    assert!(e.contains("bad.toml") && e.contains("coupling.marker_scheme") && e.contains("rk4") && e.contains("euler") && e.contains("bdf2"), "{e}");
 }

@@ -112,8 +112,9 @@ pub struct MembraneSnapshot {
     /// What the iterated exchanges took (a checkpoint of an older code is refused by its
     /// code identity, not read with this field missing).
     exchange_stats: ExchangeStats,
-    /// Xⁿ⁻¹ of the BDF2 markers ([`CoupledMembrane::set_marker_scheme`]).
-    previous_x: Option<Vec<Vec3>>,
+    /// Xⁿ⁻¹ of the BDF2 markers and the step it was taken with
+    /// ([`CoupledMembrane::set_marker_scheme`]).
+    previous_x: Option<(Vec<Vec3>, f64)>,
 }
 
 impl MembraneSnapshot {
@@ -182,9 +183,10 @@ pub struct CoupledMembrane {
     conservative: Option<ConservativeForces>,
     /// How a step moves the markers ([`Self::set_marker_scheme`]).
     marker_scheme: MarkerScheme,
-    /// Xⁿ⁻¹ (model units) once a BDF2 step has been taken from Xⁿ⁻¹; `None` before the
-    /// first step, after [`Self::set_positions_m`] and with the Euler markers.
-    previous_x: Option<Vec<Vec3>>,
+    /// Xⁿ⁻¹ (model units) once a BDF2 step has been taken from it, with that step's Δt
+    /// (model units; a step of another Δt is Euler again); `None` before the first step,
+    /// after [`Self::set_positions_m`] and with the Euler markers.
+    previous_x: Option<(Vec<Vec3>, f64)>,
 }
 
 /// The conservative membrane forces (model units) and energy (J) at one state, the key:
@@ -519,10 +521,13 @@ impl CoupledMembrane {
         if s.previous_x.is_some() && self.marker_scheme != MarkerScheme::Bdf2 {
             return Err("the checkpoint has BDF2 markers, the scene coupling.marker_scheme = \"euler\"".into());
         }
-        if s.previous_x.as_ref().is_some_and(|p| p.len() != self.marker_count()) {
+        if s.previous_x.is_none() && s.state.step > 0 && self.marker_scheme == MarkerScheme::Bdf2 {
+            return Err(format!("the checkpoint (step {}) has Euler markers, the scene coupling.marker_scheme = \"bdf2\"", s.state.step));
+        }
+        if s.previous_x.as_ref().is_some_and(|p| p.0.len() != self.marker_count()) {
             return Err(format!(
                 "the checkpoint's previous positions have {} entries, the scene {} markers",
-                s.previous_x.as_ref().map_or(0, Vec::len),
+                s.previous_x.as_ref().map_or(0, |p| p.0.len()),
                 self.marker_count()
             ));
         }
@@ -544,6 +549,7 @@ impl CoupledMembrane {
         self.volume_corrected = s.volume_corrected;
         self.exchange_stats = s.exchange_stats;
         self.previous_x = s.previous_x;
+        self.conservative = None;
         Ok(())
     }
 
@@ -766,10 +772,15 @@ impl CoupledMembrane {
     /// Euler on both sides).
     fn exchange_x(&self) -> Vec<Vec3> {
         let x = &self.solver.state.x[..self.marker_count()];
-        match &self.previous_x {
+        match self.bdf2_previous() {
             Some(prev) => x.iter().zip(prev).map(|(x, p)| 2.0 * x - p).collect(),
             None => x.to_vec(),
         }
+    }
+
+    /// Xⁿ⁻¹ when this step is BDF2: the BDF2 markers after a step of the model's Δt.
+    fn bdf2_previous(&self) -> Option<&[Vec3]> {
+        self.previous_x.as_ref().filter(|(_, dt)| *dt == self.solver.model.dt).map(|(p, _)| p.as_slice())
     }
 
     /// The positions (m) this step sends to the plasma with its force ([`Self::exchange_x`]):
@@ -780,7 +791,8 @@ impl CoupledMembrane {
     }
 
     /// The membrane force on every marker at this step's exchange positions (N; the current
-    /// positions with the Euler markers, [`Self::exchange_positions_m`]): the conservative
+    /// positions with the Euler markers, [`Self::exchange_positions_m`]; the energy and the
+    /// solver's [`Energies`](crate::solver::Energies) are those of the same positions): the conservative
     /// terms, plus the viscous force of the last velocities when enabled and the cytosol's
     /// reaction over the last step when it has one; and the membrane energy (J).
     pub fn forces_n(&mut self) -> (Vec<[f64; 3]>, f64) {
@@ -850,8 +862,11 @@ impl CoupledMembrane {
             }
         }
         let saved_previous = self.previous_x.clone();
-        let now = (self.marker_scheme == MarkerScheme::Bdf2).then(|| self.solver.state.x[..nv].to_vec());
-        match (&self.previous_x, &now) {
+        let now = (self.marker_scheme == MarkerScheme::Bdf2).then(|| (self.solver.state.x[..nv].to_vec(), self.solver.model.dt));
+        // The BDF2 formula needs the last step's Δt to be this one's (else Euler again), as
+        // the exchange positions did.
+        let previous = self.bdf2_previous().filter(|_| dt == self.solver.model.dt).map(<[Vec3]>::to_vec);
+        match (&previous, &now) {
             // BDF2: Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) V.
             (Some(prev), Some(_)) => {
                 for (((x, v), m), p) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved).zip(prev) {
@@ -877,6 +892,11 @@ impl CoupledMembrane {
             0.0
         };
         let mut checked = self.solver.check();
+        if let (Ok(()), Some((prev, _))) = (&checked, &self.previous_x) {
+            // The next step's force and kernels sit at 2Xⁿ⁺¹ − Xⁿ: checked like Xⁿ⁺¹.
+            let next: Vec<Vec3> = self.solver.state.x[..nv].iter().zip(prev).map(|(x, p)| 2.0 * x - p).collect();
+            checked = self.solver.check_positions(&next);
+        }
         if let (Ok(()), Some(cy)) = (&checked, self.cytosol.as_mut()) {
             if self.solver.state.step.is_multiple_of(CYTOSOL_CHECK_EVERY) {
                 checked = cy.check_contained(&self.solver.state.x[..nv], &self.solver.model.mesh.triangles, self.solver.state.step);

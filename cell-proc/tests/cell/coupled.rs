@@ -299,3 +299,35 @@ fn iterated_exchanges_reach_the_implicit_fixed_point_of_a_known_mobility() {
         assert!(off < 1e-6, "mu = {factor} m: V differs from mu F(V) by {off:e}");
     }
 }
+
+/// With the BDF2 markers the next step's force and kernels sit at 2Xⁿ⁺¹ − Xⁿ, so a step is
+/// refused when that extrapolation fails the checks, although Xⁿ⁺¹ itself passes them.
+#[test]
+fn the_bdf2_markers_refuse_a_step_whose_extrapolation_fails_the_checks() {
+    let dt = 1e-6;
+    let pattern: Vec<[f64; 3]> = (0..membrane().marker_count()).map(|i| if i % 2 == 0 { [1.0, 0.0, 0.0] } else { [0.0; 3] }).collect();
+    let velocity = |displacement: f64, over: f64| -> Vec<[f64; 3]> { pattern.iter().map(|p| [p[0] * displacement / over, 0.0, 0.0]).collect() };
+    // The largest displacement an Euler step accepts, by bisection.
+    let (mut ok, mut bad) = (0.0, 5e-6);
+    for _ in 0..40 {
+        let mid = 0.5 * (ok + bad);
+        if membrane().advance(&velocity(mid, dt), dt).is_ok() {
+            ok = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    let displacement = 0.75 * ok;
+    let mut m = membrane();
+    m.set_step_s(dt);
+    m.set_marker_scheme(cell_proc::coupled::MarkerScheme::Bdf2).unwrap();
+    m.advance(&velocity(0.0, dt), dt).unwrap(); // step 0: Euler, at rest
+    let kept = m.positions_m();
+    // Step 1: Xⁿ⁺¹ = Xⁿ + (2Δt/3) V moves by 0.75 of the limit; its extrapolation by 1.5.
+    let e = m.advance(&velocity(displacement, 2.0 * dt / 3.0), dt).unwrap_err();
+    println!("{e} (limit {ok:e} m)");
+    assert_eq!(m.positions_m(), kept, "the state before the step is kept");
+    let mut euler = membrane();
+    euler.advance(&velocity(0.0, dt), dt).unwrap();
+    assert!(euler.advance(&velocity(displacement, dt), dt).is_ok(), "the same X_{{n+1}} passes without the extrapolation");
+}
