@@ -279,12 +279,18 @@ impl CellSolver {
     pub fn check_positions(&self, xm: &[Vec3]) -> Result<(), Instability> {
         let step = self.state.step;
         first_non_finite("position", xm, step)?;
+        self.extension(xm, step).1?;
+        self.first_fold(xm, step)
+    }
+
+    /// The largest l/l_max in `xm`, and the failure if it reaches [`MAX_EXTENSION_LIMIT`].
+    fn extension(&self, xm: &[Vec3], step: u64) -> (f64, Result<(), Instability>) {
         let (ratio, edge) = self.springs.max_extension(xm);
         if ratio >= MAX_EXTENSION_LIMIT {
             let [i, j] = self.model.mesh.edges[edge];
-            return Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step });
+            return (ratio, Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step }));
         }
-        self.first_fold(xm, step)
+        (ratio, Ok(()))
     }
 
     /// The first hinge folded beyond [`FOLD_LIMIT_DEG`] in `xm`.
@@ -311,12 +317,9 @@ impl CellSolver {
         }
         let nv = s.n_membrane;
         let xm = &s.x[..nv];
-        let (ratio, edge) = self.springs.max_extension(xm);
+        let (ratio, extended) = self.extension(xm, step);
         self.counters.max_extension = self.counters.max_extension.max(ratio);
-        if ratio >= MAX_EXTENSION_LIMIT {
-            let [i, j] = self.model.mesh.edges[edge];
-            return Err(Instability::EdgeAtMaxLength { edge, i, j, ratio, limit: MAX_EXTENSION_LIMIT, step });
-        }
+        extended?;
         self.first_fold(xm, step)?;
         let (a, v) = area_and_volume(xm, &self.model.mesh.triangles);
         let mb = &self.model.membrane;

@@ -50,12 +50,20 @@ fn straight_and_continued(overrides: &[&str]) -> (States, States, States) {
     (straight, states(&membrane, &fluid), at_split)
 }
 
-#[test]
-fn a_coupled_run_continued_from_its_state_is_bit_identical() {
-    let (straight, continued, at_split) = straight_and_continued(&["fluid.duration=0.1 ms"]);
+/// Asserts that the run with `overrides` continued from its state at half its steps ends
+/// bit-identical to the run not stopped, and that its second half changes the state;
+/// returns the straight run's end state.
+fn continued_bit_identical(overrides: &[&str]) -> States {
+    let (straight, continued, at_split) = straight_and_continued(overrides);
     assert_ne!(straight, at_split, "the second half must change the state");
     assert!(straight.0 == continued.0, "membrane state differs");
     assert!(straight.1 == continued.1, "fluid state differs");
+    straight
+}
+
+#[test]
+fn a_coupled_run_continued_from_its_state_is_bit_identical() {
+    continued_bit_identical(&["fluid.duration=0.1 ms"]);
 }
 
 #[test]
@@ -73,10 +81,7 @@ fn a_coupled_run_with_contrast_cytosol_and_both_noises_continued_from_its_state_
     let fluid = plan.plasma(&scene, &scene_path()).unwrap();
     assert!(fluid.contrast.is_some(), "the case must have the grid's contrast");
     assert!(fluid.ns.thermal_fluctuations().is_some(), "\"both\" must put the random stress into the plasma");
-    let (straight, continued, at_split) = straight_and_continued(&overrides);
-    assert_ne!(straight, at_split, "the second half must change the state");
-    assert!(straight.0 == continued.0, "membrane state differs");
-    assert!(straight.1 == continued.1, "fluid state differs");
+    continued_bit_identical(&overrides);
 }
 
 /// The two-level membrane viscosity (`coupling.viscous_patches`) keeps no state beyond the
@@ -87,10 +92,7 @@ fn a_coupled_run_with_the_two_level_viscosity_and_noise_continued_from_its_state
     let overrides = ["fluid.duration=0.06 ms", "coupling.viscous_patches=32", "coupling.thermal_noise=both"];
     let scene = scene::load_scene(&scene_path(), &overrides.map(String::from)).unwrap();
     assert!(derive(&scene, &scene_path()).unwrap().membrane.coarse_mobility().is_some_and(|c| c.patches() == 32), "the case must have the two-level step");
-    let (straight, continued, at_split) = straight_and_continued(&overrides);
-    assert_ne!(straight, at_split, "the second half must change the state");
-    assert!(straight.0 == continued.0, "membrane state differs");
-    assert!(straight.1 == continued.1, "fluid state differs");
+    let straight = continued_bit_identical(&overrides);
     let (local, _, _) = straight_and_continued(&overrides[..1].iter().chain(&overrides[2..]).copied().collect::<Vec<_>>());
     assert_ne!(local.0, straight.0, "the patches must change the membrane's course");
 }
@@ -101,10 +103,7 @@ fn a_coupled_run_with_the_two_level_viscosity_and_noise_continued_from_its_state
 #[test]
 fn a_coupled_run_with_iterated_exchanges_and_both_noises_continued_from_its_state_is_bit_identical() {
     let overrides = ["fluid.duration=0.06 ms", "coupling.viscous_exchanges=3", "coupling.thermal_noise=both"];
-    let (straight, continued, at_split) = straight_and_continued(&overrides);
-    assert_ne!(straight, at_split, "the second half must change the state");
-    assert!(straight.0 == continued.0, "membrane state differs");
-    assert!(straight.1 == continued.1, "fluid state differs");
+    let straight = continued_bit_identical(&overrides);
     let (split, _, _) = straight_and_continued(&[overrides[0], overrides[2]]);
     assert_ne!(split.0, straight.0, "the exchanges must change the membrane's course");
 }
@@ -115,10 +114,7 @@ fn a_coupled_run_with_iterated_exchanges_and_both_noises_continued_from_its_stat
 #[test]
 fn a_coupled_run_with_the_bdf2_markers_continued_from_its_state_is_bit_identical() {
     let overrides = ["fluid.duration=0.06 ms", "coupling.marker_scheme=bdf2", "coupling.thermal_noise=both"];
-    let (straight, continued, at_split) = straight_and_continued(&overrides);
-    assert_ne!(straight, at_split, "the second half must change the state");
-    assert!(straight.0 == continued.0, "membrane state differs");
-    assert!(straight.1 == continued.1, "fluid state differs");
+    let straight = continued_bit_identical(&overrides);
     let (euler, _, _) = straight_and_continued(&[overrides[0], overrides[2]]);
     assert_ne!(euler.0, straight.0, "the BDF2 markers must change the membrane's course");
 }

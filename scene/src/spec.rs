@@ -451,8 +451,9 @@ pub enum MarkerScheme {
     #[default]
     Euler,
     /// The plasma's BDF2 for the markers too: the force, spreading and interpolation at the
-    /// extrapolated 2Xⁿ − Xⁿ⁻¹, then Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) U: second order with
-    /// `fluid.scheme = "bdf2"` (docs/coupling.md, "Second-order markers").
+    /// extrapolated 2Xⁿ − Xⁿ⁻¹, then Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) U; needs
+    /// `fluid.scheme = "bdf2"`. Second order in theory; observed 1.37 (docs/coupling.md,
+    /// "BDF2 markers").
     Bdf2,
 }
 

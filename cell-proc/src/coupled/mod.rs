@@ -1,6 +1,7 @@
 //! The membrane as the cell side of an immersed-boundary coupling (transport-agnostic):
 //! massless markers that carry the membrane forces to the fluid and move with the
-//! velocity the fluid interpolates back, x ← x + Δt V. Everything that crosses this
+//! velocity the fluid interpolates back, x ← x + Δt V (or the plasma's BDF2,
+//! [`CoupledMembrane::set_marker_scheme`]). Everything that crosses this
 //! interface is SI (m, N, m/s, s); the conversion to the model units of [`CellModel`] is
 //! made here, once.
 //!
@@ -112,9 +113,8 @@ pub struct MembraneSnapshot {
     /// What the iterated exchanges took (a checkpoint of an older code is refused by its
     /// code identity, not read with this field missing).
     exchange_stats: ExchangeStats,
-    /// Xⁿ⁻¹ of the BDF2 markers and the step it was taken with
-    /// ([`CoupledMembrane::set_marker_scheme`]).
-    previous_x: Option<(Vec<Vec3>, f64)>,
+    /// Xⁿ⁻¹ of the BDF2 markers ([`CoupledMembrane::set_marker_scheme`]).
+    previous_x: Option<Vec<Vec3>>,
 }
 
 impl MembraneSnapshot {
@@ -122,6 +122,11 @@ impl MembraneSnapshot {
     pub fn step(&self) -> u64 {
         self.state.step
     }
+}
+
+/// 2x − p, the linear extrapolation one step on from p (the step before) through x.
+fn extrapolate(x: &[Vec3], p: &[Vec3]) -> Vec<Vec3> {
+    x.iter().zip(p).map(|(x, p)| 2.0 * x - p).collect()
 }
 
 /// Moves the vertices `x` of the closed surface `triangles` along the volume gradient so
@@ -183,10 +188,10 @@ pub struct CoupledMembrane {
     conservative: Option<ConservativeForces>,
     /// How a step moves the markers ([`Self::set_marker_scheme`]).
     marker_scheme: MarkerScheme,
-    /// Xⁿ⁻¹ (model units) once a BDF2 step has been taken from it, with that step's Δt
-    /// (model units; a step of another Δt is Euler again); `None` before the first step,
-    /// after [`Self::set_positions_m`] and with the Euler markers.
-    previous_x: Option<(Vec<Vec3>, f64)>,
+    /// Xⁿ⁻¹ (model units) once a BDF2 step of the model's Δt has been taken from it; `None`
+    /// before the first step, after [`Self::set_positions_m`], after a change of Δt
+    /// ([`Self::set_step_s`]) and with the Euler markers.
+    previous_x: Option<Vec<Vec3>>,
 }
 
 /// The conservative membrane forces (model units) and energy (J) at one state, the key:
@@ -479,8 +484,13 @@ impl CoupledMembrane {
 
     /// Sets the coupled step (s) the membrane's time-dependent terms use (the membrane
     /// random force, when thermal noise is on): the coupling plan's Δt.
+    /// A change of Δt makes the next step of the BDF2 markers Euler again.
     pub fn set_step_s(&mut self, dt_s: f64) {
-        self.solver.model.dt = dt_s / self.solver.model.units.time_s;
+        let dt = dt_s / self.solver.model.units.time_s;
+        if dt != self.solver.model.dt {
+            self.previous_x = None;
+        }
+        self.solver.model.dt = dt;
     }
 
     /// The membrane's dynamic state ([`MembraneSnapshot`]).
@@ -524,10 +534,10 @@ impl CoupledMembrane {
         if s.previous_x.is_none() && s.state.step > 0 && self.marker_scheme == MarkerScheme::Bdf2 {
             return Err(format!("the checkpoint (step {}) has Euler markers, the scene coupling.marker_scheme = \"bdf2\"", s.state.step));
         }
-        if s.previous_x.as_ref().is_some_and(|p| p.0.len() != self.marker_count()) {
+        if s.previous_x.as_ref().is_some_and(|p| p.len() != self.marker_count()) {
             return Err(format!(
                 "the checkpoint's previous positions have {} entries, the scene {} markers",
-                s.previous_x.as_ref().map_or(0, |p| p.0.len()),
+                s.previous_x.as_ref().map_or(0, Vec::len),
                 self.marker_count()
             ));
         }
@@ -772,15 +782,10 @@ impl CoupledMembrane {
     /// Euler on both sides).
     fn exchange_x(&self) -> Vec<Vec3> {
         let x = &self.solver.state.x[..self.marker_count()];
-        match self.bdf2_previous() {
-            Some(prev) => x.iter().zip(prev).map(|(x, p)| 2.0 * x - p).collect(),
+        match &self.previous_x {
+            Some(prev) => extrapolate(x, prev),
             None => x.to_vec(),
         }
-    }
-
-    /// Xⁿ⁻¹ when this step is BDF2: the BDF2 markers after a step of the model's Δt.
-    fn bdf2_previous(&self) -> Option<&[Vec3]> {
-        self.previous_x.as_ref().filter(|(_, dt)| *dt == self.solver.model.dt).map(|(p, _)| p.as_slice())
     }
 
     /// The positions (m) this step sends to the plasma with its force ([`Self::exchange_x`]):
@@ -861,28 +866,24 @@ impl CoupledMembrane {
                 return Err(e);
             }
         }
-        let saved_previous = self.previous_x.clone();
-        let now = (self.marker_scheme == MarkerScheme::Bdf2).then(|| (self.solver.state.x[..nv].to_vec(), self.solver.model.dt));
-        // The BDF2 formula needs the last step's Δt to be this one's (else Euler again), as
-        // the exchange positions did.
-        let previous = self.bdf2_previous().filter(|_| dt == self.solver.model.dt).map(<[Vec3]>::to_vec);
-        match (&previous, &now) {
+        let now = (self.marker_scheme == MarkerScheme::Bdf2).then(|| self.solver.state.x[..nv].to_vec());
+        // Xⁿ⁻¹ is kept for a step of the model's Δt only (the exchange positions assumed it).
+        let bdf2_step = dt == self.solver.model.dt;
+        let previous = std::mem::replace(&mut self.previous_x, if bdf2_step { now } else { None });
+        match previous.as_ref().filter(|_| bdf2_step) {
             // BDF2: Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) V.
-            (Some(prev), Some(_)) => {
+            Some(prev) => {
                 for (((x, v), m), p) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved).zip(prev) {
                     *v = *m;
                     *x = (4.0 * *x - p) / 3.0 + *v * (2.0 * dt / 3.0);
                 }
             }
-            _ => {
+            None => {
                 for ((x, v), m) in self.solver.state.x.iter_mut().zip(self.solver.state.v.iter_mut()).zip(&moved) {
                     *v = *m;
                     *x += *v * dt;
                 }
             }
-        }
-        if now.is_some() {
-            self.previous_x = now;
         }
         self.solver.state.step += 1;
         self.solver.state.time += dt;
@@ -892,10 +893,9 @@ impl CoupledMembrane {
             0.0
         };
         let mut checked = self.solver.check();
-        if let (Ok(()), Some((prev, _))) = (&checked, &self.previous_x) {
+        if let (Ok(()), Some(prev)) = (&checked, &self.previous_x) {
             // The next step's force and kernels sit at 2Xⁿ⁺¹ − Xⁿ: checked like Xⁿ⁺¹.
-            let next: Vec<Vec3> = self.solver.state.x[..nv].iter().zip(prev).map(|(x, p)| 2.0 * x - p).collect();
-            checked = self.solver.check_positions(&next);
+            checked = self.solver.check_positions(&extrapolate(&self.solver.state.x[..nv], prev));
         }
         if let (Ok(()), Some(cy)) = (&checked, self.cytosol.as_mut()) {
             if self.solver.state.step.is_multiple_of(CYTOSOL_CHECK_EVERY) {
@@ -905,7 +905,7 @@ impl CoupledMembrane {
         if let Err(e) = checked {
             self.solver.state = saved;
             self.cytosol = saved_cytosol;
-            self.previous_x = saved_previous;
+            self.previous_x = previous;
             return Err(e);
         }
         if let Some(vc) = self.viscous.as_mut() {
