@@ -27,7 +27,7 @@ use cell_proc::solver::Instability as CellInstability;
 use fluid_proc::indicator::ViscosityContrast;
 use fluid_proc::mac::{BoundaryValues, MacVelocity};
 use fluid_proc::markers::MarkerGrid;
-use fluid_proc::ns::{Instability as FluidInstability, NavierStokes};
+use fluid_proc::ns::{ExplicitPart, Instability as FluidInstability, NavierStokes};
 
 /// A failure of the link between the two sides (the transport's own error, boxed so that
 /// this crate knows no transport).
@@ -132,6 +132,8 @@ pub struct FluidSide {
     pub stats: FluidStats,
     /// The figures before the last step, while it can be undone ([`FluidSide::undo_last_step`]).
     stats_before_last: Option<FluidStats>,
+    /// The next step's explicit part, computed ahead ([`FluidSide::prepare_next`]).
+    ahead: Option<ExplicitPart>,
 }
 
 /// What the fluid side measured over a run.
@@ -158,12 +160,20 @@ impl FluidSide {
     /// density (kg/m³), drive and optional viscosity contrast.
     pub fn new(ns: NavierStokes, markers: MarkerGrid, rho: f64, drive: Box<dyn Drive>, contrast: Option<ViscosityContrast>) -> Self {
         let accel = ns.layout.zero_velocity();
-        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default(), stats_before_last: None }
+        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default(), stats_before_last: None, ahead: None }
     }
 
     /// The bulk velocity U(t) of the drive (m/s).
     pub fn bulk_velocity(&self, t: f64) -> f64 {
         self.drive.bulk_velocity(t)
+    }
+
+    /// Computes the next step's explicit part (the advection and the history of the
+    /// current state, [`ExplicitPart`]) now, while the cell side moves its markers: the
+    /// next [`FluidSide::step`] takes it and is the same step, bit for bit. The state does
+    /// not change; a retake or an undo drops it.
+    pub fn prepare_next(&mut self) {
+        self.ahead = Some(self.ns.explicit_part());
     }
 
     /// One fluid step k: spread the marker forces, advance, interpolate the velocities at
@@ -186,7 +196,8 @@ impl FluidSide {
                 source: FluidInstability { check: "interior indicator", detail: e.to_string() },
             })?;
         }
-        let info = self.ns.step(&bv, q, Some(&self.accel)).map_err(|source| CoupledError::Fluid { step: k, time_s: t_next, source })?;
+        let info =
+            self.ns.step_ahead(self.ahead.take(), &bv, q, Some(&self.accel)).map_err(|source| CoupledError::Fluid { step: k, time_s: t_next, source })?;
         stats.last_divergence = info.max_divergence;
         stats.max_divergence = stats.max_divergence.max(info.max_divergence);
         stats.max_forcing_change = stats.max_forcing_change.max(info.forcing_change.abs());
@@ -212,6 +223,7 @@ impl FluidSide {
     /// already made, so that both sides' last good states are of the same step. False
     /// (nothing changed) when there is no step to take back.
     pub fn undo_last_step(&mut self) -> bool {
+        self.ahead = None;
         match self.stats_before_last.take() {
             Some(before) if self.ns.undo_last_step() => {
                 self.stats = before;
@@ -385,10 +397,16 @@ pub fn serve(
     let mut forces = vec![[0.0; 3]; markers];
     let mut velocities = vec![[0.0; 3]; markers];
     if !iterate {
+        let last = steps.end;
         for k in steps {
             link.receive(k, time(k), None, &mut positions, &mut forces)?;
             fluid.step(k, &positions, &forces, &mut velocities)?;
             link.send(k, time(k), 0, &velocities)?;
+            // The cell now moves its markers and evaluates their forces; the plasma's next
+            // advection and history need neither.
+            if k + 1 < last {
+                fluid.prepare_next();
+            }
             on_step(k, fluid, &MarkersSeen { positions_m: &positions, velocities_m_s: &velocities });
         }
         return Ok(fluid.stats);

@@ -31,6 +31,8 @@
 //! padded field is the transform solver's operator, and D·G is its Poisson operator: the
 //! projected velocity is divergence-free to round-off.
 
+use std::sync::{Arc, OnceLock};
+
 use rayon::prelude::*;
 
 use crate::transforms::Bc;
@@ -84,16 +86,23 @@ pub struct Padded {
 
 impl Padded {
     fn new(interior: [usize; 3], offset: [usize; 3]) -> Self {
+        let (lo, dims, base) = Self::shape(interior, offset);
+        Padded { lo, dims, data: vec![0.0; dims[0] * dims[1] * dims[2]], base }
+    }
+
+    /// (lo, dims, base) of the padded copy of `interior` points whose first has physical
+    /// index `offset`.
+    fn shape(interior: [usize; 3], offset: [usize; 3]) -> ([isize; 3], [usize; 3], isize) {
         let dims = interior.map(|n| n + 2);
         let lo = offset.map(|o| o as isize - 1);
         let base = -(lo[0] + dims[0] as isize * (lo[1] + dims[1] as isize * lo[2]));
-        Padded { lo, dims, data: vec![0.0; dims[0] * dims[1] * dims[2]], base }
+        (lo, dims, base)
     }
 
     /// Flat index of physical point `p`.
     #[inline(always)]
     pub fn index(&self, p: [isize; 3]) -> usize {
-        (self.base + p[0] + self.dims[0] as isize * (p[1] + self.dims[1] as isize * p[2])) as usize
+        flat_index(self.base, self.dims, p)
     }
 
     /// Value at physical point `p`.
@@ -113,13 +122,63 @@ impl Padded {
     }
 }
 
-/// A ghost rule: ghost = `data` + `coef` × the stored point at physical index `from`
-/// along the padded axis.
+#[inline(always)]
+fn flat_index(base: isize, dims: [usize; 3], p: [isize; 3]) -> usize {
+    (base + p[0] + dims[0] as isize * (p[1] + dims[1] as isize * p[2])) as usize
+}
+
+/// A ghost rule: ghost = the boundary value `data` + `coef` × the stored point at physical
+/// index `from` along the padded axis.
 #[derive(Clone, Copy, Debug)]
 struct Ghost {
     from: isize,
     coef: f64,
-    data: f64,
+    data: GhostData,
+}
+
+/// Where a ghost's boundary value comes from: the rules depend on the layout only, the
+/// values on the step's [`BoundaryValues`].
+#[derive(Clone, Copy, Debug)]
+enum GhostData {
+    /// None (zero).
+    Zero,
+    /// 2 g, g = `wall[axis][side][component]` (a tangential velocity's no-slip ghost).
+    Wall { axis: usize, side: usize, component: usize },
+    /// `inflow[index]` (zero when the values carry no inflow).
+    Inflow(usize),
+}
+
+impl GhostData {
+    #[inline(always)]
+    fn value(self, bv: &BoundaryValues) -> f64 {
+        match self {
+            GhostData::Zero => 0.0,
+            GhostData::Wall { axis, side, component } => 2.0 * bv.wall[axis][side][component],
+            GhostData::Inflow(i) => bv.inflow.get(i).copied().unwrap_or(0.0),
+        }
+    }
+}
+
+/// One ghost of a padded copy: `data[dst] = coef × data[src] + value` (flat indices).
+#[derive(Clone, Copy, Debug)]
+struct GhostFill {
+    dst: usize,
+    src: usize,
+    coef: f64,
+    value: GhostData,
+}
+
+/// The ghosts of the padded copies of the pressure and the three velocity components, in
+/// fill order, each built on its first [`MacLayout::pad`] and shared by the layout's
+/// clones: a pad walks a list instead of asking for each ghost's rule, and a layout built
+/// only for its shapes (as a viscosity field's, every step) builds none.
+#[derive(Default)]
+struct GhostPlans([OnceLock<Vec<GhostFill>>; 4]);
+
+impl std::fmt::Debug for GhostPlans {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "GhostPlans({:?} ghosts)", self.0.each_ref().map(|p| p.get().map(Vec::len)))
+    }
 }
 
 /// The MAC layout of a box: its cells, the kind of each axis and the grid of each unknown.
@@ -131,6 +190,8 @@ pub struct MacLayout {
     pub kinds: [AxisKind; 3],
     /// Grid of each velocity component (interior unknowns).
     pub component: [Grid; 3],
+    /// The ghost fills of [`MacLayout::pad`] (pressure, u, v, w).
+    ghosts: Arc<GhostPlans>,
 }
 
 impl MacLayout {
@@ -153,7 +214,7 @@ impl MacLayout {
             }
             Grid { n, h: cells.h }
         });
-        Ok(MacLayout { cells, kinds, component })
+        Ok(MacLayout { cells, kinds, component, ghosts: Arc::default() })
     }
 
     /// Offset o of component `c` along axis `a`: array index m holds physical index m + o
@@ -218,18 +279,17 @@ impl MacLayout {
     /// Ghost rule of component `c` (`None`: pressure) along axis `a`, side `hi`, next to
     /// physical index `p` along the other axes: which stored point it copies and the
     /// boundary value it adds.
-    fn ghost(&self, c: Option<usize>, a: usize, hi: bool, n_int: usize, other: [isize; 3], bv: &BoundaryValues) -> Ghost {
+    fn ghost(&self, c: Option<usize>, a: usize, hi: bool, n_int: usize, other: [isize; 3]) -> Ghost {
         let o = c.map_or(0, |c| self.offset(c, a)) as isize;
         let first = o;
         let last = o + n_int as isize - 1;
-        let copy = |from: isize, coef: f64| Ghost { from, coef, data: 0.0 };
+        let copy = |from: isize, coef: f64| Ghost { from, coef, data: GhostData::Zero };
         match (self.kinds[a], c) {
             (AxisKind::Periodic, _) => copy(if hi { first } else { last }, 1.0),
             (AxisKind::Walls, None) => copy(if hi { last } else { first }, 1.0),
-            (AxisKind::Walls, Some(c)) if c == a => Ghost { from: first, coef: 0.0, data: 0.0 },
+            (AxisKind::Walls, Some(c)) if c == a => Ghost { from: first, coef: 0.0, data: GhostData::Zero },
             (AxisKind::Walls, Some(c)) => {
-                let g = bv.wall[a][usize::from(hi)][c];
-                Ghost { from: if hi { last } else { first }, coef: -1.0, data: 2.0 * g }
+                Ghost { from: if hi { last } else { first }, coef: -1.0, data: GhostData::Wall { axis: a, side: usize::from(hi), component: c } }
             }
             (AxisKind::InflowOutflow, None) => {
                 if hi {
@@ -244,10 +304,10 @@ impl MacLayout {
                     if n_int >= 2 {
                         copy(last - 1, 1.0)
                     } else {
-                        Ghost { from: first, coef: 0.0, data: self.inflow_at(other, bv) }
+                        Ghost { from: first, coef: 0.0, data: self.inflow_at(other) }
                     }
                 } else {
-                    Ghost { from: first, coef: 0.0, data: self.inflow_at(other, bv) }
+                    Ghost { from: first, coef: 0.0, data: self.inflow_at(other) }
                 }
             }
             (AxisKind::InflowOutflow, Some(_)) => {
@@ -260,12 +320,51 @@ impl MacLayout {
         }
     }
 
-    fn inflow_at(&self, p: [isize; 3], bv: &BoundaryValues) -> f64 {
+    /// The inflow value of the face-0 point next to physical index `p` (none outside the
+    /// inflow face's n_y × n_z points).
+    fn inflow_at(&self, p: [isize; 3]) -> GhostData {
         let ny = self.cells.n[1] as isize;
-        if bv.inflow.is_empty() || p[1] < 0 || p[2] < 0 || p[1] >= ny || p[2] >= self.cells.n[2] as isize {
-            return 0.0;
+        if p[1] < 0 || p[2] < 0 || p[1] >= ny || p[2] >= self.cells.n[2] as isize {
+            return GhostData::Zero;
         }
-        bv.inflow[(p[1] + ny * p[2]) as usize]
+        GhostData::Inflow((p[1] + ny * p[2]) as usize)
+    }
+
+    /// The ghost fills of the padded copy of component `c` (`None`: the pressure), axis by
+    /// axis over the already padded extent, so that edge and corner ghosts are defined too.
+    fn ghost_plan(&self, c: Option<usize>) -> Vec<GhostFill> {
+        let n = c.map_or(self.cells.n, |c| self.component[c].n);
+        let offsets = c.map_or([0; 3], |c| self.offsets(c));
+        let o = offsets.map(|o| o as isize);
+        let (lo, dims, base) = Padded::shape(n, offsets);
+        let mut plan = Vec::new();
+        for a in 0..3 {
+            let (b, d) = ((a + 1) % 3, (a + 2) % 3);
+            let range = |ax: usize| -> std::ops::Range<isize> {
+                // Axes already padded (< a) span their ghosts; later ones only the interior.
+                if ax < a {
+                    lo[ax]..lo[ax] + dims[ax] as isize
+                } else {
+                    o[ax]..o[ax] + n[ax] as isize
+                }
+            };
+            for q in range(d) {
+                for r in range(b) {
+                    for hi in [false, true] {
+                        let mut p = [0isize; 3];
+                        p[b] = r;
+                        p[d] = q;
+                        let Ghost { from, coef, data } = self.ghost(c, a, hi, n[a], p);
+                        let mut src = p;
+                        src[a] = from;
+                        let mut dst = p;
+                        dst[a] = if hi { o[a] + n[a] as isize } else { o[a] - 1 };
+                        plan.push(GhostFill { dst: flat_index(base, dims, dst), src: flat_index(base, dims, src), coef, value: data });
+                    }
+                }
+            }
+        }
+        plan
     }
 
     /// Copies `data` (component `c`, or the pressure when `c` is `None`) into `out` and
@@ -273,8 +372,8 @@ impl MacLayout {
     /// the already padded extent, so edge and corner ghosts are defined too.
     pub fn pad(&self, c: Option<usize>, data: &[f64], bv: &BoundaryValues, out: &mut Padded) {
         let n = c.map_or(self.cells.n, |c| self.component[c].n);
-        let o = c.map_or([0; 3], |c| self.offsets(c)).map(|o| o as isize);
         assert_eq!(data.len(), n[0] * n[1] * n[2], "pad: data has the wrong length");
+        assert_eq!(out.dims, n.map(|n| n + 2), "pad: the padded copy has the wrong shape");
         let [nx, ny, _] = n;
         let dims = out.dims;
         // Interior rows (x fastest): one memcpy per (j, k) row.
@@ -286,33 +385,10 @@ impl MacLayout {
                 slab[row..row + nx].copy_from_slice(src);
             }
         });
-        for a in 0..3 {
-            let (b, d) = ((a + 1) % 3, (a + 2) % 3);
-            let range = |ax: usize| -> std::ops::Range<isize> {
-                // Axes already padded (< a) span their ghosts; later ones only the interior.
-                if ax < a {
-                    out.lo[ax]..out.lo[ax] + dims[ax] as isize
-                } else {
-                    o[ax]..o[ax] + n[ax] as isize
-                }
-            };
-            for q in range(d) {
-                for r in range(b) {
-                    for hi in [false, true] {
-                        let mut p = [0isize; 3];
-                        p[b] = r;
-                        p[d] = q;
-                        let Ghost { from, coef, data: value } = self.ghost(c, a, hi, n[a], p, bv);
-                        let mut src = p;
-                        src[a] = from;
-                        let mut dst = p;
-                        dst[a] = if hi { o[a] + n[a] as isize } else { o[a] - 1 };
-                        let v = if coef == 0.0 { 0.0 } else { coef * out.at(src) };
-                        let di = out.index(dst);
-                        out.data[di] = v + value;
-                    }
-                }
-            }
+        let plan = self.ghosts.0[c.map_or(0, |c| c + 1)].get_or_init(|| self.ghost_plan(c));
+        for g in plan {
+            let v = if g.coef == 0.0 { 0.0 } else { g.coef * out.data[g.src] };
+            out.data[g.dst] = v + g.value.value(bv);
         }
     }
 

@@ -16,6 +16,9 @@ use rayon::prelude::*;
 use crate::ib::{interpolate, spread, Boundary, FieldLayout, Kernel, Staggering};
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
 
+/// Chunk length of the grid force's sum (fixed: the same bits on any machine).
+const SUM_CHUNK: usize = 1 << 14;
+
 /// The IB view of a MAC layout.
 #[derive(Clone, Debug)]
 pub struct MarkerGrid {
@@ -66,26 +69,36 @@ impl MarkerGrid {
     pub fn spread_forces(&self, positions: &[[f64; 3]], forces: &[[f64; 3]], rho: f64, accel: &mut MacVelocity) -> SpreadReport {
         assert_eq!(positions.len(), forces.len(), "one force per marker");
         let dv = self.layout.cells.h.iter().product::<f64>();
-        let mut marker = [0.0; 3];
-        let mut grid = [0.0; 3];
-        let mut scale = 0.0f64;
-        for (c, out) in accel.iter_mut().enumerate() {
+        for (c, out) in accel.iter().enumerate() {
             assert_eq!(out.len(), self.layout.component[c].len(), "accel component {c} has the wrong length");
-            let values: Vec<f64> = forces.iter().map(|f| f[c]).collect();
-            marker[c] = values.iter().sum();
-            scale += values.iter().map(|v| v.abs()).sum::<f64>();
-            let mut field = vec![0.0; self.fields[c].len()];
-            spread(self.kernel, &self.fields[c], positions, &values, &mut field);
-            if c == 0 && self.has_inflow_face() {
-                copy_without_first_face(&self.fields[0], &field, out);
-            } else {
-                out.copy_from_slice(&field);
-            }
-            // Fixed chunks summed in order: the same bits for any thread count (a rayon
-            // `sum` over `par_iter` splits as the threads steal, and its rounding with it).
-            grid[c] = out.par_chunks(1 << 14).map(|chunk| chunk.iter().sum::<f64>()).collect::<Vec<f64>>().iter().sum::<f64>() * dv;
-            out.par_iter_mut().for_each(|a| *a /= rho);
         }
+        // The three components are independent: one task each (each spread is serial, so
+        // the sums keep one order and the bits do not depend on the thread count).
+        let per_component: Vec<(f64, f64, f64)> = accel
+            .par_iter_mut()
+            .enumerate()
+            .map(|(c, out)| {
+                let values: Vec<f64> = forces.iter().map(|f| f[c]).collect();
+                let marker = values.iter().sum::<f64>();
+                let scale = values.iter().map(|v| v.abs()).sum::<f64>();
+                if c == 0 && self.has_inflow_face() {
+                    let mut field = vec![0.0; self.fields[c].len()];
+                    spread(self.kernel, &self.fields[c], positions, &values, &mut field);
+                    copy_without_first_face(&self.fields[0], &field, out);
+                } else {
+                    // The IB field is the component's own grid: spread in place.
+                    out.fill(0.0);
+                    spread(self.kernel, &self.fields[c], positions, &values, out);
+                }
+                // Fixed chunks summed in order, the same bits as before the division.
+                let grid = out.chunks(SUM_CHUNK).map(|chunk| chunk.iter().sum::<f64>()).sum::<f64>() * dv;
+                out.iter_mut().for_each(|a| *a /= rho);
+                (marker, scale, grid)
+            })
+            .collect();
+        let marker = [0, 1, 2].map(|c| per_component[c].0);
+        let grid = [0, 1, 2].map(|c| per_component[c].2);
+        let scale = per_component.iter().fold(0.0, |s, p| s + p.1);
         let residual = (0..3).map(|c| (grid[c] - marker[c]).abs()).fold(0.0, f64::max);
         SpreadReport { marker_force_n: marker, grid_force_n: grid, relative_residual: if scale > 0.0 { residual / scale } else { 0.0 } }
     }

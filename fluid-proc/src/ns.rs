@@ -202,6 +202,26 @@ pub struct NavierStokes {
     pads: [Padded; 3],
     pressure_pad: Padded,
     work: Work,
+    /// Counts the changes of the state an [`ExplicitPart`] is computed from (every step,
+    /// undo and restore), so a stale one is never used.
+    generation: u64,
+    /// The buffers of the last [`ExplicitPart`] a step took, for the next one.
+    spare_explicit: Option<(MacVelocity, MacVelocity)>,
+}
+
+/// The part of the next step's right-hand side that depends on the current state only: the
+/// advection Nⁿ = N(uⁿ) and the history, (4uⁿ − uⁿ⁻¹)/(2Δt) − (2Nⁿ − Nⁿ⁻¹) (BDF2) or
+/// uⁿ/Δt − Nⁿ (the first step, backward Euler). [`NavierStokes::explicit_part`] computes it
+/// ahead of the step (the coupled fluid side does, while the cell moves its markers and
+/// evaluates their forces: the two processes' work overlaps), and
+/// [`NavierStokes::step_ahead`] takes it: the same operations in the same order as
+/// [`NavierStokes::step`], so the step is bit-identical. It belongs to the state it was
+/// computed from: a step, an undo or a restore since makes the step compute it afresh (the
+/// public fields `vel` and `boundary` must not be written in between).
+pub struct ExplicitPart {
+    generation: u64,
+    advection: MacVelocity,
+    rhs: MacVelocity,
 }
 
 /// Scratch arrays of a step, kept between steps (no allocation or page faults per step).
@@ -297,6 +317,8 @@ impl NavierStokes {
             pads,
             pressure_pad: layout.padded_pressure(),
             work: Work::default(),
+            generation: 0,
+            spare_explicit: None,
             layout,
             nu,
             dt,
@@ -421,6 +443,7 @@ impl NavierStokes {
         self.forcing = s.forcing;
         self.steps = s.steps;
         self.undo.valid = false;
+        self.generation += 1;
         Ok(())
     }
 
@@ -468,6 +491,31 @@ impl NavierStokes {
     /// If `flow_rate` is given on a layout that is not periodic in x, or `boundary` or
     /// `force` has the wrong sizes.
     pub fn step(&mut self, boundary: &BoundaryValues, flow_rate: Option<f64>, force: Option<&MacVelocity>) -> Result<StepInfo, Instability> {
+        self.step_ahead(None, boundary, flow_rate, force)
+    }
+
+    /// The [`ExplicitPart`] of the next step, from the current state; the state does not
+    /// change (an undo of the last step stays possible).
+    pub fn explicit_part(&mut self) -> ExplicitPart {
+        let (mut advection, mut rhs) = self.spare_explicit.take().unwrap_or_default();
+        for c in 0..3 {
+            let n = self.layout.component[c].len();
+            advection[c].resize(n, 0.0);
+            rhs[c].resize(n, 0.0);
+        }
+        self.explicit_rhs(&mut advection, &mut rhs);
+        ExplicitPart { generation: self.generation, advection, rhs }
+    }
+
+    /// [`Self::step`] with the explicit part `ahead` computed before ([`Self::explicit_part`]);
+    /// computed here when `None` or stale. The same step, bit for bit.
+    pub fn step_ahead(
+        &mut self,
+        ahead: Option<ExplicitPart>,
+        boundary: &BoundaryValues,
+        flow_rate: Option<f64>,
+        force: Option<&MacVelocity>,
+    ) -> Result<StepInfo, Instability> {
         self.undo.valid = false;
         let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
         let slot = usize::from(bdf2);
@@ -476,30 +524,24 @@ impl NavierStokes {
         let mut w = std::mem::take(&mut self.work);
         w.ensure(&self.layout);
 
-        // Advection of the current state (with the current boundary values).
-        for c in 0..3 {
-            self.layout.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
+        // Right-hand side: history − ∇pⁿ − N* + f + ν × (boundary data at tⁿ⁺¹). The
+        // history and N* first (taken from `ahead` when it is of this state): the work
+        // buffers held the previous state's arrays only for an undo, which this step ends.
+        match ahead.filter(|a| a.generation == self.generation) {
+            Some(ExplicitPart { mut advection, mut rhs, .. }) => {
+                std::mem::swap(&mut w.advection, &mut advection);
+                std::mem::swap(&mut w.rhs, &mut rhs);
+                self.spare_explicit = Some((advection, rhs));
+            }
+            None => self.explicit_rhs(&mut w.advection, &mut w.rhs),
         }
-        self.layout.advection(&self.pads, &mut w.advection);
-
-        // Right-hand side: history − ∇pⁿ − N* + f + ν × (boundary data at tⁿ⁺¹).
-        let prev = if bdf2 { self.previous.as_ref() } else { None };
-        let adv_old = if bdf2 { self.advection_previous.as_ref() } else { None };
         for c in 0..3 {
-            let (now, adv) = (&self.vel[c], &w.advection[c]);
-            let before = prev.map(|p| p[c].as_slice());
-            let old = adv_old.map(|a| a[c].as_slice());
+            let now = &self.vel[c];
             let f = force.map(|f| {
                 assert_eq!(f[c].len(), now.len(), "NavierStokes::step: force component {c} has the wrong length");
                 f[c].as_slice()
             });
             let r = &mut w.rhs[c];
-            match (before, old) {
-                (Some(b), Some(o)) => r.par_iter_mut().zip(now).zip(b).zip(adv).zip(o).for_each(|((((r, n), b), a), o)| {
-                    *r = (4.0 * n - b) / (2.0 * dt) - (2.0 * a - o);
-                }),
-                _ => r.par_iter_mut().zip(now).zip(adv).for_each(|((r, n), a)| *r = n / dt - a),
-            }
             if let Some(f) = f {
                 r.par_iter_mut().zip(f).for_each(|(r, f)| *r += f);
             }
@@ -527,6 +569,7 @@ impl NavierStokes {
                 }
             }
             Some(var) => {
+                let prev = if bdf2 { self.previous.as_ref() } else { None };
                 for c in 0..3 {
                     let (now, x) = (&self.vel[c], &mut var.extrapolated[c]);
                     match prev {
@@ -597,7 +640,31 @@ impl NavierStokes {
         self.boundary.clone_from(boundary);
         self.forcing = forcing;
         self.steps += 1;
+        self.generation += 1;
         Ok(info)
+    }
+
+    /// The explicit part of the next step from the current state into `advection` (Nⁿ,
+    /// with the current boundary values) and `rhs` (the history minus N*), each sized for
+    /// the layout ([`ExplicitPart`]).
+    fn explicit_rhs(&mut self, advection: &mut MacVelocity, rhs: &mut MacVelocity) {
+        let bdf2 = self.scheme == TimeScheme::Bdf2 && self.previous.is_some();
+        let dt = self.dt;
+        for c in 0..3 {
+            self.layout.pad(Some(c), &self.vel[c], &self.boundary, &mut self.pads[c]);
+        }
+        self.layout.advection(&self.pads, advection);
+        let prev = if bdf2 { self.previous.as_ref() } else { None };
+        let adv_old = if bdf2 { self.advection_previous.as_ref() } else { None };
+        for c in 0..3 {
+            let (now, adv, r) = (&self.vel[c], &advection[c], &mut rhs[c]);
+            match (prev.map(|p| p[c].as_slice()), adv_old.map(|a| a[c].as_slice())) {
+                (Some(b), Some(o)) => r.par_iter_mut().zip(now).zip(b).zip(adv).zip(o).for_each(|((((r, n), b), a), o)| {
+                    *r = (4.0 * n - b) / (2.0 * dt) - (2.0 * a - o);
+                }),
+                _ => r.par_iter_mut().zip(now).zip(adv).for_each(|((r, n), a)| *r = n / dt - a),
+            }
+        }
     }
 
     /// Takes back the last step, bit for bit, if nothing has happened since: the state of
@@ -631,6 +698,7 @@ impl NavierStokes {
         self.forcing = u.forcing;
         std::mem::swap(&mut self.boundary, &mut u.boundary);
         self.steps -= 1;
+        self.generation += 1;
         true
     }
 

@@ -804,16 +804,19 @@ pub fn apply_operator(grid: &Grid, bc: [Bc; 3], alpha: f64, beta: f64, u: &[f64]
     let ih2 = grid.h.map(|h| 1.0 / (h * h));
     out.par_chunks_mut(nx * ny).enumerate().for_each(|(k, slab)| {
         let [zl, zh] = tz[k];
-        for j in 0..ny {
+        // Row by row (x fastest): the row itself and its four neighbour rows as slices.
+        let row = |j: usize, k: usize| &u[grid.idx(0, j, k)..grid.idx(0, j, k) + nx];
+        for (j, out_row) in slab.chunks_exact_mut(nx).enumerate() {
             let [yl, yh] = ty[j];
-            for i in 0..nx {
+            let (here, y_lo, y_hi, z_lo, z_hi) = (row(j, k), row(yl.0, k), row(yh.0, k), row(j, zl.0), row(j, zh.0));
+            for (i, o) in out_row.iter_mut().enumerate() {
                 let [xl, xh] = tx[i];
-                let c = u[grid.idx(i, j, k)];
-                let d2x = xl.1 * u[grid.idx(xl.0, j, k)] + xh.1 * u[grid.idx(xh.0, j, k)] - 2.0 * c;
-                let d2y = yl.1 * u[grid.idx(i, yl.0, k)] + yh.1 * u[grid.idx(i, yh.0, k)] - 2.0 * c;
-                let d2z = zl.1 * u[grid.idx(i, j, zl.0)] + zh.1 * u[grid.idx(i, j, zh.0)] - 2.0 * c;
+                let c = here[i];
+                let d2x = xl.1 * here[xl.0] + xh.1 * here[xh.0] - 2.0 * c;
+                let d2y = yl.1 * y_lo[i] + yh.1 * y_hi[i] - 2.0 * c;
+                let d2z = zl.1 * z_lo[i] + zh.1 * z_hi[i] - 2.0 * c;
                 let lap = d2x * ih2[0] + d2y * ih2[1] + d2z * ih2[2];
-                slab[j * nx + i] = alpha * c - beta * lap;
+                *o = alpha * c - beta * lap;
             }
         }
     });

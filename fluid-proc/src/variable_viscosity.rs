@@ -257,8 +257,8 @@ impl ViscosityField {
         }
         let layout = MacLayout::new(cells, kinds)?;
         let [xy, xz, yz] = [0, 1, 2].map(|p| vec![0.0; edge_dims(&layout, p).iter().product()]);
-        let mut field = Self { cells, kinds, average, cell: Vec::new(), xy, xz, yz, min: 0.0, max: 0.0, mean: 0.0 };
-        field.cell = mu;
+        Self::check(cells, &mu)?;
+        let mut field = Self { cells, kinds, average, cell: mu, xy, xz, yz, min: 0.0, max: 0.0, mean: 0.0 };
         field.fill()?;
         Ok(field)
     }
@@ -285,10 +285,10 @@ impl ViscosityField {
         Ok(())
     }
 
-    /// Checks `self.cell` and computes the edge arrays, the extremes and the mean from it.
+    /// Computes the edge arrays, the extremes and the mean from `self.cell` (checked by the
+    /// caller, [`Self::check`]).
     fn fill(&mut self) -> Result<(), ViscousError> {
         let (cells, kinds, average) = (self.cells, self.kinds, self.average);
-        Self::check(cells, &self.cell)?;
         let mu = &self.cell;
         let layout = MacLayout::new(cells, kinds)?;
         let n = cells.n;
@@ -334,10 +334,11 @@ impl ViscosityField {
                 }
             });
         }
-        self.min = mu.iter().copied().fold(f64::INFINITY, f64::min);
-        self.max = mu.iter().copied().fold(0.0, f64::max);
+        // One pass for the extremes and the sum (in index order).
+        let (min, max, sum) = mu.iter().fold((f64::INFINITY, 0.0f64, 0.0), |(lo, hi, s), &m| (lo.min(m), hi.max(m), s + m));
+        (self.min, self.max) = (min, max);
         // Clamped into [min, max] (a uniform field's mean is then exactly its value).
-        self.mean = (mu.iter().sum::<f64>() / mu.len() as f64).clamp(self.min, self.max);
+        self.mean = (sum / mu.len() as f64).clamp(min, max);
         Ok(())
     }
 

@@ -84,7 +84,7 @@
 //! +2.8e-3 %/ms with the membrane viscosity off (docs/notes/2026-12-18-thermal-noise.md).
 
 use crate::forces::area_volume::volume_gradients;
-use crate::forces::viscosity::MembraneViscosity;
+use crate::forces::viscosity::{FrozenDissipation, MembraneViscosity};
 use crate::geometry::{area_and_volume, centroid, Vec3};
 use crate::model::{CellModel, ModelError};
 use crate::solver::{CellSolver, CellState, Counters, Instability};
@@ -292,26 +292,25 @@ const VISCOUS_MAX_ITERATIONS: usize = 500;
 
 /// The operator of the velocity solve, `V ↦ (I + A) V`, at the step's marker positions.
 struct ViscousOperator<'a> {
-    term: Option<&'a MembraneViscosity>,
+    term: Option<FrozenDissipation<'a>>,
     friction: &'a [nalgebra::Matrix3<f64>],
     mobility: f64,
     friction_mobility: f64,
-    x: &'a [Vec3],
 }
 
 /// out = scale · K v = −scale · F^D(v), the membrane viscosity's dissipative force (noise
-/// off) at the positions `x`.
-fn scaled_k(term: &MembraneViscosity, x: &[Vec3], v: &[Vec3], out: &mut [Vec3], scale: f64) {
+/// off) at the solve's positions.
+fn scaled_k(term: &FrozenDissipation, v: &[Vec3], out: &mut [Vec3], scale: f64) {
     out.iter_mut().for_each(|o| *o = Vec3::zeros());
-    term.add_forces(x, v, out, 0, 0, 0.0);
+    term.add_forces(v, out);
     out.iter_mut().for_each(|o| *o *= -scale);
 }
 
 impl ViscousOperator<'_> {
     /// out = A v = m K v + m_Γ Γ v (K v = −F^D(v)).
     fn apply_a(&self, v: &[Vec3], out: &mut [Vec3]) {
-        match self.term {
-            Some(term) => scaled_k(term, self.x, v, out, self.mobility),
+        match &self.term {
+            Some(term) => scaled_k(term, v, out, self.mobility),
             None => out.iter_mut().for_each(|o| *o = Vec3::zeros()),
         }
         for ((o, g), v) in out.iter_mut().zip(self.friction).zip(v) {
@@ -331,16 +330,15 @@ impl krylov::LinearOperator<Vec<Vec3>> for ViscousOperator<'_> {
 
 /// The two-level operator `V ↦ (M_a⁻¹ + K) V` (SPD), preconditioned by M_a.
 struct TwoLevelOperator<'a> {
-    term: &'a MembraneViscosity,
+    term: FrozenDissipation<'a>,
     coarse: &'a CoarseMobility,
-    x: &'a [Vec3],
     /// M_a⁻¹ v of the current application (reused across CG iterations).
     inverse: Vec<Vec3>,
 }
 
 impl krylov::LinearOperator<Vec<Vec3>> for TwoLevelOperator<'_> {
     fn apply(&mut self, v: &Vec<Vec3>, out: &mut Vec<Vec3>) {
-        scaled_k(self.term, self.x, v, out, 1.0);
+        scaled_k(&self.term, v, out, 1.0);
         self.coarse.apply_inverse(v, &mut self.inverse);
         out.iter_mut().zip(&self.inverse).for_each(|(o, i)| *o += i);
     }
@@ -390,12 +388,12 @@ impl ViscousCoupling {
         }
         let coarse = &*coarse;
         let n = u.len();
-        let mut op = TwoLevelOperator { term, coarse, x, inverse: vec![Vec3::zeros(); n] };
+        let mut op = TwoLevelOperator { term: term.frozen_at(x), coarse, inverse: vec![Vec3::zeros(); n] };
         let mut inv_u = vec![Vec3::zeros(); n];
         coarse.apply_inverse(u, &mut inv_u);
         let lag = Self::lag_of(&self.trial_lag, &self.velocity);
         let mut k_prev = vec![Vec3::zeros(); n];
-        scaled_k(term, x, lag, &mut k_prev, 1.0);
+        scaled_k(&op.term, lag, &mut k_prev, 1.0);
         let b_norm = inv_u.iter().zip(&k_prev).map(|(a, b)| (a + b).norm_squared()).sum::<f64>().sqrt();
         // From Vⁿ⁻¹ the residual is M_a⁻¹ (U − Vⁿ⁻¹).
         let diff: Vec<Vec3> = u.iter().zip(lag).map(|(u, v)| u - v).collect();
@@ -417,8 +415,12 @@ impl ViscousCoupling {
         if self.coarse.is_some() {
             return self.solve_two_level(x, u, step);
         }
-        let mut op =
-            ViscousOperator { term: self.term.as_ref(), friction: &self.friction, mobility: self.mobility, friction_mobility: self.friction_mobility, x };
+        let mut op = ViscousOperator {
+            term: self.term.as_ref().map(|t| t.frozen_at(x)),
+            friction: &self.friction,
+            mobility: self.mobility,
+            friction_mobility: self.friction_mobility,
+        };
         let cg = &mut self.cg;
         let lag = Self::lag_of(&self.trial_lag, &self.velocity);
         // b = U + A Vⁿ⁻¹ (A Vⁿ⁻¹ in the residual's storage first); from the initial guess

@@ -187,6 +187,24 @@ fn membrane_viscosity_forces_are_equal_and_opposite_with_zero_net_force() {
     assert!(f.iter().all(|x| x.norm() < 1e-12));
 }
 
+/// The dissipative force at frozen positions (the implicit solves' product, directions
+/// computed once) is `add_forces` with the noise off, bit for bit, on a jittered cell and
+/// random velocities.
+#[test]
+fn the_frozen_dissipation_is_the_noise_free_viscous_force_bit_for_bit() {
+    let mesh = perturbed_cell(500, 0.05, 3);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    let v: Vec<Vec3> = (0..mesh.vertices.len()).map(|_| Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0))).collect();
+    let (gamma_t, gamma_c) = MembraneViscosity::gammas_for_viscosity(1.8);
+    let term = MembraneViscosity { edges: mesh.edges.clone(), gamma_t, gamma_c, kbt: 0.09 };
+    let mut direct = vec![Vec3::zeros(); v.len()];
+    term.add_forces(&mesh.vertices, &v, &mut direct, 1, 7, 0.0);
+    let mut frozen = vec![Vec3::zeros(); v.len()];
+    term.frozen_at(&mesh.vertices).add_forces(&v, &mut frozen);
+    assert!(direct.iter().any(|f| f.norm() > 0.0));
+    assert_eq!(frozen, direct);
+}
+
 #[test]
 fn stress_free_bending_has_no_force_at_the_rest_shape() {
     let mesh = Mesh::evans_fung(500, 8.0).unwrap();

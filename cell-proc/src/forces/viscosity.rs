@@ -43,10 +43,8 @@ impl MembraneViscosity {
         let pref = if noise_on { (2.0 * self.kbt / dt).sqrt() } else { 0.0 };
         for e in &self.edges {
             let (i, j) = (e[0], e[1]);
-            let d = x[i] - x[j];
-            let e_hat = d / d.norm();
-            let vij = v[i] - v[j];
-            let mut fi = -self.gamma_t * vij - self.gamma_c * vij.dot(&e_hat) * e_hat;
+            let e_hat = unit(x[i] - x[j]);
+            let mut fi = self.dissipative(v[i] - v[j], e_hat);
             if noise_on {
                 let key = noise::key(seed, step, i, j, STREAM);
                 let mut w = [[0.0; 3]; 3];
@@ -67,6 +65,46 @@ impl MembraneViscosity {
                 }
                 fi += pref * fr;
             }
+            f[i] += fi;
+            f[j] -= fi;
+        }
+    }
+
+    /// F^D on the first end of an edge of unit vector `e_hat` whose ends' velocity
+    /// difference is `vij` (the second end takes −F^D).
+    #[inline(always)]
+    fn dissipative(&self, vij: Vec3, e_hat: Vec3) -> Vec3 {
+        -self.gamma_t * vij - self.gamma_c * vij.dot(&e_hat) * e_hat
+    }
+
+    /// The dissipative force at the fixed positions `x`, for the many products of an
+    /// implicit solve: the edges' unit vectors computed once ([`FrozenDissipation`]).
+    pub fn frozen_at(&self, x: &[Vec3]) -> FrozenDissipation<'_> {
+        FrozenDissipation { term: self, e_hat: self.edges.iter().map(|e| unit(x[e[0]] - x[e[1]])).collect() }
+    }
+}
+
+/// ê of an edge vector.
+#[inline(always)]
+fn unit(d: Vec3) -> Vec3 {
+    d / d.norm()
+}
+
+/// [`MembraneViscosity`]'s dissipative force F^D at fixed positions (noise off), linear in
+/// the velocities: its products are bit-identical to [`MembraneViscosity::add_forces`] with
+/// the noise off at those positions, without a square root and a division per edge.
+pub struct FrozenDissipation<'a> {
+    term: &'a MembraneViscosity,
+    /// ê per edge, in the order of `term.edges`.
+    e_hat: Vec<Vec3>,
+}
+
+impl FrozenDissipation<'_> {
+    /// Adds F^D(v) into `f`.
+    pub fn add_forces(&self, v: &[Vec3], f: &mut [Vec3]) {
+        for (e, e_hat) in self.term.edges.iter().zip(&self.e_hat) {
+            let (i, j) = (e[0], e[1]);
+            let fi = self.term.dissipative(v[i] - v[j], *e_hat);
             f[i] += fi;
             f[j] -= fi;
         }

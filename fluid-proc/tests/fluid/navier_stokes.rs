@@ -538,3 +538,126 @@ fn an_undone_step_restores_the_previous_state_bit_for_bit() {
     assert!(!ns.undo_last_step());
     assert_eq!(state_bytes(&ns), kept);
 }
+
+/// A step that takes its explicit part computed ahead ([`NavierStokes::explicit_part`], what
+/// the coupled fluid side computes while the cell moves) is the plain step, bit for bit: on
+/// the first (backward-Euler) step and under BDF2, with a viscosity field, a flow-rate
+/// constraint, a body force and a moving wall. Computing it leaves the state and the undo
+/// alone, and a stale one (another step, an undo or a restore since) is not used.
+#[test]
+fn a_step_with_its_explicit_part_computed_ahead_is_the_same_step() {
+    let (ly, lz) = (12e-6, 10e-6);
+    let new = || {
+        let mut ns = solver([8, 12, 10], [8e-6, ly, lz], PERIODIC_CHANNEL, 1e-5, TimeScheme::Bdf2);
+        let nu: Vec<f64> = (0..ns.layout.cells.len()).map(|m| if m % 7 < 3 { 5.0 * NU } else { NU }).collect();
+        ns.set_viscosity_field(&nu).unwrap();
+        ns
+    };
+    let (mut plain, mut ahead) = (new(), new());
+    let mut bv = BoundaryValues::at_rest(&plain.layout);
+    bv.wall[1][1] = [2e-4, 0.0, 0.0];
+    let mut rng = Rng(11);
+    let force: MacVelocity = [0, 1, 2].map(|c| (0..plain.layout.component[c].len()).map(|_| 1e-2 * (rng.next_f64() - 0.5)).collect());
+    let q = 1e-3 * ly * lz;
+    let mut early = None;
+    for n in 0..4 {
+        plain.step(&bv, Some(q), Some(&force)).unwrap();
+        let before = state_bytes(&ahead);
+        let part = ahead.explicit_part();
+        assert_eq!(state_bytes(&ahead), before, "computing the explicit part changes nothing");
+        ahead.step_ahead(Some(part), &bv, Some(q), Some(&force)).unwrap();
+        assert_eq!(state_bytes(&ahead), state_bytes(&plain), "step {n} with its explicit part ahead");
+        if n == 1 {
+            early = Some(plain.snapshot());
+        }
+    }
+    // The undo of the last step still works after the next explicit part was computed.
+    assert!(plain.undo_last_step());
+    let _next = ahead.explicit_part();
+    assert!(ahead.undo_last_step());
+    assert_eq!(state_bytes(&ahead), state_bytes(&plain), "undone after an explicit part ahead");
+    // Stale parts, each of another state than the step's: computed before another step,
+    // before an undo, before a restore.
+    let stale = ahead.explicit_part();
+    plain.step(&bv, Some(q), Some(&force)).unwrap();
+    ahead.step(&bv, Some(q), Some(&force)).unwrap();
+    plain.step(&bv, Some(1.2 * q), Some(&force)).unwrap();
+    ahead.step_ahead(Some(stale), &bv, Some(1.2 * q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ahead), state_bytes(&plain), "a part from a step before is not used");
+    let stale = ahead.explicit_part();
+    assert!(ahead.undo_last_step() && plain.undo_last_step());
+    plain.step(&bv, Some(q), Some(&force)).unwrap();
+    ahead.step_ahead(Some(stale), &bv, Some(q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ahead), state_bytes(&plain), "a part from before an undo is not used");
+    let stale = ahead.explicit_part();
+    let early = early.unwrap();
+    plain.restore(early.clone()).unwrap();
+    ahead.restore(early).unwrap();
+    plain.step(&bv, Some(q), Some(&force)).unwrap();
+    ahead.step_ahead(Some(stale), &bv, Some(q), Some(&force)).unwrap();
+    assert_eq!(state_bytes(&ahead), state_bytes(&plain), "a part from before a restore is not used");
+}
+
+/// `MacLayout::pad` follows the ghost table of the `mac` module docs, with the boundary
+/// values of each call (the ghost rules are built once per layout, the values are read
+/// every pad): the channel's inflow face and mirrored outflow, moving walls' 2g − u, the
+/// walls' zero normal velocity, the pressure's mirrors and its p = 0 outflow, and the
+/// periodic wrap; two pads with different values in a row.
+#[test]
+fn pad_fills_every_ghost_by_its_rule_with_the_values_of_the_call() {
+    for kinds in [CHANNEL, PERIODIC_CHANNEL] {
+        let ns = solver([6, 5, 4], [6e-6, 5e-6, 4e-6], kinds, 1e-5, TimeScheme::Bdf2);
+        let lay = &ns.layout;
+        let [nx, ny, nz] = lay.cells.n.map(|n| n as isize);
+        let mut rng = Rng(5);
+        let vel: MacVelocity = [0, 1, 2].map(|c| rng.vec(lay.component[c].len()));
+        let p = rng.vec(lay.cells.len());
+        for round in 0..2 {
+            let mut bv = BoundaryValues::at_rest(lay);
+            for (m, v) in bv.inflow.iter_mut().enumerate() {
+                *v = 1.0 + m as f64 + round as f64;
+            }
+            bv.wall[1][0][0] = 0.3 + round as f64;
+            bv.wall[2][1][1] = -0.7 * (1 + round) as f64;
+            let mut pads = [0, 1, 2].map(|c| lay.padded_component(c));
+            for c in 0..3 {
+                lay.pad(Some(c), &vel[c], &bv, &mut pads[c]);
+            }
+            let mut pp = lay.padded_pressure();
+            lay.pad(None, &p, &bv, &mut pp);
+            let [u, v, w] = &pads;
+            for k in 0..nz {
+                for j in 0..ny {
+                    match kinds[0] {
+                        AxisKind::InflowOutflow => {
+                            assert_eq!(u.at([0, j, k]), bv.inflow[(j + ny * k) as usize], "inflow face");
+                            assert_eq!(u.at([nx + 1, j, k]), u.at([nx - 1, j, k]), "outflow mirror");
+                            assert_eq!(pp.at([-1, j, k]), pp.at([0, j, k]), "pressure mirror at the inflow");
+                            assert_eq!(pp.at([nx, j, k]), -pp.at([nx - 1, j, k]), "p = 0 at the outflow face");
+                        }
+                        _ => {
+                            assert_eq!(u.at([-1, j, k]), u.at([nx - 1, j, k]), "periodic wrap");
+                            assert_eq!(pp.at([nx, j, k]), pp.at([0, j, k]), "periodic pressure");
+                        }
+                    }
+                }
+            }
+            for k in 0..nz {
+                for i in 0..nx {
+                    let i_u = if kinds[0] == AxisKind::InflowOutflow { i + 1 } else { i };
+                    assert_eq!(u.at([i_u, -1, k]), 2.0 * bv.wall[1][0][0] - u.at([i_u, 0, k]), "moving wall y = 0");
+                    assert_eq!(u.at([i_u, ny, k]), -u.at([i_u, ny - 1, k]), "wall at rest y = L_y");
+                    assert_eq!(v.at([i, 0, k]), 0.0, "no penetration");
+                    assert_eq!(v.at([i, ny, k]), 0.0, "no penetration");
+                    assert_eq!(pp.at([i, -1, k]), pp.at([i, 0, k]), "pressure mirror at a wall");
+                }
+            }
+            for j in 0..ny {
+                for i in 0..nx {
+                    assert_eq!(v.at([i, j.max(1), nz]), 2.0 * bv.wall[2][1][1] - v.at([i, j.max(1), nz - 1]), "moving wall z = L_z");
+                    assert_eq!(w.at([i, j, 0]), 0.0, "no penetration");
+                }
+            }
+        }
+    }
+}
