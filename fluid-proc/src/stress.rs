@@ -117,8 +117,11 @@ impl StressArrays {
                         let base = cells.idx(0, j, k);
                         let cells_row = &normal[base..base + n[0]];
                         for (i, r) in row.iter_mut().enumerate() {
+                            // The cells above and below face p, wrapped (p ≤ n_x): no
+                            // integer division per unknown.
                             let p = i + oc;
-                            let (above, below) = (p % n[0], (p + n[0] - 1) % n[0]);
+                            let above = if p == n[0] { 0 } else { p };
+                            let below = if p == 0 { n[0] - 1 } else { p - 1 };
                             *r += (cells_row[above] - cells_row[below]) * ih[0];
                         }
                     } else {

@@ -119,7 +119,7 @@ use krylov::KrylovVector;
 use rayon::prelude::*;
 
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, Padded};
-use crate::stress::{edge_dims, point, StressArrays, PAIRS};
+use crate::stress::{edge_dims, flat, point, StressArrays, PAIRS};
 use crate::transforms::{Bc, HelmholtzSolver};
 use crate::{FluidError, Grid};
 
@@ -219,6 +219,65 @@ impl EdgeAverage {
     }
 }
 
+/// A refill recomputes only the edges around the changed cells when at most 1/this of the
+/// cells change ([`ViscosityField::refill`]).
+pub const INCREMENTAL_SHARE: usize = 8;
+
+/// The 4 cells an edge averages, as flat cell indices: along each of the pair's two axes
+/// the two cells on either side of the edge's face (wrapped across a periodic axis, the
+/// one inside twice at a wall: the mirror), along the third the edge's own cell.
+struct EdgeStencil {
+    /// Per axis and face q = 0 … n_a: the two side cells' offsets (flat-index strides).
+    sides: [Vec<[usize; 2]>; 3],
+    stride: [usize; 3],
+}
+
+impl EdgeStencil {
+    fn new(cells: Grid, kinds: [AxisKind; 3]) -> Self {
+        let n = cells.n;
+        let stride = [1, n[0], n[0] * n[1]];
+        let sides = [0, 1, 2].map(|a| {
+            (0..=n[a])
+                .map(|q| {
+                    let s = if kinds[a] == AxisKind::Periodic { [(q + n[a] - 1) % n[a], q % n[a]] } else { [q.saturating_sub(1), q.min(n[a] - 1)] };
+                    s.map(|v| v * stride[a])
+                })
+                .collect()
+        });
+        EdgeStencil { sides, stride }
+    }
+
+    /// Axis a's two offsets at position q of an edge of pair p: the two side cells along
+    /// the pair's axes, the one cell (twice) along the third.
+    #[inline(always)]
+    fn offsets(&self, p: usize, a: usize, q: usize) -> [usize; 2] {
+        if a == PAIRS[p].2 {
+            [q * self.stride[a]; 2]
+        } else {
+            self.sides[a][q]
+        }
+    }
+
+    /// Which of axis a's two offsets the edge's cell (α_c, α_d) takes.
+    #[inline(always)]
+    fn pick(p: usize, a: usize, ac: usize, ad: usize) -> usize {
+        let (c, d, _) = PAIRS[p];
+        if a == c {
+            ac
+        } else if a == d {
+            ad
+        } else {
+            0
+        }
+    }
+
+    /// The 4 cells of edge q of pair p, in the order of [`EdgeAverage::mean4`]'s arguments:
+    /// (α_c, α_d) = (0, 0), (1, 0), (0, 1), (1, 1).
+    fn cells(&self, p: usize, q: [usize; 3]) -> [usize; 4] {
+        [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(ac, ad)| (0..3).map(|a| self.offsets(p, a, q[a])[Self::pick(p, a, ac, ad)]).sum())
+    }
+}
+
 /// A viscosity field: μ at cell centres (Pa s) and the edge values the stress form needs,
 /// for a layout whose axes are periodic or walled.
 ///
@@ -265,13 +324,45 @@ impl ViscosityField {
 
     /// Replaces μ at the cell centres (`mu.len()` the grid's cells, every value finite and
     /// positive) and recomputes the edges in place: what a moving cell's field needs every
-    /// step, without reallocating its arrays (the same values as a field built afresh).
+    /// step, without reallocating its arrays (the same values as a field built afresh, bit
+    /// for bit). A moving membrane changes a thin shell of cells per step: when at most
+    /// 1/[`INCREMENTAL_SHARE`] of the cells change, only the edges around them are
+    /// recomputed (each edge is a function of its 4 cells alone).
     pub fn refill(&mut self, mu: &[f64]) -> Result<(), ViscousError> {
         // Checked before anything changes: a refused field leaves this one whole.
         Self::check(self.cells, mu)?;
-        self.cell.clear();
-        self.cell.extend_from_slice(mu);
-        self.fill()
+        let mut changed = Vec::new();
+        for (m, (old, new)) in self.cell.iter_mut().zip(mu).enumerate() {
+            if old.to_bits() != new.to_bits() {
+                changed.push(m);
+                *old = *new;
+            }
+        }
+        if changed.len() * INCREMENTAL_SHARE > self.cell.len() {
+            return self.fill();
+        }
+        let stencil = EdgeStencil::new(self.cells, self.kinds);
+        let layout = MacLayout::new(self.cells, self.kinds)?;
+        let (n, average) = (self.cells.n, self.average);
+        for (p, out) in [&mut self.xy, &mut self.xz, &mut self.yz].into_iter().enumerate() {
+            let (c, d, e) = PAIRS[p];
+            let dims = edge_dims(&layout, p);
+            // The faces on either side of cell i along a (wrapped on a periodic axis).
+            let faces = |a: usize, i: usize| if self.kinds[a] == AxisKind::Periodic { [i, (i + 1) % n[a]] } else { [i, i + 1] };
+            for &m in &changed {
+                let ijk = self.cells.ijk(m);
+                for qc in faces(c, ijk[c]) {
+                    for qd in faces(d, ijk[d]) {
+                        let mut q = [0; 3];
+                        (q[c], q[d], q[e]) = (qc, qd, ijk[e]);
+                        let [a0, a1, a2, a3] = stencil.cells(p, q);
+                        out[flat(dims, q)] = average.mean4(self.cell[a0], self.cell[a1], self.cell[a2], self.cell[a3]);
+                    }
+                }
+            }
+        }
+        self.stats();
+        Ok(())
     }
 
     /// μ at the cell centres of `cells`: one value a cell, each finite and > 0.
@@ -291,35 +382,12 @@ impl ViscosityField {
         let (cells, kinds, average) = (self.cells, self.kinds, self.average);
         let mu = &self.cell;
         let layout = MacLayout::new(cells, kinds)?;
-        let n = cells.n;
-        // The two cells on either side of face q along axis a (q = 0 … n_a): wrapped, or
-        // mirrored at a wall; as flat-index strides, so an edge's four cells are sums.
-        let stride = [1, n[0], n[0] * n[1]];
-        let sides: [Vec<[usize; 2]>; 3] = [0, 1, 2].map(|a| {
-            (0..=n[a])
-                .map(|q| {
-                    let s = if kinds[a] == AxisKind::Periodic { [(q + n[a] - 1) % n[a], q % n[a]] } else { [q.saturating_sub(1), q.min(n[a] - 1)] };
-                    s.map(|v| v * stride[a])
-                })
-                .collect()
-        });
+        let stencil = EdgeStencil::new(cells, kinds);
         for (p, out) in [&mut self.xy, &mut self.xz, &mut self.yz].into_iter().enumerate() {
-            let (c, d, e) = PAIRS[p];
             let dims = edge_dims(&layout, p);
-            // Axis a's two offsets at edge position q_a: the two side cells along c or d, the
-            // one cell along e (twice).
-            let offsets = |a: usize, q: usize| if a == e { [q * stride[a]; 2] } else { sides[a][q] };
-            // Which of axis a's two offsets the edge's cell (α_c, α_d) takes.
-            let pick = |a: usize, ac: usize, ad: usize| {
-                if a == c {
-                    ac
-                } else if a == d {
-                    ad
-                } else {
-                    0
-                }
-            };
-            // One z-plane of edges per task, a row of x within it at a time.
+            let (offsets, pick) = (|a: usize, q: usize| stencil.offsets(p, a, q), |a: usize, ac: usize, ad: usize| EdgeStencil::pick(p, a, ac, ad));
+            // One z-plane of edges per task, a row of x within it at a time: the y and z
+            // offsets of the row's edges once ([`EdgeStencil::cells`], by rows).
             out.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
                 let oz = offsets(2, k);
                 for (j, row) in plane.chunks_mut(dims[0]).enumerate() {
@@ -334,12 +402,17 @@ impl ViscosityField {
                 }
             });
         }
-        // One pass for the extremes and the sum (in index order).
+        self.stats();
+        Ok(())
+    }
+
+    /// The extremes and the mean of `self.cell`, in one pass (the sum in index order).
+    fn stats(&mut self) {
+        let mu = &self.cell;
         let (min, max, sum) = mu.iter().fold((f64::INFINITY, 0.0f64, 0.0), |(lo, hi, s), &m| (lo.min(m), hi.max(m), s + m));
         (self.min, self.max) = (min, max);
         // Clamped into [min, max] (a uniform field's mean is then exactly its value).
         self.mean = (sum / mu.len() as f64).clamp(min, max);
-        Ok(())
     }
 
     /// A uniform viscosity μ.
@@ -505,15 +578,15 @@ impl StressOperator {
         for (c, tau) in self.stress.normal.iter_mut().enumerate() {
             let pc = &pads[c];
             let step = pc.stride(c);
-            tau.par_chunks_mut(cells.n[0]).enumerate().for_each(|(row, out)| {
+            let nx = cells.n[0];
+            tau.par_chunks_mut(nx).enumerate().for_each(|(row, out)| {
                 let (j, k) = (row % cells.n[1], row / cells.n[1]);
+                // Cell (i, j, k): its low face has the cell's index along c; x is contiguous.
                 let base = pc.index([0, j as isize, k as isize]);
-                for (i, t) in out.iter_mut().enumerate() {
-                    // Cell (i, j, k): its low face has the cell's index along c.
-                    let m = base + i * pc.stride(0);
-                    let lo = pc.data[m];
-                    let hi = pc.data[m + step];
-                    *t = 2.0 * mu.cell[cells.idx(i, j, k)] * (hi - lo) / h[c];
+                let (lo, hi) = (&pc.data[base..base + nx], &pc.data[base + step..base + step + nx]);
+                let mu_row = &mu.cell[row * nx..(row + 1) * nx];
+                for (((t, lo), hi), mu) in out.iter_mut().zip(lo).zip(hi).zip(mu_row) {
+                    *t = 2.0 * mu * (hi - lo) / h[c];
                 }
             });
         }

@@ -755,13 +755,24 @@ fn edges_are_the_mean_of_their_four_cells_and_a_refill_equals_a_new_field() {
                     assert!((edges[m] - want).abs() <= 1e-15 * want, "{kinds:?} {average:?} pair {p} (third axis {e}) edge {q:?}: {} against {want}", edges[m]);
                 }
             }
-            // Refilled in place with another μ: bit for bit the field built from it.
+            // Refilled in place with another μ: bit for bit the field built from it, whether
+            // every cell changes (all edges recomputed) or a few do (only the edges around
+            // them, as for a moving membrane; the first and last cells and wall layers among
+            // them).
             let other: Vec<f64> = (0..grid.len()).map(|_| MU_O * (1.5 * rng.next_f64()).exp()).collect();
+            let mut few = other.clone();
+            for m in [0, 1, 9, grid.len() / 2, grid.len() - 1] {
+                few[m] = MU_O * (1.5 * rng.next_f64()).exp();
+            }
+            assert!(5 * fluid_proc::variable_viscosity::INCREMENTAL_SHARE <= grid.len(), "the few changes take the incremental path");
             let mut refilled = field.clone();
-            refilled.refill(&other).unwrap();
-            let fresh = ViscosityField::with_kinds(grid, kinds, other, average).unwrap();
-            assert_eq!(refilled.edges(), fresh.edges());
-            assert_eq!((refilled.cell(), refilled.min(), refilled.max(), refilled.mean()), (fresh.cell(), fresh.min(), fresh.max(), fresh.mean()));
+            for next in [other, few] {
+                refilled.refill(&next).unwrap();
+                let fresh = ViscosityField::with_kinds(grid, kinds, next, average).unwrap();
+                assert_eq!(refilled.edges(), fresh.edges(), "{kinds:?} {average:?}");
+                assert_eq!((refilled.cell(), refilled.min(), refilled.max(), refilled.mean()), (fresh.cell(), fresh.min(), fresh.max(), fresh.mean()));
+            }
+            let fresh = refilled.clone();
             // A bad value is refused and named.
             let mut bad = fresh.clone();
             let mut nan = fresh.cell().to_vec();
