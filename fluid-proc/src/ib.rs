@@ -50,9 +50,10 @@
 //!   then every staggering conserves. [`FieldLayout::fully_supported`] checks the exact
 //!   condition per marker, [`wall_clearance`] gives the distance in cells.
 //!
-//! Spreading is serial over markers (bitwise deterministic, no write races);
-//! interpolation is parallel over markers with rayon (each output independent, so also
-//! deterministic).
+//! Spreading is parallel over the field's z-planes, each plane taking the markers in index
+//! order (bitwise deterministic, no write races: every node adds in the serial loop's
+//! order); interpolation is parallel over markers with rayon (each output independent, so
+//! also deterministic).
 
 use rayon::prelude::*;
 
@@ -357,7 +358,9 @@ fn check_positions(positions: &[[f64; 3]]) {
 /// dropped, on periodic axes they wrap (module docs). `values[k]` is the marker's total
 /// force component (force density × its area weight), in N for a force field in N/m³.
 ///
-/// Serial over markers, so the result is bitwise reproducible.
+/// Parallel over the field's z-planes, each taking the markers in index order: every node
+/// adds its markers' contributions in the same order whatever the thread count, so the
+/// result is bitwise reproducible (and the serial loop's).
 ///
 /// # Panics
 /// If `positions.len() != values.len()`, `field.len() != layout.len()`, or a position
@@ -369,28 +372,27 @@ pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], valu
     let dims = layout.dims();
     let inv_dv = 1.0 / layout.cell_volume();
     let w = kernel.width();
-    for (x, &f) in positions.iter().zip(values) {
-        let [(ix, wx), (iy, wy), (iz, wz)] = stencil(kernel, layout, &dims, *x);
-        let fs = f * inv_dv;
-        for c in 0..w {
-            if iz[c] == usize::MAX {
-                continue;
-            }
-            let fz = fs * wz[c];
-            for b in 0..w {
-                if iy[b] == usize::MAX {
-                    continue;
-                }
-                let fyz = fz * wy[b];
-                let row = dims[0] * (iy[b] + dims[1] * iz[c]);
-                for a in 0..w {
-                    if ix[a] != usize::MAX {
-                        field[row + ix[a]] += fyz * wx[a];
+    let stencils: Vec<_> = positions.par_iter().with_min_len(64).map(|x| stencil(kernel, layout, &dims, *x)).collect();
+    field.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
+        for ([(ix, wx), (iy, wy), (iz, wz)], &f) in stencils.iter().zip(values) {
+            // (A periodic axis shorter than the kernel can wrap two weights onto one plane.)
+            for c in (0..w).filter(|&c| iz[c] == k) {
+                let fz = f * inv_dv * wz[c];
+                for b in 0..w {
+                    if iy[b] == usize::MAX {
+                        continue;
+                    }
+                    let fyz = fz * wy[b];
+                    let row = dims[0] * iy[b];
+                    for a in 0..w {
+                        if ix[a] != usize::MAX {
+                            plane[row + ix[a]] += fyz * wx[a];
+                        }
                     }
                 }
             }
         }
-    }
+    });
 }
 
 /// Writes `out[k] = Σ_nodes field · δ_h(x_node − positions[k]) · dV` (= Σ field Π φ),

@@ -72,8 +72,8 @@ impl MarkerGrid {
         for (c, out) in accel.iter().enumerate() {
             assert_eq!(out.len(), self.layout.component[c].len(), "accel component {c} has the wrong length");
         }
-        // The three components are independent: one task each (each spread is serial, so
-        // the sums keep one order and the bits do not depend on the thread count).
+        // The three components are independent: one task each (each spread adds in marker
+        // order and each sum runs serially: the bits do not depend on the thread count).
         let per_component: Vec<(f64, f64, f64)> = accel
             .par_iter_mut()
             .enumerate()

@@ -404,3 +404,33 @@ fn ib_vector_spread_and_interpolation_on_the_mac_channel() {
     println!("vector: conservation {worst:.2e}, adjointness {adj:.2e}");
     assert!(worst < 1e-13 && adj < 1e-13 && same, "{worst:e} {adj:e} {same}");
 }
+
+/// Spreading many markers at once (parallel over the field's z-planes) is, bit for bit, the
+/// serial loop: the markers spread one at a time in index order into the same field, on
+/// one thread and on two, for every staggering and end type, with a periodic z axis of 3
+/// cells (fewer than the kernel's 4 points: two weights wrap onto one plane).
+#[test]
+fn ib_spreading_in_parallel_is_the_serial_loop_bit_for_bit() {
+    let mut rng = Rng(23);
+    let short = Grid::new([12, 10, 3], [2.0e-7, 1.5e-7, 1.8e-7]).unwrap();
+    for (g, bc) in CONFIGS.iter().map(|&bc| (grid(), bc)).chain([(short, [Bounded, Wall, Periodic])]) {
+        for stagger in [Staggering::XFace, Staggering::YFace, Staggering::ZFace, Staggering::Centre] {
+            for kernel in [Kernel::Peskin4, Kernel::Roma3] {
+                let l = FieldLayout::new(g, stagger, bc);
+                let x = markers(&mut rng, &g, bc, 2.5, 60);
+                let f: Vec<f64> = (0..x.len()).map(|_| rng.next_f64()).collect();
+                let mut serial = vec![0.0; l.len()];
+                for (xk, fk) in x.iter().zip(&f) {
+                    spread(kernel, &l, std::slice::from_ref(xk), std::slice::from_ref(fk), &mut serial);
+                }
+                for threads in [1, 2] {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                    let mut all = vec![0.0; l.len()];
+                    pool.install(|| spread(kernel, &l, &x, &f, &mut all));
+                    assert!(all.iter().any(|v| *v != 0.0));
+                    assert_eq!(all, serial, "{bc:?} {stagger:?} {kernel:?} on {threads} thread(s)");
+                }
+            }
+        }
+    }
+}
