@@ -171,7 +171,8 @@ impl FluidSide {
     /// Computes the next step's explicit part (the advection and the history of the
     /// current state, [`ExplicitPart`]) now, while the cell side moves its markers: the
     /// next [`FluidSide::step`] takes it and is the same step, bit for bit. The state does
-    /// not change; a retake or an undo drops it.
+    /// not change; a retake or an undo drops it, and a part of another state (a restore
+    /// since) is not used ([`ExplicitPart`]).
     pub fn prepare_next(&mut self) {
         self.ahead = Some(self.ns.explicit_part());
     }

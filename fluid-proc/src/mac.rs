@@ -182,6 +182,8 @@ impl std::fmt::Debug for GhostPlans {
 }
 
 /// The MAC layout of a box: its cells, the kind of each axis and the grid of each unknown.
+/// Build it with [`MacLayout::new`] and do not change its fields afterwards: its ghost plan
+/// (built on the first pad, shared by clones) belongs to them.
 #[derive(Clone, Debug)]
 pub struct MacLayout {
     /// The cells.
@@ -374,6 +376,7 @@ impl MacLayout {
         let n = c.map_or(self.cells.n, |c| self.component[c].n);
         assert_eq!(data.len(), n[0] * n[1] * n[2], "pad: data has the wrong length");
         assert_eq!(out.dims, n.map(|n| n + 2), "pad: the padded copy has the wrong shape");
+        assert!(bv.inflow.is_empty() || bv.inflow.len() == self.cells.n[1] * self.cells.n[2], "pad: the inflow values have the wrong length");
         let [nx, ny, _] = n;
         let dims = out.dims;
         // Interior rows (x fastest): one memcpy per (j, k) row.

@@ -202,11 +202,18 @@ pub struct NavierStokes {
     pads: [Padded; 3],
     pressure_pad: Padded,
     work: Work,
-    /// Counts the changes of the state an [`ExplicitPart`] is computed from (every step,
-    /// undo and restore), so a stale one is never used.
+    /// Names the state an [`ExplicitPart`] is computed from: a fresh value from
+    /// [`next_generation`] at every step, undo and restore (unique across solvers, so a part
+    /// of another solver is not taken either).
     generation: u64,
     /// The buffers of the last [`ExplicitPart`] a step took, for the next one.
     spare_explicit: Option<(MacVelocity, MacVelocity)>,
+}
+
+/// A value never handed out before in this process: the states' [`NavierStokes`] generations.
+fn next_generation() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// The part of the next step's right-hand side that depends on the current state only: the
@@ -215,9 +222,10 @@ pub struct NavierStokes {
 /// ahead of the step (the coupled fluid side does, while the cell moves its markers and
 /// evaluates their forces: the two processes' work overlaps), and
 /// [`NavierStokes::step_ahead`] takes it: the same operations in the same order as
-/// [`NavierStokes::step`], so the step is bit-identical. It belongs to the state it was
-/// computed from: a step, an undo or a restore since makes the step compute it afresh (the
-/// public fields `vel` and `boundary` must not be written in between).
+/// [`NavierStokes::step`], so the step is bit-identical. It belongs to the state (and the
+/// solver) it was computed from: after a step, an undo or a restore since, or from another
+/// solver, the step computes it afresh. Writing the public fields `vel` or `boundary` in
+/// between is not seen: do not (nothing outside set-up and tests writes them).
 pub struct ExplicitPart {
     generation: u64,
     advection: MacVelocity,
@@ -317,7 +325,7 @@ impl NavierStokes {
             pads,
             pressure_pad: layout.padded_pressure(),
             work: Work::default(),
-            generation: 0,
+            generation: next_generation(),
             spare_explicit: None,
             layout,
             nu,
@@ -443,7 +451,7 @@ impl NavierStokes {
         self.forcing = s.forcing;
         self.steps = s.steps;
         self.undo.valid = false;
-        self.generation += 1;
+        self.generation = next_generation();
         Ok(())
     }
 
@@ -640,7 +648,7 @@ impl NavierStokes {
         self.boundary.clone_from(boundary);
         self.forcing = forcing;
         self.steps += 1;
-        self.generation += 1;
+        self.generation = next_generation();
         Ok(info)
     }
 
@@ -698,7 +706,7 @@ impl NavierStokes {
         self.forcing = u.forcing;
         std::mem::swap(&mut self.boundary, &mut u.boundary);
         self.steps -= 1;
-        self.generation += 1;
+        self.generation = next_generation();
         true
     }
 

@@ -188,8 +188,9 @@ fn membrane_viscosity_forces_are_equal_and_opposite_with_zero_net_force() {
 }
 
 /// The dissipative force at frozen positions (the implicit solves' product, directions
-/// computed once) is `add_forces` with the noise off, bit for bit, on a jittered cell and
-/// random velocities.
+/// computed once) is `add_forces` with the noise off, bit for bit, and both are
+/// F^D_ij = −γ^T v_ij − γ^C (v_ij·ê)ê written out here, on a jittered cell and random
+/// velocities.
 #[test]
 fn the_frozen_dissipation_is_the_noise_free_viscous_force_bit_for_bit() {
     let mesh = perturbed_cell(500, 0.05, 3);
@@ -201,7 +202,17 @@ fn the_frozen_dissipation_is_the_noise_free_viscous_force_bit_for_bit() {
     term.add_forces(&mesh.vertices, &v, &mut direct, 1, 7, 0.0);
     let mut frozen = vec![Vec3::zeros(); v.len()];
     term.frozen_at(&mesh.vertices).add_forces(&v, &mut frozen);
+    let mut written_out = vec![Vec3::zeros(); v.len()];
+    for &[i, j] in &mesh.edges {
+        let d = mesh.vertices[i] - mesh.vertices[j];
+        let e = d / d.norm();
+        let vij = v[i] - v[j];
+        let fi = -gamma_t * vij - gamma_c * vij.dot(&e) * e;
+        written_out[i] += fi;
+        written_out[j] -= fi;
+    }
     assert!(direct.iter().any(|f| f.norm() > 0.0));
+    assert_eq!(direct, written_out);
     assert_eq!(frozen, direct);
 }
 

@@ -598,11 +598,12 @@ fn a_step_with_its_explicit_part_computed_ahead_is_the_same_step() {
     assert_eq!(state_bytes(&ahead), state_bytes(&plain), "a part from before a restore is not used");
 }
 
-/// `MacLayout::pad` follows the ghost table of the `mac` module docs, with the boundary
-/// values of each call (the ghost rules are built once per layout, the values are read
-/// every pad): the channel's inflow face and mirrored outflow, moving walls' 2g − u, the
-/// walls' zero normal velocity, the pressure's mirrors and its p = 0 outflow, and the
-/// periodic wrap; two pads with different values in a row.
+/// `MacLayout::pad` follows the ghost table of the `mac` module docs on every face of every
+/// unknown, with the boundary values of each call (the ghost rules are built once per
+/// layout, the values are read every pad): the channel's inflow face and mirrored outflow,
+/// moving walls' 2g − u, the walls' zero normal velocity, the pressure's mirrors and its
+/// p = 0 outflow, the periodic wrap; and the edges and corners the axis-by-axis fill
+/// defines from earlier ghosts. Two pads with different values in a row.
 #[test]
 fn pad_fills_every_ghost_by_its_rule_with_the_values_of_the_call() {
     for kinds in [CHANNEL, PERIODIC_CHANNEL] {
@@ -658,6 +659,44 @@ fn pad_fills_every_ghost_by_its_rule_with_the_values_of_the_call() {
                     assert_eq!(w.at([i, j, 0]), 0.0, "no penetration");
                 }
             }
+            // The other faces: u at the z walls, w at the y walls, the pressure at every
+            // wall, v and w at the x ends.
+            let x_lo = if kinds[0] == AxisKind::InflowOutflow { 0 } else { -1 };
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let i_u = if kinds[0] == AxisKind::InflowOutflow { i + 1 } else { i };
+                        assert_eq!(u.at([i_u, j, -1]), 2.0 * bv.wall[2][0][0] - u.at([i_u, j, 0]), "u at z = 0");
+                        assert_eq!(u.at([i_u, j, nz]), 2.0 * bv.wall[2][1][0] - u.at([i_u, j, nz - 1]), "u at z = L_z");
+                        if k >= 1 {
+                            assert_eq!(w.at([i, -1, k]), 2.0 * bv.wall[1][0][2] - w.at([i, 0, k]), "w at y = 0");
+                        }
+                        assert_eq!(pp.at([i, ny, k]), pp.at([i, ny - 1, k]), "pressure mirror at y = L_y");
+                        assert_eq!(pp.at([i, j, -1]), pp.at([i, j, 0]), "pressure mirror at z = 0");
+                        assert_eq!(pp.at([i, j, nz]), pp.at([i, j, nz - 1]), "pressure mirror at z = L_z");
+                    }
+                    let (lo, hi) = match kinds[0] {
+                        AxisKind::InflowOutflow => ((-1.0, 0), (1.0, nx - 1)),
+                        _ => ((1.0, nx - 1), (1.0, 0)),
+                    };
+                    for (name, comp) in [("v", v), ("w", w)] {
+                        let (jj, kk) = if name == "v" { (j.max(1), k) } else { (j, k.max(1)) };
+                        assert_eq!(comp.at([-1, jj, kk]), lo.0 * comp.at([lo.1, jj, kk]), "{name} at the low x end");
+                        assert_eq!(comp.at([nx, jj, kk]), hi.0 * comp.at([hi.1, jj, kk]), "{name} at the high x end");
+                    }
+                }
+            }
+            // Edges and corners, filled axis by axis over the padded extent: the y ghosts
+            // beyond the x ends and the z ghosts of the y ghosts.
+            for k in 0..nz {
+                assert_eq!(u.at([x_lo, -1, k]), 2.0 * bv.wall[1][0][0] - u.at([x_lo, 0, k]), "edge (x end, y = 0)");
+            }
+            for i in 0..nx {
+                let i_u = if kinds[0] == AxisKind::InflowOutflow { i + 1 } else { i };
+                assert_eq!(u.at([i_u, -1, -1]), 2.0 * bv.wall[2][0][0] - u.at([i_u, -1, 0]), "edge (y = 0, z = 0)");
+                assert_eq!(pp.at([i, -1, -1]), pp.at([i, -1, 0]), "pressure edge (y = 0, z = 0)");
+            }
+            assert_eq!(u.at([x_lo, -1, -1]), 2.0 * bv.wall[2][0][0] - u.at([x_lo, -1, 0]), "corner");
         }
     }
 }
