@@ -171,8 +171,8 @@ impl FluidSide {
     /// Computes the next step's explicit part (the advection and the history of the
     /// current state, [`ExplicitPart`]) now, while the cell side moves its markers: the
     /// next [`FluidSide::step`] takes it and is the same step, bit for bit. The state does
-    /// not change; a retake or an undo drops it, and a part of another state (a restore
-    /// since) is not used ([`ExplicitPart`]).
+    /// not change; after a retake, an undo or a restore the step does not use it (the part
+    /// names the state it is of, [`ExplicitPart`]) and computes its own.
     pub fn prepare_next(&mut self) {
         self.ahead = Some(self.ns.explicit_part());
     }
@@ -224,7 +224,6 @@ impl FluidSide {
     /// already made, so that both sides' last good states are of the same step. False
     /// (nothing changed) when there is no step to take back.
     pub fn undo_last_step(&mut self) -> bool {
-        self.ahead = None;
         match self.stats_before_last.take() {
             Some(before) if self.ns.undo_last_step() => {
                 self.stats = before;

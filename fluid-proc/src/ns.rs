@@ -247,16 +247,20 @@ struct Work {
 impl Work {
     /// Sizes every array for `lay` (a no-op once sized).
     fn ensure(&mut self, lay: &MacLayout) {
-        for c in 0..3 {
-            let n = lay.component[c].len();
-            for v in [&mut self.advection[c], &mut self.rhs[c], &mut self.next[c]] {
-                v.resize(n, 0.0);
-            }
+        for v in [&mut self.advection, &mut self.rhs, &mut self.next] {
+            size_velocity(lay, v);
         }
         let n = lay.cells.len();
         for v in [&mut self.div, &mut self.source, &mut self.phi, &mut self.pressure] {
             v.resize(n, 0.0);
         }
+    }
+}
+
+/// Sizes each component of `v` for `lay` (a no-op once sized).
+fn size_velocity(lay: &MacLayout, v: &mut MacVelocity) {
+    for (c, comp) in v.iter_mut().enumerate() {
+        comp.resize(lay.component[c].len(), 0.0);
     }
 }
 
@@ -506,11 +510,8 @@ impl NavierStokes {
     /// change (an undo of the last step stays possible).
     pub fn explicit_part(&mut self) -> ExplicitPart {
         let (mut advection, mut rhs) = self.spare_explicit.take().unwrap_or_default();
-        for c in 0..3 {
-            let n = self.layout.component[c].len();
-            advection[c].resize(n, 0.0);
-            rhs[c].resize(n, 0.0);
-        }
+        size_velocity(&self.layout, &mut advection);
+        size_velocity(&self.layout, &mut rhs);
         self.explicit_rhs(&mut advection, &mut rhs);
         ExplicitPart { generation: self.generation, advection, rhs }
     }
@@ -535,13 +536,19 @@ impl NavierStokes {
         // Right-hand side: history − ∇pⁿ − N* + f + ν × (boundary data at tⁿ⁺¹). The
         // history and N* first (taken from `ahead` when it is of this state): the work
         // buffers held the previous state's arrays only for an undo, which this step ends.
-        match ahead.filter(|a| a.generation == self.generation) {
-            Some(ExplicitPart { mut advection, mut rhs, .. }) => {
+        // A stale part's buffers are kept for the next part all the same.
+        match ahead {
+            Some(ExplicitPart { generation, mut advection, mut rhs }) if generation == self.generation => {
                 std::mem::swap(&mut w.advection, &mut advection);
                 std::mem::swap(&mut w.rhs, &mut rhs);
                 self.spare_explicit = Some((advection, rhs));
             }
-            None => self.explicit_rhs(&mut w.advection, &mut w.rhs),
+            stale => {
+                if let Some(part) = stale {
+                    self.spare_explicit = Some((part.advection, part.rhs));
+                }
+                self.explicit_rhs(&mut w.advection, &mut w.rhs);
+            }
         }
         for c in 0..3 {
             let now = &self.vel[c];
