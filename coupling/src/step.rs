@@ -134,6 +134,11 @@ pub struct FluidSide {
     stats_before_last: Option<FluidStats>,
     /// The next step's explicit part, computed ahead ([`FluidSide::prepare_next`]).
     ahead: Option<ExplicitPart>,
+    /// The markers' positions (m) and forces (N) of the last step, for
+    /// [`FluidSide::step_again`].
+    last_positions: Vec<[f64; 3]>,
+    last_forces: Vec<[f64; 3]>,
+    corrections: u64,
 }
 
 /// What the fluid side measured over a run.
@@ -160,7 +165,20 @@ impl FluidSide {
     /// density (kg/m³), drive and optional viscosity contrast.
     pub fn new(ns: NavierStokes, markers: MarkerGrid, rho: f64, drive: Box<dyn Drive>, contrast: Option<ViscosityContrast>) -> Self {
         let accel = ns.layout.zero_velocity();
-        FluidSide { ns, markers, rho, drive, contrast, accel, stats: FluidStats::default(), stats_before_last: None, ahead: None }
+        FluidSide {
+            ns,
+            markers,
+            rho,
+            drive,
+            contrast,
+            accel,
+            stats: FluidStats::default(),
+            stats_before_last: None,
+            ahead: None,
+            last_positions: Vec::new(),
+            last_forces: Vec::new(),
+            corrections: 0,
+        }
     }
 
     /// The bulk velocity U(t) of the drive (m/s).
@@ -199,14 +217,66 @@ impl FluidSide {
         }
         let info =
             self.ns.step_ahead(self.ahead.take(), &bv, q, Some(&self.accel)).map_err(|source| CoupledError::Fluid { step: k, time_s: t_next, source })?;
+        self.last_positions.clear();
+        self.last_positions.extend_from_slice(positions);
+        self.last_forces.clear();
+        self.last_forces.extend_from_slice(forces);
+        self.finish_step(k, before, info, positions, velocities);
+        Ok(())
+    }
+
+    /// Step k made again with other forces at the same positions: the next exchange of a
+    /// step that iterates the membrane viscosity through the plasma. The plasma corrects
+    /// its step for the change of the spread force ([`NavierStokes::correct_last_step`]:
+    /// the same step as [`FluidSide::retake`] and [`FluidSide::step`], up to rounding, at
+    /// about half the cost); where it cannot (the last step was not k, or the positions
+    /// differ, which moves the kernels and the viscosity field), it takes the step back and
+    /// makes it again.
+    pub fn step_again(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        let before = match self.stats_before_last {
+            Some(before) if self.stats.steps == k + 1 && positions == self.last_positions.as_slice() && forces.len() == self.last_forces.len() => before,
+            _ => {
+                self.retake(k)?;
+                return self.step(k, positions, forces, velocities);
+            }
+        };
+        let change: Vec<[f64; 3]> = forces.iter().zip(&self.last_forces).map(|(f, o)| [0, 1, 2].map(|c| f[c] - o[c])).collect();
+        let report = self.markers.spread_forces(positions, &change, self.rho, &mut self.accel);
+        let t_next = (k + 1) as f64 * self.ns.dt();
+        let info = match self.ns.correct_last_step(&self.accel) {
+            Some(Ok(info)) => info,
+            Some(Err(source)) => {
+                // The plasma took its step back: so do the figures.
+                (self.stats, self.stats_before_last) = (before, None);
+                return Err(CoupledError::Fluid { step: k, time_s: t_next, source });
+            }
+            None => unreachable!("a step whose figures can be taken back can be made again"),
+        };
+        self.last_forces.copy_from_slice(forces);
+        self.corrections += 1;
+        self.stats = before;
+        self.stats.max_force_residual = self.stats.max_force_residual.max(report.relative_residual);
+        self.finish_step(k, before, info, positions, velocities);
+        Ok(())
+    }
+
+    /// How many exchanges [`FluidSide::step_again`] answered by correcting the step (the
+    /// others by making it again).
+    pub fn corrections(&self) -> u64 {
+        self.corrections
+    }
+
+    /// The figures of step k after the plasma made it (`before`: those before it), and the
+    /// velocities at the markers.
+    fn finish_step(&mut self, k: u64, before: FluidStats, info: fluid_proc::ns::StepInfo, positions: &[[f64; 3]], velocities: &mut [[f64; 3]]) {
+        let stats = &mut self.stats;
         stats.last_divergence = info.max_divergence;
         stats.max_divergence = stats.max_divergence.max(info.max_divergence);
         stats.max_forcing_change = stats.max_forcing_change.max(info.forcing_change.abs());
         stats.max_forcing = stats.max_forcing.max(self.ns.forcing().abs());
-        self.markers.interpolate_velocity(&self.ns.vel, &bv, positions, velocities);
+        self.markers.interpolate_velocity(&self.ns.vel, &self.ns.boundary, positions, velocities);
         stats.steps = k + 1;
         self.stats_before_last = Some(before);
-        Ok(())
     }
 
     /// Takes back step `step` to make it again (the next exchange of a step that iterates);
@@ -294,9 +364,10 @@ impl PlasmaLink for InProcess<'_> {
         velocities: &mut [[f64; 3]],
     ) -> Result<(), CoupledError> {
         if attempt > 0 {
-            self.fluid.retake(step)?;
+            self.fluid.step_again(step, positions, forces, velocities)
+        } else {
+            self.fluid.step(step, positions, forces, velocities)
         }
-        self.fluid.step(step, positions, forces, velocities)
     }
 }
 
@@ -423,9 +494,10 @@ pub fn serve(
     let mut attempt = 0;
     loop {
         if attempt > 0 {
-            fluid.retake(k)?;
+            fluid.step_again(k, &positions, &forces, &mut velocities)?;
+        } else {
+            fluid.step(k, &positions, &forces, &mut velocities)?;
         }
-        fluid.step(k, &positions, &forces, &mut velocities)?;
         link.send(k, time(k), attempt, &velocities)?;
         let (step, next_attempt) = link.receive(k + 1, time(k + 1), Some((k, time(k))), &mut next_positions, &mut next_forces)?;
         let expected = if step == k { attempt + 1 } else { 0 };

@@ -159,6 +159,11 @@ struct Undo {
     boundary: BoundaryValues,
     had_previous: bool,
     had_advection_previous: bool,
+    /// How the last step was made, for [`NavierStokes::correct_last_step`]: with the BDF2
+    /// coefficient, under a flow-rate constraint, and the δc it took.
+    bdf2: bool,
+    constrained: bool,
+    forcing_change: f64,
 }
 
 /// Names of the velocity components, for messages.
@@ -242,6 +247,8 @@ struct Work {
     source: Vec<f64>,
     phi: Vec<f64>,
     pressure: Vec<f64>,
+    /// The change of the new state in [`NavierStokes::correct_last_step`].
+    correction: MacVelocity,
 }
 
 impl Work {
@@ -325,7 +332,16 @@ impl NavierStokes {
             variable: None,
             fluctuations: None,
             steps: 0,
-            undo: Undo { valid: false, forcing: 0.0, boundary: BoundaryValues::at_rest(&layout), had_previous: false, had_advection_previous: false },
+            undo: Undo {
+                valid: false,
+                forcing: 0.0,
+                boundary: BoundaryValues::at_rest(&layout),
+                had_previous: false,
+                had_advection_previous: false,
+                bdf2: false,
+                constrained: false,
+                forcing_change: 0.0,
+            },
             pads,
             pressure_pad: layout.padded_pressure(),
             work: Work::default(),
@@ -645,6 +661,7 @@ impl NavierStokes {
         // keep it until the next step: what undo_last_step puts back).
         let u = &mut self.undo;
         (u.valid, u.forcing, u.had_previous, u.had_advection_previous) = (true, self.forcing, self.previous.is_some(), self.advection_previous.is_some());
+        (u.bdf2, u.constrained, u.forcing_change) = (bdf2, flow_rate.is_some(), forcing_change);
         // The old boundary values into the undo's buffer, the new ones into the old one's.
         std::mem::swap(&mut u.boundary, &mut self.boundary);
         let old_vel = std::mem::replace(&mut self.vel, std::mem::take(&mut w.next));
@@ -657,6 +674,85 @@ impl NavierStokes {
         self.steps += 1;
         self.generation = next_generation();
         Ok(info)
+    }
+
+    /// Makes the last step again with its force changed by `force_change` (m/s², the
+    /// layout's unknowns), from its result rather than from the state before it. The step
+    /// is affine in its force: the advection, the history, the pressure gradient, the
+    /// boundary data, the plasma's random stress and the split's stress of the extrapolated
+    /// velocity do not depend on it. So the change is the step's response to
+    /// `force_change` alone: the viscous solves, the projection and the pressure update
+    /// with homogeneous boundary values, and the flow-rate correction that keeps the
+    /// constraint. Equal to [`Self::undo_last_step`] and [`Self::step`] with the new force
+    /// up to rounding (tested), at about half the cost: what the coupled fluid side does
+    /// for each further exchange of a step that iterates the membrane viscosity through
+    /// the plasma. The viscosity field must be the step's (the markers have not moved).
+    ///
+    /// The new state is checked as a step is. On a failure the step is taken back (the
+    /// state is the one before it, as after a failed step made again) and the failure is
+    /// returned. `None`, with nothing changed, when there is no step to make again: none
+    /// yet, a failed one or an undo since.
+    ///
+    /// # Panics
+    /// If `force_change` has the wrong sizes.
+    pub fn correct_last_step(&mut self, force_change: &MacVelocity) -> Option<Result<StepInfo, Instability>> {
+        if !self.undo.valid {
+            return None;
+        }
+        let (bdf2, constrained) = (self.undo.bdf2, self.undo.constrained);
+        let slot = usize::from(bdf2);
+        let alpha = if bdf2 { 1.5 / self.dt } else { 1.0 / self.dt };
+        let homogeneous = BoundaryValues::at_rest(&self.layout);
+        let mut w = std::mem::take(&mut self.work);
+        // The undo's arrays stay in `w.next`, `w.advection` and `w.pressure`: the change is
+        // made in `w.correction`, moved into `w.next` only for the projection.
+        let mut d = std::mem::take(&mut w.correction);
+        size_velocity(&self.layout, &mut d);
+        for c in 0..3 {
+            assert_eq!(force_change[c].len(), d[c].len(), "NavierStokes::correct_last_step: force component {c} has the wrong length");
+            let solver = match self.variable.as_mut() {
+                Some(var) => &mut var.solvers[slot][c],
+                None => &mut self.solvers[slot][c],
+            };
+            solver.solve(&force_change[c], &mut d[c]);
+        }
+        std::mem::swap(&mut w.next, &mut d);
+        self.project_into(&mut w, &homogeneous, alpha);
+        std::mem::swap(&mut w.next, &mut d);
+        match self.variable.as_ref() {
+            None => {
+                let nu = self.nu;
+                self.pressure.par_iter_mut().zip(&w.phi).zip(&w.div).for_each(|((p, f), dv)| *p += f - nu * dv);
+            }
+            Some(var) => self.pressure.par_iter_mut().zip(&w.phi).zip(&w.div).zip(var.op.viscosity().cell()).for_each(|(((p, f), dv), nu)| *p += f - nu * dv),
+        }
+        let mut forcing_change = self.undo.forcing_change;
+        if constrained {
+            let response = self.unit_response.as_ref().expect("a constrained step has a unit response");
+            let (g, q_unit) = &response[slot];
+            let delta = -face0_flow_rate(&self.layout, &d[0]) / q_unit;
+            d[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += delta * g);
+            self.forcing += delta;
+            forcing_change += delta;
+        }
+        for (v, d) in self.vel.iter_mut().zip(&d) {
+            v.par_iter_mut().zip(d).for_each(|(v, d)| *v += d);
+        }
+        w.correction = d;
+        let (vel, pressure, boundary) = (std::mem::take(&mut self.vel), std::mem::take(&mut self.pressure), std::mem::replace(&mut self.boundary, homogeneous));
+        let checked = self.check(&vel, &pressure, &boundary, &mut w.div);
+        (self.vel, self.pressure, self.boundary, self.work) = (vel, pressure, boundary, w);
+        self.generation = next_generation();
+        Some(match checked {
+            Ok(info) => {
+                self.undo.forcing_change = forcing_change;
+                Ok(StepInfo { forcing_change, ..info })
+            }
+            Err(e) => {
+                self.undo_last_step();
+                Err(e)
+            }
+        })
     }
 
     /// The explicit part of the next step from the current state into `advection` (Nⁿ,

@@ -126,7 +126,7 @@ pub fn ladder_study(scene_path: &Path, ladders: &[(String, Vec<String>)], overri
         scene::load_scene(&scene, &o).map_err(|e| format!("rung {i}: {e}"))?;
         cases.push(Case { name: format!("rung-{i}"), values, overrides: o });
     }
-    Ok(Study { path: scene.clone(), scene, cases, metrics: Vec::new(), keys: ladders.iter().map(|l| l.0.clone()).collect() })
+    Ok(Study { path: scene.clone(), scene, cases, metrics: Vec::new(), keys: ladders.iter().map(|l| l.0.clone()).collect(), sets: Vec::new() })
 }
 
 /// A number of a summary at a dotted path (numeric segments index arrays).

@@ -112,6 +112,9 @@ pub struct Study {
     pub metrics: Vec<String>,
     /// The axes' keys (the table's columns).
     pub keys: Vec<String>,
+    /// Overrides of every case from the command line (`rbc study --set`), after the study
+    /// file's and before the axes'.
+    pub sets: Vec<String>,
 }
 
 /// An override's text of a TOML value: a string as it is, anything else as TOML.
@@ -133,6 +136,13 @@ impl Study {
     /// `zip`, names as many as values), the case names (unique, file-name safe), and every
     /// case's scene (the base scene with the case's overrides loads and validates).
     pub fn load(path: &Path) -> Result<Study, StudyError> {
+        Self::load_with(path, &[])
+    }
+
+    /// [`Study::load`] with the overrides `sets` (`KEY=VALUE`, as `rbc run --set`) applied to
+    /// every case after the study file's `overrides` and before the axes': the same sweep
+    /// with, say, VTK frames. A case done with other overrides is run again.
+    pub fn load_with(path: &Path, sets: &[String]) -> Result<Study, StudyError> {
         let err = |key: &str, message: String| StudyError { path: path.to_path_buf(), key: key.to_string(), message };
         let text = std::fs::read_to_string(path).map_err(|e| err("(file)", format!("cannot read: {e}")))?;
         let value: toml::Value = toml::from_str(&text).map_err(|e| err("(file)", format!("not valid TOML: {}", e.message())))?;
@@ -179,12 +189,16 @@ impl Study {
                 all
             }
         };
+        if !sets.is_empty() {
+            scene::load_scene(&scene, sets).map_err(|e| err("--set", e.to_string()))?;
+        }
         let mut cases = Vec::new();
         let mut seen = BTreeMap::new();
         for pick in picks {
             let mut name = spec.study.case_name.clone();
             let mut values = Vec::new();
             let mut overrides = spec.study.overrides.clone();
+            overrides.extend_from_slice(sets);
             for (a, &i) in spec.axis.iter().zip(&pick) {
                 let text = value_text(&a.values[i]);
                 let label = a.names.as_ref().map_or_else(|| safe(&text), |n| n[i].clone());
@@ -204,7 +218,14 @@ impl Study {
             scene::load_scene(&scene, &overrides).map_err(|e| err(&format!("case {name}"), e.to_string()))?;
             cases.push(Case { name, values, overrides });
         }
-        Ok(Study { path: path.to_path_buf(), scene, cases, metrics: spec.study.metrics, keys: spec.axis.iter().map(|a| a.key.clone()).collect() })
+        Ok(Study {
+            path: path.to_path_buf(),
+            scene,
+            cases,
+            metrics: spec.study.metrics,
+            keys: spec.axis.iter().map(|a| a.key.clone()).collect(),
+            sets: sets.to_vec(),
+        })
     }
 }
 
@@ -540,7 +561,8 @@ pub fn sbatch_script(study: &Study, study_file: &Path, out: &Path, rbc: &Path, c
     s += "# One case of the study per array task (the task id is the case's index); a requeued\n";
     s += "# task resumes its case from its checkpoint. Written by `rbc study --slurm`.\n";
     s += "export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}\n";
-    s += &format!("exec '{}' study '{}' --out '{}' --case \"$SLURM_ARRAY_TASK_ID\"\n", rbc.display(), study_file.display(), out.display());
+    let sets: String = study.sets.iter().map(|o| format!(" --set '{}'", o.replace('\'', "'\\''"))).collect();
+    s += &format!("exec '{}' study '{}' --out '{}'{sets} --case \"$SLURM_ARRAY_TASK_ID\"\n", rbc.display(), study_file.display(), out.display());
     s
 }
 

@@ -57,8 +57,8 @@
 //! # Implicit through the plasma (`coupling.viscous_exchanges`)
 //! The exact implicit step V = M (F_el − K V) needs the plasma's own one-step mobility M,
 //! which only a fluid step applies. With [`CoupledMembrane::set_viscous_exchanges`] a step
-//! iterates the exchange: the plasma answers the force F_el − K V^j with U^j (and takes
-//! its step back before the next attempt); the local solve gives V^{j+1} from U^j and the
+//! iterates the exchange: the plasma answers the force F_el − K V^j with U^j (correcting
+//! its step for the change of the force at each further attempt); the local solve gives V^{j+1} from U^j and the
 //! lag V^j ([`CoupledMembrane::viscous_trial`]); the next lag is the Anderson mixture of the
 //! iterates ([`krylov::anderson`], [`ANDERSON_DEPTH`]), until ‖V^{j+1} − V^j‖/‖V^{j+1}‖ is
 //! below the tolerance or the step has made its exchanges. At the fixed point V = U(F_el −
@@ -67,7 +67,8 @@
 //! plain iteration's error factor is −(M_k − m)K_k/(1 + m K_k) per mode: modes that the
 //! kernel hides from the plasma (M_k ≈ 0) converge slowly (factor m K_k/(1 + m K_k), up to
 //! ≈ 0.98), which Anderson's history shortens; the steps that run out of exchanges are
-//! counted ([`ExchangeStats`]). The cost is one fluid step per exchange.
+//! counted ([`ExchangeStats`]). The cost is one fluid step for the first exchange and a
+//! correction of it (about half a step) for each further one.
 //!
 //! # The local correction carries no volume flux
 //! The correction V − U of the local solve (membrane viscosity and the cytosol's friction)

@@ -598,6 +598,92 @@ fn a_step_with_its_explicit_part_computed_ahead_is_the_same_step() {
     assert_eq!(state_bytes(&ahead), state_bytes(&plain), "a part from before a restore is not used");
 }
 
+/// A step corrected for a change of its force ([`NavierStokes::correct_last_step`], what the
+/// coupled fluid side does for each further exchange of an iterated step) is the step made
+/// again with the new force (undone, then stepped), to rounding: on the first
+/// (backward-Euler) step and under BDF2; with a viscosity field and a flow-rate
+/// constraint, uniform under a constraint, the channel with its inflow, the shear box with
+/// a moving wall. The force's change moves the state by far more than the tolerance. After
+/// a correction the undo still gives the state before the step, bit for bit; a correction
+/// that fails a check leaves that state too; with no step to correct it does nothing.
+#[test]
+fn a_step_corrected_for_a_change_of_its_force_is_the_step_made_again() {
+    let (ly, lz) = (12e-6, 10e-6);
+    let q = 1e-3 * ly * lz;
+    for (name, kinds, field, flow_rate) in [
+        ("viscosity field, flow rate", PERIODIC_CHANNEL, true, Some(q)),
+        ("uniform, flow rate", PERIODIC_CHANNEL, false, Some(q)),
+        ("channel, inflow", CHANNEL, false, None),
+        ("shear box", SHEAR, false, None),
+    ] {
+        let new = || {
+            let mut ns = solver([8, 12, 10], [8e-6, ly, lz], kinds, 1e-5, TimeScheme::Bdf2);
+            if field {
+                let nu: Vec<f64> = (0..ns.layout.cells.len()).map(|m| if m % 7 < 3 { 5.0 * NU } else { NU }).collect();
+                ns.set_viscosity_field(&nu).unwrap();
+            }
+            ns
+        };
+        let (mut corrected, mut again) = (new(), new());
+        let mut bv = BoundaryValues::at_rest(&corrected.layout);
+        bv.inflow.iter_mut().enumerate().for_each(|(m, u)| *u = 1e-3 * (1.0 + 0.1 * (m % 3) as f64));
+        if kinds[1] == AxisKind::Walls {
+            bv.wall[1][1] = [2e-4, 0.0, 0.0];
+        } else {
+            bv.wall[2][1] = [3e-4, 0.0, 0.0];
+        }
+        let mut rng = Rng(13);
+        let mut random_force =
+            || -> MacVelocity { [0, 1, 2].map(|c| (0..corrected.layout.component[c].len()).map(|_| 3e2 * (rng.next_f64() - 0.5)).collect()) };
+        let (f1, f2) = (random_force(), random_force());
+        let change: MacVelocity = [0, 1, 2].map(|c| f2[c].iter().zip(&f1[c]).map(|(b, a)| b - a).collect());
+        assert!(corrected.correct_last_step(&change).is_none(), "{name}: no step to correct yet");
+        for n in 0..3 {
+            let before = state_bytes(&corrected);
+            corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
+            let first: MacVelocity = corrected.vel.clone();
+            let info = corrected.correct_last_step(&change).expect("a step to correct").unwrap();
+            again.step(&bv, flow_rate, Some(&f1)).unwrap();
+            assert!(again.undo_last_step());
+            let info_again = again.step(&bv, flow_rate, Some(&f2)).unwrap();
+            let u_max = again.vel.iter().map(|c| max_abs(c)).fold(0.0, f64::max);
+            let (mut moved, mut off) = (0.0f64, 0.0f64);
+            for c in 0..3 {
+                for ((a, b), f) in corrected.vel[c].iter().zip(&again.vel[c]).zip(&first[c]) {
+                    off = off.max((a - b).abs());
+                    moved = moved.max((b - f).abs());
+                }
+            }
+            let p_max = max_abs(&again.pressure);
+            let p_off = corrected.pressure.iter().zip(&again.pressure).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            println!("{name}, step {n}: |u| {u_max:.3e}, the change moved it {moved:.3e}, corrected against made again {off:.3e}; pressure {p_off:.3e} of {p_max:.3e}");
+            assert!(moved > 1e-3 * u_max, "{name}, step {n}: the force's change must move the state ({moved:e} of {u_max:e})");
+            assert!(off <= 1e-12 * u_max, "{name}, step {n}: velocity {off:e} off (|u| {u_max:e})");
+            assert!(p_off <= 1e-11 * p_max, "{name}, step {n}: pressure {p_off:e} off (|p| {p_max:e})");
+            let forcing_off = (corrected.forcing() - again.forcing()).abs();
+            assert!(forcing_off <= 1e-12 * again.forcing().abs().max(1e-30), "{name}, step {n}: forcing {} against {}", corrected.forcing(), again.forcing());
+            assert!((info.forcing_change - info_again.forcing_change).abs() <= 1e-12 * info_again.forcing_change.abs().max(1e-30), "{name}: δc");
+            assert!(info.max_divergence <= 1e-9 * u_max / 1e-6, "{name}: the corrected state is divergence-free ({:e})", info.max_divergence);
+            // Its undo is the step's: the state before it, bit for bit.
+            let after = state_bytes(&corrected);
+            assert!(corrected.undo_last_step());
+            assert_eq!(state_bytes(&corrected), before, "{name}, step {n}: undone after a correction");
+            assert!(corrected.correct_last_step(&change).is_none(), "{name}: nothing to correct after an undo");
+            corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
+            corrected.correct_last_step(&change).unwrap().unwrap();
+            assert_eq!(state_bytes(&corrected), after, "{name}, step {n}: the same correction again");
+        }
+        // A correction that fails a check takes the step back.
+        let before = state_bytes(&corrected);
+        corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
+        let huge: MacVelocity = [0, 1, 2].map(|c| change[c].iter().map(|f| 1e12 * f).collect());
+        let failed = corrected.correct_last_step(&huge).expect("a step to correct");
+        assert!(failed.is_err(), "{name}: a correction far above the stability limit fails its checks");
+        assert_eq!(state_bytes(&corrected), before, "{name}: a failed correction leaves the state before the step");
+        assert!(!corrected.undo_last_step(), "{name}: and nothing to undo");
+    }
+}
+
 /// `MacLayout::pad` follows the ghost table of the `mac` module docs on every face of every
 /// unknown, with the boundary values of each call (the ghost rules are built once per
 /// layout, the values are read every pad): the channel's inflow face and mirrored outflow,

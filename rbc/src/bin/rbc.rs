@@ -104,6 +104,10 @@ enum Cmd {
         /// Run case N of the study only (what a Slurm array task runs).
         #[arg(long, value_name = "N", hide = true)]
         case: Option<usize>,
+        /// Override a scene key in every case (dotted path, value with unit), after the
+        /// study file's overrides and before the axes', repeatable: e.g. VTK frames.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
     },
     /// Run a resolution ladder of one scene as a study and write its work–precision table
     /// (DIR/work_precision.csv and .md; `rbc plot DIR` draws it).
@@ -286,8 +290,8 @@ fn main() {
             println!("rbc converge: table in {} (work_precision.csv, work_precision.md)", out.display());
             std::process::exit(if o.not_ok == 0 && !o.interrupted { 0 } else { 1 });
         }
-        Cmd::Study { study, out, jobs, retry_failed, slurm, dry_run, no_wait, partition, time, array_limit, cpus, collect, case } => {
-            let s = rbc::study::Study::load(&study).unwrap_or_else(|e| fail(2, e));
+        Cmd::Study { study, out, jobs, retry_failed, slurm, dry_run, no_wait, partition, time, array_limit, cpus, collect, case, overrides } => {
+            let s = rbc::study::Study::load_with(&study, &overrides).unwrap_or_else(|e| fail(2, e));
             let me = std::env::current_exe().unwrap_or_else(|e| fail(1, format!("cannot find the rbc binary: {e}")));
             let failed = |e: std::io::Error| -> ! { fail(1, format!("study {}: {e}", out.display())) };
             if let Some(n) = case {

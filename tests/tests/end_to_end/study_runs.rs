@@ -117,6 +117,41 @@ fn a_study_runs_every_case_writes_its_table_and_a_second_run_skips_what_is_done(
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `rbc study --set` overrides every case after the study file's overrides and before the
+/// axes' (the same sweep with, say, VTK frames): each case runs with it and records it; the
+/// cases done with other overrides run again; a Slurm array task gets the same `--set`; a
+/// bad value exits 2 naming `--set`, the key and the value, and runs nothing.
+#[test]
+fn a_study_with_set_runs_every_case_with_it() {
+    let dir = out_dir("study-set");
+    let axes = AXES.replace("values = [[8, 24, 20], [8, 48, 40]]", "values = [[8, 24, 20]]").replace("names = [\"24\", \"48\"]", "names = [\"24\"]");
+    let file = study_file(&dir, KEYS, &axes);
+    let out = dir.join("out");
+    assert_eq!(study(&file, &out, &["--jobs", "1"]).status.code(), Some(0));
+    let r = study(&file, &out, &["--jobs", "1", "--set", "fluid.duration=2.5 ms"]);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{stdout}{}", String::from_utf8_lossy(&r.stderr));
+    assert!(stdout.contains("2 run now (0 resumed), 0 done before"), "the cases done without --set run again: {stdout}");
+    for row in &table(&out)[1..] {
+        assert_eq!((row[3].as_str(), row[6].as_str()), ("ok", "5"), "{row:?}");
+        assert!((row[4].parse::<f64>().unwrap() - 2.5e-3).abs() < 1e-12, "{row:?}");
+    }
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("U2-n24/run.json")).unwrap()).unwrap();
+    assert_eq!(
+        run["overrides"],
+        serde_json::json!(["fluid.duration=5 ms", "fluid.duration=2.5 ms", "fluid.inflow.amplitude=2 mm/s", "fluid.cells=[8, 24, 20]"])
+    );
+    let dry = study(&file, &dir.join("slurm"), &["--slurm", "--dry-run", "--set", "fluid.duration=2.5 ms"]);
+    let script = String::from_utf8_lossy(&dry.stdout);
+    assert!(script.contains("--set 'fluid.duration=2.5 ms' --case \"$SLURM_ARRAY_TASK_ID\""), "{script}");
+    let bad = study(&file, &dir.join("bad"), &["--set", "fluid.duration=2.5 mm"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{err}");
+    assert!(err.contains("--set") && err.contains("fluid.duration") && err.contains("2.5 mm"), "{err}");
+    assert!(!dir.join("bad").exists(), "nothing may run");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_study_files_exit_2_naming_the_key() {
     let dir = out_dir("study-bad");
