@@ -36,7 +36,7 @@ pub type LinkError = Box<dyn std::error::Error + Send + Sync>;
 /// What ended a coupled run early.
 #[derive(Debug, thiserror::Error)]
 pub enum CoupledError {
-    /// The link failed (handshake, peer death, timeout, mismatch).
+    /// The link failed (handshake, peer death, timeout, mismatch, an exchange out of order).
     #[error(transparent)]
     Link(LinkError),
     /// The membrane failed a check at step `step`.
@@ -285,7 +285,7 @@ impl FluidSide {
         if self.stats.steps == step + 1 && self.undo_last_step() {
             Ok(())
         } else {
-            Err(CoupledError::Setup(format!("the plasma cannot make step {step} again: its last step is {}", self.stats.steps as i64 - 1)))
+            Err(CoupledError::Link(format!("the plasma cannot make step {step} again: its last step is {}", self.stats.steps as i64 - 1).into()))
         }
     }
 
@@ -489,7 +489,7 @@ pub fn serve(
     let mut k = steps.start;
     let (_, first_attempt) = link.receive(k, time(k), None, &mut positions, &mut forces)?;
     if first_attempt != 0 {
-        return Err(CoupledError::Setup(format!("step {k}: attempt {first_attempt} came first, expected attempt 0")));
+        return Err(CoupledError::Link(format!("step {k}: attempt {first_attempt} came first, expected attempt 0").into()));
     }
     let mut attempt = 0;
     loop {
@@ -502,7 +502,7 @@ pub fn serve(
         let (step, next_attempt) = link.receive(k + 1, time(k + 1), Some((k, time(k))), &mut next_positions, &mut next_forces)?;
         let expected = if step == k { attempt + 1 } else { 0 };
         if next_attempt != expected {
-            return Err(CoupledError::Setup(format!("step {step}: attempt {next_attempt} came, expected attempt {expected}")));
+            return Err(CoupledError::Link(format!("step {step}: attempt {next_attempt} came, expected attempt {expected}").into()));
         }
         if step == k {
             attempt = next_attempt;

@@ -424,7 +424,8 @@ fn step_and_time_mismatches_are_named() {
 
 /// `receive_one_of` (the fluid side of iterated steps) takes a sample of any expected
 /// (step, time) pair and says in its header which came: a further attempt of the step or the
-/// next step; a sample of another step is a mismatch naming the first expected step.
+/// next step; a sample of another step is a mismatch naming the first expected step; a
+/// silent peer's timeout names both steps waited for.
 #[test]
 fn receive_one_of_takes_any_expected_step_and_names_the_first_on_a_mismatch() {
     let id = run_id("oneof");
@@ -446,7 +447,9 @@ fn receive_one_of_takes_any_expected_step_and_names_the_first_on_a_mismatch() {
             tx.send(()).unwrap();
         }
         let e = ep.receive_one_of(&[(4, 4e-6), (3, 3e-6)], wait).err().unwrap().to_string();
-        (came, e)
+        let silent = ep.receive_one_of(&[(5, 5e-6), (4, 4e-6)], Duration::from_millis(200)).err().unwrap();
+        assert!(matches!(silent, TransportError::Timeout { step: 5, also: Some(4), .. }), "{silent}");
+        (came, e, silent.to_string())
     });
     let mut ep = Endpoint::<local::Service>::open(&id, Participant::Cell, quick_options()).unwrap();
     ep.handshake(&Hello::new(Participant::Cell, 2, 0, 1e-6), &[]).unwrap();
@@ -455,7 +458,8 @@ fn receive_one_of_takes_any_expected_step_and_names_the_first_on_a_mismatch() {
         rx.recv().unwrap();
     }
     ep.send_attempt(2, 0, 2e-6, &[0.0; 12]).unwrap();
-    let (came, e) = fluid.join().unwrap();
+    let (came, e, silent) = fluid.join().unwrap();
     assert_eq!(came, vec![(0, 0), (0, 1), (1, 0)], "each sample's header names its step and attempt");
     assert!(e.contains("expected step 4, received step 2"), "{e}");
+    assert!(silent.contains("sent nothing for step 5 (nor again for step 4) within"), "{silent}");
 }

@@ -191,7 +191,7 @@ pub enum TransportError {
         last_step: Option<u64>,
     },
     /// The peer is alive but sent nothing before the deadline.
-    #[error("run `{run_id}`: the {peer_role} side is alive but sent nothing for step {step} within {waited_s:.3} s; {}", fmt_last_step(.last_step))]
+    #[error("run `{run_id}`: the {peer_role} side is alive but sent nothing for step {step}{} within {waited_s:.3} s; {}", .also.map_or(String::new(), |k| format!(" (nor again for step {k})")), fmt_last_step(.last_step))]
     Timeout {
         /// The run.
         run_id: String,
@@ -201,6 +201,9 @@ pub enum TransportError {
         peer_role: Participant,
         /// The step waited for.
         step: u64,
+        /// Another step the wait also accepted: a further attempt of the step before, when
+        /// the cell iterates its exchanges (`receive_one_of`).
+        also: Option<u64>,
         /// How long this side waited, seconds.
         waited_s: f64,
         /// The last step this side completed.

@@ -172,6 +172,7 @@ impl<S: iceoryx2::service::Service> Endpoint<S> {
                     role: self.role,
                     peer_role: self.role.peer(),
                     step: expected_step,
+                    also: expected.get(1).map(|e| e.0),
                     waited_s: start.elapsed().as_secs_f64(),
                     last_step: self.last_completed_step(),
                 });
