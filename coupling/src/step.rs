@@ -235,10 +235,7 @@ impl FluidSide {
     pub fn step_again(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
         let before = match self.stats_before_last {
             Some(before) if self.stats.steps == k + 1 && positions == self.last_positions.as_slice() && forces.len() == self.last_forces.len() => before,
-            _ => {
-                self.retake(k)?;
-                return self.step(k, positions, forces, velocities);
-            }
+            _ => return self.make_again(k, positions, forces, velocities),
         };
         let change: Vec<[f64; 3]> = forces.iter().zip(&self.last_forces).map(|(f, o)| [0, 1, 2].map(|c| f[c] - o[c])).collect();
         let report = self.markers.spread_forces(positions, &change, self.rho, &mut self.accel);
@@ -250,14 +247,25 @@ impl FluidSide {
                 (self.stats, self.stats_before_last) = (before, None);
                 return Err(CoupledError::Fluid { step: k, time_s: t_next, source });
             }
-            None => unreachable!("a step whose figures can be taken back can be made again"),
+            // The solver's step was taken back behind this side's back (`ns` is public).
+            None => return self.make_again(k, positions, forces, velocities),
         };
         self.last_forces.copy_from_slice(forces);
         self.corrections += 1;
+        // The step's figures again, with both spreads' residuals (the step's force, its change).
+        let residual = self.stats.max_force_residual.max(report.relative_residual);
         self.stats = before;
-        self.stats.max_force_residual = self.stats.max_force_residual.max(report.relative_residual);
+        self.stats.max_force_residual = residual;
         self.finish_step(k, before, info, positions, velocities);
         Ok(())
+    }
+
+    /// Step k taken back and made again with these positions and forces
+    /// ([`FluidSide::retake`], then [`FluidSide::step`]): what [`FluidSide::step_again`] does
+    /// where it cannot correct the step.
+    pub fn make_again(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        self.retake(k)?;
+        self.step(k, positions, forces, velocities)
     }
 
     /// How many exchanges [`FluidSide::step_again`] answered by correcting the step (the

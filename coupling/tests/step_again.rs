@@ -2,7 +2,7 @@
 //! (`coupling.viscous_exchanges`) answers each further exchange by correcting the plasma's
 //! step for the change of the spread force (`FluidSide::step_again`,
 //! `NavierStokes::correct_last_step`) instead of taking the step back and making it again
-//! (`FluidSide::retake`, then `FluidSide::step`). The step is affine in its force, so the
+//! (`FluidSide::make_again`: `retake`, then `step`). The step is affine in its force, so the
 //! two give the same run to rounding: with both noises and with the λ = 5 contrast, the
 //! end membranes agree to 1e-12 of the cell's size, the exchanges per step and the fluid's
 //! figures alike. In one process, by direct calls.
@@ -27,9 +27,10 @@ impl PlasmaLink for MadeAgain<'_> {
         velocities: &mut [[f64; 3]],
     ) -> Result<(), CoupledError> {
         if attempt > 0 {
-            self.fluid.retake(step)?;
+            self.fluid.make_again(step, positions, forces, velocities)
+        } else {
+            self.fluid.step(step, positions, forces, velocities)
         }
-        self.fluid.step(step, positions, forces, velocities)
     }
 }
 
