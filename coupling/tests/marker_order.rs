@@ -6,8 +6,9 @@
 //!
 //! Theory: p = 1 for the Euler markers; 2 for the BDF2 markers matched to the plasma's
 //! BDF2. Measured (docs/notes/2026-12-24-bdf2-markers.md): Euler d = 19.7, 9.7, 4.8 nm,
-//! p = 1.01, 1.02; BDF2 d = 2.34, 0.90, 0.35 nm, p = 1.38, 1.36 — 8–14 × smaller, but not
-//! second order: a first-order part with a small constant remains (not isolated).
+//! p = 1.01, 1.02; BDF2 d = 2.34, 0.90, 0.35 nm, p = 1.38, 1.36 — 8–14 × smaller and not yet
+//! in the asymptotic range: the lab test from 5 µs and 1.25 µs (`MARKER_DT_US`) gives
+//! p = 1.46, 1.62 and 1.78, 1.89 (docs/notes/2026-12-24-step-order.md).
 
 use std::path::PathBuf;
 
@@ -37,9 +38,10 @@ fn max_difference(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     a.iter().zip(b).map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()).fold(0.0, f64::max)
 }
 
-/// The observed orders p of the successive halvings from 20 µs, and the differences (m).
-fn observed_orders(overrides: &[&str]) -> (Vec<f64>, Vec<f64>) {
-    let runs: Vec<Vec<[f64; 3]>> = [20e-6, 10e-6, 5e-6, 2.5e-6].iter().map(|&dt| positions_after_1_ms(dt, overrides)).collect();
+/// The observed orders p of the successive halvings from `first_dt_s` (four steps), and the
+/// differences (m).
+fn observed_orders(overrides: &[&str], first_dt_s: f64) -> (Vec<f64>, Vec<f64>) {
+    let runs: Vec<Vec<[f64; 3]>> = [1.0, 0.5, 0.25, 0.125].iter().map(|&f| positions_after_1_ms(f * first_dt_s, overrides)).collect();
     let d: Vec<f64> = runs.windows(2).map(|w| max_difference(&w[0], &w[1])).collect();
     let p: Vec<f64> = d.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
     println!("{overrides:?}: differences {:?} nm, orders {p:.3?}", d.iter().map(|d| d * 1e9).collect::<Vec<_>>());
@@ -48,8 +50,8 @@ fn observed_orders(overrides: &[&str]) -> (Vec<f64>, Vec<f64>) {
 
 #[test]
 fn the_bdf2_markers_cut_the_euler_markers_first_order_error() {
-    let (euler, de) = observed_orders(&["coupling.membrane_viscosity=false"]);
-    let (bdf2, db) = observed_orders(&["coupling.membrane_viscosity=false", "coupling.marker_scheme=bdf2"]);
+    let (euler, de) = observed_orders(&["coupling.membrane_viscosity=false"], 20e-6);
+    let (bdf2, db) = observed_orders(&["coupling.membrane_viscosity=false", "coupling.marker_scheme=bdf2"], 20e-6);
     // Theory, with the tolerance of a pre-asymptotic ladder: the Euler step is first order.
     for p in &euler {
         assert!((0.9..1.2).contains(p), "the Euler markers' observed order is {p:.3}, not 1");
@@ -64,13 +66,14 @@ fn the_bdf2_markers_cut_the_euler_markers_first_order_error() {
 }
 
 /// The lab test: both schemes on the harness with `MARKER_SET` (overrides separated by `;`),
-/// e.g. `MARKER_SET='coupling.interior_viscosity=6 mPa s' cargo test --release -p coupling
-/// --test marker_order -- --ignored --nocapture`.
+/// from the step `MARKER_DT_US` (µs, default 20), e.g. `MARKER_SET='coupling.interior_viscosity=6 mPa s'
+/// cargo test --release -p coupling --test marker_order -- --ignored --nocapture`.
 #[test]
 #[ignore = "a lab tool (≈ 12 s a variant): MARKER_SET chooses the variant"]
 fn both_schemes_with_the_overrides_of_marker_set() {
     let set = std::env::var("MARKER_SET").unwrap_or_default();
     let base: Vec<&str> = set.split(';').filter(|s| !s.is_empty()).collect();
-    observed_orders(&base);
-    observed_orders(&base.iter().copied().chain(["coupling.marker_scheme=bdf2"]).collect::<Vec<_>>());
+    let first = std::env::var("MARKER_DT_US").ok().and_then(|s| s.parse::<f64>().ok()).unwrap_or(20.0) * 1e-6;
+    observed_orders(&base, first);
+    observed_orders(&base.iter().copied().chain(["coupling.marker_scheme=bdf2"]).collect::<Vec<_>>(), first);
 }

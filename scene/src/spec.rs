@@ -452,8 +452,8 @@ pub enum MarkerScheme {
     Euler,
     /// The plasma's BDF2 for the markers too: the force, spreading and interpolation at the
     /// extrapolated 2Xⁿ − Xⁿ⁻¹, then Xⁿ⁺¹ = (4Xⁿ − Xⁿ⁻¹)/3 + (2Δt/3) U; needs
-    /// `fluid.scheme = "bdf2"`. Second order in theory; observed 1.37 (docs/coupling.md,
-    /// "BDF2 markers").
+    /// `fluid.scheme = "bdf2"`. Second order: observed 1.37 from 20 µs on the harness, rising
+    /// to 1.89 from 1.25 µs (pre-asymptotic; docs/coupling.md, "BDF2 markers").
     Bdf2,
 }
 

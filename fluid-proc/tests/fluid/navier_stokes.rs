@@ -786,3 +786,131 @@ fn pad_fills_every_ghost_by_its_rule_with_the_values_of_the_call() {
         }
     }
 }
+
+/// How a temporal-order ladder drives the periodic channel besides its body force.
+#[derive(Clone, Copy, Debug)]
+enum OrderDrive {
+    /// The body force alone.
+    Force,
+    /// And the flow rate q0 sin²(πt/T).
+    SmoothFlowRate,
+    /// And the flow rate q0 min(2t/T, 1): kinks at t = 0 and T/2, on a step of every ladder.
+    RampedFlowRate,
+}
+
+/// Differences between successive halvings of Δt at t = T = 20 µs (about the box's viscous
+/// time) of the periodic channel (16 × 12 × 10 cells, walls in y and z) from rest, BDF2,
+/// driven by the body force sin²(πt/T) f(x) (f with a divergence-free and a gradient
+/// part, so the pressure works at the walls) and `drive`; `field`: a sphere of 5ν at the
+/// centre (the split of `set_viscosity_field`). Each entry: (max |Δu|, ‖Δu‖₂, max |Δp|)
+/// between `steps[i]` and `steps[i + 1]` steps.
+fn order_ladder(field: bool, drive: OrderDrive, steps: &[usize]) -> Vec<[f64; 3]> {
+    let (lx, ly, lz) = (8e-6, 6e-6, 5e-6);
+    let t_end = 20e-6;
+    let run = |n_steps: usize| {
+        let dt = t_end / n_steps as f64;
+        let mut ns = solver([16, 12, 10], [lx, ly, lz], PERIODIC_CHANNEL, dt, TimeScheme::Bdf2);
+        if field {
+            let nu: Vec<f64> = (0..ns.layout.cells.len())
+                .map(|m| {
+                    let [i, j, k] = ns.layout.cells.ijk(m);
+                    let x = ns.layout.cells.cell_centre(i, j, k);
+                    let r2 = (x[0] - 0.5 * lx).powi(2) + (x[1] - 0.5 * ly).powi(2) + (x[2] - 0.5 * lz).powi(2);
+                    if r2 < 1.5e-6f64.powi(2) {
+                        5.0 * NU
+                    } else {
+                        NU
+                    }
+                })
+                .collect();
+            ns.set_viscosity_field(&nu).unwrap();
+        }
+        let bv = BoundaryValues::at_rest(&ns.layout);
+        let shape: MacVelocity = [0, 1, 2].map(|c| {
+            (0..ns.layout.component[c].len())
+                .map(|m| {
+                    let x = ns.position(c, m);
+                    let (sx, sy, sz) = (2.0 * PI * x[0] / lx, 2.0 * PI * x[1] / ly, PI * x[2] / lz);
+                    match c {
+                        0 => sx.cos() * sy.sin() + sz.sin(),
+                        1 => sx.sin() * (0.5 * sz).cos(),
+                        _ => sx.sin() * sy.cos() * sz.sin(),
+                    }
+                })
+                .collect()
+        });
+        let q0 = 1e-3 * ly * lz;
+        for n in 1..=n_steps {
+            let t = n as f64 * dt;
+            let s = (PI * t / t_end).sin().powi(2);
+            let force: MacVelocity = [0, 1, 2].map(|c| shape[c].iter().map(|v| 10.0 * s * v).collect());
+            let q = match drive {
+                OrderDrive::Force => None,
+                OrderDrive::SmoothFlowRate => Some(q0 * s),
+                OrderDrive::RampedFlowRate => Some(q0 * (2.0 * t / t_end).min(1.0)),
+            };
+            ns.step(&bv, q, Some(&force)).unwrap();
+        }
+        (ns.vel.clone(), ns.pressure.clone())
+    };
+    let runs: Vec<_> = steps.iter().map(|&n| run(n)).collect();
+    runs.windows(2)
+        .map(|w| {
+            let (a, b) = (&w[0], &w[1]);
+            let pairs = || (0..3).flat_map(|c| a.0[c].iter().zip(&b.0[c]));
+            let u_max = pairs().fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            let u_l2 = pairs().map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+            let p_max = a.1.iter().zip(&b.1).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            [u_max, u_l2, p_max]
+        })
+        .collect()
+}
+
+/// The observed orders log2(d_i / d_{i+1}) of each column of a ladder's differences.
+fn ladder_orders(d: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    d.windows(2).map(|w| [0, 1, 2].map(|m| (w[0][m] / w[1][m]).log2())).collect()
+}
+
+/// The plasma's BDF2 step (rotational pressure correction) is second order in time with a
+/// pressure that works at the walls, alone and under a flow-rate constraint, smooth or
+/// ramped (kinks on step boundaries): the duct mode and the oscillating Couette flow above
+/// have no pressure. Observed orders of max |Δu|, ‖Δu‖₂ and max |Δp| over 160 → 640 steps
+/// of T = 20 µs (Δt = 125 → 16 ns): the velocity's within [1.8, 2.3] (theory: 2), the
+/// pressure's at least 1.8 (it converges from above: 1.8–3.1 measured). The same with the
+/// split of a viscosity field (a sphere of 5ν), force only and ramped flow rate.
+#[test]
+fn the_step_is_second_order_in_time_with_a_pressure_at_the_walls() {
+    for (field, drive) in [
+        (false, OrderDrive::Force),
+        (false, OrderDrive::SmoothFlowRate),
+        (false, OrderDrive::RampedFlowRate),
+        (true, OrderDrive::Force),
+        (true, OrderDrive::RampedFlowRate),
+    ] {
+        let d = ladder_orders(&order_ladder(field, drive, &[160, 320, 640, 1280]));
+        println!("field {field}, {drive:?}: orders (max |u|, |u|_2, max |p|) {d:.2?}");
+        for p in &d {
+            assert!((1.8..2.3).contains(&p[0]) && (1.8..2.3).contains(&p[1]), "field {field}, {drive:?}: the velocity's observed order is not 2 ({d:.2?})");
+            assert!(p[2] >= 1.8, "field {field}, {drive:?}: the pressure's observed order is below 2 ({d:.2?})");
+        }
+    }
+}
+
+/// The lab: the ladders from 1 µs to 4 ns, printed, including the split under the smooth flow
+/// rate, whose orders dip to 0.9–1.4 around Δt ≈ 60–125 ns (ν_ref Δt/h² ≈ 1.5–3) and come
+/// back to 1.9 below 15 ns: the split's pre-asymptotic range
+/// (`docs/notes/2026-12-24-step-again.md`, "The order of the step").
+#[test]
+#[ignore = "a lab tool (≈ 10 s)"]
+fn the_steps_temporal_order_over_a_long_ladder() {
+    let steps = [20, 40, 80, 160, 320, 640, 1280, 2560, 5120];
+    for field in [false, true] {
+        for drive in [OrderDrive::Force, OrderDrive::SmoothFlowRate, OrderDrive::RampedFlowRate] {
+            let d = order_ladder(field, drive, &steps);
+            println!("field {field}, {drive:?}");
+            for (n, (d, p)) in steps.iter().zip(d.iter().zip(std::iter::once([f64::NAN; 3]).chain(ladder_orders(&d)))) {
+                println!("  {n} steps: differences {:.3e} {:.3e} {:.3e}, orders {:.2?}", d[0], d[1], d[2], p);
+            }
+        }
+    }
+}
