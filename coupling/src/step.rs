@@ -36,7 +36,7 @@ pub type LinkError = Box<dyn std::error::Error + Send + Sync>;
 /// What ended a coupled run early.
 #[derive(Debug, thiserror::Error)]
 pub enum CoupledError {
-    /// The link failed (handshake, peer death, timeout, mismatch, an exchange out of order).
+    /// The link failed (handshake, peer death, timeout, mismatch).
     #[error(transparent)]
     Link(LinkError),
     /// The membrane failed a check at step `step`.
@@ -74,7 +74,10 @@ pub enum CoupledError {
         /// Its position (m).
         position: [f64; 3],
     },
-    /// A participant could not set itself up or write its files.
+    /// A participant could not set itself up or write its files, or the peer broke the
+    /// exchange's order (an attempt out of turn, a step the plasma cannot make again). Not a
+    /// [`CoupledError::Link`] failure: neither side writes a last good state, since after a
+    /// broken order the two sides' states need not be of one step.
     #[error("{0}")]
     Setup(String),
 }
@@ -247,8 +250,13 @@ impl FluidSide {
                 (self.stats, self.stats_before_last) = (before, None);
                 return Err(CoupledError::Fluid { step: k, time_s: t_next, source });
             }
-            // The solver's step was taken back behind this side's back (`ns` is public).
-            None => return self.make_again(k, positions, forces, velocities),
+            // The solver's step was taken back behind this side's back (`ns` is public):
+            // the plasma is at step k again, so make it.
+            None if self.ns.steps() == k => {
+                (self.stats, self.stats_before_last) = (before, None);
+                return self.step(k, positions, forces, velocities);
+            }
+            None => return Err(CoupledError::Setup(format!("the plasma cannot make step {k} again: it is at step {}", self.ns.steps()))),
         };
         self.last_forces.copy_from_slice(forces);
         self.corrections += 1;
@@ -293,7 +301,7 @@ impl FluidSide {
         if self.stats.steps == step + 1 && self.undo_last_step() {
             Ok(())
         } else {
-            Err(CoupledError::Link(format!("the plasma cannot make step {step} again: its last step is {}", self.stats.steps as i64 - 1).into()))
+            Err(CoupledError::Setup(format!("the plasma cannot make step {step} again: its last step is {}", self.stats.steps as i64 - 1)))
         }
     }
 
@@ -497,7 +505,7 @@ pub fn serve(
     let mut k = steps.start;
     let (_, first_attempt) = link.receive(k, time(k), None, &mut positions, &mut forces)?;
     if first_attempt != 0 {
-        return Err(CoupledError::Link(format!("step {k}: attempt {first_attempt} came first, expected attempt 0").into()));
+        return Err(CoupledError::Setup(format!("step {k}: attempt {first_attempt} came first, expected attempt 0")));
     }
     let mut attempt = 0;
     loop {
@@ -510,7 +518,7 @@ pub fn serve(
         let (step, next_attempt) = link.receive(k + 1, time(k + 1), Some((k, time(k))), &mut next_positions, &mut next_forces)?;
         let expected = if step == k { attempt + 1 } else { 0 };
         if next_attempt != expected {
-            return Err(CoupledError::Link(format!("step {step}: attempt {next_attempt} came, expected attempt {expected}").into()));
+            return Err(CoupledError::Setup(format!("step {step}: attempt {next_attempt} came, expected attempt {expected}")));
         }
         if step == k {
             attempt = next_attempt;

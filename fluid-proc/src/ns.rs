@@ -620,32 +620,15 @@ impl NavierStokes {
 
         // Projection and rotational pressure update pⁿ⁺¹ = pⁿ + φ − ν D ũ.
         self.project_into(&mut w, boundary, alpha);
-        match self.variable.as_ref() {
-            None => {
-                let nu = self.nu;
-                w.pressure.par_iter_mut().zip(&self.pressure).zip(&w.phi).zip(&w.div).for_each(|(((q, p), f), d)| *q = p + f - nu * d);
-            }
-            Some(var) => w
-                .pressure
-                .par_iter_mut()
-                .zip(&self.pressure)
-                .zip(&w.phi)
-                .zip(&w.div)
-                .zip(var.op.viscosity().cell())
-                .for_each(|((((q, p), f), d), nu)| *q = p + f - nu * d),
-        }
+        self.rotational_pressure(Some(&self.pressure), &w.phi, &w.div, &mut w.pressure);
 
         // Flow-rate constraint: the correction δc on top of the previous step's c.
         let mut forcing = 0.0;
         let mut forcing_change = 0.0;
         if let Some(q) = flow_rate {
-            let response = self.unit_response.as_ref().expect("NavierStokes::step: a flow-rate constraint needs a layout periodic in x");
-            let (g, q_unit) = &response[slot];
-            let q_now = face0_flow_rate(&self.layout, &w.next[0]);
-            let delta = (q - q_now) / q_unit;
+            let delta = self.meet_flow_rate(slot, q, &mut w.next[0]);
             forcing = self.forcing + delta;
             forcing_change = delta;
-            w.next[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += delta * g);
         }
 
         // Checks on the new state; a failure leaves the state as it was.
@@ -719,19 +702,13 @@ impl NavierStokes {
         std::mem::swap(&mut w.next, &mut d);
         self.project_into(&mut w, &homogeneous, alpha);
         std::mem::swap(&mut w.next, &mut d);
-        match self.variable.as_ref() {
-            None => {
-                let nu = self.nu;
-                self.pressure.par_iter_mut().zip(&w.phi).zip(&w.div).for_each(|((p, f), dv)| *p += f - nu * dv);
-            }
-            Some(var) => self.pressure.par_iter_mut().zip(&w.phi).zip(&w.div).zip(var.op.viscosity().cell()).for_each(|(((p, f), dv), nu)| *p += f - nu * dv),
-        }
+        let mut pressure = std::mem::take(&mut self.pressure);
+        self.rotational_pressure(None, &w.phi, &w.div, &mut pressure);
+        self.pressure = pressure;
         let mut forcing_change = self.undo.forcing_change;
         if constrained {
-            let response = self.unit_response.as_ref().expect("a constrained step has a unit response");
-            let (g, q_unit) = &response[slot];
-            let delta = -face0_flow_rate(&self.layout, &d[0]) / q_unit;
-            d[0].par_iter_mut().zip(g).for_each(|(u, g)| *u += delta * g);
+            // The change keeps the flow rate: it carries none.
+            let delta = self.meet_flow_rate(slot, 0.0, &mut d[0]);
             self.forcing += delta;
             forcing_change += delta;
         }
@@ -811,6 +788,31 @@ impl NavierStokes {
         self.steps -= 1;
         self.generation = next_generation();
         true
+    }
+
+    /// The rotational pressure update pⁿ⁺¹ = `base` + φ − ν D ũ into `out` (`base`: pⁿ;
+    /// `None`: `out`'s own values), with ν the cells' viscosity field where there is one.
+    fn rotational_pressure(&self, base: Option<&[f64]>, phi: &[f64], div: &[f64], out: &mut [f64]) {
+        let field = self.variable.as_ref().map(|var| var.op.viscosity().cell());
+        let nu = self.nu;
+        out.par_iter_mut().enumerate().for_each(|(m, q)| {
+            let p = base.map_or(*q, |b| b[m]);
+            let nu = field.map_or(nu, |f| f[m]);
+            *q = p + phi[m] - nu * div[m];
+        });
+    }
+
+    /// Adds δc × the step's unit response (slot `slot`) to `u` (the x-velocity) so that its
+    /// flow rate becomes `target` (m³/s); returns δc (m/s²).
+    ///
+    /// # Panics
+    /// On a layout that is not periodic in x (no unit response).
+    fn meet_flow_rate(&self, slot: usize, target: f64, u: &mut [f64]) -> f64 {
+        let response = self.unit_response.as_ref().expect("NavierStokes::step: a flow-rate constraint needs a layout periodic in x");
+        let (g, q_unit) = &response[slot];
+        let delta = (target - face0_flow_rate(&self.layout, u)) / q_unit;
+        u.par_iter_mut().zip(g).for_each(|(u, g)| *u += delta * g);
+        delta
     }
 
     /// Projects `w.next` (with boundary values `boundary`) onto divergence-free fields:

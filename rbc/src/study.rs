@@ -190,7 +190,8 @@ impl Study {
             }
         };
         if !sets.is_empty() {
-            scene::load_scene(&scene, sets).map_err(|e| err("--set", e.to_string()))?;
+            let before_axes: Vec<String> = spec.study.overrides.iter().chain(sets).cloned().collect();
+            scene::load_scene(&scene, &before_axes).map_err(|e| err("--set", e.to_string()))?;
         }
         let mut cases = Vec::new();
         let mut seen = BTreeMap::new();
@@ -561,9 +562,15 @@ pub fn sbatch_script(study: &Study, study_file: &Path, out: &Path, rbc: &Path, c
     s += "# One case of the study per array task (the task id is the case's index); a requeued\n";
     s += "# task resumes its case from its checkpoint. Written by `rbc study --slurm`.\n";
     s += "export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}\n";
-    let sets: String = study.sets.iter().map(|o| format!(" --set '{}'", o.replace('\'', "'\\''"))).collect();
-    s += &format!("exec '{}' study '{}' --out '{}'{sets} --case \"$SLURM_ARRAY_TASK_ID\"\n", rbc.display(), study_file.display(), out.display());
+    let sets: String = study.sets.iter().map(|o| format!(" --set {}", shell_quoted(o))).collect();
+    let [rbc, study_file, out] = [rbc, study_file, out].map(|p| shell_quoted(&p.display().to_string()));
+    s += &format!("exec {rbc} study {study_file} --out {out}{sets} --case \"$SLURM_ARRAY_TASK_ID\"\n");
     s
+}
+
+/// `text` as one word of a POSIX shell: in single quotes, each `'` written `'\''`.
+fn shell_quoted(text: &str) -> String {
+    format!("'{}'", text.replace('\'', "'\\''"))
 }
 
 /// Submits `script` (written to `DIR/slurm/study-<n>.sbatch`) with `sbatch --parsable`;
@@ -605,4 +612,18 @@ pub fn wait(study: &Study, out: &Path, job: &str) -> std::io::Result<()> {
 /// Cases of the study whose summary is not `ok`.
 pub fn not_ok(study: &Study, out: &Path) -> usize {
     study.cases.iter().filter(|c| summary(&out.join(&c.name)).is_none_or(|s| s["status"] != "ok")).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shell_quoted;
+
+    /// A word with a quote, a space and a `$` stays one word, unexpanded (checked by `sh`).
+    #[test]
+    fn shell_quoted_words_reach_the_command_as_they_were() {
+        for word in ["plain", "it's 2.5 ms", "'", "$HOME \"x\" `y`", ""] {
+            let out = std::process::Command::new("sh").arg("-c").arg(format!("printf %s {}", shell_quoted(word))).output().unwrap();
+            assert_eq!(String::from_utf8(out.stdout).unwrap(), word);
+        }
+    }
 }

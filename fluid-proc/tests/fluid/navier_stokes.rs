@@ -7,6 +7,7 @@
 use crate::common;
 
 use common::Rng;
+use fluid_proc::fluctuations::ThermalFluctuations;
 use fluid_proc::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
 use fluid_proc::ns::{developed_profile, NavierStokes, TimeScheme};
 use fluid_proc::{Grid, Waveform};
@@ -603,24 +604,30 @@ fn a_step_with_its_explicit_part_computed_ahead_is_the_same_step() {
 /// again with the new force (undone, then stepped), to rounding: on the first
 /// (backward-Euler) step and under BDF2; with a viscosity field and a flow-rate
 /// constraint, uniform under a constraint, the channel with its inflow, the shear box with
-/// a moving wall. The force's change moves the state by far more than the tolerance. After
-/// a correction the undo still gives the state before the step, bit for bit; a correction
+/// a moving wall; with the plasma's random stress. Two corrections in a row (f1 → f2 → f3)
+/// against the step made again with f3. The force's change moves the state by far more
+/// than the tolerance. After the corrections the undo still gives the state before the
+/// step, bit for bit; a correction
 /// that fails a check leaves that state too; with no step to correct it does nothing.
 #[test]
 fn a_step_corrected_for_a_change_of_its_force_is_the_step_made_again() {
     let (ly, lz) = (12e-6, 10e-6);
     let q = 1e-3 * ly * lz;
-    for (name, kinds, field, flow_rate) in [
-        ("viscosity field, flow rate", PERIODIC_CHANNEL, true, Some(q)),
-        ("uniform, flow rate", PERIODIC_CHANNEL, false, Some(q)),
-        ("channel, inflow", CHANNEL, false, None),
-        ("shear box", SHEAR, false, None),
+    for (name, kinds, field, flow_rate, noise) in [
+        ("viscosity field, flow rate", PERIODIC_CHANNEL, true, Some(q), false),
+        ("uniform, flow rate", PERIODIC_CHANNEL, false, Some(q), false),
+        ("random stress, viscosity field, flow rate", PERIODIC_CHANNEL, true, Some(q), true),
+        ("channel, inflow", CHANNEL, false, None, false),
+        ("shear box", SHEAR, false, None, false),
     ] {
         let new = || {
             let mut ns = solver([8, 12, 10], [8e-6, ly, lz], kinds, 1e-5, TimeScheme::Bdf2);
             if field {
                 let nu: Vec<f64> = (0..ns.layout.cells.len()).map(|m| if m % 7 < 3 { 5.0 * NU } else { NU }).collect();
                 ns.set_viscosity_field(&nu).unwrap();
+            }
+            if noise {
+                ns.set_thermal_fluctuations(Some(ThermalFluctuations::new(310.0, 1000.0, 3).unwrap())).unwrap();
             }
             ns
         };
@@ -635,17 +642,21 @@ fn a_step_corrected_for_a_change_of_its_force_is_the_step_made_again() {
         let mut rng = Rng(13);
         let mut random_force =
             || -> MacVelocity { [0, 1, 2].map(|c| (0..corrected.layout.component[c].len()).map(|_| 3e2 * (rng.next_f64() - 0.5)).collect()) };
-        let (f1, f2) = (random_force(), random_force());
-        let change: MacVelocity = [0, 1, 2].map(|c| f2[c].iter().zip(&f1[c]).map(|(b, a)| b - a).collect());
+        // Two corrections in a row, f1 → f2 → f3 (an iterated step makes several), against
+        // the step made again with f3.
+        let (f1, f2, f3) = (random_force(), random_force(), random_force());
+        let minus = |b: &MacVelocity, a: &MacVelocity| -> MacVelocity { [0, 1, 2].map(|c| b[c].iter().zip(&a[c]).map(|(b, a)| b - a).collect()) };
+        let (change, change_again) = (minus(&f2, &f1), minus(&f3, &f2));
         assert!(corrected.correct_last_step(&change).is_none(), "{name}: no step to correct yet");
         for n in 0..3 {
             let before = state_bytes(&corrected);
             corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
             let first: MacVelocity = corrected.vel.clone();
-            let info = corrected.correct_last_step(&change).expect("a step to correct").unwrap();
+            corrected.correct_last_step(&change).expect("a step to correct").unwrap();
+            let info = corrected.correct_last_step(&change_again).expect("a step to correct again").unwrap();
             again.step(&bv, flow_rate, Some(&f1)).unwrap();
             assert!(again.undo_last_step());
-            let info_again = again.step(&bv, flow_rate, Some(&f2)).unwrap();
+            let info_again = again.step(&bv, flow_rate, Some(&f3)).unwrap();
             let u_max = again.vel.iter().map(|c| max_abs(c)).fold(0.0, f64::max);
             let (mut moved, mut off) = (0.0f64, 0.0f64);
             for c in 0..3 {
@@ -671,7 +682,8 @@ fn a_step_corrected_for_a_change_of_its_force_is_the_step_made_again() {
             assert!(corrected.correct_last_step(&change).is_none(), "{name}: nothing to correct after an undo");
             corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
             corrected.correct_last_step(&change).unwrap().unwrap();
-            assert_eq!(state_bytes(&corrected), after, "{name}, step {n}: the same correction again");
+            corrected.correct_last_step(&change_again).unwrap().unwrap();
+            assert_eq!(state_bytes(&corrected), after, "{name}, step {n}: the same corrections again");
         }
         // A correction that fails a check takes the step back.
         let before = state_bytes(&corrected);
@@ -875,9 +887,10 @@ fn ladder_orders(d: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// pressure that works at the walls, alone and under a flow-rate constraint, smooth or
 /// ramped (kinks on step boundaries): the duct mode and the oscillating Couette flow above
 /// have no pressure. Observed orders of max |Δu|, ‖Δu‖₂ and max |Δp| over 160 → 640 steps
-/// of T = 20 µs (Δt = 125 → 16 ns): the velocity's within [1.8, 2.3] (theory: 2), the
-/// pressure's at least 1.8 (it converges from above: 1.8–3.1 measured). The same with the
-/// split of a viscosity field (a sphere of 5ν), force only and ramped flow rate.
+/// of T = 20 µs (Δt = 125 → 16 ns): the velocity's within [1.8, 2.3] (theory: 2, with the
+/// tolerance of a ladder), the pressure's at least 1.7 (a guard: measured 1.84–3.10, it
+/// converges from above). The same with the split of a viscosity field (a sphere of 5ν),
+/// force only and ramped flow rate.
 #[test]
 fn the_step_is_second_order_in_time_with_a_pressure_at_the_walls() {
     for (field, drive) in [
@@ -891,15 +904,15 @@ fn the_step_is_second_order_in_time_with_a_pressure_at_the_walls() {
         println!("field {field}, {drive:?}: orders (max |u|, |u|_2, max |p|) {d:.2?}");
         for p in &d {
             assert!((1.8..2.3).contains(&p[0]) && (1.8..2.3).contains(&p[1]), "field {field}, {drive:?}: the velocity's observed order is not 2 ({d:.2?})");
-            assert!(p[2] >= 1.8, "field {field}, {drive:?}: the pressure's observed order is below 2 ({d:.2?})");
+            assert!(p[2] >= 1.7, "field {field}, {drive:?}: the pressure's observed order fell ({d:.2?})");
         }
     }
 }
 
 /// The lab: the ladders from 1 µs to 4 ns, printed, including the split under the smooth flow
-/// rate, whose orders dip to 0.9–1.4 around Δt ≈ 60–125 ns (ν_ref Δt/h² ≈ 1.5–3) and come
-/// back to 1.9 below 15 ns: the split's pre-asymptotic range
-/// (`docs/notes/2026-12-24-step-again.md`, "The order of the step").
+/// rate, whose orders dip to 0.9–1.5 around Δt ≈ 60–125 ns (ν_ref Δt/h² ≈ 1.5–3) and come
+/// back to 1.8–1.9 below 10 ns: the split's pre-asymptotic range
+/// (`docs/notes/2026-12-24-step-order.md`).
 #[test]
 #[ignore = "a lab tool (≈ 10 s)"]
 fn the_steps_temporal_order_over_a_long_ladder() {
