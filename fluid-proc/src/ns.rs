@@ -164,6 +164,8 @@ struct Undo {
     bdf2: bool,
     constrained: bool,
     forcing_change: f64,
+    /// The viscosity field is still the last step's (a new one makes the step uncorrectable).
+    same_field: bool,
 }
 
 /// Names of the velocity components, for messages.
@@ -341,6 +343,7 @@ impl NavierStokes {
                 bdf2: false,
                 constrained: false,
                 forcing_change: 0.0,
+                same_field: false,
             },
             pads,
             pressure_pad: layout.padded_pressure(),
@@ -368,6 +371,7 @@ impl NavierStokes {
     /// periodic channel, the shear box with its moving walls: a wall's data enters with the
     /// plasma's ν, the viscosity next to the walls).
     pub fn set_viscosity_field(&mut self, nu_cells: &[f64]) -> Result<(), FluidError> {
+        self.undo.same_field = false;
         let bad = |e: crate::variable_viscosity::ViscousError| FluidError::InvalidCoefficients(e.to_string());
         match self.variable.as_mut() {
             Some(var) => {
@@ -644,7 +648,7 @@ impl NavierStokes {
         // keep it until the next step: what undo_last_step puts back).
         let u = &mut self.undo;
         (u.valid, u.forcing, u.had_previous, u.had_advection_previous) = (true, self.forcing, self.previous.is_some(), self.advection_previous.is_some());
-        (u.bdf2, u.constrained, u.forcing_change) = (bdf2, flow_rate.is_some(), forcing_change);
+        (u.bdf2, u.constrained, u.forcing_change, u.same_field) = (bdf2, flow_rate.is_some(), forcing_change, true);
         // The old boundary values into the undo's buffer, the new ones into the old one's.
         std::mem::swap(&mut u.boundary, &mut self.boundary);
         let old_vel = std::mem::replace(&mut self.vel, std::mem::take(&mut w.next));
@@ -673,13 +677,13 @@ impl NavierStokes {
     ///
     /// The new state is checked as a step is. On a failure the step is taken back (the
     /// state is the one before it, as after a failed step made again) and the failure is
-    /// returned. `None`, with nothing changed, when there is no step to make again: none
-    /// yet, a failed one or an undo since.
+    /// returned. `None`, with nothing changed, when there is no step to make again (none
+    /// yet, a failed one or an undo since) or the viscosity field was set since.
     ///
     /// # Panics
     /// If `force_change` has the wrong sizes.
     pub fn correct_last_step(&mut self, force_change: &MacVelocity) -> Option<Result<StepInfo, Instability>> {
-        if !self.undo.valid {
+        if !(self.undo.valid && self.undo.same_field) {
             return None;
         }
         let (bdf2, constrained) = (self.undo.bdf2, self.undo.constrained);

@@ -693,6 +693,13 @@ fn a_step_corrected_for_a_change_of_its_force_is_the_step_made_again() {
         assert!(failed.is_err(), "{name}: a correction far above the stability limit fails its checks");
         assert_eq!(state_bytes(&corrected), before, "{name}: a failed correction leaves the state before the step");
         assert!(!corrected.undo_last_step(), "{name}: and nothing to undo");
+        // A viscosity field set after the step: the step is no longer the one to correct.
+        corrected.step(&bv, flow_rate, Some(&f1)).unwrap();
+        if field {
+            let nu = vec![NU; corrected.layout.cells.len()];
+            corrected.set_viscosity_field(&nu).unwrap();
+            assert!(corrected.correct_last_step(&change).is_none(), "{name}: a new field makes the step uncorrectable");
+        }
     }
 }
 
