@@ -142,6 +142,8 @@ pub struct FluidSide {
     last_positions: Vec<[f64; 3]>,
     last_forces: Vec<[f64; 3]>,
     corrections: u64,
+    /// Whether [`FluidSide::step_again`] may correct the step (default) or makes it again.
+    correct_steps: bool,
 }
 
 /// What the fluid side measured over a run.
@@ -181,6 +183,7 @@ impl FluidSide {
             last_positions: Vec::new(),
             last_forces: Vec::new(),
             corrections: 0,
+            correct_steps: true,
         }
     }
 
@@ -237,7 +240,11 @@ impl FluidSide {
     /// makes it again.
     pub fn step_again(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
         let before = match self.stats_before_last {
-            Some(before) if self.stats.steps == k + 1 && positions == self.last_positions.as_slice() && forces.len() == self.last_forces.len() => before,
+            Some(before)
+                if self.correct_steps && self.stats.steps == k + 1 && positions == self.last_positions.as_slice() && forces.len() == self.last_forces.len() =>
+            {
+                before
+            }
             _ => return self.make_again(k, positions, forces, velocities),
         };
         let change: Vec<[f64; 3]> = forces.iter().zip(&self.last_forces).map(|(f, o)| [0, 1, 2].map(|c| f[c] - o[c])).collect();
@@ -274,6 +281,12 @@ impl FluidSide {
     pub fn make_again(&mut self, k: u64, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
         self.retake(k)?;
         self.step(k, positions, forces, velocities)
+    }
+
+    /// Whether [`FluidSide::step_again`] corrects the step (`true`, the default) or always
+    /// takes it back and makes it again (the reference the correction is tested against).
+    pub fn set_step_corrections(&mut self, on: bool) {
+        self.correct_steps = on;
     }
 
     /// How many exchanges [`FluidSide::step_again`] answered by correcting the step (the

@@ -2,39 +2,15 @@
 //! (`coupling.viscous_exchanges`) answers each further exchange by correcting the plasma's
 //! step for the change of the spread force (`FluidSide::step_again`,
 //! `NavierStokes::correct_last_step`) instead of taking the step back and making it again
-//! (`FluidSide::make_again`: `retake`, then `step`). The step is affine in its force, so the
+//! (`FluidSide::make_again`: `retake`, then `step`; `set_step_corrections(false)`). The step is affine in its force, so the
 //! two give the same run to rounding: with both noises and with the λ = 5 contrast, the
 //! end membranes agree to 1e-12 of the cell's size, the exchanges of every step are the
 //! same, and so are the fluid's driving acceleration (1e-10) and steps. In one process, by
 //! direct calls. A solver whose step was taken back behind the fluid side's back makes the
 //! step again.
 
-use coupling::step::{run_cell_side, CoupledError, InProcess, PlasmaLink};
-use coupling::{derive, Derived, FluidSide};
-
-/// The plasma in this process, making each further exchange's step again from the state
-/// before it (the path before the correction).
-struct MadeAgain<'a> {
-    fluid: &'a mut FluidSide,
-}
-
-impl PlasmaLink for MadeAgain<'_> {
-    fn exchange(
-        &mut self,
-        step: u64,
-        _time_s: f64,
-        attempt: u32,
-        positions: &[[f64; 3]],
-        forces: &[[f64; 3]],
-        velocities: &mut [[f64; 3]],
-    ) -> Result<(), CoupledError> {
-        if attempt > 0 {
-            self.fluid.make_again(step, positions, forces, velocities)
-        } else {
-            self.fluid.step(step, positions, forces, velocities)
-        }
-    }
-}
+use coupling::step::{run_cell_side, InProcess};
+use coupling::{derive, Derived};
 
 struct End {
     positions_m: Vec<[f64; 3]>,
@@ -52,14 +28,11 @@ fn end(overrides: &[&str], correct: bool) -> End {
     let scene = scene::load_scene(&path, &overrides).unwrap();
     let Derived { plan, mut membrane } = derive(&scene, &path).unwrap();
     let mut fluid = plan.plasma(&scene, &path).unwrap();
+    fluid.set_step_corrections(correct);
     let (n, dt) = (plan.steps, plan.dt_s);
     let mut exchanges = Vec::new();
     let count = |_: u64, m: &cell_proc::coupled::CoupledMembrane, _: std::time::Duration| exchanges.push(m.exchange_stats().exchanges);
-    if correct {
-        run_cell_side(&mut InProcess { fluid: &mut fluid }, &mut membrane, dt, 0..n, count).unwrap();
-    } else {
-        run_cell_side(&mut MadeAgain { fluid: &mut fluid }, &mut membrane, dt, 0..n, count).unwrap();
-    }
+    run_cell_side(&mut InProcess { fluid: &mut fluid }, &mut membrane, dt, 0..n, count).unwrap();
     End { positions_m: membrane.positions_m(), exchanges, corrections: fluid.corrections(), stats: fluid.stats }
 }
 
