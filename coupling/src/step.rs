@@ -231,6 +231,17 @@ impl FluidSide {
         Ok(())
     }
 
+    /// Attempt `attempt` of step k: the step ([`FluidSide::step`]) for attempt 0, the step
+    /// made again with these forces ([`FluidSide::step_again`]) for any further one. What
+    /// both the in-process link and the fluid participant answer an exchange with.
+    pub fn exchange(&mut self, k: u64, attempt: u32, positions: &[[f64; 3]], forces: &[[f64; 3]], velocities: &mut [[f64; 3]]) -> Result<(), CoupledError> {
+        if attempt > 0 {
+            self.step_again(k, positions, forces, velocities)
+        } else {
+            self.step(k, positions, forces, velocities)
+        }
+    }
+
     /// Step k made again with other forces at the same positions: the next exchange of a
     /// step that iterates the membrane viscosity through the plasma. The plasma corrects
     /// its step for the change of the spread force ([`NavierStokes::correct_last_step`]:
@@ -376,7 +387,7 @@ pub trait MembraneLink {
     fn send(&mut self, step: u64, time_s: f64, attempt: u32, velocities: &[[f64; 3]]) -> Result<(), CoupledError>;
 }
 
-/// The plasma in this process: the exchange is a direct call of [`FluidSide::step`].
+/// The plasma in this process: the exchange is a direct call of [`FluidSide::exchange`].
 pub struct InProcess<'a> {
     /// The fluid side.
     pub fluid: &'a mut FluidSide,
@@ -392,11 +403,7 @@ impl PlasmaLink for InProcess<'_> {
         forces: &[[f64; 3]],
         velocities: &mut [[f64; 3]],
     ) -> Result<(), CoupledError> {
-        if attempt > 0 {
-            self.fluid.step_again(step, positions, forces, velocities)
-        } else {
-            self.fluid.step(step, positions, forces, velocities)
-        }
+        self.fluid.exchange(step, attempt, positions, forces, velocities)
     }
 }
 
@@ -522,11 +529,7 @@ pub fn serve(
     }
     let mut attempt = 0;
     loop {
-        if attempt > 0 {
-            fluid.step_again(k, &positions, &forces, &mut velocities)?;
-        } else {
-            fluid.step(k, &positions, &forces, &mut velocities)?;
-        }
+        fluid.exchange(k, attempt, &positions, &forces, &mut velocities)?;
         link.send(k, time(k), attempt, &velocities)?;
         let (step, next_attempt) = link.receive(k + 1, time(k + 1), Some((k, time(k))), &mut next_positions, &mut next_forces)?;
         let expected = if step == k { attempt + 1 } else { 0 };
