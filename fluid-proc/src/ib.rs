@@ -318,11 +318,13 @@ fn axis_weights(kernel: Kernel, xi: f64) -> (i64, [f64; 4]) {
 }
 
 /// Node indices (or `usize::MAX` for dropped nodes) and weights along each axis for a
-/// marker at `x`.
+/// marker at `x`, and whether no nonzero weight was dropped
+/// ([`FieldLayout::fully_supported`]).
 #[inline]
-fn stencil(kernel: Kernel, layout: &FieldLayout, dims: &[usize; 3], x: [f64; 3]) -> [([usize; 4], [f64; 4]); 3] {
+fn stencil(kernel: Kernel, layout: &FieldLayout, dims: &[usize; 3], x: [f64; 3]) -> (Stencil, bool) {
     let off = layout.node_offset();
     let mut out = [([usize::MAX; 4], [0.0; 4]); 3];
+    let mut supported = true;
     for a in 0..3 {
         let h = layout.grid.h[a];
         let xa = match layout.boundary[a] {
@@ -337,13 +339,16 @@ fn stencil(kernel: Kernel, layout: &FieldLayout, dims: &[usize; 3], x: [f64; 3])
                 Boundary::Periodic => Some(j.rem_euclid(n) as usize),
                 Boundary::Bounded | Boundary::Wall => (j >= 0 && j < n).then_some(j as usize),
             };
-            if let Some(i) = idx {
-                out[a].0[m] = i;
-                out[a].1[m] = w[m];
+            match idx {
+                Some(i) => {
+                    out[a].0[m] = i;
+                    out[a].1[m] = w[m];
+                }
+                None => supported &= w[m] == 0.0,
             }
         }
     }
-    out
+    (out, supported)
 }
 
 fn check_positions(positions: &[[f64; 3]]) {
@@ -352,32 +357,99 @@ fn check_positions(positions: &[[f64; 3]]) {
     }
 }
 
-/// Adds `Σ_k values[k] δ_h(x_node − positions[k])` to `field` (a [`FieldLayout`] array),
-/// so that `Σ field · dV` grows by `Σ_k values[k]` when every marker is
-/// [`FieldLayout::fully_supported`]; on bounded axes weights beyond the array are
-/// dropped, on periodic axes they wrap (module docs). `values[k]` is the marker's total
-/// force component (force density × its area weight), in N for a force field in N/m³.
-///
-/// Parallel over the field's z-planes, each taking the markers in index order: every node
-/// adds its markers' contributions in the same order whatever the thread count, so the
-/// result is bitwise reproducible (and the serial loop's).
-///
-/// # Panics
-/// If `positions.len() != values.len()`, `field.len() != layout.len()`, or a position
-/// is not finite.
-pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], values: &[f64], field: &mut [f64]) {
-    assert_eq!(positions.len(), values.len(), "one value per marker");
-    assert_eq!(field.len(), layout.len(), "field length must match the layout");
-    check_positions(positions);
-    let dims = layout.dims();
-    let inv_dv = 1.0 / layout.cell_volume();
-    let w = kernel.width();
-    let stencils: Vec<_> = positions.par_iter().with_min_len(64).map(|x| stencil(kernel, layout, &dims, *x)).collect();
-    field.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
-        for ([(ix, wx), (iy, wy), (iz, wz)], &f) in stencils.iter().zip(values) {
-            // (A periodic axis shorter than the kernel can wrap two weights onto one plane.)
-            for c in (0..w).filter(|&c| iz[c] == k) {
-                let fz = f * inv_dv * wz[c];
+/// One marker's kernel support on a [`FieldLayout`]: per axis the node indices
+/// (`usize::MAX` for dropped nodes and past the kernel width) and their weights.
+type Stencil = [([usize; 4], [f64; 4]); 3];
+
+/// The kernels of a set of markers on one [`FieldLayout`], computed once: what
+/// [`spread`] and [`interpolate`] build for their call, kept for a caller that transfers
+/// at the same positions more than once (the coupled step spreads its forces and
+/// interpolates the new velocity at the same markers, and a further exchange of an
+/// iterated step spreads and interpolates there again). Holds, per z-plane of the field,
+/// the (marker, z-weight) pairs that reach it in marker order, so a plane's spread visits
+/// only its own markers.
+#[derive(Clone, Debug)]
+pub struct Stencils {
+    layout: FieldLayout,
+    width: usize,
+    per_marker: Vec<Stencil>,
+    first_unsupported: Option<usize>,
+    /// CSR over the z-planes: plane k's pairs are `plane_pairs[plane_start[k]..plane_start[k + 1]]`.
+    plane_start: Vec<usize>,
+    plane_pairs: Vec<(u32, u8)>,
+}
+
+impl Stencils {
+    /// The kernels of the markers at `positions` (m) on `layout`.
+    ///
+    /// # Panics
+    /// If a position is not finite, or there are more than `u32::MAX` markers.
+    pub fn new(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]]) -> Self {
+        check_positions(positions);
+        assert!(positions.len() <= u32::MAX as usize, "too many markers");
+        let dims = layout.dims();
+        let width = kernel.width();
+        let (per_marker, supported): (Vec<Stencil>, Vec<bool>) = positions.par_iter().with_min_len(64).map(|x| stencil(kernel, layout, &dims, *x)).unzip();
+        let first_unsupported = supported.iter().position(|s| !s);
+        // Counting sort by plane: each plane's pairs in marker order, then weight order
+        // (the order of the plane loop this replaces, so every node adds as before).
+        let mut plane_start = vec![0usize; dims[2] + 1];
+        for [_, _, (iz, _)] in &per_marker {
+            for &k in iz[..width].iter().filter(|&&k| k != usize::MAX) {
+                plane_start[k + 1] += 1;
+            }
+        }
+        for k in 0..dims[2] {
+            plane_start[k + 1] += plane_start[k];
+        }
+        let mut fill = plane_start.clone();
+        let mut plane_pairs = vec![(0u32, 0u8); plane_start[dims[2]]];
+        for (m, [_, _, (iz, _)]) in per_marker.iter().enumerate() {
+            for (c, &k) in iz[..width].iter().enumerate() {
+                if k != usize::MAX {
+                    plane_pairs[fill[k]] = (m as u32, c as u8);
+                    fill[k] += 1;
+                }
+            }
+        }
+        Stencils { layout: *layout, width, per_marker, first_unsupported, plane_start, plane_pairs }
+    }
+
+    /// The first marker that is not [`FieldLayout::fully_supported`] (a nonzero weight
+    /// dropped at a non-periodic end), if any.
+    pub fn first_unsupported(&self) -> Option<usize> {
+        self.first_unsupported
+    }
+
+    /// The number of markers.
+    pub fn len(&self) -> usize {
+        self.per_marker.len()
+    }
+
+    /// True when there are no markers.
+    pub fn is_empty(&self) -> bool {
+        self.per_marker.is_empty()
+    }
+
+    /// The layout the kernels are on.
+    pub fn layout(&self) -> &FieldLayout {
+        &self.layout
+    }
+
+    /// [`spread`] of `values` (one per marker) into `field` with these kernels.
+    ///
+    /// # Panics
+    /// If `values.len() != self.len()` or `field.len() != self.layout().len()`.
+    pub fn spread(&self, values: &[f64], field: &mut [f64]) {
+        assert_eq!(self.per_marker.len(), values.len(), "one value per marker");
+        assert_eq!(field.len(), self.layout.len(), "field length must match the layout");
+        let dims = self.layout.dims();
+        let inv_dv = 1.0 / self.layout.cell_volume();
+        let w = self.width;
+        field.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(k, plane)| {
+            for &(m, c) in &self.plane_pairs[self.plane_start[k]..self.plane_start[k + 1]] {
+                let [(ix, wx), (iy, wy), (_, wz)] = &self.per_marker[m as usize];
+                let fz = values[m as usize] * inv_dv * wz[c as usize];
                 for b in 0..w {
                     if iy[b] == usize::MAX {
                         continue;
@@ -391,14 +463,70 @@ pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], valu
                     }
                 }
             }
-        }
-    });
+        });
+    }
+
+    /// [`interpolate`] of `field` at the markers into `out` with these kernels.
+    ///
+    /// # Panics
+    /// If `out.len() != self.len()` or `field.len() != self.layout().len()`.
+    pub fn interpolate(&self, field: &[f64], out: &mut [f64]) {
+        assert_eq!(self.per_marker.len(), out.len(), "one output per marker");
+        assert_eq!(field.len(), self.layout.len(), "field length must match the layout");
+        let dims = self.layout.dims();
+        let w = self.width;
+        out.par_iter_mut().with_min_len(64).zip(self.per_marker.par_iter()).for_each(|(o, [(ix, wx), (iy, wy), (iz, wz)])| {
+            let mut sum = 0.0;
+            for c in 0..w {
+                if iz[c] == usize::MAX {
+                    continue;
+                }
+                let mut sz = 0.0;
+                for b in 0..w {
+                    if iy[b] == usize::MAX {
+                        continue;
+                    }
+                    let row = dims[0] * (iy[b] + dims[1] * iz[c]);
+                    let mut sy = 0.0;
+                    for a in 0..w {
+                        if ix[a] != usize::MAX {
+                            sy += field[row + ix[a]] * wx[a];
+                        }
+                    }
+                    sz += sy * wy[b];
+                }
+                sum += sz * wz[c];
+            }
+            *o = sum;
+        });
+    }
+}
+
+/// Adds `Σ_k values[k] δ_h(x_node − positions[k])` to `field` (a [`FieldLayout`] array),
+/// so that `Σ field · dV` grows by `Σ_k values[k]` when every marker is
+/// [`FieldLayout::fully_supported`]; on bounded axes weights beyond the array are
+/// dropped, on periodic axes they wrap (module docs). `values[k]` is the marker's total
+/// force component (force density × its area weight), in N for a force field in N/m³.
+///
+/// Parallel over the field's z-planes, each taking its markers in index order: every node
+/// adds its markers' contributions in the same order whatever the thread count, so the
+/// result is bitwise reproducible (and the serial loop's). [`Stencils::spread`] does the
+/// same with kernels computed once.
+///
+/// # Panics
+/// If `positions.len() != values.len()`, `field.len() != layout.len()`, or a position
+/// is not finite.
+pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], values: &[f64], field: &mut [f64]) {
+    assert_eq!(positions.len(), values.len(), "one value per marker");
+    assert_eq!(field.len(), layout.len(), "field length must match the layout");
+    Stencils::new(kernel, layout, positions).spread(values, field);
 }
 
 /// Writes `out[k] = Σ_nodes field · δ_h(x_node − positions[k]) · dV` (= Σ field Π φ),
 /// the adjoint of [`spread`]: the same weights, the same dropping/wrapping. Exact for
 /// uniform and linear fields at fully supported markers (partition of unity and zero
-/// first moment), up to round-off.
+/// first moment), up to round-off. [`Stencils::interpolate`] does the same with kernels
+/// computed once.
 ///
 /// Parallel over markers (rayon); deterministic.
 ///
@@ -408,34 +536,7 @@ pub fn spread(kernel: Kernel, layout: &FieldLayout, positions: &[[f64; 3]], valu
 pub fn interpolate(kernel: Kernel, layout: &FieldLayout, field: &[f64], positions: &[[f64; 3]], out: &mut [f64]) {
     assert_eq!(positions.len(), out.len(), "one output per marker");
     assert_eq!(field.len(), layout.len(), "field length must match the layout");
-    check_positions(positions);
-    let dims = layout.dims();
-    let w = kernel.width();
-    out.par_iter_mut().with_min_len(64).zip(positions.par_iter()).for_each(|(o, x)| {
-        let [(ix, wx), (iy, wy), (iz, wz)] = stencil(kernel, layout, &dims, *x);
-        let mut sum = 0.0;
-        for c in 0..w {
-            if iz[c] == usize::MAX {
-                continue;
-            }
-            let mut sz = 0.0;
-            for b in 0..w {
-                if iy[b] == usize::MAX {
-                    continue;
-                }
-                let row = dims[0] * (iy[b] + dims[1] * iz[c]);
-                let mut sy = 0.0;
-                for a in 0..w {
-                    if ix[a] != usize::MAX {
-                        sy += field[row + ix[a]] * wx[a];
-                    }
-                }
-                sz += sy * wy[b];
-            }
-            sum += sz * wz[c];
-        }
-        *o = sum;
-    });
+    Stencils::new(kernel, layout, positions).interpolate(field, out);
 }
 
 /// Spreads vector forces onto the three MAC face fields `[u, v, w]` (x-, y-, z-faces),

@@ -13,7 +13,9 @@
 
 use rayon::prelude::*;
 
-use crate::ib::{interpolate, spread, Boundary, FieldLayout, Kernel, Staggering};
+use std::sync::{Arc, Mutex};
+
+use crate::ib::{Boundary, FieldLayout, Kernel, Staggering, Stencils};
 use crate::mac::{AxisKind, BoundaryValues, MacLayout, MacVelocity};
 
 /// Chunk length of the grid force's sum (fixed: the same bits on any machine).
@@ -25,6 +27,27 @@ pub struct MarkerGrid {
     layout: MacLayout,
     kernel: Kernel,
     fields: [FieldLayout; 3],
+    last: LastStencils,
+}
+
+/// The kernels of the last positions a [`MarkerGrid`] transferred at, per component: a
+/// coupled step spreads and interpolates at the same markers (and a further exchange of
+/// an iterated step there again), so each set is computed once. Compared by value: other
+/// positions compute their own.
+#[derive(Debug, Default)]
+struct LastStencils(Mutex<Option<Arc<StencilSet>>>);
+
+/// The three components' kernels at `positions`.
+#[derive(Debug)]
+struct StencilSet {
+    positions: Vec<[f64; 3]>,
+    components: [Stencils; 3],
+}
+
+impl Clone for LastStencils {
+    fn clone(&self) -> Self {
+        LastStencils(Mutex::new(self.0.lock().map(|last| last.clone()).unwrap_or(None)))
+    }
 }
 
 /// What a spread put on the grid.
@@ -47,12 +70,34 @@ impl MarkerGrid {
             AxisKind::InflowOutflow => Boundary::Bounded,
         });
         let fields = [0, 1, 2].map(|c| FieldLayout::new(layout.cells, Staggering::face(c), boundary));
-        MarkerGrid { layout, kernel, fields }
+        MarkerGrid { layout, kernel, fields, last: LastStencils::default() }
+    }
+
+    /// The three components' kernels at `positions` (the last ones' when they are the same).
+    fn stencils(&self, positions: &[[f64; 3]]) -> Arc<StencilSet> {
+        // A poisoned lock only means a panic elsewhere mid-update: rebuild.
+        let mut last = self.last.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        match last.as_ref() {
+            Some(set) if set.positions.as_slice() == positions => set.clone(),
+            _ => {
+                let set = Arc::new(StencilSet {
+                    positions: positions.to_vec(),
+                    components: [0, 1, 2].map(|c| Stencils::new(self.kernel, &self.fields[c], positions)),
+                });
+                *last = Some(set.clone());
+                set
+            }
+        }
     }
 
     /// The kernel.
     pub fn kernel(&self) -> Kernel {
         self.kernel
+    }
+
+    /// The IB layouts of the three velocity components (u's with the inflow face, if any).
+    pub fn field_layouts(&self) -> &[FieldLayout; 3] {
+        &self.fields
     }
 
     /// True when u's IB array has one more face along x than the solver's (inflow face 0).
@@ -72,6 +117,7 @@ impl MarkerGrid {
         for (c, out) in accel.iter().enumerate() {
             assert_eq!(out.len(), self.layout.component[c].len(), "accel component {c} has the wrong length");
         }
+        let stencils = self.stencils(positions);
         // The three components are independent: one task each (each spread adds in marker
         // order and each sum runs serially: the bits do not depend on the thread count).
         let per_component: Vec<(f64, f64, f64)> = accel
@@ -83,12 +129,12 @@ impl MarkerGrid {
                 let scale = values.iter().map(|v| v.abs()).sum::<f64>();
                 if c == 0 && self.has_inflow_face() {
                     let mut field = vec![0.0; self.fields[c].len()];
-                    spread(self.kernel, &self.fields[c], positions, &values, &mut field);
+                    stencils.components[c].spread(&values, &mut field);
                     copy_without_first_face(&self.fields[0], &field, out);
                 } else {
                     // The IB field is the component's own grid: spread in place.
                     out.fill(0.0);
-                    spread(self.kernel, &self.fields[c], positions, &values, out);
+                    stencils.components[c].spread(&values, out);
                 }
                 // Fixed chunks summed in order, the same bits as before the division.
                 let grid = out.chunks(SUM_CHUNK).map(|chunk| chunk.iter().sum::<f64>()).sum::<f64>() * dv;
@@ -110,13 +156,14 @@ impl MarkerGrid {
     /// If the lengths differ or a position is not finite.
     pub fn interpolate_velocity(&self, vel: &MacVelocity, boundary: &BoundaryValues, positions: &[[f64; 3]], out: &mut [[f64; 3]]) {
         assert_eq!(positions.len(), out.len(), "one output per marker");
+        let stencils = self.stencils(positions);
         let mut comp = vec![0.0; positions.len()];
         for c in 0..3 {
             if c == 0 && self.has_inflow_face() {
                 let field = with_inflow_face(&self.fields[0], &vel[0], &boundary.inflow);
-                interpolate(self.kernel, &self.fields[0], &field, positions, &mut comp);
+                stencils.components[0].interpolate(&field, &mut comp);
             } else {
-                interpolate(self.kernel, &self.fields[c], &vel[c], positions, &mut comp);
+                stencils.components[c].interpolate(&vel[c], &mut comp);
             }
             for (o, v) in out.iter_mut().zip(&comp) {
                 o[c] = *v;
@@ -127,8 +174,11 @@ impl MarkerGrid {
     /// True when every marker is farther than the kernel support from every non-periodic
     /// end for every component (spreading then conserves force exactly and interpolation
     /// is exact for linear fields). Returns the index of the first marker that is not.
+    ///
+    /// # Panics
+    /// If a position is not finite.
     pub fn first_unsupported(&self, positions: &[[f64; 3]]) -> Option<usize> {
-        positions.iter().position(|x| !self.fields.iter().all(|f| f.fully_supported(self.kernel, *x)))
+        self.stencils(positions).components.iter().filter_map(Stencils::first_unsupported).min()
     }
 }
 

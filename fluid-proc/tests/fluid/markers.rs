@@ -79,3 +79,40 @@ fn a_marker_next_to_the_inflow_loses_its_face_zero_share_and_the_report_says_so(
     assert!(report.relative_residual > 1e-3, "the inflow face's share must be reported missing");
     assert!(report.grid_force_n[0] < report.marker_force_n[0]);
 }
+
+/// The kernels a marker grid keeps from its last positions are those positions' only: a
+/// spread, an interpolation and the support check at other positions (one marker moved by
+/// a rounding step, markers near the walls, fewer markers) equal a fresh grid's, bit for
+/// bit, on every layout, and a clone answers as its original.
+#[test]
+fn the_kernels_kept_from_the_last_positions_serve_only_those_positions() {
+    for kinds in LAYOUTS {
+        let lay = layout(kinds);
+        let kept = MarkerGrid::new(lay.clone(), Kernel::Peskin4);
+        let mut rng = Rng(31);
+        let a = markers(&mut rng, &lay, 40, 1.6e-6);
+        let mut b = a.clone();
+        b[17][1] = f64::from_bits(b[17][1].to_bits() + 1);
+        let near = markers(&mut rng, &lay, 40, 0.2e-6);
+        let fewer = a[..25].to_vec();
+        let fs: Vec<[f64; 3]> = (0..a.len()).map(|_| [rng.next_f64() * 1e-12, rng.next_f64() * 1e-12, rng.next_f64() * 1e-12]).collect();
+        let vel = lay.zero_velocity().map(|c| c.iter().enumerate().map(|(m, _)| ((m as f64) * 0.37).sin()).collect::<Vec<f64>>());
+        let bv = BoundaryValues::at_rest(&lay);
+        let transfer = |grid: &MarkerGrid, xs: &[[f64; 3]]| {
+            let mut accel = lay.zero_velocity();
+            let report = grid.spread_forces(xs, &fs[..xs.len()], 1000.0, &mut accel);
+            let mut out = vec![[0.0; 3]; xs.len()];
+            grid.interpolate_velocity(&vel, &bv, xs, &mut out);
+            (accel, report, out, grid.first_unsupported(xs))
+        };
+        for xs in [&a, &b, &near, &fewer, &a] {
+            let fresh = transfer(&MarkerGrid::new(lay.clone(), Kernel::Peskin4), xs);
+            assert_eq!(transfer(&kept, xs), fresh, "{kinds:?}");
+            assert_eq!(transfer(&kept.clone(), xs), fresh, "{kinds:?}: a clone");
+        }
+        // The support check is the layouts' own rule, marker by marker.
+        let first = near.iter().position(|x| kept.field_layouts().iter().any(|f| !f.fully_supported(Kernel::Peskin4, *x)));
+        assert!(first.is_some(), "{kinds:?}: some markers this close to the walls must be unsupported");
+        assert_eq!(kept.first_unsupported(&near), first, "{kinds:?}");
+    }
+}
