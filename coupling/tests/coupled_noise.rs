@@ -4,7 +4,8 @@
 //!
 //! The reference is the immersed boundary's own equilibrium: the cell without membrane
 //! viscosity under the plasma's noise alone, whose noise pairs with its only dissipation
-//! (0.659 over 2–10 ms, not 1: the modes the kernel cannot see are frozen). With the
+//! (0.659 over 2–10 ms and 0.719 over 2–20 ms, still warming; not 1: the modes the kernel
+//! cannot see are frozen). With the
 //! paper's membrane viscosity and both noises each paired with its own dissipation, a
 //! consistent step must give the same energy; the split heats the cell (30 × by 9 ms, then
 //! a fold).
@@ -84,10 +85,12 @@ fn report(name: &str, r: &AtRest) {
 }
 
 /// 4 ms at rest, averaged over 1–4 ms. The implicit membrane viscosity (4 Anderson-
-/// accelerated exchanges at a quarter of the local mobility, the setting the 10 ms
-/// measurements found consistent: 0.658 against 0.659) is within 20 % of the reference's
-/// energy; the split, with the same noises, more than 50 % above it. The bounds are wide
-/// because a 3 ms average of a handful of slow shape modes scatters by about 10 %.
+/// accelerated exchanges at a quarter of the local mobility: 0.658 against 0.659 over
+/// 2–10 ms, 4 % warm over 2–20 ms, where 8 exchanges are within 1 %,
+/// docs/notes/2026-12-24-noisy-r1-cases.md) is within 20 % of the reference's energy; the
+/// split, with the same noises, more than 50 % above it. A guard of the early transient:
+/// the bounds are wide because a 3 ms average of a handful of slow shape modes scatters by
+/// about 10 %, and the cell is still warming.
 #[test]
 fn the_implicit_membrane_viscosity_keeps_a_noisy_cell_at_the_immersed_boundarys_equilibrium() {
     let (duration, from) = (4e-3, 1e-3);
