@@ -75,30 +75,36 @@ fn inclusion(n: usize, side: f64, a: f64, lambda: f64, wall: f64) -> (f64, f64) 
     (strain / count as f64 / (0.5 * shear_rate), rotation / count as f64 / (0.5 * shear_rate))
 }
 
-/// λ = 5 (the paper's contrast) and λ = 0.2, a sphere of radius a = 4h in boxes of side
-/// L = 8a and 16a: the interior strain rate against 5/(2λ + 3) of the applied one, and
-/// the interior rotation against the applied vorticity (within 1 %).
-/// - λ = 5: the error falls with the box (the images and walls: 1.0 % at L = 8a, 0.0 % at
-///   16a, measured); asserted: below 0.5 % at L = 16a and smaller than at 8a.
-/// - λ = 0.2: 2.5 % below the theory at L = 16a; a regression guard (< 4 %), not a
-///   validation. Not the box (L = 8a, 16a, 32a: −3.1, −2.5, −2.4 %), not the edge mean
-///   (harmonic −3.4 % against arithmetic −3.7 % at a = 8h, L = 8a), not the resolution
-///   (a = 8h is no closer than 4h); the interior strain is not uniform (−6.2 % within 0.3a
-///   against −2.4 % within 0.6a at L = 32a), where the theory's is
-///   (docs/notes/2026-12-23-two-level-viscosity.md, "Eshelby at λ = 0.2").
+/// λ = 5 (the paper's contrast) and λ = 0.2: the interior strain rate against 5/(2λ + 3) of
+/// the applied one, and the interior rotation against the applied vorticity (within 1 %).
+/// - λ = 5, a = 4h in boxes of side L = 8a and 16a: the error falls with the box (the
+///   images and walls: 1.0 % at L = 8a, 0.0 % at 16a, measured); asserted: below 0.5 % at
+///   L = 16a and smaller than at 8a.
+/// - λ = 0.2, L = 8a, a = 6h and 12h: the error falls with the resolution (measured −3.9 %
+///   and −3.0 %); asserted: smaller at 12h than at 6h, and below 4.5 % at both (that bound
+///   is a regression guard). The gap is the sharp interface's discretisation error plus the
+///   box: at L = 8a it reads −3.9, −3.3, −3.0, −2.5, −2.3 % at a/h = 6, 10, 12, 16, 20,
+///   about linear in h past a/h = 10 and extrapolating to ≈ −1.3 %, of which the box of 8
+///   radii is ≈ −0.7 % (docs/notes/2026-12-23-two-level-viscosity.md, "Eshelby at λ = 0.2").
 #[test]
 fn a_viscous_sphere_in_the_shear_box_deforms_at_eshelbys_rate() {
     let (side, wall) = (16e-6, 1e-5);
     let theory = |lambda: f64| 5.0 / (2.0 * lambda + 3.0);
-    let run = |n: usize, lambda: f64| {
-        let (strain, rotation) = inclusion(n, side, 4.0 * side / n as f64, lambda, wall);
+    let run = |n: usize, radii_in_cells: f64, lambda: f64| {
+        let (strain, rotation) = inclusion(n, side, radii_in_cells * side / n as f64, lambda, wall);
         let error = strain / theory(lambda) - 1.0;
-        println!("λ = {lambda}, L = {}a: E_in/E_∞ = {strain:.4} (theory {:.4}, {:+.2} %), ω_in/ω_∞ = {rotation:.4}", n / 4, theory(lambda), 100.0 * error);
+        println!(
+            "λ = {lambda}, a = {radii_in_cells}h, L = {}a: E_in/E_∞ = {strain:.4} (theory {:.4}, {:+.2} %), ω_in/ω_∞ = {rotation:.4}",
+            n as f64 / radii_in_cells,
+            theory(lambda),
+            100.0 * error
+        );
         assert!((rotation - 1.0).abs() < 0.01, "λ = {lambda}, n = {n}: rotation {rotation}");
         error.abs()
     };
-    let (small_box, large_box) = (run(32, 5.0), run(64, 5.0));
+    let (small_box, large_box) = (run(32, 4.0, 5.0), run(64, 4.0, 5.0));
     assert!(large_box < 0.005 && large_box < small_box, "λ = 5: errors {small_box} (L = 8a), {large_box} (L = 16a)");
-    let soft = run(64, 0.2);
-    assert!(soft < 0.04, "λ = 0.2: error {soft} (regression guard)");
+    let (coarse, fine) = (run(48, 6.0, 0.2), run(96, 12.0, 0.2));
+    assert!(fine < coarse, "λ = 0.2, L = 8a: error {coarse} at a = 6h, {fine} at a = 12h; it should fall with h");
+    assert!(coarse < 0.045 && fine < 0.045, "λ = 0.2: errors {coarse}, {fine} (regression guard)");
 }
