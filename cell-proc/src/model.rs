@@ -232,6 +232,11 @@ pub struct ElementStrain {
     pub min_edge_ratio: f64,
     /// The edge where it occurs.
     pub min_edge: usize,
+    /// Largest fold over the hinges: the angle between adjacent triangles' normals (degrees;
+    /// the quantity of the fold check, `run.max_fold_angle`).
+    pub max_fold_angle_deg: f64,
+    /// The hinge (index in `Mesh::dihedrals`) where it occurs.
+    pub max_fold_dihedral: usize,
 }
 
 /// Everything the cell solver needs, derived once from the scene.
@@ -257,6 +262,8 @@ pub struct CellModel {
     pub lambda: f64,
     /// Random seed.
     pub seed: u64,
+    /// The fold check's limit (degrees between adjacent triangles' normals; `run.max_fold_angle`).
+    pub fold_limit_deg: f64,
 }
 
 /// θ0 of an ideal sphere triangulated with Nv vertices (PHYSICS.md §1.5).
@@ -440,6 +447,7 @@ impl CellModel {
             dt,
             lambda: scene.run_spec().lambda,
             seed: scene.run_spec().seed,
+            fold_limit_deg: scene.run_spec().max_fold_angle.map_or(scene::DEFAULT_MAX_FOLD_ANGLE_DEG, |a| a.si().to_degrees()),
             mesh,
         })
     }
@@ -472,7 +480,15 @@ impl CellModel {
     /// reference state: the smallest and largest triangle area over its rest area, the
     /// shortest edge over its rest length, and where ([`ElementStrain`]).
     pub fn element_strain(&self, x: &[Vec3]) -> ElementStrain {
-        let mut s = ElementStrain { min_area_ratio: f64::INFINITY, min_area_triangle: 0, max_area_ratio: 0.0, min_edge_ratio: f64::INFINITY, min_edge: 0 };
+        let mut s = ElementStrain {
+            min_area_ratio: f64::INFINITY,
+            min_area_triangle: 0,
+            max_area_ratio: 0.0,
+            min_edge_ratio: f64::INFINITY,
+            min_edge: 0,
+            max_fold_angle_deg: 0.0,
+            max_fold_dihedral: 0,
+        };
         for (k, (t, &a0k)) in self.mesh.triangles.iter().zip(&self.triangle_areas).enumerate() {
             let r = triangle_area(&x[t[0]], &x[t[1]], &x[t[2]]) / a0k;
             if r < s.min_area_ratio {
@@ -486,6 +502,14 @@ impl CellModel {
                 (s.min_edge_ratio, s.min_edge) = (r, k);
             }
         }
+        let mut lowest_cos = 1.0;
+        for (k, d) in self.mesh.dihedrals.iter().enumerate() {
+            let c = crate::geometry::fold_cos(x, d);
+            if c < lowest_cos {
+                (lowest_cos, s.max_fold_dihedral) = (c, k);
+            }
+        }
+        s.max_fold_angle_deg = lowest_cos.acos().to_degrees();
         s
     }
 

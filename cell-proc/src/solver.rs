@@ -48,9 +48,11 @@ pub enum Instability {
     /// An edge reached its maximum length: the WLC spring diverges there.
     #[error("edge {edge} (vertices {i}-{j}) reached l/l_max = {ratio:.4} ≥ {limit} (step {step})")]
     EdgeAtMaxLength { edge: usize, i: usize, j: usize, ratio: f64, limit: f64, step: u64 },
-    /// Two adjacent triangles folded onto each other.
-    #[error("inverted triangle at dihedral {dihedral} (vertices {vertices:?}): fold angle {angle_deg:.1} deg (step {step})")]
-    InvertedTriangle { dihedral: usize, vertices: [usize; 4], angle_deg: f64, step: u64 },
+    /// Two adjacent triangles folded onto each other beyond the fold check's limit.
+    #[error(
+        "inverted triangle at dihedral {dihedral} (vertices {vertices:?}): fold angle {angle_deg:.1} deg > run.max_fold_angle = {limit_deg} deg (step {step})"
+    )]
+    InvertedTriangle { dihedral: usize, vertices: [usize; 4], angle_deg: f64, limit_deg: f64, step: u64 },
     /// A particle moved further in one step than the explicit integrator can resolve.
     #[error("particle {index} moved {distance:.3e} model lengths in one step, more than {limit:.3e} (half the shortest rest edge): time step too large (step {step})")]
     StepTooLarge { index: usize, distance: f64, limit: f64, step: u64 },
@@ -70,8 +72,6 @@ pub const MAX_EXTENSION_LIMIT: f64 = 0.99;
 /// Below this many vertices the membrane terms run one after the other: the hand-off to
 /// the thread pool costs more than it saves (measured with `cell_bench`).
 pub const PARALLEL_TERMS_MIN_VERTICES: usize = 2000;
-/// Dihedral fold angle beyond which a triangle counts as inverted.
-pub const FOLD_LIMIT_DEG: f64 = 150.0;
 
 /// Energies of the last force evaluation, per term (model units).
 #[derive(Debug, Clone, Default, Serialize)]
@@ -97,6 +97,9 @@ pub struct Counters {
     pub max_area_drift: f64,
     /// Largest l/l_max seen at the checks.
     pub max_extension: f64,
+    /// Largest angle between adjacent triangles' normals seen at the checks (degrees).
+    #[serde(default)]
+    pub max_fold_angle_deg: f64,
 }
 
 /// The solver: model, force terms and state.
@@ -280,7 +283,7 @@ impl CellSolver {
         let step = self.state.step;
         first_non_finite("position", xm, step)?;
         self.extension(xm, step).1?;
-        self.first_fold(xm, step)
+        self.fold(xm, step).1
     }
 
     /// The largest l/l_max in `xm`, and the failure if it reaches [`MAX_EXTENSION_LIMIT`].
@@ -293,19 +296,21 @@ impl CellSolver {
         (ratio, Ok(()))
     }
 
-    /// The first hinge folded beyond [`FOLD_LIMIT_DEG`] in `xm`.
-    fn first_fold(&self, xm: &[Vec3], step: u64) -> Result<(), Instability> {
-        let cos_limit = (180.0 - FOLD_LIMIT_DEG).to_radians().cos();
+    /// The largest fold in `xm` (the angle between two adjacent triangles' normals, degrees)
+    /// and, if it is beyond the model's `fold_limit_deg`, the failure at the first hinge that is.
+    fn fold(&self, xm: &[Vec3], step: u64) -> (f64, Result<(), Instability>) {
+        let limit = self.model.fold_limit_deg;
+        let cos_limit = limit.to_radians().cos();
+        let mut first = Ok(());
+        let mut lowest_cos = 1.0f64;
         for (k, d) in self.model.mesh.dihedrals.iter().enumerate() {
-            let n1 = (xm[d[1]] - xm[d[0]]).cross(&(xm[d[2]] - xm[d[0]]));
-            let n2 = (xm[d[2]] - xm[d[3]]).cross(&(xm[d[1]] - xm[d[3]]));
-            let c = n1.dot(&n2) / (n1.norm() * n2.norm());
-            if c < -cos_limit {
-                let angle_deg = c.clamp(-1.0, 1.0).acos().to_degrees();
-                return Err(Instability::InvertedTriangle { dihedral: k, vertices: *d, angle_deg, step });
+            let c = crate::geometry::fold_cos(xm, d);
+            lowest_cos = lowest_cos.min(c);
+            if first.is_ok() && c < cos_limit {
+                first = Err(Instability::InvertedTriangle { dihedral: k, vertices: *d, angle_deg: c.acos().to_degrees(), limit_deg: limit, step });
             }
         }
-        Ok(())
+        (lowest_cos.acos().to_degrees(), first)
     }
 
     /// Runs every check on the current state; the first failure is returned.
@@ -320,7 +325,9 @@ impl CellSolver {
         let (ratio, extended) = self.extension(xm, step);
         self.counters.max_extension = self.counters.max_extension.max(ratio);
         extended?;
-        self.first_fold(xm, step)?;
+        let (fold_deg, folded) = self.fold(xm, step);
+        self.counters.max_fold_angle_deg = self.counters.max_fold_angle_deg.max(fold_deg);
+        folded?;
         let (a, v) = area_and_volume(xm, &self.model.mesh.triangles);
         let mb = &self.model.membrane;
         let drift = (v - mb.v0).abs() / mb.v0;

@@ -62,6 +62,8 @@ pub struct ObserverState {
     worst_area: (f64, usize, f64),
     worst_edge: (f64, usize, f64),
     largest_area: f64,
+    /// The sharpest fold seen (degrees between adjacent normals), its hinge and time (s).
+    largest_fold: (f64, usize, f64),
     tracks: [TankTreading; 2],
 }
 
@@ -83,6 +85,7 @@ impl Observer {
                 worst_area: (f64::INFINITY, 0, 0.0),
                 worst_edge: (f64::INFINITY, 0, 0.0),
                 largest_area: 0.0,
+                largest_fold: (0.0, 0, 0.0),
                 tracks: Default::default(),
             },
         };
@@ -133,6 +136,9 @@ impl Observer {
             self.state.worst_edge = (element.min_edge_ratio, element.min_edge, t);
         }
         self.state.largest_area = self.state.largest_area.max(element.max_area_ratio);
+        if element.max_fold_angle_deg > self.state.largest_fold.0 {
+            self.state.largest_fold = (element.max_fold_angle_deg, element.max_fold_dihedral, t);
+        }
         let sample = ShapeSample {
             element,
             lengths_m: e.lengths,
@@ -164,7 +170,8 @@ impl Observer {
     }
 
     /// The extreme element strains over the run's series rows: the most compressed
-    /// triangle (A/A0, which, when), the shortest edge (l/l0, which, when), the largest A/A0.
+    /// triangle (A/A0, which, when), the shortest edge (l/l0, which, when), the largest A/A0,
+    /// the sharpest fold (degrees between adjacent normals, which hinge, when).
     pub fn element_strain(&self) -> serde_json::Value {
         serde_json::json!({
             "min_area_ratio": self.state.worst_area.0,
@@ -174,6 +181,9 @@ impl Observer {
             "min_edge": self.state.worst_edge.1,
             "min_edge_at_s": self.state.worst_edge.2,
             "max_area_ratio": self.state.largest_area,
+            "max_fold_angle_deg": self.state.largest_fold.0,
+            "max_fold_dihedral": self.state.largest_fold.1,
+            "max_fold_at_s": self.state.largest_fold.2,
         })
     }
 
@@ -238,14 +248,14 @@ pub struct ShapeSample {
 
 impl ShapeSample {
     /// The columns [`ShapeSample::columns`] appends to a `cell_series.csv` row.
-    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge,convex_volume_ratio,lobe_mode,lobe_amplitude,outline_low_amplitude";
+    pub const HEADER: &'static str = "length_l_m,length_b_m,length_w_m,long_axis_x,long_axis_y,long_axis_z,short_axis_x,short_axis_y,short_axis_z,own_asymmetry_y,own_asymmetry_z,membrane_turn_rate_rad_s,long_axis_angle_rad,min_area_ratio,min_area_triangle,max_area_ratio,min_edge_ratio,min_edge,convex_volume_ratio,lobe_mode,lobe_amplitude,outline_low_amplitude,max_fold_angle_deg,max_fold_dihedral";
 
     /// The columns of [`ShapeSample::HEADER`], each preceded by a comma.
     pub fn columns(&self) -> String {
         let [l, b, w] = self.lengths_m;
         let ([a0, a1, a2], [s0, s1, s2]) = (self.long_axis, self.short_axis);
         format!(
-            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{},{:.5},{},{:.5},{:.5}",
+            ",{l:.6e},{b:.6e},{w:.6e},{a0:.5},{a1:.5},{a2:.5},{s0:.5},{s1:.5},{s2:.5},{:.5e},{:.5e},{:.6e},{:.6e},{:.5},{},{:.5},{:.5},{},{:.5},{},{:.5},{:.5},{:.3},{}",
             self.own_asymmetry_y,
             self.own_asymmetry_z,
             self.membrane_turn_rate_rad_s,
@@ -258,7 +268,9 @@ impl ShapeSample {
             self.convex_volume_ratio,
             self.outline_lobes.0,
             self.outline_lobes.1,
-            self.outline_low
+            self.outline_low,
+            self.element.max_fold_angle_deg,
+            self.element.max_fold_dihedral
         )
     }
 }

@@ -188,9 +188,10 @@ fn flatten(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, Strin
 
 /// The scene keys a run branched from a checkpoint (`rbc run SCENE --from CKPT`) may change:
 /// what happens after the branch point (the duration, the inflow's waveform, the fluid
-/// series' cadence), what is written (`[output]`), the scene's name. Everything else —
+/// series' cadence), what is written (`[output]`), the scene's name, and the fold check's
+/// limit (`run.max_fold_angle`: a check, not the state's physics). Everything else —
 /// the cell, the grid, Δt, the coupling, the seed — is the state's and must stay.
-pub const BRANCH_MAY_CHANGE: &[&str] = &["scene.", "output.", "fluid.duration", "fluid.inflow.", "fluid.series_every"];
+pub const BRANCH_MAY_CHANGE: &[&str] = &["scene.", "output.", "fluid.duration", "fluid.inflow.", "fluid.series_every", "run.max_fold_angle"];
 
 /// Whether a branch may change `key` ([`BRANCH_MAY_CHANGE`]).
 pub fn branch_may_change(key: &str) -> bool {
@@ -254,7 +255,9 @@ pub fn check_compatible(header: &Header, scene: &SceneFingerprint, code_id: &str
     } else {
         let what = match how {
             Continuation::Resume => "resume",
-            Continuation::Branch => "branch (which may change only the scene's name, [output], fluid.duration, fluid.inflow.*, fluid.series_every)",
+            Continuation::Branch => {
+                "branch (which may change only the scene's name, [output], fluid.duration, fluid.inflow.*, fluid.series_every, run.max_fold_angle)"
+            }
         };
         Err(format!("cannot {what} from the {} side's checkpoint of step {}: {}", header.side, header.step, wrong.join("; ")))
     }

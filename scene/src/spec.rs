@@ -311,6 +311,11 @@ pub struct StretchSpec {
     pub average_time: Time,
 }
 
+/// The fold check's limit when `run.max_fold_angle` is absent (degrees between the normals
+/// of two adjacent triangles): a hinge this sharp spans a radius of curvature of about a
+/// third of its edge, which the mesh no longer represents.
+pub const DEFAULT_MAX_FOLD_ANGLE_DEG: f64 = 150.0;
+
 /// Time stepping, random seed and run-time checks.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -329,6 +334,11 @@ pub struct RunSpec {
     pub check_every: Option<usize>,
     /// Largest accepted relative volume drift |V−V0|/V0 before the run stops as unstable.
     pub max_volume_drift: f64,
+    /// The fold check's limit: a run stops `unstable` when the angle between the normals of
+    /// two adjacent triangles exceeds it. Absent: [`DEFAULT_MAX_FOLD_ANGLE_DEG`]. "180 deg"
+    /// turns the check off (the angle cannot exceed it); the largest angle is reported either way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_fold_angle: Option<Angle>,
     /// Simulated time of a scene without a protocol (a free cell relaxing).
     #[serde(default)]
     pub duration: Option<Time>,

@@ -109,6 +109,11 @@ pub fn validate(scene: &Scene, path: &Path) -> Result<(), SceneError> {
             return Err(SceneError::invalid(path, "run.check_every", 0, "an integer ≥ 1"));
         }
         c.positive("run.max_volume_drift", r.max_volume_drift)?;
+        if let Some(a) = r.max_fold_angle {
+            if !(a.si() > 0.0 && a.si() <= std::f64::consts::PI) {
+                return Err(SceneError::invalid(path, "run.max_fold_angle", a, "an angle in (0, 180] deg, e.g. \"150 deg\" (180 deg: no fold check)"));
+            }
+        }
         if let Some(d) = r.duration {
             c.non_negative("run.duration", d.si())?;
         }

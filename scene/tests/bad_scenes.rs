@@ -52,13 +52,21 @@ fn unknown_and_missing_keys_are_errors() {
 
 #[test]
 fn negative_moduli_and_too_few_vertices_are_rejected() {
-    let (_, text) = stretch_scene();
+    let (path, text) = stretch_scene();
     let e = error_of(&text, &["cell.shear_modulus=-6.3 uN/m"]);
     assert!(e.contains("cell.shear_modulus") && e.contains("positive"), "{e}");
     let e = error_of(&text, &["cell.vertices=20"]);
     assert!(e.contains("cell.vertices") && e.contains("20") && e.contains("100"), "{e}");
     let e = error_of(&text, &["run.lambda=1.5"]);
     assert!(e.contains("run.lambda"), "{e}");
+    for bad in ["0 deg", "181 deg", "-10 deg"] {
+        let e = error_of(&text, &[&format!("run.max_fold_angle={bad}")]);
+        assert!(e.contains("run.max_fold_angle") && e.contains("(0, 180] deg"), "{bad}: {e}");
+    }
+    let e = error_of(&text, &["run.max_fold_angle=150 um"]);
+    assert!(e.contains("run.max_fold_angle"), "{e}");
+    let ok = scene::parse_scene(&text, &path, &["run.max_fold_angle=180 deg".into()]).unwrap();
+    assert!((ok.run.unwrap().max_fold_angle.unwrap().si() - std::f64::consts::PI).abs() < 1e-15);
 }
 
 #[test]

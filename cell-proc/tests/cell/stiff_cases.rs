@@ -88,3 +88,61 @@ fn coarsest_mesh_nv200_completes_physically() {
     assert_eq!(r.status, Status::Ok, "{}", r.message);
     assert_physical(&r);
 }
+
+/// The fold check stops at `run.max_fold_angle` (150° when absent) at the first hinge
+/// beyond it and reports the largest fold either way: one vertex turned half a turn about a
+/// hinge's edge folds that hinge and its neighbours; the angles are measured here from the
+/// geometry (the normals' angle, written out again), not taken from the solver.
+#[test]
+fn the_fold_check_stops_at_its_limit_and_reports_the_largest_fold() {
+    use cell_proc::solver::Instability;
+    let folded = |limit: Option<&str>| {
+        // Long springs, so that the turned vertex's stretched edges stay below l_max.
+        let mut set = vec!["cell.max_extension_ratio=5".to_string()];
+        set.extend(limit.map(|l| format!("run.max_fold_angle={l}")));
+        let s = common::scene("stretch/nv500.toml", &set.iter().map(String::as_str).collect::<Vec<_>>());
+        let model = cell_proc::model::CellModel::from_scene(&s).unwrap();
+        let mut solver = cell_proc::solver::CellSolver::new(model, 1, 1.0).unwrap();
+        let d = solver.model.mesh.dihedrals[0];
+        let x = &mut solver.state.x;
+        let axis = (x[d[2]] - x[d[1]]).normalize();
+        let r = x[d[3]] - x[d[1]];
+        x[d[3]] = x[d[1]] + 2.0 * axis.dot(&r) * axis - r;
+        let angles: Vec<f64> = solver
+            .model
+            .mesh
+            .dihedrals
+            .iter()
+            .map(|h| {
+                let x = &solver.state.x;
+                let n1 = (x[h[1]] - x[h[0]]).cross(&(x[h[2]] - x[h[0]]));
+                let n2 = (x[h[2]] - x[h[3]]).cross(&(x[h[1]] - x[h[3]]));
+                (n1.dot(&n2) / (n1.norm() * n2.norm())).clamp(-1.0, 1.0).acos().to_degrees()
+            })
+            .collect();
+        (solver.check(), solver.counters.max_fold_angle_deg, angles)
+    };
+    let (default, reported, angles) = folded(None);
+    let largest = angles.iter().cloned().fold(0.0, f64::max);
+    assert!(angles[0] > 160.0 && largest < 179.0, "the turned hinge is at {:.1} deg, the sharpest at {largest:.1}", angles[0]);
+    assert!((reported - largest).abs() < 1e-9, "reported {reported} against {largest}");
+    let first = angles.iter().position(|&a| a > 150.0).unwrap();
+    match default {
+        Err(Instability::InvertedTriangle { dihedral, angle_deg, limit_deg, .. }) => {
+            assert_eq!((dihedral, limit_deg), (first, 150.0));
+            assert!((angle_deg - angles[first]).abs() < 1e-9);
+        }
+        other => panic!("150 deg by default: {other:?}"),
+    }
+    let (above, reported, _) = folded(Some("179 deg"));
+    assert!(above.is_ok(), "{above:?}");
+    assert!((reported - largest).abs() < 1e-9, "reported {reported} against {largest}");
+    let just_below = format!("{} deg", largest - 0.01);
+    let sharpest = angles.iter().position(|&a| a == largest).unwrap();
+    let only = angles.iter().filter(|&&a| a > largest - 0.01).count() == 1;
+    match folded(Some(&just_below)).0 {
+        Err(Instability::InvertedTriangle { dihedral, .. }) if only => assert_eq!(dihedral, sharpest),
+        Err(Instability::InvertedTriangle { .. }) => {}
+        other => panic!("just below the sharpest fold: {other:?}"),
+    }
+}
