@@ -1,6 +1,7 @@
 //! The coupled membrane (SI markers): forces are −∇E in SI, a rigid translation changes no
 //! force, an overdamped relaxation with velocity ∝ force restores the rest shape with a
-//! falling energy, and a velocity that tears the membrane is refused with the state kept.
+//! falling energy, a velocity that tears the membrane is refused with the state kept, and
+//! the volume projection puts back onto V0 what a dilation adds.
 
 use crate::common;
 
@@ -330,4 +331,59 @@ fn the_bdf2_markers_refuse_a_step_whose_extrapolation_fails_the_checks() {
     let mut euler = membrane();
     euler.advance(&velocity(0.0, dt), dt).unwrap();
     assert!(euler.advance(&velocity(displacement, dt), dt).is_ok(), "the same X_{{n+1}} passes without the extrapolation");
+}
+
+/// The volume projection (`coupling.volume_correction = "projection"`). Under a uniform
+/// dilation u = a (x − c) an Euler marker step scales the membrane about its centroid by
+/// s = 1 + a Δt, so without the projection V/V0 = s^(3n) after n steps, exactly. With it,
+/// each step ends on V0 (to the projection's second-order rest, ~(3aΔt)²), the tally
+/// reports the s³ − 1 it removed per step (relative to V0), and every vertex has moved from
+/// the scaled position along the volume gradient there, the smallest move that restores V.
+#[test]
+fn the_volume_projection_puts_back_what_a_dilation_adds() {
+    use cell_proc::forces::area_volume::volume_gradients;
+    use nalgebra::Vector3;
+
+    let (a, dt, n) = (0.01, 1e-4, 50); // a Δt = 1e-6: 3e-6 of V0 a step
+    let mut free = membrane();
+    let mut projected = membrane();
+    projected.enable_volume_projection();
+    let c = free.summary().centroid_m;
+    let dilation = |m: &CoupledMembrane| m.positions_m().iter().map(|p| [a * (p[0] - c[0]), a * (p[1] - c[1]), a * (p[2] - c[2])]).collect::<Vec<_>>();
+
+    // One step from the same state: the projected positions lie on the scaled ones plus λ ∂V/∂x.
+    let u = dilation(&free);
+    free.advance(&u, dt).unwrap();
+    projected.advance(&u, dt).unwrap();
+    let scaled: Vec<Vector3<f64>> = free.positions_m().iter().map(|p| Vector3::from(*p)).collect();
+    let mut grad = vec![Vector3::zeros(); scaled.len()];
+    for t in free.triangles() {
+        for (k, g) in t.iter().zip(volume_gradients(&scaled[t[0]], &scaled[t[1]], &scaled[t[2]])) {
+            grad[*k] += g;
+        }
+    }
+    let moves: Vec<Vector3<f64>> = projected.positions_m().iter().zip(&scaled).map(|(p, s)| Vector3::from(*p) - s).collect();
+    let lambda = moves.iter().zip(&grad).map(|(d, g)| d.dot(g)).sum::<f64>() / grad.iter().map(|g| g.norm_squared()).sum::<f64>();
+    let off_gradient = moves.iter().zip(&grad).map(|(d, g)| (d - lambda * g).norm()).fold(0.0f64, f64::max);
+    let largest_move = moves.iter().map(|d| d.norm()).fold(0.0f64, f64::max);
+    println!("one step: largest move {largest_move:.3e} m, off the volume gradient {off_gradient:.3e} m");
+    assert!(lambda < 0.0 && largest_move > 1e-13, "the projection shrinks a dilated membrane: λ = {lambda:e}, move {largest_move:e} m");
+    assert!(off_gradient < 1e-6 * largest_move, "moved off the volume gradient by {off_gradient:e} m of {largest_move:e} m");
+
+    for _ in 1..n {
+        let u = dilation(&free);
+        free.advance(&u, dt).unwrap();
+        let u = dilation(&projected);
+        projected.advance(&u, dt).unwrap();
+    }
+    let s3 = (1.0 + a * dt).powi(3);
+    let expected_growth = s3.powi(n) - 1.0;
+    let free_err = free.summary().volume_rel_err;
+    let kept = projected.summary().volume_rel_err;
+    let (total, largest) = projected.volume_corrected();
+    println!("after {n} steps: free (V-V0)/V0 = {free_err:.6e} (analytic {expected_growth:.6e}); projected {kept:.2e}; removed {total:.6e} in all, {largest:.6e} at most (analytic {:.6e} a step)", s3 - 1.0);
+    assert!((free_err - expected_growth).abs() < 1e-9 * expected_growth, "unprojected growth {free_err:e} against s^3n - 1 = {expected_growth:e}");
+    assert!(kept.abs() < 1e-9, "projected volume error {kept:e} (the free one {free_err:e})");
+    assert!((total - n as f64 * (s3 - 1.0)).abs() < 1e-6 * total, "removed {total:e} against {n} x (s^3 - 1) = {:e}", n as f64 * (s3 - 1.0));
+    assert!((largest - (s3 - 1.0)).abs() < 1e-6 * (s3 - 1.0), "largest per step {largest:e} against s^3 - 1 = {:e}", s3 - 1.0);
 }
