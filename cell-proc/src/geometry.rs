@@ -9,17 +9,17 @@ pub fn triangle_area_vector(x1: &Vec3, x2: &Vec3, x3: &Vec3) -> Vec3 {
     (x2 - x1).cross(&(x3 - x1))
 }
 
-/// Area of triangle (x1, x2, x3).
-#[inline]
 /// cos of the fold of hinge `d` = [a, b, c, e] (the triangles (a, b, c) and (e, c, b)
 /// sharing the edge b–c, as `Mesh::dihedrals`): the angle between the two triangles'
 /// normals, 0 for a flat sheet, 180° for triangles folded onto each other.
 pub fn fold_cos(x: &[Vec3], d: &[usize; 4]) -> f64 {
-    let n1 = (x[d[1]] - x[d[0]]).cross(&(x[d[2]] - x[d[0]]));
-    let n2 = (x[d[2]] - x[d[3]]).cross(&(x[d[1]] - x[d[3]]));
+    let n1 = triangle_area_vector(&x[d[0]], &x[d[1]], &x[d[2]]);
+    let n2 = triangle_area_vector(&x[d[3]], &x[d[2]], &x[d[1]]);
     (n1.dot(&n2) / (n1.norm() * n2.norm())).clamp(-1.0, 1.0)
 }
 
+/// Area of triangle (x1, x2, x3).
+#[inline]
 pub fn triangle_area(x1: &Vec3, x2: &Vec3, x3: &Vec3) -> f64 {
     0.5 * triangle_area_vector(x1, x2, x3).norm()
 }

@@ -694,7 +694,10 @@ impl CoupledMembrane {
     /// marker steps inflate a convex surface at second order in the displacement
     /// (|x + δ|² = R² + δ² for a tangential δ). Negligible for smooth deterministic motion,
     /// this is a systematic +0.1 %/ms with the thermal random force (docs/coupling.md,
-    /// "Thermal noise"). The amount removed is reported ([`Self::volume_corrected`]).
+    /// "Thermal noise"). It also removes the immersed boundary's own leak, which is not
+    /// negligible in strong flow (the full slipper at U4 loses 1.1 % of V0 by 41 ms without
+    /// it; docs/notes/2026-12-25-slipper-past-the-fold-check.md). The amount removed is
+    /// reported ([`Self::volume_corrected`]).
     pub fn enable_volume_projection(&mut self) {
         self.volume_projection = true;
     }
