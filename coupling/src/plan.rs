@@ -173,6 +173,10 @@ pub fn derive(scene: &Scene, scene_path: &Path) -> Result<Derived, PlanError> {
     let (cell, f, cp) = parts(scene)?;
     let centre = initial_centroid_m(scene)?;
     let mut model = CellModel::from_scene(scene)?;
+    if let Some(a) = cp.initial_axis {
+        // The rest quantities (lengths, areas, θ0) are the same after a rigid turn.
+        model.mesh.orient_axis(a.into()).map_err(|e| PlanError::Key { key: "coupling.initial_axis", message: e.to_string() })?;
+    }
     if let Some(cy) = model.cytosol.take() {
         // The coupled particle mass from the relaxation time (cell_proc::coupled::cytosol docs).
         let t = cytosol_relaxation_time_s(cp);

@@ -24,12 +24,17 @@
 //! 5. **discocyte**: what is left and flat (W/L < [`FLAT`]); else `unclassified` (a thick
 //!    convex body such as a bullet, which the paper's classes do not name).
 //!
-//! Rolling is a motion, not a shape: a discocyte or stomatocyte is *rolling* when, over a
-//! centred window of [`ROLLING_WINDOW_PERIODS`] T (or [`ROLLING_WINDOW_S`] without a
-//! period), its membrane turned at least [`ROLLING_ANGLE_RAD`] about the local vorticity
-//! axis (the normal of the flow plane, [`crate::observe::flow_plane`]) with its short
-//! axis within acos([`ROLLING_ALIGNMENT`]) of that axis: a wheel turning about its own axle,
-//! which a tumbling disc (short axis across the vorticity) is not.
+//! Rolling is a motion: a cell *rolls* when, over a centred window of
+//! [`ROLLING_WINDOW_PERIODS`] T (or [`ROLLING_WINDOW_S`] without a period; cut by the run's
+//! start or end, at the same rate over what is left), its membrane turned at least
+//! [`ROLLING_ANGLE_RAD`] about the local vorticity axis (the normal of the
+//! flow plane, [`crate::observe::flow_plane`]) with its short axis within
+//! acos([`ROLLING_ALIGNMENT`]) of that axis: a wheel turning about its own axle, which a
+//! tumbling disc (short axis across the vorticity) is not. A rolling cell that is not lobed
+//! is a rolling stomatocyte if concave, a rolling discocyte if flat ([`rolling_shape`]),
+//! before rules 2–5: its outline lies in the flow plane, where the shear tilts it, so its
+//! asymmetry about the plane normal to the radial direction is the tilt of a wheel, not a
+//! slipper's (a slipper's short axis lies in the flow plane, across the vorticity).
 //!
 //! A class **appears** when it holds over consecutive samples (rows or frames) of which the
 //! last is at least [`PERSISTENCE_S`] after the first (a one-sample flicker at a threshold is
@@ -289,6 +294,20 @@ pub fn classify_shape(d: &Descriptors) -> Shape {
     }
 }
 
+/// The shape of a rolling cell that is not lobed (module docs): a rolling stomatocyte if
+/// concave, a rolling discocyte if flat; `None` for a thick convex body, which keeps the
+/// rules' shape and does not roll.
+pub fn rolling_shape(d: &Descriptors) -> Option<Shape> {
+    let [l, _, w] = d.lengths;
+    if d.convex_volume_ratio < CONCAVE {
+        Some(Shape::Stomatocyte)
+    } else if w < FLAT * l {
+        Some(Shape::Discocyte)
+    } else {
+        None
+    }
+}
+
 /// The classes of a run's series rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClassSeries {
@@ -315,12 +334,13 @@ const COLUMNS: [&str; 13] = [
     "outline_low_amplitude",
 ];
 
-/// The descriptors of every row of a coupled run's `cell_series.csv` text, the first row
-/// (t = 0, the rest membrane) giving the asymmetry floor. An error names the missing
-/// column (a run older than the column) or the bad row.
-pub fn series_descriptors(text: &str) -> Result<Vec<(f64, Descriptors)>, String> {
+/// The descriptors of every row of a coupled run's `cell_series.csv` text, the asymmetry
+/// above `floor` ([`rest_floor`]; `None`: the first row's, t = 0, the rest membrane as
+/// the mesh was built). An error names the missing column (a run older than the column)
+/// or the bad row.
+pub fn series_descriptors(text: &str, floor: Option<[f64; 2]>) -> Result<Vec<(f64, Descriptors)>, String> {
     let c = crate::series::read_columns(text, &COLUMNS)?;
-    let floor = [c[7][0], c[8][0]];
+    let floor = floor.unwrap_or([c[7][0], c[8][0]]);
     Ok((0..c[0].len())
         .map(|i| {
             let d = Descriptors {
@@ -361,6 +381,18 @@ impl Turn {
         let k = self.t_s.partition_point(|&s| s <= t).clamp(1, self.t_s.len()) - 1;
         self.turned_rad[k]
     }
+
+    /// The angle turned over a window of `window_s` centred on `t`, |Δθ|; where the run's
+    /// start or end cuts the window, the turn over what is left scaled to the whole window
+    /// (the same rate), so a cell that rolls to the last row is rolling there too.
+    fn per_window(&self, t: f64, window_s: f64) -> f64 {
+        let (Some(&first), Some(&last)) = (self.t_s.first(), self.t_s.last()) else { return 0.0 };
+        let (lo, hi) = ((t - 0.5 * window_s).max(first), (t + 0.5 * window_s).min(last));
+        if hi <= lo {
+            return 0.0;
+        }
+        (self.at(hi) - self.at(lo)).abs() * window_s / (hi - lo)
+    }
 }
 
 /// The classes of descriptor samples `(t, descriptors)` in time order (series rows or
@@ -373,18 +405,36 @@ pub fn classify_samples(samples: &[(f64, Descriptors)], turn: &Turn, vorticity: 
         .map(|(t, d)| {
             let shape = classify_shape(d);
             let aligned = Vec3::from(d.short_axis).dot(&v).abs() >= ROLLING_ALIGNMENT;
-            let swept = (turn.at(t + 0.5 * window_s) - turn.at(t - 0.5 * window_s)).abs();
-            let rolling = matches!(shape, Shape::Discocyte | Shape::Stomatocyte) && aligned && swept >= ROLLING_ANGLE_RAD;
-            Class { shape, rolling }
+            let swept = turn.per_window(*t, window_s);
+            let lobed = d.lobes.1 >= LOBE_AMPLITUDE;
+            match (aligned && swept >= ROLLING_ANGLE_RAD && !lobed).then(|| rolling_shape(d)).flatten() {
+                Some(shape) => Class { shape, rolling: true },
+                None => Class { shape, rolling: false },
+            }
         })
         .collect();
     ClassSeries { t_s: samples.iter().map(|s| s.0).collect(), classes }
 }
 
 /// Classifies every row of a coupled run's `cell_series.csv` text ([`series_descriptors`],
-/// [`classify_samples`]).
+/// the first row's floor; [`classify_samples`]).
 pub fn classify_series(text: &str, vorticity: [f64; 3], window_s: f64) -> Result<ClassSeries, String> {
-    Ok(classify_samples(&series_descriptors(text)?, &Turn::of_series(text)?, vorticity, window_s))
+    Ok(classify_samples(&series_descriptors(text, None)?, &Turn::of_series(text)?, vorticity, window_s))
+}
+
+/// The asymmetry floor of a scene's cell when its first sample is not the mesh as built:
+/// with `coupling.initial_axis` off z, the rest membrane is turned and its asymmetry about
+/// the lab's planes is its tilt, not the mesh's own; the floor is then the rest mesh's
+/// before the turn (the disc's own planes). `None` for an unturned cell (the first row or
+/// frame is that mesh) or a scene without a cell. An error names the cell's bad key.
+pub fn rest_floor(scene: &scene::Scene) -> Result<Option<[f64; 2]>, String> {
+    let Some(a) = scene.coupling.as_ref().and_then(|cp| cp.initial_axis) else { return Ok(None) };
+    let a = Vec3::from(a);
+    if scene.cell.is_none() || a.cross(&Vec3::z()).norm() == 0.0 && a.z > 0.0 {
+        return Ok(None);
+    }
+    let model = cell_proc::model::CellModel::from_scene(scene).map_err(|e| e.to_string())?;
+    Ok(Some(asymmetry_floor(&measure(&model.mesh.vertices, &model.mesh.triangles))))
 }
 
 /// A run's shapes, as `summary.json`'s `results.shapes` holds them.
@@ -471,7 +521,7 @@ pub fn of_run(
     let turn = Turn::of_series(&text).map_err(in_file)?;
     let series = match frames {
         Some(f) => classify_samples(f, &turn, e1.cross(&e2).into(), window),
-        None => classify_samples(&series_descriptors(&text).map_err(in_file)?, &turn, e1.cross(&e2).into(), window),
+        None => classify_samples(&series_descriptors(&text, rest_floor(scene)?).map_err(in_file)?, &turn, e1.cross(&e2).into(), window),
     };
     Ok((series.summary(period_s), series))
 }
@@ -588,14 +638,43 @@ mod tests {
         let middle = wheel.classes[20];
         assert_eq!((middle.shape, middle.rolling), (Shape::Discocyte, true));
         assert_eq!(middle.paper_code(), Some("RD"));
+        // The first and last rows, their windows cut by the run's start and end: the same rate.
+        assert!(wheel.classes[0].rolling && wheel.classes[40].rolling, "{:?} {:?}", wheel.classes[0], wheel.classes[40]);
         // The same turn with the short axis across the vorticity (a tumbling disc): no roll.
         let tumbling = classify_series(&series([0.0, 0.0, 1.0], rate), vorticity, window).unwrap();
         assert!(!tumbling.classes[20].rolling);
         // Too slow a turn: no roll.
         let slow = classify_series(&series([0.0, 1.0, 0.0], 0.5 * ROLLING_ANGLE_RAD / window), vorticity, window).unwrap();
-        assert!(!slow.classes[20].rolling);
+        assert!(!slow.classes[20].rolling && !slow.classes[40].rolling);
         let s = wheel.summary(Some(0.02));
         assert_eq!(s.paper_codes.get("RD").copied(), s.first_appearance_t_over_period.as_ref().unwrap().get("rolling-discocyte").copied());
+    }
+
+    /// A wheel tilted by the shear in its own plane (as a disc rolling in shear becomes an
+    /// ellipse inclined in the flow plane) is asymmetric about the plane normal to z: a
+    /// slipper by the static rules, a rolling discocyte once it turns on its axle; a concave
+    /// one a rolling stomatocyte; a lobed one stays lobed and does not roll.
+    #[test]
+    fn a_rolling_cell_tilted_in_the_flow_plane_is_rolling_not_a_slipper() {
+        let vorticity = [0.0, 1.0, 0.0];
+        let window = ROLLING_WINDOW_S;
+        let rate = 1.2 * ROLLING_ANGLE_RAD / window;
+        // Every row after the first (the floor's) with `from` replaced by `to`.
+        let with = |text: String, from: &str, to: &str| {
+            let lines: Vec<String> = text.lines().enumerate().map(|(i, l)| if i < 2 { l.to_string() } else { l.replace(from, to) }).collect();
+            lines.join("\n") + "\n"
+        };
+        // The rest disc's rows with the z-asymmetry 0.046 raised to 0.2 (0.154 above the floor).
+        let tilted = |rate| with(series([0.0, 1.0, 0.0], rate), ",0.046,0.046,0.87,", ",0.046,0.2,0.87,");
+        let still = classify_series(&tilted(0.0), vorticity, window).unwrap();
+        assert_eq!((still.classes[20].shape, still.classes[20].rolling), (Shape::Slipper, false));
+        let rolling = classify_series(&tilted(rate), vorticity, window).unwrap();
+        assert_eq!((rolling.classes[20].shape, rolling.classes[20].rolling), (Shape::Discocyte, true));
+        let cup = classify_series(&with(tilted(rate), ",0.2,0.87,", ",0.2,0.75,"), vorticity, window).unwrap();
+        assert_eq!((cup.classes[20].shape, cup.classes[20].rolling), (Shape::Stomatocyte, true));
+        assert_eq!(cup.classes[20].paper_code(), Some("RS"));
+        let lobed = classify_series(&with(tilted(rate), ",0.87,3,0.01,", ",0.87,3,0.4,"), vorticity, window).unwrap();
+        assert_eq!((lobed.classes[20].shape, lobed.classes[20].rolling), (Shape::Trilobe, false));
     }
 
     #[test]

@@ -26,10 +26,18 @@ pub enum CheckError {
     Grid { path: PathBuf, source: fluid_proc::FluidError },
     /// The cell starts closer to a wall or the inflow than the kernel's support.
     #[error(
-        "scene {}: keys `coupling.initial_x` = {initial_x_m:e} m, `coupling.radial_shift` = {radial_shift_m:e} m: the cell's marker {marker} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {kernel} kernel's support; accepted: a position where every marker clears the walls of the {:.3} x {:.3} um section by the kernel support (a smaller radial shift, or a finer grid)",
+        "scene {}: keys {keys}: the cell's marker {marker} at ({:.3}, {:.3}, {:.3}) um is closer to a wall or the inflow than the {kernel} kernel's support; accepted: a position where every marker clears the walls of the {:.3} x {:.3} um section by the kernel support (a smaller radial shift, a disc axis that keeps the disc off the walls, or a finer grid)",
         path.display(), position_m[0] * 1e6, position_m[1] * 1e6, position_m[2] * 1e6, section_m[0] * 1e6, section_m[1] * 1e6
     )]
-    CellAtWall { path: PathBuf, initial_x_m: f64, radial_shift_m: f64, marker: usize, position_m: [f64; 3], kernel: String, section_m: [f64; 2] },
+    CellAtWall {
+        path: PathBuf,
+        /// The placing keys and their values (`coupling.initial_x`, `radial_shift`, `initial_axis`).
+        keys: String,
+        marker: usize,
+        position_m: [f64; 3],
+        kernel: String,
+        section_m: [f64; 2],
+    },
     /// A path of `[output]` cannot be written.
     #[error("output.{key}: cannot {action} {}: {source}", path.display())]
     Output { key: &'static str, action: &'static str, path: PathBuf, source: std::io::Error },
@@ -59,8 +67,12 @@ pub fn preflight(scene: &Scene, path: &Path) -> Result<(), CheckError> {
         if let Some(m) = markers.first_unsupported(&positions) {
             return Err(CheckError::CellAtWall {
                 path: path.to_path_buf(),
-                initial_x_m: cp.initial_x.si(),
-                radial_shift_m: cp.radial_shift.map_or(0.0, |r| r.si()),
+                keys: format!(
+                    "`coupling.initial_x` = {:e} m, `coupling.radial_shift` = {:e} m, `coupling.initial_axis` = {:?}",
+                    cp.initial_x.si(),
+                    cp.radial_shift.map_or(0.0, |r| r.si()),
+                    cp.initial_axis.unwrap_or([0.0, 0.0, 1.0])
+                ),
                 marker: m,
                 position_m: positions[m],
                 kernel: format!("{:?}", cp.kernel),
@@ -277,6 +289,14 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         );
     }
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
+    let a = cell_proc::geometry::Vec3::from(cp.initial_axis.unwrap_or([0.0, 0.0, 1.0])).normalize();
+    let _ = writeln!(
+        s,
+        "  initial disc axis ({}, {}, {}) (coupling.initial_axis; the disc lies across it; x is the flow, z the channel height or the shear box's wall normal)",
+        sig(a.x),
+        sig(a.y),
+        sig(a.z)
+    );
     let layout = fluid_proc::mac::MacLayout::new(grid, fluid_proc::scene_run::axis_kinds(f.backend))
         .map_err(|source| CheckError::Grid { path: path.to_path_buf(), source })?;
     match fluid_proc::markers::MarkerGrid::new(layout, plan.kernel).first_unsupported(&membrane.positions_m()) {

@@ -47,12 +47,16 @@ pub enum Source {
 }
 
 /// The descriptors of each membrane frame of the run in `dir` (its `[output] vtk` export,
-/// `vtk` by default), the asymmetry floor the first frame's (t = 0, the rest membrane).
+/// `vtk` by default), the asymmetry floor the first frame's (t = 0, the rest membrane),
+/// or the unturned rest mesh's for a cell started turned (`coupling::shapes::rest_floor`).
 pub fn frame_descriptors(dir: &Path, scene: &scene::Scene) -> Result<Vec<(plot::frames::MembraneFrame, Descriptors)>, String> {
     let vtk = dir.join(scene.output.vtk.clone().unwrap_or_else(|| "vtk".into()));
     let frames = plot::frames::read_membrane_frames(&vtk).map_err(|e| e.to_string())?;
     let Some(first) = frames.first() else { return Err(format!("{}: no membrane frame", vtk.display())) };
-    let floor = shapes::asymmetry_floor(&shapes::measure(&to_vec3(&first.positions_m), &first.triangles));
+    let floor = match shapes::rest_floor(scene)? {
+        Some(floor) => floor,
+        None => shapes::asymmetry_floor(&shapes::measure(&to_vec3(&first.positions_m), &first.triangles)),
+    };
     Ok(frames
         .into_iter()
         .map(|f| {

@@ -482,6 +482,12 @@ pub struct CouplingSpec {
     /// y–z plane (the paper's r); default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radial_shift: Option<Length>,
+    /// Direction [x, y, z] of the disc's axis of symmetry at t = 0 (dimensionless, any
+    /// length but zero): the mesh is turned about its centroid by the smallest rotation
+    /// taking z onto it (`cell_proc::mesh::Mesh::orient_axis`). Default [0, 0, 1]: the disc
+    /// in the x–y plane, its axis along the channel height.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_axis: Option<[f64; 3]>,
     /// Factor on the membrane's stable-step estimate, in (0, 64]; default 4 (the step
     /// rule, `coupling::plan::DEFAULT_SAFETY`).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -274,6 +274,17 @@ fn validate_coupling(c: &Checker<'_>, scene: &Scene, cp: &crate::CouplingSpec) -
     if let Some(r) = cp.radial_shift {
         c.non_negative("coupling.radial_shift", r.si())?;
     }
+    if let Some(a) = cp.initial_axis {
+        let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if !(n.is_finite() && n > 0.0) {
+            return Err(SceneError::invalid(
+                path,
+                "coupling.initial_axis",
+                format!("{a:?}"),
+                "a direction [x, y, z] of three finite numbers, not all zero (the disc's axis of symmetry at t = 0; default [0, 0, 1])",
+            ));
+        }
+    }
     if let Some(f) = cp.safety {
         c.range(
             "coupling.safety",

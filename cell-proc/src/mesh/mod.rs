@@ -254,4 +254,27 @@ impl Mesh {
     pub fn vertex_count(&self) -> usize {
         self.vertices.len()
     }
+
+    /// Turns the mesh rigidly about its vertex centroid so that its z axis (the generators'
+    /// axis of symmetry) points along `axis`: the smallest rotation taking ẑ onto `axis`
+    /// (about ẑ × `axis`), a half turn about x for −ẑ. Lengths, areas, the dihedral
+    /// angles and the orientation of the triangles are kept (a proper rotation), so the
+    /// rest quantities of a model built from the mesh stay valid. `axis` need not be a
+    /// unit vector; it must be finite and non-zero (else an error, the mesh unchanged).
+    pub fn orient_axis(&mut self, axis: Vec3) -> Result<(), MeshError> {
+        let n = axis.norm();
+        if !(n.is_finite() && n > 0.0) {
+            return Err(MeshError::InvalidParameter { name: "axis length", value: n });
+        }
+        let a = axis / n;
+        let z = Vec3::z();
+        // rotation_between is undefined for antiparallel vectors: take the half turn about x.
+        let r = nalgebra::Rotation3::rotation_between(&z, &a)
+            .unwrap_or_else(|| nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI));
+        let c = crate::geometry::centroid(&self.vertices);
+        for x in &mut self.vertices {
+            *x = c + r * (*x - c);
+        }
+        Ok(())
+    }
 }

@@ -209,3 +209,39 @@ fn mesh_report() {
         println!("sphere nv={nv} t={:.3}s {}", t.elapsed().as_secs_f64(), m.quality());
     }
 }
+
+/// The rigid turn of [`Mesh::orient_axis`]: the disc's thickness (its extent along z, the
+/// axis of symmetry) ends along the asked axis, and the centroid, every edge length, the
+/// area and the (positive: still outward) volume stay; a zero or non-finite axis is
+/// refused with the mesh untouched.
+#[test]
+fn orienting_a_disc_turns_its_axis_of_symmetry_and_keeps_its_shape() {
+    let rest = Mesh::evans_fung(500, D0).unwrap();
+    let thickness = |m: &Mesh, a: Vec3| {
+        let d: Vec<f64> = m.vertices.iter().map(|x| x.dot(&a)).collect();
+        d.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - d.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    let w = thickness(&rest, Vec3::z());
+    let (a0, v0) = area_and_volume(&rest.vertices, &rest.triangles);
+    for axis in [Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 0.0, -2.0), Vec3::new(0.3, 0.0, 1.0)] {
+        let mut m = rest.clone();
+        m.orient_axis(axis).unwrap();
+        let a = axis.normalize();
+        assert!((thickness(&m, a) - w).abs() < 1e-9 * D0, "axis {axis:?}: thickness {} against {w}", thickness(&m, a));
+        // Across the axis the disc spans its diameter (≈ D0; the vertices' extent).
+        let across = a.cross(&Vec3::new(a.y + 0.1, a.z, a.x)).normalize();
+        assert!(thickness(&m, across) > 0.95 * D0, "axis {axis:?}: {} across", thickness(&m, across));
+        assert!((centroid(&m.vertices) - centroid(&rest.vertices)).norm() < 1e-12 * D0);
+        for &[i, j] in &m.edges {
+            let (l, l0) = ((m.vertices[i] - m.vertices[j]).norm(), (rest.vertices[i] - rest.vertices[j]).norm());
+            assert!((l - l0).abs() < 1e-12 * D0, "edge {i}-{j}: {l} against {l0}");
+        }
+        let (a1, v1) = area_and_volume(&m.vertices, &m.triangles);
+        assert!((a1 - a0).abs() < 1e-10 * a0 && (v1 - v0).abs() < 1e-10 * v0 && v1 > 0.0, "area {a1} {a0}, volume {v1} {v0}");
+    }
+    let mut m = rest.clone();
+    for bad in [Vec3::zeros(), Vec3::new(f64::NAN, 0.0, 1.0)] {
+        assert!(matches!(m.orient_axis(bad), Err(MeshError::InvalidParameter { .. })));
+    }
+    assert_eq!(m.vertices, rest.vertices);
+}

@@ -266,6 +266,72 @@ fn a_cell_started_next_to_a_wall_runs_within_its_checks_and_moves_away_from_it()
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `coupling.initial_axis` turns the disc before the run: the membrane's thinnest principal
+/// direction (the gyration tensor's smallest axis) is the asked axis (the default z), its
+/// centroid where the scene puts it, its shape the same (principal lengths to 1e-9); the
+/// shape classes' asymmetry floor stays the unturned mesh's (`coupling::shapes::rest_floor`,
+/// 1e-9), below the tilted disc's own asymmetry about the z-plane by more than 0.1. A turn
+/// that brings the disc within the kernel's support of a wall is refused before any process
+/// starts (exit 2), naming the key: at r = 0.3 µm on the harness (h = 0.5 µm, support
+/// 1 µm) the default disc clears the 10 µm height, one facing the flow ([1, 0, 0],
+/// spanning 7.8 µm in z) does not.
+#[test]
+fn the_initial_axis_turns_the_disc_and_a_turn_into_a_wall_is_refused() {
+    let path = scene(COUPLED);
+    let load = |sets: &[&str]| scene::load_scene(Path::new(&path), &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let membrane = |sets: &[&str]| {
+        let m = coupling::derive(&load(sets), Path::new(&path)).unwrap().membrane;
+        let x: Vec<cell_proc::geometry::Vec3> = m.positions_m().into_iter().map(Into::into).collect();
+        (x, m.solver().model.mesh.triangles.clone())
+    };
+    let extents = |sets: &[&str]| {
+        let (x, _) = membrane(sets);
+        (cell_proc::geometry::centroid(&x), cell_proc::shape::extents(&x))
+    };
+    let (c0, e0) = extents(&[]);
+    let s2 = std::f64::consts::FRAC_1_SQRT_2;
+    for (sets, axis) in
+        [(vec![], [0.0, 0.0, 1.0]), (vec!["coupling.initial_axis=[0, 1, 0]"], [0.0, 1.0, 0.0]), (vec!["coupling.initial_axis=[1, 0, 1]"], [s2, 0.0, s2])]
+    {
+        let (c, e) = extents(&sets);
+        let short = e.axes[2].dot(&cell_proc::geometry::Vec3::from(axis)).abs();
+        assert!(short > 0.999, "{sets:?}: short axis {:?}", e.axes[2]);
+        assert!((c - c0).norm() < 1e-12 && (c - cell_proc::geometry::Vec3::new(12e-6, 6e-6, 5e-6)).norm() < 1e-12, "{sets:?}: centroid {c:?}");
+        for k in 0..3 {
+            assert!((e.lengths[k] - e0.lengths[k]).abs() < 1e-9 * e0.lengths[k], "{sets:?}: lengths {:?} against {:?}", e.lengths, e0.lengths);
+        }
+    }
+    // The shape classes' asymmetry floor is the unturned mesh's: the turned disc's own
+    // asymmetry about the lab's z-plane is its tilt.
+    let (x, t) = membrane(&[]);
+    let own = coupling::shapes::asymmetry_floor(&coupling::shapes::measure(&x, &t));
+    assert_eq!(coupling::shapes::rest_floor(&load(&[])).unwrap(), None);
+    let floor = coupling::shapes::rest_floor(&load(&["coupling.initial_axis=[1, 0, 1]"])).unwrap().unwrap();
+    assert!((floor[0] - own[0]).abs() < 1e-9 && (floor[1] - own[1]).abs() < 1e-9, "{floor:?} against {own:?}");
+    let (x, t) = membrane(&["coupling.initial_axis=[1, 0, 1]"]);
+    let tilted = coupling::shapes::measure(&x, &t).own_asymmetry;
+    assert!(tilted[1] > floor[1] + 0.1, "the tilted disc's z-asymmetry {tilted:?} against the floor {floor:?}");
+    let check = |sets: &[&str]| {
+        let mut args = vec!["check".to_string(), path.clone()];
+        for s in sets {
+            args.extend(["--set".to_string(), s.to_string()]);
+        }
+        rbc().args(&args).output().unwrap()
+    };
+    let ok = check(&["coupling.radial_shift=0.3 um"]);
+    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("initial disc axis (0, 0, 1)"), "{}", String::from_utf8_lossy(&ok.stdout));
+    let out = out_dir("coupled-axis-refused");
+    let r = rbc()
+        .args(["run", &path, "--out", &out.to_string_lossy(), "--set", "coupling.radial_shift=0.3 um", "--set", "coupling.initial_axis=[1, 0, 0]"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("coupling.initial_axis") && err.contains("kernel") && err.contains("accepted"), "{err}");
+    assert!(!out.join("summary.json").exists());
+}
+
 /// A start too close to a wall is refused before any process starts (exit 2), naming the
 /// keys, the marker and what is accepted.
 #[test]
@@ -289,6 +355,8 @@ fn bad_coupled_scenes_exit_2_naming_the_key() {
         ("coupling.strain_per_step=2", "coupling.strain_per_step"),
         ("coupling.interior_viscosity=0 mPa s", "coupling.interior_viscosity"),
         ("coupling.radial_shift=3 um", "coupling.radial_shift"),
+        ("coupling.initial_axis=[0, 0, 0]", "coupling.initial_axis"),
+        ("coupling.initial_axis=[1, 0]", "coupling.initial_axis"),
         ("coupling.thermal_noise=loud", "coupling.thermal_noise"),
         ("coupling.volume_correction=sometimes", "coupling.volume_correction"),
     ] {
