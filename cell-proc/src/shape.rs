@@ -262,21 +262,18 @@ pub fn convex_hull_volume(x: &[Vec3]) -> f64 {
     faces.iter().map(|(f, _, _)| (x[f[0]] - inside).dot(&(x[f[1]] - inside).cross(&(x[f[2]] - inside))) / 6.0).sum()
 }
 
-/// The Fourier spectrum of the outline of the points `x` projected on the plane of the unit
-/// vectors `e1`, `e2` (e.g. a cell's two largest principal axes: the outline seen along its
-/// short axis) about `centre`: the outline's radius ρ(θ) is the largest projected distance
-/// in each of 72 angular sectors (sectors without a point take the mean of the others), and
-/// entry k is its amplitude a_k/a_0 for k = 0 … 8 (entry 0 is 1; all 0 without points). A
-/// circle gives 0 beyond k = 0, an ellipse a_2, an outline shifted to one side a_1, an
-/// n-lobed outline a_n.
-pub fn outline_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9] {
-    const SECTORS: usize = 72;
-    let mut rho = [f64::NAN; SECTORS];
+/// Angular sectors of an outline ([`outline_spectrum`]).
+const OUTLINE_SECTORS: usize = 72;
+
+/// The outline's radius ρ(θ) in each of [`OUTLINE_SECTORS`] sectors ([`outline_spectrum`]);
+/// `None` without points.
+fn outline_radii(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> Option<[f64; OUTLINE_SECTORS]> {
+    let mut rho = [f64::NAN; OUTLINE_SECTORS];
     for p in x {
         let d = p - centre;
         let (u, v) = (d.dot(&e1), d.dot(&e2));
         let theta = v.atan2(u).rem_euclid(std::f64::consts::TAU);
-        let s = ((theta / std::f64::consts::TAU * SECTORS as f64) as usize).min(SECTORS - 1);
+        let s = ((theta / std::f64::consts::TAU * OUTLINE_SECTORS as f64) as usize).min(OUTLINE_SECTORS - 1);
         let r = u.hypot(v);
         if rho[s].is_nan() || r > rho[s] {
             rho[s] = r;
@@ -284,27 +281,74 @@ pub fn outline_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9
     }
     let filled: Vec<f64> = rho.iter().copied().filter(|r| !r.is_nan()).collect();
     if filled.is_empty() {
-        return [0.0; 9];
+        return None;
     }
     let mean = filled.iter().sum::<f64>() / filled.len() as f64;
-    let rho = rho.map(|r| if r.is_nan() { mean } else { r });
+    Some(rho.map(|r| if r.is_nan() { mean } else { r }))
+}
+
+/// The centre angle of sector `i` (rad).
+fn sector_angle(i: usize) -> f64 {
+    std::f64::consts::TAU * (i as f64 + 0.5) / OUTLINE_SECTORS as f64
+}
+
+/// The amplitudes a_k/a_0 (k = 0 … 8, entry 0 is 1) of a function sampled on the sectors.
+fn sector_spectrum(f: &[f64; OUTLINE_SECTORS]) -> [f64; 9] {
+    let mean = f.iter().sum::<f64>() / OUTLINE_SECTORS as f64;
     std::array::from_fn(|k| {
         if k == 0 {
             return 1.0;
         }
-        let (c, s) = rho.iter().enumerate().fold((0.0, 0.0), |(c, s), (i, r)| {
-            let t = std::f64::consts::TAU * (i as f64 + 0.5) / SECTORS as f64 * k as f64;
+        let (c, s) = f.iter().enumerate().fold((0.0, 0.0), |(c, s), (i, r)| {
+            let t = sector_angle(i) * k as f64;
             (c + r * t.cos(), s + r * t.sin())
         });
-        2.0 * c.hypot(s) / SECTORS as f64 / mean
+        2.0 * c.hypot(s) / OUTLINE_SECTORS as f64 / mean
     })
 }
 
-/// The lobes of an outline ([`outline_spectrum`]): the k of the largest a_k/a_0 for
+/// The Fourier spectrum of the outline of the points `x` projected on the plane of the unit
+/// vectors `e1`, `e2` (e.g. a cell's two largest principal axes: the outline seen along its
+/// short axis) about `centre`: the outline's radius ρ(θ) is the largest projected distance
+/// in each of 72 angular sectors (sectors without a point take the mean of the others), and
+/// entry k is its amplitude a_k/a_0 for k = 0 … 8 (entry 0 is 1; all 0 without points). A
+/// circle gives 0 beyond k = 0, an ellipse a_2 (and, elongated, a_4, a_6: 0.19 at k = 4 for
+/// an aspect ratio of 3), an outline shifted to one side a_1, an n-lobed outline a_n.
+pub fn outline_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9] {
+    outline_radii(x, centre, e1, e2).map_or([0.0; 9], |rho| sector_spectrum(&rho))
+}
+
+/// The spectrum of the same outline relative to its ellipse: of ρ(θ)/ρ_e(θ), with ρ_e the
+/// ellipse about `centre` that fits the outline (1/ρ_e² = A + B cos 2θ + C sin 2θ, the
+/// least-squares fit of 1/ρ² over the sectors, which an ellipse about its centre meets
+/// exactly). An ellipse of any elongation gives 0; a round n-lobed outline about what
+/// [`outline_spectrum`] gives; an elongated one with lobes its lobes, not the harmonics of
+/// its elongation. All 0 without points (or for a fit that is not an ellipse).
+pub fn lobe_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9] {
+    let Some(rho) = outline_radii(x, centre, e1, e2) else { return [0.0; 9] };
+    let n = OUTLINE_SECTORS as f64;
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for (i, r) in rho.iter().enumerate() {
+        let (q, t) = (1.0 / (r * r), 2.0 * sector_angle(i));
+        (a, b, c) = (a + q / n, b + 2.0 * q * t.cos() / n, c + 2.0 * q * t.sin() / n);
+    }
+    let mut ratio = [0.0; OUTLINE_SECTORS];
+    for (i, r) in rho.iter().enumerate() {
+        let t = 2.0 * sector_angle(i);
+        let inv2 = a + b * t.cos() + c * t.sin();
+        if !(inv2 > 0.0 && inv2.is_finite()) {
+            return [0.0; 9];
+        }
+        ratio[i] = r * inv2.sqrt();
+    }
+    sector_spectrum(&ratio)
+}
+
+/// The lobes of an outline ([`lobe_spectrum`]): the k of the largest a_k/a_0 for
 /// k = 3 … 8 and that amplitude. A disc or an ellipse gives a small amplitude, an n-lobed
 /// outline k = n (a trilobe 3, a hexalobe 6).
 pub fn outline_lobes(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> (usize, f64) {
-    dominant_lobe(&outline_spectrum(x, centre, e1, e2))
+    dominant_lobe(&lobe_spectrum(x, centre, e1, e2))
 }
 
 /// The k = 3 … 8 of the largest amplitude of an outline spectrum, and that amplitude.
@@ -362,6 +406,27 @@ mod tests {
         // A sphere seen along any axis is a disc: no lobe above 1 %.
         let (_, a) = outline_lobes(&sphere_points(2000), Vec3::zeros(), Vec3::x(), Vec3::z());
         assert!(a < 0.01, "amplitude {a}");
+        // An ellipse of aspect 3, turned 30° in its plane: the raw spectrum has a_4 ≈ 0.19,
+        // the lobe spectrum nothing above 5 % (the sectors' sampling: 0.03); with five lobes on it, k = 5.
+        let (co, si) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        // ρ(θ) = ρ_e(θ) (1 + lobe cos 5θ) in the ellipse's own polar angle θ.
+        let ellipse = |lobe: f64| -> Vec<Vec3> {
+            (0..4000)
+                .map(|i| {
+                    let t = std::f64::consts::TAU * (i % 2000) as f64 / 2000.0;
+                    let r = 3.0 / (t.cos().powi(2) + 9.0 * t.sin().powi(2)).sqrt() * (1.0 + lobe * (5.0 * t).cos());
+                    let (u, v) = (r * t.cos(), r * t.sin());
+                    Vec3::new(co * u - si * v, si * u + co * v, if i < 2000 { 0.1 } else { -0.1 })
+                })
+                .collect()
+        };
+        let raw = outline_spectrum(&ellipse(0.0), Vec3::zeros(), Vec3::x(), Vec3::y());
+        assert!(raw[4] > 0.15, "raw a_4 {}", raw[4]);
+        let (_, a) = outline_lobes(&ellipse(0.0), Vec3::zeros(), Vec3::x(), Vec3::y());
+        assert!(a < 0.05, "lobes of an ellipse {a}");
+        let (k, a) = outline_lobes(&ellipse(0.2), Vec3::zeros(), Vec3::x(), Vec3::y());
+        assert_eq!(k, 5, "amplitude {a}");
+        assert!((a - 0.2).abs() < 0.03, "five lobes on an ellipse: {a}");
     }
 
     use super::*;

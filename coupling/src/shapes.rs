@@ -6,8 +6,9 @@
 //! The descriptors ([`Descriptors`]) are those of the series columns: the principal lengths
 //! L ≥ B ≥ W, the mirror asymmetry about the centroid's planes normal to y and z (above
 //! the rest mesh's own floor), the concavity V/V_hull, and the dominant lobe mode k and
-//! amplitude a_k/a_0 (k = 3 … 8) of the outline seen along the short axis, and the
-//! outline's larger one- or two-fold amplitude. The rules, in order
+//! amplitude a_k/a_0 (k = 3 … 8) of the outline seen along the short axis relative to its
+//! fitted ellipse ([`cell_proc::shape::lobe_spectrum`]: an elongated smooth outline has no
+//! lobes), and the outline's larger one- or two-fold amplitude. The rules, in order
 //! ([`classify_shape`]; the thresholds are the `const`s of this module, set on the
 //! development half of the hand-labelled set, `tests/data/shape-labels/`, and checked
 //! on its held-out half, `docs/shapes.md`):
@@ -44,7 +45,7 @@
 use std::collections::BTreeMap;
 
 use cell_proc::geometry::{area_and_volume, centroid, Vec3};
-use cell_proc::shape::{convex_hull_volume, dominant_lobe, extents, mirror_asymmetry, outline_spectrum};
+use cell_proc::shape::{convex_hull_volume, dominant_lobe, extents, lobe_spectrum, mirror_asymmetry, outline_spectrum};
 use serde::{Deserialize, Serialize};
 
 /// Lobe amplitude a_k/a_0 (k ≥ 3) of the outline from which a shape is lobed. Above every croissant and slipper of
@@ -228,7 +229,7 @@ pub fn measure(x: &[Vec3], triangles: &[[usize; 3]]) -> Measured {
         extents: e,
         own_asymmetry: [mirror_asymmetry(x, c, Vec3::y()), mirror_asymmetry(x, c, Vec3::z())],
         convex_volume_ratio: if hull > 0.0 { volume / hull } else { f64::NAN },
-        lobes: dominant_lobe(&spectrum),
+        lobes: dominant_lobe(&lobe_spectrum(x, c, e.axes[0], e.axes[1])),
         outline_low: spectrum[1].max(spectrum[2]),
     }
 }

@@ -332,6 +332,43 @@ fn the_initial_axis_turns_the_disc_and_a_turn_into_a_wall_is_refused() {
     assert!(!out.join("summary.json").exists());
 }
 
+/// A disc started on its axle in shear (`configs/shear/rbc-shear-rolling.toml` reduced:
+/// Nv = 500, h = 0.5 µm, Ca = 0.1, λ = 5, 10 ms) rolls: every row is a rolling discocyte
+/// (`results.shapes`: RD from t = 0, nothing else), its short axis stays on the vorticity
+/// axis y (|cos| > 0.99), and its membrane turns the way the shear's vorticity turns (about
+/// +y) at a mean rate between half and all of γ̇/2. The upper bound is physical: a rigid
+/// body of revolution on its axle in shear spins at exactly γ̇/2 (Jeffery 1922) and a
+/// deformable one, which the shear stretches into an ellipse, slower; the lower bound is a
+/// regression guard (measured 0.84 γ̇/2, falling from 0.93 to 0.74 as the disc stretches).
+#[test]
+fn a_disc_on_its_axle_in_shear_rolls_slower_than_a_rigid_wheel() {
+    let out = out_dir("coupled-rolling");
+    let rate = 161.0;
+    let r = rbc()
+        .args(["run", &scene("shear/rbc-shear-rolling.toml"), "--out", &out.to_string_lossy()])
+        .args(["--set", "cell.vertices=500", "--set", "fluid.cells=[40, 20, 24]", "--set", "fluid.shear.rate=161 1/s", "--set", "fluid.duration=10 ms"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    let shapes = &s["results"]["shapes"];
+    assert_eq!(shapes["first_appearance_s"].as_object().unwrap().keys().collect::<Vec<_>>(), ["rolling-discocyte"], "{shapes}");
+    assert_eq!(shapes["paper_codes"]["RD"].as_f64(), Some(0.0), "{shapes}");
+    let text = std::fs::read_to_string(out.join("cell_series.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    for row in &rows {
+        assert!(row[col("short_axis_y")].abs() > 0.99, "t = {} s: short axis y {}", row[col("t_s")], row[col("short_axis_y")]);
+    }
+    // The flow plane is x and z (the observer's), its normal x × z = −y: a turn about +y is negative.
+    let turned: f64 = rows.windows(2).map(|w| w[1][col("membrane_turn_rate_rad_s")] * (w[1][col("t_s")] - w[0][col("t_s")])).sum();
+    let mean = -turned / rows.last().unwrap()[col("t_s")];
+    println!("rolling disc: mean spin {mean:.1} rad/s = {:.3} of the rigid wheel's gamma/2 = {:.1} rad/s", mean / (0.5 * rate), 0.5 * rate);
+    assert!(mean > 0.5 * 0.5 * rate && mean < 0.5 * rate, "mean spin {mean} rad/s against gamma/2 = {}", 0.5 * rate);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// A start too close to a wall is refused before any process starts (exit 2), naming the
 /// keys, the marker and what is accepted.
 #[test]
