@@ -325,7 +325,17 @@ pub fn outline_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9
 /// [`outline_spectrum`] gives; an elongated one with lobes its lobes, not the harmonics of
 /// its elongation. All 0 without points (or for a fit that is not an ellipse).
 pub fn lobe_spectrum(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> [f64; 9] {
-    let Some(rho) = outline_radii(x, centre, e1, e2) else { return [0.0; 9] };
+    outline_radii(x, centre, e1, e2).map_or([0.0; 9], |rho| lobe_spectrum_of(&rho))
+}
+
+/// Both spectra of one outline from one pass over the points: ([`outline_spectrum`],
+/// [`lobe_spectrum`]).
+pub fn outline_spectra(x: &[Vec3], centre: Vec3, e1: Vec3, e2: Vec3) -> ([f64; 9], [f64; 9]) {
+    outline_radii(x, centre, e1, e2).map_or(([0.0; 9], [0.0; 9]), |rho| (sector_spectrum(&rho), lobe_spectrum_of(&rho)))
+}
+
+/// [`lobe_spectrum`] of the sectors' radii.
+fn lobe_spectrum_of(rho: &[f64; OUTLINE_SECTORS]) -> [f64; 9] {
     let n = OUTLINE_SECTORS as f64;
     let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
     for (i, r) in rho.iter().enumerate() {

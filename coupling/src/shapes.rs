@@ -45,11 +45,11 @@
 use std::collections::BTreeMap;
 
 use cell_proc::geometry::{area_and_volume, centroid, Vec3};
-use cell_proc::shape::{convex_hull_volume, dominant_lobe, extents, lobe_spectrum, mirror_asymmetry, outline_spectrum};
+use cell_proc::shape::{convex_hull_volume, dominant_lobe, extents, mirror_asymmetry, outline_spectra};
 use serde::{Deserialize, Serialize};
 
 /// Lobe amplitude a_k/a_0 (k ≥ 3) of the outline from which a shape is lobed. Above every croissant and slipper of
-/// the labelled set (they reach 0.21 at k = 3: a C outline has a strong third harmonic);
+/// the labelled set (they reach 0.22 at k = 3 against the outline's ellipse: a C outline has a strong third harmonic);
 /// no snapshot of a lobed cell exists to set it closer (`docs/shapes.md`).
 pub const LOBE_AMPLITUDE: f64 = 0.25;
 /// L/B from which a lobed shape is an elongated multilobe.
@@ -224,12 +224,12 @@ pub fn measure(x: &[Vec3], triangles: &[[usize; 3]]) -> Measured {
     let e = extents(x);
     let hull = convex_hull_volume(x);
     let (_, volume) = area_and_volume(x, triangles);
-    let spectrum = outline_spectrum(x, c, e.axes[0], e.axes[1]);
+    let (spectrum, lobes) = outline_spectra(x, c, e.axes[0], e.axes[1]);
     Measured {
         extents: e,
         own_asymmetry: [mirror_asymmetry(x, c, Vec3::y()), mirror_asymmetry(x, c, Vec3::z())],
         convex_volume_ratio: if hull > 0.0 { volume / hull } else { f64::NAN },
-        lobes: dominant_lobe(&lobe_spectrum(x, c, e.axes[0], e.axes[1])),
+        lobes: dominant_lobe(&lobes),
         outline_low: spectrum[1].max(spectrum[2]),
     }
 }

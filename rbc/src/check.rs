@@ -71,7 +71,7 @@ pub fn preflight(scene: &Scene, path: &Path) -> Result<(), CheckError> {
                     "`coupling.initial_x` = {:e} m, `coupling.radial_shift` = {:e} m, `coupling.initial_axis` = {:?}",
                     cp.initial_x.si(),
                     cp.radial_shift.map_or(0.0, |r| r.si()),
-                    cp.initial_axis.unwrap_or([0.0, 0.0, 1.0])
+                    cp.initial_axis.unwrap_or(scene::DEFAULT_INITIAL_AXIS)
                 ),
                 marker: m,
                 position_m: positions[m],
@@ -289,7 +289,7 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
         );
     }
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
-    let a = cell_proc::geometry::Vec3::from(cp.initial_axis.unwrap_or([0.0, 0.0, 1.0])).normalize();
+    let a = cell_proc::geometry::Vec3::from(cp.initial_axis.unwrap_or(scene::DEFAULT_INITIAL_AXIS)).normalize();
     let _ = writeln!(
         s,
         "  initial disc axis ({}, {}, {}) (coupling.initial_axis; the disc lies across it; x is the flow, z the channel height or the shear box's wall normal)",

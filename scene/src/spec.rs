@@ -467,6 +467,10 @@ pub enum MarkerScheme {
     Bdf2,
 }
 
+/// `coupling.initial_axis` when absent: the disc's axis of symmetry along z, as the mesh is
+/// built (the disc in the x–y plane).
+pub const DEFAULT_INITIAL_AXIS: [f64; 3] = [0.0, 0.0, 1.0];
+
 /// `[coupling]`: a coupled run of the cell in the plasma. The coupled step is the smallest
 /// of `fluid.time_step`, `safety` × the membrane's explicit-coupling estimate (NUMERICS §3)
 /// and `strain_per_step` over the drive's peak shear rate; the run lasts `fluid.duration`.
@@ -484,8 +488,8 @@ pub struct CouplingSpec {
     pub radial_shift: Option<Length>,
     /// Direction [x, y, z] of the disc's axis of symmetry at t = 0 (dimensionless, any
     /// length but zero): the mesh is turned about its centroid by the smallest rotation
-    /// taking z onto it (`cell_proc::mesh::Mesh::orient_axis`). Default [0, 0, 1]: the disc
-    /// in the x–y plane, its axis along the channel height.
+    /// taking z onto it (`cell_proc::mesh::Mesh::orient_axis`). Default
+    /// [`DEFAULT_INITIAL_AXIS`]: the disc in the x–y plane, its axis along the channel height.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_axis: Option<[f64; 3]>,
     /// Factor on the membrane's stable-step estimate, in (0, 64]; default 4 (the step
