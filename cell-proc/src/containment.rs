@@ -93,8 +93,13 @@ pub struct BounceStats {
     pub impulse_on_membrane: Vec3,
 }
 
-/// Uniform grid over the swept bounding boxes of the triangles.
-struct TriGrid {
+/// A uniform grid over the triangles' swept boxes of a motion x_old → x_new: what
+/// [`bounce_back`] searches for the triangles a particle may cross. Built once for a coupled
+/// step, it serves every sub-step of that step ([`bounce_back_on_grid`]): the markers move on
+/// straight lines, so a sub-step's swept box lies inside the step's, and a particle's query
+/// returns every triangle whose sub-step box it overlaps (plus a few the sub-step's own
+/// boxes then filter out, so the result is the same bit for bit).
+pub struct TriangleGrid {
     lo: Vec3,
     inv_h: f64,
     n: [usize; 3],
@@ -102,7 +107,33 @@ struct TriGrid {
     items: Vec<usize>,
 }
 
-impl TriGrid {
+/// Every triangle's bounding box over a linear motion of its vertices from `x_old` to
+/// `x_new`, padded by 10⁻⁹ of its extent (a particle grazing a face is not lost to rounding).
+fn swept_boxes(x_old: &[Vec3], x_new: &[Vec3], triangles: &[[usize; 3]]) -> Vec<(Vec3, Vec3)> {
+    triangles
+        .iter()
+        .map(|t| {
+            let mut lo = x_old[t[0]];
+            let mut hi = lo;
+            for &k in t {
+                for p in [&x_old[k], &x_new[k]] {
+                    lo = lo.inf(p);
+                    hi = hi.sup(p);
+                }
+            }
+            let pad = 1e-9 * (hi - lo).max() + 1e-300;
+            (lo - Vec3::repeat(pad), hi + Vec3::repeat(pad))
+        })
+        .collect()
+}
+
+impl TriangleGrid {
+    /// The grid of `triangles` over the motion of their vertices from `x_old` to `x_new`.
+    pub fn swept(x_old: &[Vec3], x_new: &[Vec3], triangles: &[[usize; 3]]) -> Self {
+        assert_eq!(x_old.len(), x_new.len());
+        Self::new(&swept_boxes(x_old, x_new, triangles))
+    }
+
     fn new(boxes: &[(Vec3, Vec3)]) -> Self {
         let mut lo = Vec3::repeat(f64::INFINITY);
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);
@@ -125,45 +156,46 @@ impl TriGrid {
             h *= 1.25;
         }
         let n = [0, 1, 2].map(|a| ((ext[a] / h).floor() as usize + 1).max(1));
-        let mut g = TriGrid { lo, inv_h: 1.0 / h, n, start: vec![0; n[0] * n[1] * n[2] + 1], items: Vec::new() };
-        for pass in 0..2 {
-            let mut fill = g.start.clone();
-            for (t, (a, b)) in boxes.iter().enumerate() {
-                let (c0, c1) = (g.cell(a), g.cell(b));
-                for z in c0[2]..=c1[2] {
-                    for y in c0[1]..=c1[1] {
-                        for x in c0[0]..=c1[0] {
-                            let c = (z * n[1] + y) * n[0] + x;
-                            if pass == 0 {
-                                g.start[c + 1] += 1;
-                            } else {
-                                g.items[fill[c]] = t;
-                                fill[c] += 1;
-                            }
-                        }
+        let mut g = TriangleGrid { lo, inv_h: 1.0 / h, n, start: vec![0; n[0] * n[1] * n[2] + 1], items: Vec::new() };
+        // Each triangle's cell range once; a counting pass, then the fill.
+        let ranges: Vec<([usize; 3], [usize; 3])> = boxes.iter().map(|(a, b)| (g.cell(a), g.cell(b))).collect();
+        let each_cell = |(c0, c1): &([usize; 3], [usize; 3]), f: &mut dyn FnMut(usize)| {
+            for z in c0[2]..=c1[2] {
+                for y in c0[1]..=c1[1] {
+                    for x in c0[0]..=c1[0] {
+                        f((z * n[1] + y) * n[0] + x);
                     }
                 }
             }
-            if pass == 0 {
-                for c in 0..g.start.len() - 1 {
-                    g.start[c + 1] += g.start[c];
-                }
-                g.items = vec![0; g.start[g.start.len() - 1]];
-            }
+        };
+        for r in &ranges {
+            each_cell(r, &mut |c| g.start[c + 1] += 1);
+        }
+        for c in 0..g.start.len() - 1 {
+            g.start[c + 1] += g.start[c];
+        }
+        g.items = vec![0; g.start[g.start.len() - 1]];
+        let mut fill = g.start.clone();
+        for (t, r) in ranges.iter().enumerate() {
+            each_cell(r, &mut |c| {
+                g.items[fill[c]] = t;
+                fill[c] += 1;
+            });
         }
         g
     }
 
+    /// The cell of `p`, clamped to the grid (NaN to cell 0). For s ≥ 0 the saturating cast
+    /// truncates, which is the floor: no call of libm's `floor`, which the baseline x86-64
+    /// target does not inline (it was most of the grid's cost).
     #[inline]
     fn cell(&self, p: &Vec3) -> [usize; 3] {
-        [0, 1, 2].map(|a| {
-            let s = ((p[a] - self.lo[a]) * self.inv_h).floor();
-            if s.is_nan() || s < 0.0 {
-                0
-            } else {
-                (s.min(1e15) as usize).min(self.n[a] - 1)
-            }
-        })
+        let mut c = [0; 3];
+        for a in 0..3 {
+            let s = (p[a] - self.lo[a]) * self.inv_h;
+            c[a] = if s >= 0.0 { (s as usize).min(self.n[a] - 1) } else { 0 };
+        }
+        c
     }
 
     /// Triangles whose cells overlap box [a, b] (deduplicated, sorted) into `out`.
@@ -365,6 +397,25 @@ pub fn bounce_back(
     particle_mass: f64,
     x_old: &[Vec3],
     x_new: &[Vec3],
+    wall: Wall<'_>,
+    triangles: &[[usize; 3]],
+    dt: f64,
+) -> BounceStats {
+    bounce_back_on_grid(&TriangleGrid::swept(x_old, x_new, triangles), p_old, p_new, vel, particle_mass, x_old, x_new, wall, triangles, dt)
+}
+
+/// [`bounce_back`] with a grid built beforehand over a motion that contains this one
+/// ([`TriangleGrid::swept`] of the coupled step, searched by each sub-step): the same
+/// result, bit for bit, as with the grid of this motion alone.
+#[allow(clippy::too_many_arguments)]
+pub fn bounce_back_on_grid(
+    grid: &TriangleGrid,
+    p_old: &[Vec3],
+    p_new: &mut [Vec3],
+    vel: &mut [Vec3],
+    particle_mass: f64,
+    x_old: &[Vec3],
+    x_new: &[Vec3],
     mut wall: Wall<'_>,
     triangles: &[[usize; 3]],
     dt: f64,
@@ -376,22 +427,7 @@ pub fn bounce_back(
     if triangles.is_empty() || p_old.is_empty() {
         return stats;
     }
-    let boxes: Vec<(Vec3, Vec3)> = triangles
-        .iter()
-        .map(|t| {
-            let mut lo = x_old[t[0]];
-            let mut hi = lo;
-            for &k in t {
-                for p in [&x_old[k], &x_new[k]] {
-                    lo = lo.inf(p);
-                    hi = hi.sup(p);
-                }
-            }
-            let pad = 1e-9 * (hi - lo).max() + 1e-300;
-            (lo - Vec3::repeat(pad), hi + Vec3::repeat(pad))
-        })
-        .collect();
-    let grid = TriGrid::new(&boxes);
+    let boxes = swept_boxes(x_old, x_new, triangles);
     let p_new_ro: &[Vec3] = p_new;
     let results: Vec<(Option<Hit>, usize)> = (0..p_old.len())
         .into_par_iter()
@@ -802,5 +838,54 @@ mod tests {
         eprintln!("cloud: {collisions} collisions in {steps} steps; momentum change {:e}", (p_end - p_start).norm());
         assert!(collisions > 5000, "only {collisions} collisions");
         assert!((p_end - p_start).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_grid_of_the_whole_step_gives_every_sub_step_the_result_of_its_own_grid() {
+        // The markers sweep a breathing, translating sphere on straight lines over a step
+        // of 8 sub-steps; particles just inside hit it. The sub-steps searched on one grid
+        // of the step (and on one of a motion three times as long) must reflect the same
+        // particles in the same way as sub-steps that build their own grids.
+        let (xs, t) = icosphere(2);
+        let velocity: Vec<Vec3> = xs.iter().map(|p| Vec3::new(0.3, -0.1, 0.05) + p * 0.4).collect();
+        let (n_sub, h) = (8, 0.05);
+        let at = |time: f64| -> Vec<Vec3> { xs.iter().zip(&velocity).map(|(x, v)| x + v * time).collect() };
+        let p0: Vec<Vec3> = (0..600)
+            .map(|i| {
+                let k = key(13, 0, i, i, 4);
+                let d = Vec3::new(gaussian(k, 0), gaussian(k, 1), gaussian(k, 2)).normalize();
+                d * (0.93 + 0.04 * uniform(k, 6))
+            })
+            .collect();
+        let v0: Vec<Vec3> = (0..600)
+            .map(|i| {
+                let k = key(13, 1, i, i, 5);
+                Vec3::new(gaussian(k, 0), gaussian(k, 1), gaussian(k, 2)) * 0.8
+            })
+            .collect();
+        let run = |grid: Option<&TriangleGrid>| {
+            let (mut p, mut v, mut impulses) = (p0.clone(), v0.clone(), vec![Vec3::zeros(); xs.len()]);
+            let mut stats = Vec::new();
+            for k in 0..n_sub {
+                let (x_old, x_new) = (at(k as f64 * h), at((k + 1) as f64 * h));
+                let mut p_new: Vec<Vec3> = p.iter().zip(&v).map(|(q, u)| q + u * h).collect();
+                let wall = Wall::Prescribed { impulses: &mut impulses };
+                let st = match grid {
+                    Some(g) => bounce_back_on_grid(g, &p, &mut p_new, &mut v, 1.0, &x_old, &x_new, wall, &t, h),
+                    None => bounce_back(&p, &mut p_new, &mut v, 1.0, &x_old, &x_new, wall, &t, h),
+                };
+                stats.push((st.collisions, st.candidates));
+                p = p_new;
+            }
+            (p, v, impulses, stats)
+        };
+        let own = run(None);
+        let collisions: usize = own.3.iter().map(|s| s.0).sum();
+        assert!(collisions > 50, "only {collisions} collisions: the test would not see a difference");
+        for end in [n_sub as f64 * h, 3.0 * n_sub as f64 * h] {
+            let grid = TriangleGrid::swept(&at(0.0), &at(end), &t);
+            let shared = run(Some(&grid));
+            assert_eq!(own, shared, "the grid over [0, {end}] changed a sub-step's result");
+        }
     }
 }

@@ -386,7 +386,9 @@ fn first_non_finite(quantity: &'static str, values: &[Vec3], step: u64) -> Resul
 
 pub use crate::dpd::kinetic_temperature;
 
-pub(crate) fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
+/// The axis-aligned box of the points `x` grown by `margin` on every side (the DPD
+/// solvers' open space).
+pub fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
     for p in x {

@@ -18,11 +18,21 @@ pub fn mix64(mut z: u64) -> u64 {
 /// Hash of a stream key: seed, step, the unordered pair (i, j) and a stream tag.
 #[inline]
 pub fn key(seed: u64, step: u64, i: usize, j: usize, stream: u64) -> u64 {
+    pair_key(step_key(seed, step, stream), i, j)
+}
+
+/// The part of [`key`] that (seed, step, stream) fix: a pair loop computes it once and
+/// draws each pair's key with [`pair_key`] (the same value as [`key`], two mixes fewer).
+#[inline]
+pub fn step_key(seed: u64, step: u64, stream: u64) -> u64 {
+    mix64(mix64(seed ^ stream.wrapping_mul(0xD6E8_FEB8_6659_FD93)) ^ step)
+}
+
+/// [`key`] of the unordered pair (i, j) from its [`step_key`].
+#[inline]
+pub fn pair_key(step_key: u64, i: usize, j: usize) -> u64 {
     let (a, b) = if i < j { (i, j) } else { (j, i) };
-    let mut h = mix64(seed ^ stream.wrapping_mul(0xD6E8_FEB8_6659_FD93));
-    h = mix64(h ^ step);
-    h = mix64(h ^ a as u64);
-    mix64(h ^ ((b as u64) << 1 | 1))
+    mix64(mix64(step_key ^ a as u64) ^ ((b as u64) << 1 | 1))
 }
 
 /// Uniform sample in the open interval (0, 1) from the `k`-th draw of `key`.

@@ -168,12 +168,15 @@ impl CoupledCytosol {
         let mut impulses = vec![Vec3::zeros(); nv];
         let mut exchanged = vec![Vec3::zeros(); nv];
         let mut xm = xm_old.to_vec();
+        // One triangle grid for the whole step (the markers' straight paths): every
+        // sub-step's search gives what its own grid would.
+        let grid = containment::TriangleGrid::swept(xm_old, &at(n_sub as f64 * h), triangles);
         let (mut f, mut fm) = self.forces(&self.x, &self.v, &xm, vm, self.counters.substeps, h);
         for k in 0..n_sub {
             let xm_next = at((k + 1) as f64 * h);
             let mut x_new: Vec<Vec3> = self.x.iter().zip(&self.v).zip(&f).map(|((x, v), f)| x + v * h + f * (0.5 * h * h / m)).collect();
-            let stats =
-                containment::bounce_back(&self.x, &mut x_new, &mut self.v, m, &xm, &xm_next, Wall::Prescribed { impulses: &mut impulses }, triangles, h);
+            let wall = Wall::Prescribed { impulses: &mut impulses };
+            let stats = containment::bounce_back_on_grid(&grid, &self.x, &mut x_new, &mut self.v, m, &xm, &xm_next, wall, triangles, h);
             self.counters.collisions += stats.collisions as u64;
             let v_pred: Vec<Vec3> = self.v.iter().zip(&f).map(|(v, f)| v + f * (self.lambda * h / m)).collect();
             self.counters.substeps += 1;

@@ -21,7 +21,7 @@
 //! velocity-Verlet integrator and a reverse-Poiseuille viscosity measurement.
 
 use crate::geometry::Vec3;
-use crate::noise::{key, unit_uniform};
+use crate::noise::{pair_key, step_key, unit_uniform};
 use rayon::prelude::*;
 
 mod sim;
@@ -501,6 +501,7 @@ pub fn add_pair_forces(params: &DpdParams, x: &[Vec3], v: &[Vec3], f: &mut [Vec3
     let cells = cl.start.len() - 1;
     // Cells per task: about PARALLEL_CHUNK particles (fixed by the set, not the threads).
     let per_task = (PARALLEL_CHUNK * cells).div_ceil(x.len().max(1)).clamp(1, cells);
+    let sk = step_key(seed, step, PAIR_STREAM);
     let tasks: Vec<HalfStencilTask> = (0..cells.div_ceil(per_task))
         .into_par_iter()
         .map(|t| {
@@ -516,7 +517,7 @@ pub fn add_pair_forces(params: &DpdParams, x: &[Vec3], v: &[Vec3], f: &mut [Vec3
                         if dx.norm_squared() >= kernel.rc2 {
                             return;
                         }
-                        let theta = unit_uniform(key(seed, step, i, cl.order[l], PAIR_STREAM), 0);
+                        let theta = unit_uniform(pair_key(sk, i, cl.order[l]), 0);
                         if let Some((fkl, e)) = kernel.force(&dx, &(vk - vs[l]), theta) {
                             fk += fkl;
                             task.stats.pairs += 1;
@@ -561,50 +562,47 @@ struct HalfStencilTask {
     stats: PairStats,
 }
 
-/// What one particle of set a gathers from set b: its force, every pair's (index in b,
-/// force on a), and the pairs' conservative energy.
-struct CrossGather {
-    force: Vec3,
+/// What a run of consecutive particles of set a gathers from set b: per particle its force,
+/// its pairs' conservative energy and its number of pairs; every pair's (index in b, force
+/// on a), in a's order and then the stencil's, in one buffer.
+struct CrossChunk {
+    per_a: Vec<(Vec3, f64, usize)>,
     on_b: Vec<(usize, Vec3)>,
-    energy: f64,
 }
 
 /// Gathers onto every particle of set `xa` the forces from set `xb` (cell list of `xb`),
 /// keeping each pair's force so that set b can receive the opposite one without a second
-/// neighbour search. Per-a-particle results in the order of `xa`.
-fn gather_cross(
-    kernel: &PairKernel,
-    xa: &[Vec3],
-    va: &[Vec3],
-    xb: &[Vec3],
-    vb: &[Vec3],
-    space: &Space,
-    rc: f64,
-    key_of: &(dyn Fn(usize, usize) -> u64 + Sync),
-) -> Vec<CrossGather> {
+/// neighbour search. Chunks of [`PARALLEL_CHUNK`] particles of a, in a's order (fixed by the
+/// set, not the threads). Particle i of a and j of b draw `pair_key(sk, i, offset_b + j)`.
+#[allow(clippy::too_many_arguments)]
+fn gather_cross(kernel: &PairKernel, xa: &[Vec3], va: &[Vec3], xb: &[Vec3], vb: &[Vec3], space: &Space, rc: f64, sk: u64, offset_b: usize) -> Vec<CrossChunk> {
     let cl = CellList::new(xb, space, rc);
     let (xs, vs) = sorted_copies(&cl, space, xb, vb);
     let len = space.lengths();
-    (0..xa.len())
+    (0..xa.len().div_ceil(PARALLEL_CHUNK))
         .into_par_iter()
-        .with_min_len(PARALLEL_CHUNK)
-        .map(|i| {
-            let (xi, vi) = (space.wrap(xa[i]), va[i]);
-            let mut g = CrossGather { force: Vec3::zeros(), on_b: Vec::new(), energy: 0.0 };
-            cl.for_each_in_stencil(cl.cell_index(&xa[i]), |l, shift, mi| {
-                let dx = separation(&xi, &xs[l], shift, mi, &len);
-                if dx.norm_squared() >= kernel.rc2 {
-                    return;
-                }
-                let j = cl.order[l];
-                let theta = unit_uniform(key_of(i, j), 0);
-                if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
-                    g.force += fij;
-                    g.on_b.push((j, fij));
-                    g.energy += e;
-                }
-            });
-            g
+        .map(|c| {
+            let range = c * PARALLEL_CHUNK..((c + 1) * PARALLEL_CHUNK).min(xa.len());
+            let mut chunk = CrossChunk { per_a: Vec::with_capacity(range.len()), on_b: Vec::new() };
+            for i in range {
+                let (xi, vi) = (space.wrap(xa[i]), va[i]);
+                let (mut force, mut energy, first) = (Vec3::zeros(), 0.0, chunk.on_b.len());
+                cl.for_each_in_stencil(cl.cell_index(&xa[i]), |l, shift, mi| {
+                    let dx = separation(&xi, &xs[l], shift, mi, &len);
+                    if dx.norm_squared() >= kernel.rc2 {
+                        return;
+                    }
+                    let j = cl.order[l];
+                    let theta = unit_uniform(pair_key(sk, i, offset_b + j), 0);
+                    if let Some((fij, e)) = kernel.force(&dx, &(vi - vs[l]), theta) {
+                        force += fij;
+                        chunk.on_b.push((j, fij));
+                        energy += e;
+                    }
+                });
+                chunk.per_a.push((force, energy, chunk.on_b.len() - first));
+            }
+            chunk
         })
         .collect()
 }
@@ -636,16 +634,19 @@ pub fn add_cross_forces(
     assert_eq!(xb.len(), vb.len());
     assert_eq!(xb.len(), fb.len());
     let kernel = PairKernel::new(params, dt);
-    let ka = |i: usize, j: usize| key(seed, step, i, offset_b + j, CROSS_STREAM);
     // One neighbour search from set a; set b takes −F of each pair, in a's order then the
     // stencil's (deterministic, independent of the thread count).
-    let gathered = gather_cross(&kernel, xa, va, xb, vb, space, params.rc, &ka);
+    let chunks = gather_cross(&kernel, xa, va, xb, vb, space, params.rc, step_key(seed, step, CROSS_STREAM), offset_b);
     let mut stats = PairStats::default();
-    for (i, g) in gathered.into_iter().enumerate() {
-        fa[i] += g.force;
-        stats.pairs += g.on_b.len();
-        stats.energy += g.energy;
-        for (j, f) in g.on_b {
+    let mut i = 0;
+    for chunk in chunks {
+        for (force, energy, pairs) in chunk.per_a {
+            fa[i] += force;
+            stats.pairs += pairs;
+            stats.energy += energy;
+            i += 1;
+        }
+        for (j, f) in chunk.on_b {
             fb[j] -= f;
         }
     }
