@@ -37,6 +37,13 @@ use crate::solver::{bounding_box, initial_cytosol, Instability};
 /// 0.93–0.98 k_BT.
 pub const SUBSTEP_SAFETY: f64 = 0.25;
 
+/// Below this many particles the sub-steps run on one thread of their own: at the scenes'
+/// 300 the two-thread pair, cross-force and bounce-back loops are no faster (`cell_bench`'s
+/// cytosol section), and waking the second thread for each of them several times a sub-step
+/// doubled the coupled run's system time (3.7 against 1.7 s for 1 ms of the harness scene).
+/// The result does not depend on the threads either way.
+pub const SERIAL_SUBSTEPS_BELOW: usize = 1024;
+
 /// Counters of the coupled cytosol.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CytosolCounters {
@@ -74,6 +81,8 @@ pub struct CoupledCytosol {
     seed: u64,
     /// Run counters.
     pub counters: CytosolCounters,
+    /// The one-thread pool of a small cytosol ([`SERIAL_SUBSTEPS_BELOW`]); `None`: the caller's.
+    serial: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl CoupledCytosol {
@@ -82,7 +91,10 @@ impl CoupledCytosol {
     pub fn new(model: &CellModel, cy: CytosolParams) -> Result<Self, ModelError> {
         let (x, v) = initial_cytosol(model, &cy)?;
         let nv = model.mesh.vertices.len();
-        Ok(CoupledCytosol { params: cy, x, v, reaction: vec![Vec3::zeros(); nv], lambda: model.lambda, seed: model.seed, counters: Default::default() })
+        // Without a thread of its own (the system refused one) it runs on the caller's pool:
+        // the same result, only slower.
+        let serial = (x.len() < SERIAL_SUBSTEPS_BELOW).then(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok().map(std::sync::Arc::new)).flatten();
+        Ok(CoupledCytosol { params: cy, x, v, reaction: vec![Vec3::zeros(); nv], lambda: model.lambda, seed: model.seed, counters: Default::default(), serial })
     }
 
     /// The particles' dynamic state: what a checkpoint keeps ([`CytosolSnapshot`]).
@@ -160,6 +172,14 @@ impl CoupledCytosol {
     /// (module docs). `step` is the coupled step's index (for the messages). On `Err` the
     /// state is not a valid step; the caller keeps its copy.
     pub fn advance(&mut self, xm_old: &[Vec3], vm: &[Vec3], dt: f64, triangles: &[[usize; 3]], step: u64) -> Result<(), Instability> {
+        match self.serial.clone() {
+            Some(pool) => pool.install(|| self.substeps(xm_old, vm, dt, triangles, step)),
+            None => self.substeps(xm_old, vm, dt, triangles, step),
+        }
+    }
+
+    /// The sub-steps of [`Self::advance`], on the current thread pool.
+    fn substeps(&mut self, xm_old: &[Vec3], vm: &[Vec3], dt: f64, triangles: &[[usize; 3]], step: u64) -> Result<(), Instability> {
         let n_sub = self.substeps_for(dt);
         let h = dt / n_sub as f64;
         let m = self.params.dpd.mass;
@@ -211,17 +231,26 @@ impl CoupledCytosol {
         use rayon::prelude::*;
         let p = &self.params.membrane_dpd;
         let rc2 = p.rc * p.rc;
+        let (lo_p, hi_p) = bounding_box(&self.x, p.rc);
+        let (lo_m, hi_m) = bounding_box(xm, p.rc);
+        let particles = dpd::CellList::new(&self.x, &Space::new(lo_p.inf(&lo_m), hi_p.sup(&hi_m), [false; 3]), p.rc);
         xm.par_iter()
-            .map(|xj| {
-                let mut g = nalgebra::Matrix3::zeros();
-                for xp in &self.x {
-                    let d = xj - xp;
-                    let r2 = d.norm_squared();
+            .map_init(Vec::new, |near, xj| {
+                // The particles within r_c, summed in index order (as a scan of all of them would).
+                near.clear();
+                particles.for_each_candidate(xj, |i| {
+                    let r2 = (xj - self.x[i]).norm_squared();
                     if r2 < rc2 && r2 > 0.0 {
-                        let r = r2.sqrt();
-                        let e = d / r;
-                        g += e * e.transpose() * (p.gamma * (1.0 - r / p.rc).powf(2.0 * p.k));
+                        near.push(i);
                     }
+                });
+                near.sort_unstable();
+                let mut g = nalgebra::Matrix3::zeros();
+                for &i in near.iter() {
+                    let d = xj - self.x[i];
+                    let r = d.norm_squared().sqrt();
+                    let e = d / r;
+                    g += e * e.transpose() * (p.gamma * (1.0 - r / p.rc).powf(2.0 * p.k));
                 }
                 g
             })

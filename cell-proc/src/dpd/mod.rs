@@ -356,11 +356,13 @@ impl CellList {
                 s = 0.0;
             }
         }
-        let c = (s * self.inv_h[ax]).floor();
-        if c.is_nan() || c < 0.0 {
-            0
+        // For c ≥ 0 the saturating cast truncates, which is the floor, without a call of
+        // libm's `floor` (not inlined on the baseline x86-64 target); NaN and c < 0 go to 0.
+        let c = s * self.inv_h[ax];
+        if c >= 0.0 {
+            (c as usize).min(self.n[ax] - 1)
         } else {
-            (c.min(1e15) as usize).min(self.n[ax] - 1)
+            0
         }
     }
 
