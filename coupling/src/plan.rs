@@ -360,9 +360,10 @@ pub fn viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
 }
 
 /// λ of the grid alone (`coupling.interior_viscosity` over the plasma's, 1 without): the
-/// one the step estimate and the local mobility use. The DPD cytosol's share does not damp
-/// the membrane's modes within a step (its reaction is ≈ 1e-12 N against the grid's), so
-/// it is not credited: with it the Nv = 500 scene's step tripled and blew up in 5 steps.
+/// one the step estimate and the local mobility use. The DPD cytosol's share is not
+/// credited. Measured (docs/notes/2026-12-25-dpd-cytosol-cost-and-stability.md): the
+/// harness (Nv 500, h 0.5 µm) runs 6 ms at the credited step, but on the croissant's grid
+/// (h 1/3 µm) every step from the rule's 9.8 µs to 24 µs fails within 2.4 ms.
 pub fn grid_viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
     let (_, f, cp) = parts(scene)?;
     Ok(cp.interior_viscosity.map_or(1.0, |mu| mu.si() / f.viscosity.si()))
