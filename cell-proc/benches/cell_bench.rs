@@ -5,7 +5,8 @@
 //! repeated runs, reported with the baseline it is compared with. The last section is the
 //! coupled DPD cytosol: one coupled step of the Nv = 500 membrane with and without its
 //! 300-particle cytosol (t_ν = 0.2 ms, the default `coupling.cytosol_relaxation_time`) and
-//! each part of a sub-step (particle pairs, particle–membrane cross forces, bounce-back) on
+//! each part of a sub-step (particle pairs, particle–membrane cross forces, bounce-back with
+//! its own grid and on the coupled step's grid, as the run does) on
 //! the state the step reached; the membrane is driven by a prescribed flow (2 mm/s plus a
 //! shear of 200 s⁻¹) with the harness scene's coupled step of 1.73 µs.
 
@@ -17,7 +18,7 @@ use cell_proc::coupled::CoupledMembrane;
 use cell_proc::dpd::{self, DpdParams, Space};
 use cell_proc::geometry::Vec3;
 use cell_proc::model::CellModel;
-use cell_proc::solver::{bounding_box, CellSolver};
+use cell_proc::solver::CellSolver;
 
 /// One part of a sub-step, timed on its own.
 type Part<'a> = Box<dyn Fn() + Sync + 'a>;
@@ -157,6 +158,7 @@ fn step(c: &mut CoupledMembrane) {
 fn coupled_cytosol() {
     let pools: Vec<rayon::ThreadPool> = [1, 2].map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("a thread pool")).into();
     println!("\n# coupled DPD cytosol: one coupled step of {:.3} us, Nv = 500, t_nu = {} ms (median of 30 steps after 20)", DT_S * 1e6, T_NU_S * 1e3);
+    println!("(below coupled::cytosol::SERIAL_SUBSTEPS_BELOW particles the sub-steps run on a thread of their own in both columns)");
     println!("{:>10} {:>14} {:>14}", "cytosol", "1 thread ms", "2 threads ms");
     let mut warm = None;
     for cytosol in [false, true] {
@@ -189,11 +191,10 @@ fn coupled_cytosol() {
     let xm_next: Vec<Vec3> = xm.iter().zip(&vm).map(|(x, v)| x + v * h).collect();
     let tri = &c.solver().model.mesh.triangles;
     let rc = cy.params.dpd.rc;
-    let space = {
-        let (lp, hp) = bounding_box(&x, rc);
-        let (lm, hm) = bounding_box(&xm, rc);
-        Space::new(lp.inf(&lm), hp.sup(&hm), [false; 3])
-    };
+    let space = Space::enclosing(&x, &xm, rc);
+    // The coupled step's grid, which every sub-step of the step searches.
+    let xm_end: Vec<Vec3> = xm.iter().zip(&vm).map(|(x, v)| x + v * (n_sub as f64 * h)).collect();
+    let step_grid = containment::TriangleGrid::swept(&xm, &xm_end, tri);
     let x_new: Vec<Vec3> = x.iter().zip(&v).map(|(x, v)| x + v * h).collect();
     let counts = {
         let (mut f, mut fm) = (vec![Vec3::zeros(); x.len()], vec![Vec3::zeros(); xm.len()]);
@@ -202,9 +203,9 @@ fn coupled_cytosol() {
         let (mut p, mut vel, mut imp) = (x_new.clone(), v.clone(), vec![Vec3::zeros(); xm.len()]);
         let candidates =
             containment::bounce_back(&x, &mut p, &mut vel, cy.params.dpd.mass, &xm, &xm_next, Wall::Prescribed { impulses: &mut imp }, tri, h).candidates;
-        [pairs, cross, candidates]
+        [pairs, cross, candidates, candidates]
     };
-    let parts: [(&str, Part); 3] = [
+    let parts: [(&str, Part); 4] = [
         (
             "pairs",
             Box::new(|| {
@@ -224,6 +225,14 @@ fn coupled_cytosol() {
             Box::new(|| {
                 let (mut p, mut vel, mut imp) = (x_new.clone(), v.clone(), vec![Vec3::zeros(); xm.len()]);
                 containment::bounce_back(&x, &mut p, &mut vel, cy.params.dpd.mass, &xm, &xm_next, Wall::Prescribed { impulses: &mut imp }, tri, h);
+            }),
+        ),
+        (
+            "on step grid",
+            Box::new(|| {
+                let (mut p, mut vel, mut imp) = (x_new.clone(), v.clone(), vec![Vec3::zeros(); xm.len()]);
+                let wall = Wall::Prescribed { impulses: &mut imp };
+                containment::bounce_back_on_grid(&step_grid, &x, &mut p, &mut vel, cy.params.dpd.mass, &xm, &xm_next, wall, tri, h);
             }),
         ),
     ];

@@ -98,9 +98,16 @@ pub struct BounceStats {
 /// step, it serves every sub-step of that step ([`bounce_back_on_grid`]): the markers move on
 /// straight lines, so a sub-step's swept box lies inside the step's, and a particle's query
 /// returns every triangle whose sub-step box it overlaps (plus a few the sub-step's own
-/// boxes then filter out, so the result is the same bit for bit).
+/// boxes then filter out, so the result is the same bit for bit). That holds for positions
+/// computed as x_old + V t with 0 ≤ t ≤ the grid's T, as the coupled cytosol moves its
+/// markers (rounded products and sums are monotone in t, so they stay inside the step's box);
+/// another interpolation could step outside it by an ulp.
 pub struct TriangleGrid {
     lo: Vec3,
+    /// The upper corner of the triangles' boxes: a query box beyond it meets none.
+    hi: Vec3,
+    /// The number of triangles gridded (a search with another mesh is refused).
+    triangles: usize,
     inv_h: f64,
     n: [usize; 3],
     start: Vec<usize>,
@@ -146,9 +153,13 @@ impl TriangleGrid {
         mean_ext /= boxes.len().max(1) as f64;
         let ext = hi - lo;
         let mut h = mean_ext.max(1e-12 * ext.max()).max(f64::MIN_POSITIVE);
-        // Cap the number of cells at a few per triangle.
+        // Cap the number of cells at a few per triangle. A non-finite extent (a vertex at
+        // infinity or NaN, which the callers' checks stop first) gets one cell, not a loop.
         let cap = (4 * boxes.len()).max(64) as f64;
-        loop {
+        if !ext.iter().all(|e| e.is_finite()) {
+            h = f64::INFINITY;
+        }
+        while h.is_finite() {
             let cells: f64 = (0..3).map(|a| (ext[a] / h).floor() + 1.0).product();
             if cells <= cap {
                 break;
@@ -156,7 +167,7 @@ impl TriangleGrid {
             h *= 1.25;
         }
         let n = [0, 1, 2].map(|a| ((ext[a] / h).floor() as usize + 1).max(1));
-        let mut g = TriangleGrid { lo, inv_h: 1.0 / h, n, start: vec![0; n[0] * n[1] * n[2] + 1], items: Vec::new() };
+        let mut g = TriangleGrid { lo, hi, triangles: boxes.len(), inv_h: 1.0 / h, n, start: vec![0; n[0] * n[1] * n[2] + 1], items: Vec::new() };
         // Each triangle's cell range once; a counting pass, then the fill.
         let ranges: Vec<([usize; 3], [usize; 3])> = boxes.iter().map(|(a, b)| (g.cell(a), g.cell(b))).collect();
         let each_cell = |(c0, c1): &([usize; 3], [usize; 3]), f: &mut dyn FnMut(usize)| {
@@ -202,8 +213,7 @@ impl TriangleGrid {
     fn query(&self, a: &Vec3, b: &Vec3, out: &mut Vec<usize>) {
         out.clear();
         for ax in 0..3 {
-            let top = self.lo[ax] + self.n[ax] as f64 / self.inv_h;
-            if b[ax] < self.lo[ax] || a[ax] > top {
+            if b[ax] < self.lo[ax] || a[ax] > self.hi[ax] {
                 return;
             }
         }
@@ -401,6 +411,9 @@ pub fn bounce_back(
     triangles: &[[usize; 3]],
     dt: f64,
 ) -> BounceStats {
+    if triangles.is_empty() || p_old.is_empty() {
+        return BounceStats::default();
+    }
     bounce_back_on_grid(&TriangleGrid::swept(x_old, x_new, triangles), p_old, p_new, vel, particle_mass, x_old, x_new, wall, triangles, dt)
 }
 
@@ -423,6 +436,7 @@ pub fn bounce_back_on_grid(
     assert_eq!(p_old.len(), p_new.len());
     assert_eq!(p_old.len(), vel.len());
     assert_eq!(x_old.len(), x_new.len());
+    assert_eq!(grid.triangles, triangles.len(), "the grid was built for another mesh");
     let mut stats = BounceStats::default();
     if triangles.is_empty() || p_old.is_empty() {
         return stats;
@@ -887,5 +901,28 @@ mod tests {
             let shared = run(Some(&grid));
             assert_eq!(own, shared, "the grid over [0, {end}] changed a sub-step's result");
         }
+    }
+
+    #[test]
+    fn a_grid_cell_is_the_floor_of_the_scaled_coordinate_for_every_value() {
+        // The cast that replaced libm's floor gives floor() clamped to the grid for negative,
+        // -0.0, NaN, infinite and huge coordinates; a non-finite mesh gets one cell.
+        let (x, t) = icosphere(1);
+        let g = TriangleGrid::swept(&x, &x, &t);
+        let reference = |s: f64| {
+            let c = ((s - g.lo[0]) * g.inv_h).floor();
+            if c.is_nan() || c < 0.0 {
+                0
+            } else {
+                (c.min(1e15) as usize).min(g.n[0] - 1)
+            }
+        };
+        for s in [-5.0, -1.0, -0.0, 0.0, 1e-300, 0.3, 0.999_999_999, 1.0, 2.0, 1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert_eq!(g.cell(&Vec3::new(s, 0.0, 0.0))[0], reference(s), "coordinate {s}");
+        }
+        assert!(g.n[0] > 1);
+        let mut bad = x.clone();
+        bad[0].x = f64::INFINITY;
+        assert_eq!(TriangleGrid::swept(&x, &bad, &t).n, [1, 1, 1]);
     }
 }

@@ -388,7 +388,7 @@ pub use crate::dpd::kinetic_temperature;
 
 /// The axis-aligned box of the points `x` grown by `margin` on every side (the DPD
 /// solvers' open space).
-pub fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
+pub(crate) fn bounding_box(x: &[Vec3], margin: f64) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
     for p in x {

@@ -62,6 +62,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn keys_keep_their_values() {
+        // Computed by an independent Python transcription of the SplitMix64 chain (seed and
+        // stream, step, the smaller index, the larger one): a run's random numbers, and so its
+        // checkpoints' continuation, must not change with a refactoring of the hashing.
+        for (seed, step, i, j, stream, want) in [
+            (7, 3, 10, 20, 1, 0xa989_e5b5_37ee_42cc_u64),
+            (0, 0, 0, 0, 0, 0x2a4f_111b_3be5_7715),
+            (123_456_789, 1 << 40, 99_999, 5, 0x5EED, 0x5a3f_f9f4_a753_2d82),
+        ] {
+            assert_eq!(key(seed, step, i, j, stream), want);
+            assert_eq!(pair_key(step_key(seed, step, stream), j, i), want);
+        }
+    }
+
+    #[test]
     fn pair_key_is_symmetric_and_gaussian_has_unit_moments() {
         assert_eq!(key(7, 3, 10, 20, 1), key(7, 3, 20, 10, 1));
         assert_ne!(key(7, 3, 10, 20, 1), key(7, 4, 10, 20, 1));

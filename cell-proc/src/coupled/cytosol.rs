@@ -30,7 +30,7 @@ use crate::containment::{self, Wall};
 use crate::dpd::{self, Space};
 use crate::geometry::Vec3;
 use crate::model::{CellModel, CytosolParams, ModelError};
-use crate::solver::{bounding_box, initial_cytosol, Instability};
+use crate::solver::{initial_cytosol, Instability};
 
 /// Sub-step as a fraction of the friction limit 2m/γ_eff. The stand-alone stretching
 /// test's 2 ms step is 0.095 of it; at 0.25 the coupled tests keep the particles at
@@ -157,9 +157,7 @@ impl CoupledCytosol {
     /// and membrane state (xm, vm); random samples of sub-step `key_step`, width `h`.
     fn forces(&self, x: &[Vec3], v: &[Vec3], xm: &[Vec3], vm: &[Vec3], key_step: u64, h: f64) -> (Vec<Vec3>, Vec<Vec3>) {
         let rc = self.params.dpd.rc;
-        let (lo_p, hi_p) = bounding_box(x, rc);
-        let (lo_m, hi_m) = bounding_box(xm, rc);
-        let space = Space::new(lo_p.inf(&lo_m), hi_p.sup(&hi_m), [false; 3]);
+        let space = Space::enclosing(x, xm, rc);
         let mut fc = vec![Vec3::zeros(); x.len()];
         let mut fm = vec![Vec3::zeros(); xm.len()];
         dpd::add_pair_forces(&self.params.dpd, x, v, &mut fc, &space, self.seed, key_step, h);
@@ -175,6 +173,15 @@ impl CoupledCytosol {
         match self.serial.clone() {
             Some(pool) => pool.install(|| self.substeps(xm_old, vm, dt, triangles, step)),
             None => self.substeps(xm_old, vm, dt, triangles, step),
+        }
+    }
+
+    /// Runs `f` on the cytosol's own thread if it has one ([`SERIAL_SUBSTEPS_BELOW`]),
+    /// else on the caller's pool.
+    fn on_own_thread<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.serial {
+            Some(pool) => pool.install(f),
+            None => f(),
         }
     }
 
@@ -228,12 +235,15 @@ impl CoupledCytosol {
     /// response of the cytosol's dissipative force on vertex j to the vertex's velocity,
     /// the stiff part of the reaction that the coupled step treats implicitly.
     pub fn friction_blocks(&self, xm: &[Vec3]) -> Vec<nalgebra::Matrix3<f64>> {
+        self.on_own_thread(|| self.friction_blocks_here(xm))
+    }
+
+    /// [`Self::friction_blocks`] on the current thread pool.
+    fn friction_blocks_here(&self, xm: &[Vec3]) -> Vec<nalgebra::Matrix3<f64>> {
         use rayon::prelude::*;
         let p = &self.params.membrane_dpd;
         let rc2 = p.rc * p.rc;
-        let (lo_p, hi_p) = bounding_box(&self.x, p.rc);
-        let (lo_m, hi_m) = bounding_box(xm, p.rc);
-        let particles = dpd::CellList::new(&self.x, &Space::new(lo_p.inf(&lo_m), hi_p.sup(&hi_m), [false; 3]), p.rc);
+        let particles = dpd::CellList::new(&self.x, &Space::enclosing(&self.x, xm, p.rc), p.rc);
         xm.par_iter()
             .map_init(Vec::new, |near, xj| {
                 // The particles within r_c, summed in index order (as a scan of all of them would).

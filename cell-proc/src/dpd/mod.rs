@@ -137,6 +137,14 @@ impl Space {
         Space { lo, hi, periodic }
     }
 
+    /// The open (non-periodic) box around the point sets `a` and `b`, grown by `margin` on
+    /// every side: where a cytosol's particles and its membrane's vertices meet.
+    pub fn enclosing(a: &[Vec3], b: &[Vec3], margin: f64) -> Self {
+        let (lo_a, hi_a) = crate::solver::bounding_box(a, margin);
+        let (lo_b, hi_b) = crate::solver::bounding_box(b, margin);
+        Space::new(lo_a.inf(&lo_b), hi_a.sup(&hi_b), [false; 3])
+    }
+
     /// Fully periodic box [0, size].
     pub fn periodic_box(size: Vec3) -> Self {
         Space { lo: Vec3::zeros(), hi: size, periodic: [true; 3] }
@@ -301,7 +309,9 @@ impl CellList {
         // particle (sparse or huge boxes).
         let cap = (4 * x.len()).max(64) as f64;
         let mut h = cutoff;
-        let count = |h: f64| [0, 1, 2].map(|ax| (len[ax] / h).floor().clamp(1.0, 1e6));
+        // A non-finite length (a point at infinity or NaN, which the callers' checks stop
+        // first) is one cell along its axis, not an endless loop or an empty list.
+        let count = |h: f64| [0, 1, 2].map(|ax| if (len[ax] / h).is_finite() { (len[ax] / h).floor().clamp(1.0, 1e6) } else { 1.0 });
         while count(h).iter().product::<f64>() > cap {
             h *= 1.2;
         }

@@ -332,3 +332,46 @@ fn dpd_viscosity_ideal_fluid_matches_kinetic_theory() {
     assert!(m.std_error < 0.03 * m.viscosity, "noisy: {m:?}");
     assert!((m.viscosity / m.theory - 1.0).abs() < 0.15, "μ = {} vs theory {}", m.viscosity, m.theory);
 }
+
+#[test]
+fn cross_forces_are_bitwise_independent_of_thread_count_across_chunks() {
+    // Set a has more than two chunks of PARALLEL_CHUNK particles, so the chunks' order and
+    // the flat pair buffer are exercised; forces, energy and pair count must not change.
+    let p = std_params(1.0);
+    let size = Vec3::new(7.0, 6.0, 5.0);
+    let space = Space::periodic_box(size);
+    let a = DpdBox::new(p.clone(), size, 3.0, 21);
+    let b = DpdBox::new(p.clone(), size, 1.0, 22);
+    assert!(a.len() > 2 * PARALLEL_CHUNK, "{} particles", a.len());
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let (mut fa, mut fb) = (vec![Vec3::zeros(); a.len()], vec![Vec3::zeros(); b.len()]);
+            let st = add_cross_forces(&p, &a.x, &a.v, &mut fa, &b.x, &b.v, &mut fb, &space, 3, 4, 0.01, a.len());
+            (fa, fb, st)
+        })
+    };
+    let one = run(1);
+    assert!(one.2.pairs > a.len());
+    assert_eq!(one, run(2), "1 vs 2 threads");
+    assert_eq!(one, run(3), "1 vs 3 threads");
+}
+
+#[test]
+fn cell_index_is_the_floor_of_the_scaled_coordinate_for_every_value() {
+    // The cast that replaced libm's floor: the same cell as floor() clamped to the grid, for
+    // negative, -0.0, NaN, infinite and huge coordinates.
+    let space = Space::new(Vec3::zeros(), Vec3::new(10.0, 10.0, 10.0), [false; 3]);
+    let cl = CellList::new(&[Vec3::new(1.0, 1.0, 1.0)], &space, 1.0);
+    let reference = |coord: f64| {
+        let c = (coord * cl.inv_h[0]).floor();
+        if c.is_nan() || c < 0.0 {
+            0
+        } else {
+            (c.min(1e15) as usize).min(cl.n[0] - 1)
+        }
+    };
+    for coord in [-5.0, -1e-300, -0.0, 0.0, 1e-300, 0.999_999_999, 1.0, 3.5, 9.999, 10.0, 11.0, 1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        assert_eq!(cl.axis_cell(0, coord), reference(coord), "coordinate {coord}");
+    }
+}

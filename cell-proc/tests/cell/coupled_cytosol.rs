@@ -151,3 +151,39 @@ fn a_straining_membrane_spends_the_power_of_the_target_viscosity() {
     println!("interior viscosity from the strain power: {mu:.4e} Pa s (target 6e-3)");
     assert!((mu / 6e-3 - 1.0).abs() < 0.15, "measured {mu:e} Pa s");
 }
+
+#[test]
+fn the_friction_blocks_equal_a_scan_of_every_particle_bit_for_bit() {
+    // Γ_j searched through the particles' cell list must be the scan over all particles in
+    // index order it replaced, for the markers at rest, driven, and moved partly outside
+    // the particles' box (the cell list's edge cells).
+    let mut c = cell(T_NU);
+    drive(&mut c, 5, |x| [2e-3 + 300.0 * (x[2] - 5e-6), 0.0, 0.0], |_, _| {});
+    let cy = c.cytosol().unwrap();
+    let p = &cy.params.membrane_dpd;
+    let nv = c.solver().model.mesh.vertices.len();
+    let scan = |xm: &[Vec3]| -> Vec<nalgebra::Matrix3<f64>> {
+        xm.iter()
+            .map(|xj| {
+                let mut g = nalgebra::Matrix3::zeros();
+                for xp in cy.positions() {
+                    let d = xj - xp;
+                    let r2 = d.norm_squared();
+                    if r2 < p.rc * p.rc && r2 > 0.0 {
+                        let r = r2.sqrt();
+                        let e = d / r;
+                        g += e * e.transpose() * (p.gamma * (1.0 - r / p.rc).powf(2.0 * p.k));
+                    }
+                }
+                g
+            })
+            .collect()
+    };
+    let xm = c.solver().state.x[..nv].to_vec();
+    let shifted: Vec<Vec3> = xm.iter().enumerate().map(|(j, x)| if j % 3 == 0 { x * 1.6 } else { *x }).collect();
+    for markers in [&xm, &shifted] {
+        let blocks = cy.friction_blocks(markers);
+        assert!(blocks.iter().filter(|g| g.norm() > 0.0).count() > nv / 4, "too few markers near particles");
+        assert_eq!(blocks, scan(markers));
+    }
+}
