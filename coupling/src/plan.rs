@@ -341,6 +341,14 @@ fn local_mobility(cell: &CellSpec, mu: f64, lambda: f64, grid_sphere: f64, membr
 /// lag the plasma by an amount that changes sign across the window).
 pub const CYTOSOL_FRICTION_MOBILITY: f64 = 4.0;
 
+/// The DPD particle mass, in grid cells of plasma ρh³ (smallest spacing), above which
+/// `rbc check` warns. A calibration from four runs
+/// (docs/notes/2026-12-25-dpd-cytosol-cost-and-stability.md): the harness (h = 0.5 µm,
+/// 301 cells) and the croissant's grid at t_ν = 0.05 ms (254) ran; the croissant's grid at
+/// the default t_ν (1 019) failed the plasma's CFL check at 0.4 ms and at t_ν = 1 ms (5 100)
+/// within 6 steps.
+pub const CYTOSOL_MASS_WARNING_CELLS: f64 = 500.0;
+
 /// The Stokes mobility 1/(6πμh) of a sphere of the grid's smallest spacing h in the
 /// plasma (m/(N s)).
 fn grid_sphere_mobility(f: &FluidSpec) -> f64 {

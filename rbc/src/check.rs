@@ -290,6 +290,15 @@ coupling (immersed boundary, {:?} kernel; the membrane follows the plasma):",
             sig(t * 1e3),
             sig(dt / n as f64 * 1e9)
         );
+        let cells = cy.params.dpd.mass * u.mass_kg / (f.density.si() * h_min.powi(3));
+        let _ = writeln!(s, "  a DPD particle weighs {} grid cells of plasma (rho h^3 at the smallest spacing)", sig(cells));
+        if cells > coupling::plan::CYTOSOL_MASS_WARNING_CELLS {
+            let _ = writeln!(
+                s,
+                "  WARNING: above {} grid cells a particle's bounce-backs destabilised the plasma (the croissant's grid failed the CFL check at 0.4 ms; docs/coupling.md): a shorter coupling.cytosol_relaxation_time makes the particles lighter (mass in proportion), at more sub-steps",
+                coupling::plan::CYTOSOL_MASS_WARNING_CELLS
+            );
+        }
     }
     let _ = writeln!(s, "  initial centroid ({}, {}, {}) um", sig(c[0] * 1e6), sig(c[1] * 1e6), sig(c[2] * 1e6));
     let a = cell_proc::geometry::Vec3::from(cp.initial_axis.unwrap_or(scene::DEFAULT_INITIAL_AXIS)).normalize();

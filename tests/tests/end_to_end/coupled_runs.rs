@@ -210,6 +210,44 @@ fn the_step_rule_takes_the_smallest_of_the_membrane_the_flow_and_the_fluid_limit
     assert!(text.contains("set by the flow") && text.contains("strain_per_step 0.006"), "{text}");
 }
 
+/// `rbc check` of a scene with the DPD cytosol says how many grid cells of plasma a particle
+/// weighs (the mass it prints over ρh³ at the smallest spacing), and warns above
+/// `CYTOSOL_MASS_WARNING_CELLS`: the harness's h = 0.5 µm (about 300) passes, the
+/// croissant's h = 1/3 µm (about 1 000, where the run failed) warns, and a 4× shorter
+/// relaxation time there (4× lighter particles) passes again.
+#[test]
+fn rbc_check_weighs_a_dpd_particle_in_grid_cells_and_warns_where_the_plasma_failed() {
+    let path = scene(COUPLED);
+    let check = |extra: &[&str]| -> String {
+        let mut cmd = rbc();
+        cmd.args(["check", &path, "--set", "cell.cytosol.enabled=true", "--set", "cell.cytosol.viscosity=4.8 mPa s"]);
+        for e in extra {
+            cmd.args(["--set", e]);
+        }
+        let r = cmd.output().unwrap();
+        let text = String::from_utf8_lossy(&r.stdout).into_owned();
+        assert_eq!(r.status.code(), Some(0), "{text}{}", String::from_utf8_lossy(&r.stderr));
+        text
+    };
+    let number_after = |text: &str, before: &str| -> f64 {
+        let at = text.find(before).unwrap_or_else(|| panic!("no `{before}` in {text}")) + before.len();
+        text[at..].split_whitespace().next().unwrap().parse().unwrap()
+    };
+    for (extra, h, warned) in [
+        (&[][..], 0.5e-6, false),
+        (&["fluid.cells=[72, 36, 30]"][..], 1e-6 / 3.0, true),
+        (&["fluid.cells=[72, 36, 30]", "coupling.cytosol_relaxation_time=0.05 ms"][..], 1e-6 / 3.0, false),
+    ] {
+        let text = check(extra);
+        let mass = number_after(&text, "300 particles of ");
+        let cells = number_after(&text, "a DPD particle weighs ");
+        let expected = mass / (1000.0 * h * h * h);
+        assert!((cells / expected - 1.0).abs() < 2e-3, "{cells} cells against {expected}: {text}");
+        assert_eq!(text.contains("WARNING: above"), warned, "{extra:?}: {text}");
+        assert_eq!(cells > coupling::plan::CYTOSOL_MASS_WARNING_CELLS, warned);
+    }
+}
+
 /// A flow whose step rule asks more than `scene::MAX_STEPS` coupled steps (the inflow
 /// 10^6 × the harness's: Δt = 0.006/γ̇ = 3e-11 s, 3e6 steps a ms) is refused by `rbc check`
 /// and `rbc run` with exit 2, naming the file, `fluid.duration`, the step, the rule that set it
