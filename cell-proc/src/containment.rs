@@ -414,7 +414,10 @@ pub fn bounce_back(
     if triangles.is_empty() || p_old.is_empty() {
         return BounceStats::default();
     }
-    bounce_back_on_grid(&TriangleGrid::swept(x_old, x_new, triangles), p_old, p_new, vel, particle_mass, x_old, x_new, wall, triangles, dt)
+    assert_eq!(x_old.len(), x_new.len());
+    // The motion's boxes serve both the grid and the per-triangle filter.
+    let boxes = swept_boxes(x_old, x_new, triangles);
+    bounce_back_in(&TriangleGrid::new(&boxes), &boxes, p_old, p_new, vel, particle_mass, x_old, x_new, wall, triangles, dt)
 }
 
 /// [`bounce_back`] with a grid built beforehand over a motion that contains this one
@@ -429,19 +432,37 @@ pub fn bounce_back_on_grid(
     particle_mass: f64,
     x_old: &[Vec3],
     x_new: &[Vec3],
+    wall: Wall<'_>,
+    triangles: &[[usize; 3]],
+    dt: f64,
+) -> BounceStats {
+    assert_eq!(x_old.len(), x_new.len());
+    bounce_back_in(grid, &swept_boxes(x_old, x_new, triangles), p_old, p_new, vel, particle_mass, x_old, x_new, wall, triangles, dt)
+}
+
+/// The search and reflection of [`bounce_back`] on `grid`, filtering by this motion's
+/// `boxes` (one per triangle).
+#[allow(clippy::too_many_arguments)]
+fn bounce_back_in(
+    grid: &TriangleGrid,
+    boxes: &[(Vec3, Vec3)],
+    p_old: &[Vec3],
+    p_new: &mut [Vec3],
+    vel: &mut [Vec3],
+    particle_mass: f64,
+    x_old: &[Vec3],
+    x_new: &[Vec3],
     mut wall: Wall<'_>,
     triangles: &[[usize; 3]],
     dt: f64,
 ) -> BounceStats {
     assert_eq!(p_old.len(), p_new.len());
     assert_eq!(p_old.len(), vel.len());
-    assert_eq!(x_old.len(), x_new.len());
     assert_eq!(grid.triangles, triangles.len(), "the grid was built for another mesh");
     let mut stats = BounceStats::default();
     if triangles.is_empty() || p_old.is_empty() {
         return stats;
     }
-    let boxes = swept_boxes(x_old, x_new, triangles);
     let p_new_ro: &[Vec3] = p_new;
     let results: Vec<(Option<Hit>, usize)> = (0..p_old.len())
         .into_par_iter()

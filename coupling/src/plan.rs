@@ -371,7 +371,8 @@ pub fn viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
 /// one the step estimate and the local mobility use. The DPD cytosol's share is not
 /// credited. Measured (docs/notes/2026-12-25-dpd-cytosol-cost-and-stability.md): the
 /// harness (Nv 500, h 0.5 µm) runs 6 ms at the credited step, but on the croissant's grid
-/// (h 1/3 µm) every step from the rule's 9.8 µs to 24 µs fails within 2.4 ms.
+/// (h 1/3 µm), with the default `coupling.cytosol_relaxation_time`, every step from the
+/// rule's 9.8 µs to 24 µs fails within 2.4 ms.
 pub fn grid_viscosity_ratio(scene: &Scene) -> Result<f64, PlanError> {
     let (_, f, cp) = parts(scene)?;
     Ok(cp.interior_viscosity.map_or(1.0, |mu| mu.si() / f.viscosity.si()))

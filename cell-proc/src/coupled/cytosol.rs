@@ -170,19 +170,8 @@ impl CoupledCytosol {
     /// (module docs). `step` is the coupled step's index (for the messages). On `Err` the
     /// state is not a valid step; the caller keeps its copy.
     pub fn advance(&mut self, xm_old: &[Vec3], vm: &[Vec3], dt: f64, triangles: &[[usize; 3]], step: u64) -> Result<(), Instability> {
-        match self.serial.clone() {
-            Some(pool) => pool.install(|| self.substeps(xm_old, vm, dt, triangles, step)),
-            None => self.substeps(xm_old, vm, dt, triangles, step),
-        }
-    }
-
-    /// Runs `f` on the cytosol's own thread if it has one ([`SERIAL_SUBSTEPS_BELOW`]),
-    /// else on the caller's pool.
-    fn on_own_thread<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.serial {
-            Some(pool) => pool.install(f),
-            None => f(),
-        }
+        let pool = self.serial.clone();
+        on_own_thread(pool.as_deref(), || self.substeps(xm_old, vm, dt, triangles, step))
     }
 
     /// The sub-steps of [`Self::advance`], on the current thread pool.
@@ -235,7 +224,7 @@ impl CoupledCytosol {
     /// response of the cytosol's dissipative force on vertex j to the vertex's velocity,
     /// the stiff part of the reaction that the coupled step treats implicitly.
     pub fn friction_blocks(&self, xm: &[Vec3]) -> Vec<nalgebra::Matrix3<f64>> {
-        self.on_own_thread(|| self.friction_blocks_here(xm))
+        on_own_thread(self.serial.as_deref(), || self.friction_blocks_here(xm))
     }
 
     /// [`Self::friction_blocks`] on the current thread pool.
@@ -249,16 +238,16 @@ impl CoupledCytosol {
                 // The particles within r_c, summed in index order (as a scan of all of them would).
                 near.clear();
                 particles.for_each_candidate(xj, |i| {
-                    let r2 = (xj - self.x[i]).norm_squared();
+                    let d = xj - self.x[i];
+                    let r2 = d.norm_squared();
                     if r2 < rc2 && r2 > 0.0 {
-                        near.push(i);
+                        near.push((i, d, r2));
                     }
                 });
-                near.sort_unstable();
+                near.sort_unstable_by_key(|n| n.0);
                 let mut g = nalgebra::Matrix3::zeros();
-                for &i in near.iter() {
-                    let d = xj - self.x[i];
-                    let r = d.norm_squared().sqrt();
+                for &(_, d, r2) in near.iter() {
+                    let r = r2.sqrt();
                     let e = d / r;
                     g += e * e.transpose() * (p.gamma * (1.0 - r / p.rc).powf(2.0 * p.k));
                 }
@@ -281,5 +270,14 @@ impl CoupledCytosol {
     /// Kinetic temperature of the particles about their mean velocity (model energy units).
     pub fn temperature(&self) -> f64 {
         dpd::kinetic_temperature(&self.v, self.params.dpd.mass)
+    }
+}
+
+/// Runs `f` on `pool` (a small cytosol's own thread, [`SERIAL_SUBSTEPS_BELOW`]), or on the
+/// caller's pool without one.
+fn on_own_thread<R: Send>(pool: Option<&rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(pool) => pool.install(f),
+        None => f(),
     }
 }
